@@ -1,0 +1,294 @@
+//! The public entry point: a particle set, a configuration, and evaluation of fields or stencils
+//! at many targets in parallel.
+
+use crate::error::Error;
+use crate::evaluation::Evaluation;
+use crate::kernel::{Kernel, KernelKind};
+use crate::multi_index::{self, MultiIndex};
+use crate::neighbourhood::{self, GatherScratch, Neighbourhood, Smoothing};
+use crate::particles::{self, ParticleSet};
+use crate::stencil::Stencils;
+use crate::system::{self, Backend, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, Workspace};
+use rayon::prelude::*;
+
+/// The highest order accepted (`M = 286` unknowns in 3-D); generated code covers the orders used
+/// in practice and the reference path the rest.
+pub const MAX_ORDER: u32 = 10;
+
+/// Targets handed to one worker at a time.
+const CHUNK: usize = 256;
+
+/// What to compute: kernel, order, smoothing length, method and thresholds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    pub kernel: KernelKind,
+    pub order: u32,
+    pub smoothing: Smoothing,
+    pub method: Method,
+    pub backend: Backend,
+    /// Targets whose `1/κ₁(Â)` is below this are [`crate::Status::IllConditioned`].
+    pub rcond_min: f64,
+    /// The derivatives to keep (`None`: all up to `order`).
+    pub derivatives: Option<Vec<MultiIndex>>,
+}
+
+impl Config {
+    /// Corrected SPH of order `order`, all derivatives, default threshold.
+    pub fn new(kernel: KernelKind, order: u32, smoothing: Smoothing) -> Config {
+        Config {
+            kernel,
+            order,
+            smoothing,
+            method: Method::Corrected,
+            backend: Backend::Auto,
+            rcond_min: DEFAULT_RCOND_MIN,
+            derivatives: None,
+        }
+    }
+
+    pub fn method(mut self, method: Method) -> Config {
+        self.method = method;
+        self
+    }
+
+    pub fn backend(mut self, backend: Backend) -> Config {
+        self.backend = backend;
+        self
+    }
+
+    pub fn rcond_min(mut self, rcond_min: f64) -> Config {
+        self.rcond_min = rcond_min;
+        self
+    }
+
+    pub fn derivatives(mut self, derivatives: Vec<MultiIndex>) -> Config {
+        self.derivatives = Some(derivatives);
+        self
+    }
+}
+
+/// Evaluates fields and derivatives over one particle set.
+///
+/// ```
+/// use ksph::{Approximator, Config, KernelKind, ParticleSet, Smoothing};
+///
+/// // A 21 × 21 lattice on [0, 1]², with volumes Δx², sampling f = 1 + 2x + 3y².
+/// let n = 21;
+/// let dx = 1.0 / (n - 1) as f64;
+/// let coords: Vec<f64> = (0..n * n)
+///     .flat_map(|i| [(i % n) as f64 * dx, (i / n) as f64 * dx])
+///     .collect();
+/// let particles = ParticleSet::new(2, &coords)?.with_volumes(vec![dx * dx; n * n])?;
+/// let f: Vec<f64> = coords.chunks(2).map(|p| 1.0 + 2.0 * p[0] + 3.0 * p[1] * p[1]).collect();
+///
+/// let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(1.5 * dx));
+/// let approx = Approximator::new(&particles, config)?;
+/// // A target in the corner, where plain SPH is badly wrong: order 2 reproduces f exactly.
+/// let eval = approx.evaluate(&[0.0, 1.0], &[&f])?;
+/// let d = eval.row(0, 0).expect("status ok");
+/// let (value, fx, fyy) = (d[0], d[1], d[5]);
+/// assert!((value - 4.0).abs() < 1e-12 && (fx - 2.0).abs() < 1e-10 && (fyy - 6.0).abs() < 1e-8);
+/// # Ok::<(), ksph::Error>(())
+/// ```
+pub struct Approximator<'p> {
+    particles: &'p ParticleSet,
+    config: Config,
+    spec: SystemSpec,
+}
+
+impl<'p> Approximator<'p> {
+    /// Validates `config` against `particles`.
+    pub fn new(particles: &'p ParticleSet, config: Config) -> Result<Approximator<'p>, Error> {
+        let dim = particles.dim();
+        if config.order > MAX_ORDER {
+            return Err(Error::OrderTooHigh { order: config.order, max: MAX_ORDER });
+        }
+        let kernel = Kernel::new(config.kernel, dim, config.order)?;
+        let unknowns = multi_index::count(dim, config.order);
+        match config.smoothing {
+            Smoothing::Fixed(h) if !(h.is_finite() && h > 0.0) => {
+                return Err(Error::BadSmoothingLength { value: h });
+            }
+            Smoothing::PerParticle if particles.smoothing_lengths().is_none() => {
+                return Err(Error::MissingSmoothingLengths);
+            }
+            Smoothing::Adaptive { neighbours } => {
+                let needed = if config.method == Method::PlainSph { 1 } else { unknowns };
+                if neighbours < needed {
+                    return Err(Error::TooFewNeighborsRequested {
+                        requested: neighbours,
+                        unknowns: needed,
+                        order: config.order,
+                        dim,
+                    });
+                }
+            }
+            _ => {}
+        }
+        if !(0.0..1.0).contains(&config.rcond_min) {
+            return Err(Error::BadThreshold { value: config.rcond_min });
+        }
+        let all = multi_index::up_to(dim, config.order);
+        let rows = match &config.derivatives {
+            None => (0..all.len()).collect(),
+            Some(wanted) => wanted
+                .iter()
+                .map(|alpha| {
+                    all.iter().position(|a| a == alpha).ok_or_else(|| Error::BadDerivative {
+                        name: format!("{} (order {} is above {})", alpha.letters(), alpha.degree(), config.order),
+                        dim,
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+        };
+        let mut spec = SystemSpec::new(kernel, config.order);
+        spec.method = config.method;
+        spec.backend = config.backend;
+        spec.rcond_min = config.rcond_min;
+        spec.rows = rows;
+        Ok(Approximator { particles, config, spec })
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The per-target system specification.
+    pub fn spec(&self) -> &SystemSpec {
+        &self.spec
+    }
+
+    pub fn particles(&self) -> &ParticleSet {
+        self.particles
+    }
+
+    /// The kept derivatives, METHOD.md §6 order.
+    pub fn derivatives(&self) -> Vec<MultiIndex> {
+        self.spec.kept()
+    }
+
+    /// Whether the systems run on generated code (otherwise on the reference path).
+    pub fn uses_generated_code(&self) -> bool {
+        self.spec.uses_generated_code()
+    }
+
+    fn check_fields(&self, fields: &[&[f64]]) -> Result<(), Error> {
+        for (f, field) in fields.iter().enumerate() {
+            if field.len() != self.particles.len() {
+                return Err(Error::Length {
+                    what: format!("field {f}"),
+                    expected: self.particles.len(),
+                    found: field.len(),
+                });
+            }
+            if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(Error::NonFinite { what: format!("the value of field {f}"), item: "particle", index, value });
+            }
+        }
+        Ok(())
+    }
+
+    pub(crate) fn targets(&self, targets: &[f64]) -> Result<Vec<[f64; 3]>, Error> {
+        let dim = self.particles.dim();
+        if targets.len() % dim != 0 {
+            return Err(Error::TargetDimension { expected: dim, found: targets.len() % dim });
+        }
+        particles::points(dim, targets, "target")
+    }
+
+    /// Gathers the neighbourhood of `x` into `nb`.
+    pub fn neighbourhood(&self, x: &[f64; 3], nb: &mut Neighbourhood) {
+        neighbourhood::gather(
+            self.particles,
+            self.spec.kernel.support_radius(),
+            self.config.smoothing,
+            x,
+            nb,
+            &mut GatherScratch::default(),
+        );
+    }
+
+    /// Every kept derivative of every field at each target (row-major `n × dim` coordinates).
+    pub fn evaluate(&self, targets: &[f64], fields: &[&[f64]]) -> Result<Evaluation, Error> {
+        self.evaluate_with_progress(targets, fields, &|_| {})
+    }
+
+    /// [`Approximator::evaluate`] with the targets at the particles.
+    pub fn evaluate_at_particles(&self, fields: &[&[f64]]) -> Result<Evaluation, Error> {
+        let coords = self.particle_coordinates();
+        self.evaluate(&coords, fields)
+    }
+
+    pub(crate) fn particle_coordinates(&self) -> Vec<f64> {
+        let dim = self.particles.dim();
+        self.particles.positions().iter().flat_map(|p| p[..dim].to_vec()).collect()
+    }
+
+    /// [`Approximator::evaluate`], calling `progress(done)` with the number of targets finished
+    /// so far every few hundred targets (from any thread).
+    pub fn evaluate_with_progress(
+        &self,
+        targets: &[f64],
+        fields: &[&[f64]],
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<Evaluation, Error> {
+        self.check_fields(fields)?;
+        let targets = self.targets(targets)?;
+        let n = targets.len();
+        let width = fields.len() * self.spec.rows.len();
+        let mut values = vec![0.0; n * width];
+        let mut outcomes = vec![Outcome { status: crate::Status::Ok, rcond: None }; n];
+        let mut scales = vec![0.0; n];
+        let mut counts = vec![0u32; n];
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let run_chunk = |(c, (((outs, vals), scs), cnts)): (usize, (((&mut [Outcome], Option<&mut [f64]>), &mut [f64]), &mut [u32])),
+                         state: &mut (Workspace, Neighbourhood, GatherScratch)| {
+            let (ws, nb, scratch) = state;
+            let mut empty: [f64; 0] = [];
+            let vals = vals.map_or(&mut empty[..], |v| v);
+            for (i, outcome) in outs.iter_mut().enumerate() {
+                let x = &targets[c * CHUNK + i];
+                neighbourhood::gather(self.particles, self.spec.kernel.support_radius(), self.config.smoothing, x, nb, scratch);
+                let out = &mut vals[i * width..(i + 1) * width];
+                *outcome = system::solve(nb, &self.spec, fields, ws, out);
+                scs[i] = nb.scale;
+                cnts[i] = nb.len() as u32;
+            }
+            let total = done.fetch_add(outs.len(), std::sync::atomic::Ordering::Relaxed) + outs.len();
+            progress(total);
+        };
+        let init = || (Workspace::default(), Neighbourhood::default(), GatherScratch::default());
+        let val_chunks: Vec<Option<&mut [f64]>> = if width == 0 {
+            (0..n.div_ceil(CHUNK)).map(|_| None).collect()
+        } else {
+            values.chunks_mut(CHUNK * width).map(Some).collect()
+        };
+        outcomes
+            .par_chunks_mut(CHUNK)
+            .zip(val_chunks)
+            .zip(scales.par_chunks_mut(CHUNK))
+            .zip(counts.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each_init(init, |state, item| run_chunk(item, state));
+        Ok(Evaluation {
+            derivatives: self.spec.kept(),
+            n_fields: fields.len(),
+            values,
+            outcomes,
+            scales,
+            neighbours: counts,
+        })
+    }
+
+    /// Stencil weights (METHOD.md §5) at each target, for the kept derivatives.
+    pub fn stencils(&self, targets: &[f64]) -> Result<Stencils, Error> {
+        let targets = self.targets(targets)?;
+        Ok(Stencils::build(self, &targets))
+    }
+
+    /// [`Approximator::stencils`] with the targets at the particles.
+    pub fn stencils_at_particles(&self) -> Result<Stencils, Error> {
+        let coords = self.particle_coordinates();
+        self.stencils(&coords)
+    }
+}

@@ -1,0 +1,30 @@
+//! The Gaussian `w(q) = exp(−q²)`, cut at `q = 3` and normalised over the ball it is cut to,
+//! so that it integrates to exactly 1 (METHOD.md §7).
+
+/// Support radius in units of `h`.
+pub(super) const SUPPORT: f64 = 3.0;
+
+/// `erf(3)`, to double precision.
+const ERF_3: f64 = 0.999_977_909_503_001_4;
+
+/// `∫_{|y| < 3} exp(−|y|²) dy` in dimension `dim`: `√π erf 3`, `π (1 − e^{−9})`,
+/// `π^{3/2} erf 3 − 6π e^{−9}`.
+pub(super) fn mass(dim: usize) -> f64 {
+    let pi = std::f64::consts::PI;
+    let e9 = (-9.0f64).exp();
+    match dim {
+        1 => pi.sqrt() * ERF_3,
+        2 => pi * (1.0 - e9),
+        _ => pi.powf(1.5) * ERF_3 - 6.0 * pi * e9,
+    }
+}
+
+/// `F_m(q) = (−2)^m exp(−q²)` for every `m = 0..out.len()`.
+#[inline]
+pub(super) fn radial(q: f64, out: &mut [f64]) {
+    let mut v = (-q * q).exp();
+    for o in out.iter_mut() {
+        *o = v;
+        v *= -2.0;
+    }
+}

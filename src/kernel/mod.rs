@@ -1,0 +1,294 @@
+//! Radial kernels `K(y; h) = σ_d h^{-d} w(|y|/h)` (METHOD.md §7), one file per kernel.
+//!
+//! A [`Kernel`] is built for a dimension and a highest derivative order; it evaluates the radial
+//! functions `F_0 = w`, `F_{m+1} = F_m'/q` that every derivative is made of, and (for tests and
+//! the reference path) any mixed partial `D^r K`.
+
+mod cubic_spline;
+pub mod derivatives;
+mod gaussian;
+pub mod poly;
+mod quintic_spline;
+mod wendland_c2;
+mod wendland_c4;
+mod wendland_c6;
+
+use crate::error::Error;
+use crate::multi_index::MultiIndex;
+use poly::Factored;
+use std::fmt;
+use std::str::FromStr;
+
+/// The kernels of METHOD.md §7, by their command-line names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum KernelKind {
+    /// `exp(−q²)`, cut at `q = 3`; smooth to any order.
+    Gaussian,
+    /// B-spline M4, support 2, smooth to order 2.
+    CubicSpline,
+    /// B-spline M6, support 3, smooth to order 4.
+    QuinticSpline,
+    /// Wendland C2, support 2, smooth to order 2.
+    WendlandC2,
+    /// Wendland C4, support 2, smooth to order 4.
+    WendlandC4,
+    /// Wendland C6, support 2, smooth to order 6.
+    WendlandC6,
+}
+
+impl KernelKind {
+    pub const ALL: [KernelKind; 6] = [
+        KernelKind::Gaussian,
+        KernelKind::CubicSpline,
+        KernelKind::QuinticSpline,
+        KernelKind::WendlandC2,
+        KernelKind::WendlandC4,
+        KernelKind::WendlandC6,
+    ];
+
+    /// The name used on the command line and in METHOD.md.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelKind::Gaussian => "gaussian",
+            KernelKind::CubicSpline => "cubic-spline",
+            KernelKind::QuinticSpline => "quintic-spline",
+            KernelKind::WendlandC2 => "wendland-c2",
+            KernelKind::WendlandC4 => "wendland-c4",
+            KernelKind::WendlandC6 => "wendland-c6",
+        }
+    }
+
+    pub fn names() -> Vec<&'static str> {
+        Self::ALL.iter().map(|k| k.name()).collect()
+    }
+
+    /// Support radius `R` in units of `h`.
+    pub fn support_radius(self) -> f64 {
+        match self {
+            KernelKind::Gaussian => gaussian::SUPPORT,
+            KernelKind::CubicSpline => cubic_spline::SUPPORT,
+            KernelKind::QuinticSpline => quintic_spline::SUPPORT,
+            KernelKind::WendlandC2 => wendland_c2::SUPPORT,
+            KernelKind::WendlandC4 => wendland_c4::SUPPORT,
+            KernelKind::WendlandC6 => wendland_c6::SUPPORT,
+        }
+    }
+
+    /// The highest derivative order the kernel is smooth to; `None` for any order.
+    pub fn smoothness(self) -> Option<u32> {
+        match self {
+            KernelKind::Gaussian => None,
+            KernelKind::CubicSpline => Some(cubic_spline::SMOOTHNESS),
+            KernelKind::QuinticSpline => Some(quintic_spline::SMOOTHNESS),
+            KernelKind::WendlandC2 => Some(wendland_c2::SMOOTHNESS),
+            KernelKind::WendlandC4 => Some(wendland_c4::SMOOTHNESS),
+            KernelKind::WendlandC6 => Some(wendland_c6::SMOOTHNESS),
+        }
+    }
+
+    /// The polynomial pieces `(end, w on [previous end, end))`; `None` for the Gaussian.
+    fn pieces(self) -> Option<Vec<(f64, Factored)>> {
+        match self {
+            KernelKind::Gaussian => None,
+            KernelKind::CubicSpline => Some(cubic_spline::pieces()),
+            KernelKind::QuinticSpline => Some(quintic_spline::pieces()),
+            KernelKind::WendlandC2 => Some(wendland_c2::pieces()),
+            KernelKind::WendlandC4 => Some(wendland_c4::pieces()),
+            KernelKind::WendlandC6 => Some(wendland_c6::pieces()),
+        }
+    }
+}
+
+impl fmt::Display for KernelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for KernelKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| Error::UnknownKernel { name: s.to_string() })
+    }
+}
+
+/// Surface area of the unit sphere `S^{d−1}`: 2, 2π, 4π.
+fn sphere_area(dim: usize) -> f64 {
+    match dim {
+        1 => 2.0,
+        2 => 2.0 * std::f64::consts::PI,
+        _ => 4.0 * std::f64::consts::PI,
+    }
+}
+
+/// One polynomial piece with its radial functions `F_0..=F_order`.
+#[derive(Clone, Debug)]
+struct Piece {
+    end: f64,
+    f: Vec<Factored>,
+}
+
+/// A kernel ready to evaluate in one dimension up to one derivative order.
+#[derive(Clone, Debug)]
+pub struct Kernel {
+    kind: KernelKind,
+    dim: usize,
+    order: u32,
+    sigma: f64,
+    /// Empty for the Gaussian, whose `F_m` have a closed form.
+    pieces: Vec<Piece>,
+}
+
+impl Kernel {
+    /// The kernel `kind` in `dim` dimensions, for derivatives up to `order`. Asking for an
+    /// order above the kernel's smoothness is an error naming both.
+    pub fn new(kind: KernelKind, dim: usize, order: u32) -> Result<Kernel, Error> {
+        if !(1..=3).contains(&dim) {
+            return Err(Error::Dimension { dim });
+        }
+        if let Some(smoothness) = kind.smoothness() {
+            if order > smoothness {
+                return Err(Error::OrderAboveSmoothness { kernel: kind, order, smoothness });
+            }
+        }
+        let (sigma, pieces) = match kind.pieces() {
+            None => (1.0 / gaussian::mass(dim), Vec::new()),
+            Some(pieces) => {
+                let mut start = 0.0;
+                let mut mass = 0.0;
+                let mut out = Vec::new();
+                for (end, w) in pieces {
+                    mass += poly::gauss_legendre(start, end, |q| w.eval(q) * q.powi(dim as i32 - 1));
+                    let mut f = vec![w];
+                    for m in 0..order as usize {
+                        let next = f[m].derivative_over_q();
+                        f.push(next);
+                    }
+                    out.push(Piece { end, f });
+                    start = end;
+                }
+                (1.0 / (sphere_area(dim) * mass), out)
+            }
+        };
+        Ok(Kernel { kind, dim, order, sigma, pieces })
+    }
+
+    pub fn kind(&self) -> KernelKind {
+        self.kind
+    }
+
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Highest derivative order this kernel was built for.
+    pub fn order(&self) -> u32 {
+        self.order
+    }
+
+    /// Support radius `R` in units of `h`.
+    pub fn support_radius(&self) -> f64 {
+        self.kind.support_radius()
+    }
+
+    /// `σ_d`, which makes `∫ K(y; h) dy = 1`.
+    pub fn normalisation(&self) -> f64 {
+        self.sigma
+    }
+
+    /// The radial functions `F_0(q), …, F_{n−1}(q)` (without `σ_d`) into `out[..n]`,
+    /// `n ≤ order + 1`; all zero for `q ≥ R`.
+    #[inline]
+    pub fn radial(&self, q: f64, out: &mut [f64]) {
+        debug_assert!(out.len() <= self.order as usize + 1);
+        if !(q < self.kind.support_radius()) {
+            out.fill(0.0);
+            return;
+        }
+        if self.pieces.is_empty() {
+            gaussian::radial(q, out);
+            return;
+        }
+        let piece = self
+            .pieces
+            .iter()
+            .find(|p| q < p.end)
+            .unwrap_or(&self.pieces[self.pieces.len() - 1]);
+        for (o, f) in out.iter_mut().zip(&piece.f) {
+            *o = f.eval(q);
+        }
+    }
+
+    /// `K(y; 1) = σ_d w(|y|)`.
+    pub fn value(&self, y: &[f64; 3]) -> f64 {
+        let mut f = [0.0];
+        self.radial(norm(y, self.dim), &mut f);
+        self.sigma * f[0]
+    }
+
+    /// `(D^r K)(y; 1)`, the mixed partial of the kernel with unit smoothing length, by the
+    /// radial recurrence. `|r|` must not exceed [`Kernel::order`].
+    pub fn derivative(&self, r: MultiIndex, y: &[f64; 3]) -> f64 {
+        let n = r.degree();
+        assert!(n <= self.order, "derivative order {n} above the kernel's order {}", self.order);
+        let table = derivatives::table(self.dim, n);
+        let entry = table.iter().find(|e| e.r == r).expect("r is in the table of its own degree");
+        let mut f = vec![0.0; n as usize + 1];
+        self.radial(norm(y, self.dim), &mut f);
+        self.sigma * entry.eval(y, &f)
+    }
+}
+
+/// Euclidean norm of the first `dim` components.
+#[inline]
+pub fn norm(y: &[f64; 3], dim: usize) -> f64 {
+    y[..dim].iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for k in KernelKind::ALL {
+            assert_eq!(k.name().parse::<KernelKind>().unwrap(), k);
+        }
+        let err = "gauss".parse::<KernelKind>().unwrap_err().to_string();
+        assert!(err.contains("wendland-c6") && err.contains("gauss"), "{err}");
+    }
+
+    #[test]
+    fn known_normalisations() {
+        let pi = std::f64::consts::PI;
+        let cases = [
+            (KernelKind::CubicSpline, 1, 2.0 / 3.0),
+            (KernelKind::CubicSpline, 2, 10.0 / (7.0 * pi)),
+            (KernelKind::CubicSpline, 3, 1.0 / pi),
+            (KernelKind::QuinticSpline, 1, 1.0 / 120.0),
+            (KernelKind::QuinticSpline, 2, 7.0 / (478.0 * pi)),
+            (KernelKind::QuinticSpline, 3, 1.0 / (120.0 * pi)),
+            (KernelKind::WendlandC2, 2, 7.0 / (4.0 * pi)),
+            (KernelKind::WendlandC2, 3, 21.0 / (16.0 * pi)),
+            (KernelKind::WendlandC4, 2, 9.0 / (4.0 * pi)),
+            (KernelKind::WendlandC4, 3, 495.0 / (256.0 * pi)),
+            (KernelKind::WendlandC6, 2, 78.0 / (28.0 * pi)),
+            (KernelKind::WendlandC6, 3, 1365.0 / (512.0 * pi)),
+        ];
+        for (kind, dim, sigma) in cases {
+            let k = Kernel::new(kind, dim, 0).unwrap();
+            let rel = (k.normalisation() - sigma).abs() / sigma;
+            assert!(rel < 1e-14, "{kind} d={dim}: {} vs {sigma}", k.normalisation());
+        }
+    }
+
+    #[test]
+    fn order_above_smoothness_names_both() {
+        let e = Kernel::new(KernelKind::CubicSpline, 2, 3).unwrap_err();
+        assert_eq!(e, Error::OrderAboveSmoothness { kernel: KernelKind::CubicSpline, order: 3, smoothness: 2 });
+        assert!(e.to_string().contains("cubic-spline") && e.to_string().contains("order 3"));
+    }
+}

@@ -1,0 +1,139 @@
+//! The neighbourhood of one target: which particles its kernel sees, their offsets, volumes and
+//! smoothing lengths, and the length `H` the system is scaled by (METHOD.md §4). Both solve paths
+//! (generated and reference) start from a [`Neighbourhood`].
+
+use crate::particles::ParticleSet;
+
+/// How the smoothing length of the kernel is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Smoothing {
+    /// One `h` for every particle and target.
+    Fixed(f64),
+    /// Particle `j`'s kernel uses its own `h_j` ([`ParticleSet::with_smoothing_lengths`]): target `x`
+    /// sees particle `j` when `|x_j − x| < R h_j`. The system is scaled by the mean `h_j` of the
+    /// particles seen.
+    PerParticle,
+    /// A per-target `h` from a neighbour count `N`: with `d_N` and `d_{N+1}` the distances to the
+    /// target's `N`-th and `(N+1)`-th nearest particles, the support radius is
+    /// `R h = (d_N + d_{N+1}) / 2`, so exactly the `N` nearest particles are strictly inside it
+    /// (fewer when `d_N = d_{N+1}`). With at most `N` particles in all, `R h = 2 d_max`. When
+    /// every nearest particle sits on the target (`R h = 0`), the target sees none.
+    Adaptive { neighbours: usize },
+}
+
+/// The particles one target sees.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Neighbourhood {
+    /// Dimension (1, 2 or 3).
+    pub dim: usize,
+    /// The scaling length `H` of METHOD.md §4 (the smoothing length for fixed and adaptive `h`).
+    pub scale: f64,
+    /// Particle indices.
+    pub index: Vec<u32>,
+    /// `x_j − x`, computed in full precision before any scaling.
+    pub offset: Vec<[f64; 3]>,
+    /// The smoothing length of each neighbour's kernel.
+    pub h: Vec<f64>,
+    /// `ΔΩ_j`.
+    pub volume: Vec<f64>,
+}
+
+impl Neighbourhood {
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    fn clear(&mut self, dim: usize) {
+        self.dim = dim;
+        self.scale = 1.0;
+        self.index.clear();
+        self.offset.clear();
+        self.h.clear();
+        self.volume.clear();
+    }
+
+    fn push(&mut self, j: u32, offset: [f64; 3], h: f64, volume: f64) {
+        self.index.push(j);
+        self.offset.push(offset);
+        self.h.push(h);
+        self.volume.push(volume);
+    }
+}
+
+/// Scratch space reused from target to target.
+#[derive(Default)]
+pub(crate) struct GatherScratch {
+    nearest: Vec<(f64, u32)>,
+}
+
+fn offset(p: &[f64; 3], x: &[f64; 3]) -> [f64; 3] {
+    [p[0] - x[0], p[1] - x[1], p[2] - x[2]]
+}
+
+fn norm2(d: &[f64; 3]) -> f64 {
+    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+}
+
+/// Fills `nb` with the particles whose kernel (support radius `support · h`) covers `x`.
+/// `Smoothing` has been validated by the caller.
+pub(crate) fn gather(
+    particles: &ParticleSet,
+    support: f64,
+    smoothing: Smoothing,
+    x: &[f64; 3],
+    nb: &mut Neighbourhood,
+    scratch: &mut GatherScratch,
+) {
+    nb.clear(particles.dim());
+    let positions = particles.positions();
+    let volumes = particles.volumes();
+    match smoothing {
+        Smoothing::Fixed(h) => {
+            let radius = support * h;
+            particles.index().for_each_within(x, radius, |j, _| {
+                let d = offset(&positions[j as usize], x);
+                if norm2(&d).sqrt() < radius {
+                    nb.push(j, d, h, volumes[j as usize]);
+                }
+            });
+            nb.scale = h;
+        }
+        Smoothing::PerParticle => {
+            let hs = particles.smoothing_lengths().expect("validated by the caller");
+            particles.index().for_each_within(x, support * particles.max_smoothing_length(), |j, _| {
+                let d = offset(&positions[j as usize], x);
+                let hj = hs[j as usize];
+                if norm2(&d).sqrt() < support * hj {
+                    nb.push(j, d, hj, volumes[j as usize]);
+                }
+            });
+            if !nb.is_empty() {
+                nb.scale = nb.h.iter().sum::<f64>() / nb.len() as f64;
+            }
+        }
+        Smoothing::Adaptive { neighbours } => {
+            let near = &mut scratch.nearest;
+            particles.index().nearest(x, neighbours + 1, near);
+            let dist = |i: usize| near[i].0.sqrt();
+            let radius = if near.len() > neighbours {
+                0.5 * (dist(neighbours - 1) + dist(neighbours))
+            } else {
+                near.last().map_or(0.0, |_| 2.0 * dist(near.len() - 1))
+            };
+            if radius > 0.0 {
+                let h = radius / support;
+                for &(_, j) in near.iter() {
+                    let d = offset(&positions[j as usize], x);
+                    if norm2(&d).sqrt() < radius {
+                        nb.push(j, d, h, volumes[j as usize]);
+                    }
+                }
+                nb.scale = h;
+            }
+        }
+    }
+}

@@ -1,0 +1,157 @@
+//! The particle set: positions, volumes, optional smoothing lengths, and the spatial index built
+//! once over them. Everything is validated here, so later stages never see bad input.
+
+use crate::error::Error;
+use crate::neighbours::SpatialIndex;
+
+/// Particles `x_j` with volumes `ΔΩ_j > 0` and, optionally, their own smoothing lengths `h_j`.
+#[derive(Debug)]
+pub struct ParticleSet {
+    dim: usize,
+    positions: Vec<[f64; 3]>,
+    volumes: Vec<f64>,
+    smoothing_lengths: Option<Vec<f64>>,
+    max_smoothing_length: f64,
+    index: SpatialIndex,
+}
+
+/// Checks a flat row-major `n × dim` coordinate array and returns padded points.
+pub(crate) fn points(dim: usize, coords: &[f64], item: &'static str) -> Result<Vec<[f64; 3]>, Error> {
+    if !(1..=3).contains(&dim) {
+        return Err(Error::Dimension { dim });
+    }
+    if coords.len() % dim != 0 {
+        return Err(Error::Length {
+            what: format!("the {item} coordinates ({dim} per {item})"),
+            expected: coords.len().div_ceil(dim) * dim,
+            found: coords.len(),
+        });
+    }
+    coords
+        .chunks_exact(dim)
+        .enumerate()
+        .map(|(i, c)| {
+            let mut p = [0.0; 3];
+            for (axis, (&v, slot)) in c.iter().zip(&mut p).enumerate() {
+                if !v.is_finite() {
+                    return Err(Error::NonFinite {
+                        what: format!("coordinate {}", ['x', 'y', 'z'][axis]),
+                        item,
+                        index: i,
+                        value: v,
+                    });
+                }
+                *slot = v;
+            }
+            Ok(p)
+        })
+        .collect()
+}
+
+impl ParticleSet {
+    /// Particles from a row-major `n × dim` coordinate array, each with volume 1.
+    ///
+    /// ```
+    /// let p = ksph::ParticleSet::new(2, &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0]).unwrap();
+    /// assert_eq!((p.len(), p.dim()), (3, 2));
+    /// ```
+    pub fn new(dim: usize, coords: &[f64]) -> Result<ParticleSet, Error> {
+        let positions = points(dim, coords, "particle")?;
+        if positions.is_empty() {
+            return Err(Error::EmptyParticleSet);
+        }
+        if positions.len() > u32::MAX as usize {
+            return Err(Error::Length {
+                what: "the particle set (at most 2^32 − 1 particles)".into(),
+                expected: u32::MAX as usize,
+                found: positions.len(),
+            });
+        }
+        let index = SpatialIndex::build(dim, &positions);
+        Ok(ParticleSet {
+            dim,
+            volumes: vec![1.0; positions.len()],
+            positions,
+            smoothing_lengths: None,
+            max_smoothing_length: 0.0,
+            index,
+        })
+    }
+
+    /// Sets the volumes `ΔΩ_j`; each must be finite and `> 0`.
+    pub fn with_volumes(mut self, volumes: Vec<f64>) -> Result<ParticleSet, Error> {
+        self.check_len("the volumes", volumes.len())?;
+        for (index, &value) in volumes.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(Error::NonFinite { what: "volume".into(), item: "particle", index, value });
+            }
+            if value <= 0.0 {
+                return Err(Error::NonPositiveVolume { index, value });
+            }
+        }
+        self.volumes = volumes;
+        Ok(self)
+    }
+
+    /// Sets per-particle smoothing lengths `h_j` (the kernel of particle `j` uses `h_j`); each
+    /// must be finite and `> 0`.
+    pub fn with_smoothing_lengths(mut self, h: Vec<f64>) -> Result<ParticleSet, Error> {
+        self.check_len("the smoothing lengths", h.len())?;
+        for (index, &value) in h.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(Error::NonFinite { what: "smoothing length".into(), item: "particle", index, value });
+            }
+            if value <= 0.0 {
+                return Err(Error::NonPositiveSmoothingLength { index, value });
+            }
+        }
+        self.max_smoothing_length = h.iter().copied().fold(0.0, f64::max);
+        self.smoothing_lengths = Some(h);
+        Ok(self)
+    }
+
+    fn check_len(&self, what: &str, found: usize) -> Result<(), Error> {
+        if found != self.len() {
+            return Err(Error::Length { what: what.into(), expected: self.len(), found });
+        }
+        Ok(())
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Always `false`: an empty particle set is rejected at construction.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Position of particle `j` (components beyond the dimension are 0).
+    pub fn position(&self, j: usize) -> [f64; 3] {
+        self.positions[j]
+    }
+
+    pub fn positions(&self) -> &[[f64; 3]] {
+        &self.positions
+    }
+
+    pub fn volumes(&self) -> &[f64] {
+        &self.volumes
+    }
+
+    pub fn smoothing_lengths(&self) -> Option<&[f64]> {
+        self.smoothing_lengths.as_deref()
+    }
+
+    pub(crate) fn max_smoothing_length(&self) -> f64 {
+        self.max_smoothing_length
+    }
+
+    pub(crate) fn index(&self) -> &SpatialIndex {
+        &self.index
+    }
+}

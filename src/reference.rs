@@ -1,0 +1,162 @@
+//! The reference path: any `(d, k)`, run-time multi-indices and derivative tables, an nalgebra
+//! LU solve. It is written for clarity, straight from METHOD.md §3–§5, and is the oracle the
+//! generated code is tested against.
+
+use crate::kernel::{self, Kernel, derivatives};
+use crate::multi_index::{self, MultiIndex};
+use crate::neighbourhood::Neighbourhood;
+use crate::status::Status;
+use crate::system::{FieldScale, Method, Outcome, SystemSpec, unscale};
+use nalgebra::{DMatrix, DVector};
+
+/// The scaled system of one target: `Â` (`M × M`) and the kernel-derivative rows `W` (`M × n`),
+/// `W_{r j} = ΔΩ_j H^{|r|} (D^r K)(x_j − x; h_j)`, `Â_{r α} = Σ_j W_{r j} y_j^α / α!`.
+/// Also returns how many neighbours are inside their kernel's support.
+pub fn assemble(nb: &Neighbourhood, kernel: &Kernel, order: u32) -> (DMatrix<f64>, DMatrix<f64>, usize) {
+    let dim = nb.dim;
+    let alphas = multi_index::up_to(dim, order);
+    let table = derivatives::table(dim, order);
+    let m = alphas.len();
+    let n = nb.len();
+    let mut a = DMatrix::zeros(m, m);
+    let mut w = DMatrix::zeros(m, n);
+    let mut f = vec![0.0; order as usize + 1];
+    let mut inside = 0;
+    for j in 0..n {
+        let h = nb.scale;
+        let hj = nb.h[j];
+        let y = nb.offset[j].map(|v| v / h);
+        let q = kernel::norm(&nb.offset[j], dim) / hj;
+        if q < kernel.support_radius() {
+            inside += 1;
+        }
+        kernel.radial(q, &mut f);
+        // H^{|r|} D^r K(x_j − x; h_j) = σ h_j^{-d} Σ_m (H/h_j)^{2m} P_{r,m}(y) F_m(q)
+        // (P_{r,m} is homogeneous of degree 2m − |r|).
+        let t2 = (h / hj).powi(2);
+        let g: Vec<f64> = (0..f.len()).map(|mm| f[mm] * t2.powi(mm as i32)).collect();
+        let base = kernel.normalisation() * nb.volume[j] / hj.powi(dim as i32);
+        for (r, entry) in table.iter().enumerate() {
+            w[(r, j)] = base * entry.eval(&y, &g);
+        }
+        for (c, alpha) in alphas.iter().enumerate() {
+            let mono = alpha.monomial(&y) / alpha.factorial();
+            for r in 0..m {
+                a[(r, c)] += w[(r, j)] * mono;
+            }
+        }
+    }
+    (a, w, inside)
+}
+
+/// `1/κ₁(A)` from an explicit inverse, or 0 when `A` is singular.
+pub fn reciprocal_condition(a: &DMatrix<f64>) -> f64 {
+    let norm1 = |m: &DMatrix<f64>| m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
+    match a.clone().lu().try_inverse() {
+        Some(inv) => {
+            let r = 1.0 / (norm1(a) * norm1(&inv));
+            if r.is_finite() { r } else { 0.0 }
+        }
+        None => 0.0,
+    }
+}
+
+fn degrees(dim: usize, order: u32) -> Vec<u32> {
+    multi_index::up_to(dim, order).iter().map(|a: &MultiIndex| a.degree()).collect()
+}
+
+fn field_vector(nb: &Neighbourhood, field: &[f64]) -> (DVector<f64>, FieldScale) {
+    let max = nb.index.iter().map(|&j| field[j as usize].abs()).fold(0.0, f64::max);
+    let scale = FieldScale::for_max(max);
+    (DVector::from_iterator(nb.len(), nb.index.iter().map(|&j| field[j as usize] * scale.down)), scale)
+}
+
+/// Checks the system: enough neighbours, finite, well enough conditioned.
+fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outcome> {
+    if inside < a.nrows() {
+        return Err(Outcome::failed(Status::TooFewNeighbors, 0.0));
+    }
+    if a.iter().any(|v| !v.is_finite()) {
+        return Err(Outcome::failed(Status::NonFinite, 0.0));
+    }
+    let rcond = reciprocal_condition(a);
+    if !(rcond >= spec.rcond_min) || rcond == 0.0 {
+        return Err(Outcome::failed(Status::IllConditioned, rcond));
+    }
+    Ok(rcond)
+}
+
+fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
+    if out.iter().all(|v| v.is_finite()) {
+        Outcome { status: Status::Ok, rcond }
+    } else {
+        Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))
+    }
+}
+
+pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], out: &mut [f64]) -> Outcome {
+    let (a, w, inside) = assemble(nb, &spec.kernel, spec.order);
+    let deg = degrees(nb.dim, spec.order);
+    let nrows = spec.rows.len();
+    if spec.method == Method::PlainSph {
+        if inside == 0 {
+            return Outcome::failed(Status::TooFewNeighbors, 0.0);
+        }
+        for (f, field) in fields.iter().enumerate() {
+            let (fv, scale) = field_vector(nb, field);
+            let b = &w * fv;
+            for (i, &r) in spec.rows.iter().enumerate() {
+                let sign = if deg[r] % 2 == 0 { 1.0 } else { -1.0 };
+                out[f * nrows + i] = sign * unscale(b[r] * scale.up, nb.scale, deg[r]);
+            }
+        }
+        return finite_or_fail(out, None);
+    }
+    let rcond = match check(spec, &a, inside) {
+        Ok(r) => r,
+        Err(o) => return o,
+    };
+    let lu = a.lu();
+    for (f, field) in fields.iter().enumerate() {
+        let (fv, scale) = field_vector(nb, field);
+        let Some(c) = lu.solve(&(&w * fv)) else {
+            return Outcome::failed(Status::IllConditioned, 0.0);
+        };
+        for (i, &r) in spec.rows.iter().enumerate() {
+            out[f * nrows + i] = unscale(c[r] * scale.up, nb.scale, deg[r]);
+        }
+    }
+    finite_or_fail(out, Some(rcond))
+}
+
+pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]) -> Outcome {
+    let (a, w, inside) = assemble(nb, &spec.kernel, spec.order);
+    let deg = degrees(nb.dim, spec.order);
+    let n = nb.len();
+    if spec.method == Method::PlainSph {
+        if inside == 0 {
+            return Outcome::failed(Status::TooFewNeighbors, 0.0);
+        }
+        for (i, &r) in spec.rows.iter().enumerate() {
+            let sign = if deg[r] % 2 == 0 { 1.0 } else { -1.0 };
+            for j in 0..n {
+                weights[i * n + j] = sign * unscale(w[(r, j)], nb.scale, deg[r]);
+            }
+        }
+        return finite_or_fail(weights, None);
+    }
+    let rcond = match check(spec, &a, inside) {
+        Ok(r) => r,
+        Err(o) => return o,
+    };
+    let Some(inv) = a.lu().try_inverse() else {
+        return Outcome::failed(Status::IllConditioned, 0.0);
+    };
+    let phi = inv * w;
+    for (i, &r) in spec.rows.iter().enumerate() {
+        for j in 0..n {
+            weights[i * n + j] = unscale(phi[(r, j)], nb.scale, deg[r]);
+        }
+    }
+    finite_or_fail(weights, Some(rcond))
+}

@@ -1,0 +1,41 @@
+//! Per-target outcome (METHOD.md §9): a target whose system cannot be trusted says why, and
+//! carries no numbers that look valid.
+
+use std::fmt;
+
+/// Why a target has (or has no) result.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Status {
+    /// Solved; every derivative is finite.
+    Ok,
+    /// Fewer neighbours inside the kernel support than the `M` unknowns.
+    TooFewNeighbors,
+    /// The reciprocal condition number of `Â` is below the threshold (or `Â` is singular).
+    IllConditioned,
+    /// The result is not representable in `f64` (overflow), or an intermediate was not finite.
+    NonFinite,
+}
+
+impl Status {
+    pub const ALL: [Status; 4] = [Status::Ok, Status::TooFewNeighbors, Status::IllConditioned, Status::NonFinite];
+
+    /// The name written in the `status` column.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::TooFewNeighbors => "too_few_neighbors",
+            Status::IllConditioned => "ill_conditioned",
+            Status::NonFinite => "non_finite",
+        }
+    }
+
+    pub fn is_ok(self) -> bool {
+        self == Status::Ok
+    }
+}
+
+impl fmt::Display for Status {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}

@@ -1,0 +1,167 @@
+//! Stencils (METHOD.md §5): factor each target's system once, keep the weights
+//! `φ_{α j}` with `D^α f(x) = Σ_j φ_{α j} f_j`, and apply them to any number of fields.
+
+use crate::approximator::Approximator;
+use crate::error::Error;
+use crate::evaluation::Evaluation;
+use crate::multi_index::MultiIndex;
+use crate::neighbourhood::{self, GatherScratch, Neighbourhood};
+use crate::system::{self, Outcome, Workspace};
+use rayon::prelude::*;
+
+/// Weights of every target, stored target after target: for target `t` with `n_t` neighbours,
+/// `n_rows × n_t` weights, row-major.
+#[derive(Clone, Debug)]
+pub struct Stencils {
+    derivatives: Vec<MultiIndex>,
+    n_particles: usize,
+    /// `offsets[t]..offsets[t + 1]` indexes target `t`'s neighbours.
+    offsets: Vec<usize>,
+    neighbours: Vec<u32>,
+    weights: Vec<f64>,
+    outcomes: Vec<Outcome>,
+    scales: Vec<f64>,
+}
+
+struct Part {
+    counts: Vec<usize>,
+    neighbours: Vec<u32>,
+    weights: Vec<f64>,
+    outcomes: Vec<Outcome>,
+    scales: Vec<f64>,
+}
+
+impl Stencils {
+    pub(crate) fn build(approx: &Approximator<'_>, targets: &[[f64; 3]]) -> Stencils {
+        let spec = approx.spec();
+        let support = spec.kernel.support_radius();
+        let smoothing = approx.config().smoothing;
+        let particles = approx.particles();
+        let parts: Vec<Part> = targets
+            .par_chunks(256)
+            .map_init(
+                || (Workspace::default(), Neighbourhood::default(), GatherScratch::default(), Vec::new()),
+                |(ws, nb, scratch, w), chunk| {
+                    let mut part = Part {
+                        counts: Vec::with_capacity(chunk.len()),
+                        neighbours: Vec::new(),
+                        weights: Vec::new(),
+                        outcomes: Vec::with_capacity(chunk.len()),
+                        scales: Vec::with_capacity(chunk.len()),
+                    };
+                    for x in chunk {
+                        neighbourhood::gather(particles, support, smoothing, x, nb, scratch);
+                        let outcome = system::stencil(nb, spec, ws, w);
+                        part.counts.push(nb.len());
+                        part.neighbours.extend_from_slice(&nb.index);
+                        part.weights.extend_from_slice(w);
+                        part.outcomes.push(outcome);
+                        part.scales.push(nb.scale);
+                    }
+                    part
+                },
+            )
+            .collect();
+        let mut s = Stencils {
+            derivatives: spec.kept(),
+            n_particles: particles.len(),
+            offsets: vec![0],
+            neighbours: Vec::new(),
+            weights: Vec::new(),
+            outcomes: Vec::with_capacity(targets.len()),
+            scales: Vec::with_capacity(targets.len()),
+        };
+        for p in parts {
+            for c in p.counts {
+                let last = *s.offsets.last().expect("starts with 0");
+                s.offsets.push(last + c);
+            }
+            s.neighbours.extend(p.neighbours);
+            s.weights.extend(p.weights);
+            s.outcomes.extend(p.outcomes);
+            s.scales.extend(p.scales);
+        }
+        s
+    }
+
+    /// Number of targets.
+    pub fn len(&self) -> usize {
+        self.outcomes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.outcomes.is_empty()
+    }
+
+    /// The kept derivatives (the rows of each stencil).
+    pub fn derivatives(&self) -> &[MultiIndex] {
+        &self.derivatives
+    }
+
+    pub fn outcome(&self, target: usize) -> Outcome {
+        self.outcomes[target]
+    }
+
+    /// The neighbours of `target` and its weights (`rows × neighbours`, row-major), or `None`
+    /// when the target failed.
+    pub fn weights(&self, target: usize) -> Option<(&[u32], &[f64])> {
+        if !self.outcomes[target].status.is_ok() {
+            return None;
+        }
+        let (a, b) = (self.offsets[target], self.offsets[target + 1]);
+        let rows = self.derivatives.len();
+        Some((&self.neighbours[a..b], &self.weights[a * rows..b * rows]))
+    }
+
+    /// Total number of stored weights (memory is 12 bytes each, neighbours included).
+    pub fn stored_weights(&self) -> usize {
+        self.weights.len()
+    }
+
+    /// `D^α f` of every field at every target: one pass over the weights whatever the number of
+    /// fields (the fields are interleaved first, so each neighbour's values are adjacent).
+    pub fn apply(&self, fields: &[&[f64]]) -> Result<Evaluation, Error> {
+        for (f, field) in fields.iter().enumerate() {
+            if field.len() != self.n_particles {
+                return Err(Error::Length { what: format!("field {f}"), expected: self.n_particles, found: field.len() });
+            }
+            if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(Error::NonFinite { what: format!("the value of field {f}"), item: "particle", index, value });
+            }
+        }
+        let nf = fields.len();
+        let rows = self.derivatives.len();
+        let interleaved: Vec<f64> = (0..self.n_particles).flat_map(|j| fields.iter().map(move |f| f[j])).collect();
+        let width = nf * rows;
+        let mut values = vec![0.0; self.len() * width];
+        if width > 0 {
+            values.par_chunks_mut(width).enumerate().for_each(|(t, out)| {
+                let Some((nbrs, w)) = self.weights(t) else { return };
+                let n = nbrs.len();
+                for (i, row) in w.chunks_exact(n.max(1)).take(rows).enumerate() {
+                    for (&j, &wj) in nbrs.iter().zip(row) {
+                        let vals = &interleaved[j as usize * nf..(j as usize + 1) * nf];
+                        for (f, &v) in vals.iter().enumerate() {
+                            out[f * rows + i] += wj * v;
+                        }
+                    }
+                }
+            });
+        }
+        let mut outcomes = self.outcomes.clone();
+        for (t, o) in outcomes.iter_mut().enumerate() {
+            if o.status.is_ok() && values[t * width..(t + 1) * width].iter().any(|v| !v.is_finite()) {
+                *o = Outcome::failed(crate::Status::NonFinite, o.rcond.unwrap_or(0.0));
+                values[t * width..(t + 1) * width].fill(0.0);
+            }
+        }
+        Ok(Evaluation {
+            derivatives: self.derivatives.clone(),
+            n_fields: nf,
+            values,
+            outcomes,
+            scales: self.scales.clone(),
+            neighbours: self.offsets.windows(2).map(|w| (w[1] - w[0]) as u32).collect(),
+        })
+    }
+}

@@ -1,0 +1,185 @@
+//! One target's system `Â ĉ = b̂` (METHOD.md §3–§5), from a [`Neighbourhood`] to derivatives or
+//! stencil weights, on the generated path or the reference path.
+//!
+//! This is the layer the [`crate::Approximator`] runs per target; it is public so that tests,
+//! benchmarks and other drivers (MPI ranks, bindings) can call it on neighbourhoods of their own.
+
+use crate::batch::Batch;
+use crate::kernel::Kernel;
+use crate::multi_index::{self, MultiIndex};
+use crate::neighbourhood::Neighbourhood;
+use crate::status::Status;
+use crate::{fast, reference};
+
+/// Corrected SPH (the default) or the uncorrected sums of METHOD.md §2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Solve the `M × M` system: exact for polynomials of degree ≤ k.
+    Corrected,
+    /// Plain SPH: `D^α f ≈ (−1)^{|α|} Σ_j f_j (D^α K)(x_j − x) ΔΩ_j`, no correction.
+    PlainSph,
+}
+
+/// Which implementation solves the systems.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// Generated code where the `(d, k)` pair was generated, else the reference path.
+    Auto,
+    /// The general nalgebra path, for any `(d, k)`: the oracle the generated code is tested against.
+    Reference,
+}
+
+/// Default threshold on the reciprocal condition number `1/κ₁(Â)`; see the README's
+/// "Numerical stability" section for the measurements behind it.
+pub const DEFAULT_RCOND_MIN: f64 = 1e-12;
+
+/// What to compute at each target.
+#[derive(Clone, Debug)]
+pub struct SystemSpec {
+    pub kernel: Kernel,
+    pub order: u32,
+    pub method: Method,
+    pub backend: Backend,
+    /// Targets with `rcond < rcond_min` are [`Status::IllConditioned`].
+    pub rcond_min: f64,
+    /// Positions, in the full list [`multi_index::up_to`]`(dim, order)`, of the derivatives to keep.
+    pub rows: Vec<usize>,
+}
+
+impl SystemSpec {
+    /// All derivatives up to `order`, corrected, automatic backend, default threshold.
+    pub fn new(kernel: Kernel, order: u32) -> SystemSpec {
+        let m = multi_index::count(kernel.dim(), order);
+        SystemSpec {
+            kernel,
+            order,
+            method: Method::Corrected,
+            backend: Backend::Auto,
+            rcond_min: DEFAULT_RCOND_MIN,
+            rows: (0..m).collect(),
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.kernel.dim()
+    }
+
+    /// Number of unknowns `M`.
+    pub fn unknowns(&self) -> usize {
+        multi_index::count(self.dim(), self.order)
+    }
+
+    /// The kept derivatives.
+    pub fn kept(&self) -> Vec<MultiIndex> {
+        let all = multi_index::up_to(self.dim(), self.order);
+        self.rows.iter().map(|&r| all[r]).collect()
+    }
+
+    /// Whether this spec runs on generated code.
+    pub fn uses_generated_code(&self) -> bool {
+        self.backend == Backend::Auto && crate::generated::is_generated(self.dim(), self.order)
+    }
+}
+
+/// Outcome of one target: its status and reciprocal condition number (0 when the system was
+/// not solved; `None` for plain SPH, which solves nothing).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    pub status: Status,
+    pub rcond: Option<f64>,
+}
+
+impl Outcome {
+    pub(crate) fn failed(status: Status, rcond: f64) -> Outcome {
+        Outcome { status, rcond: Some(rcond) }
+    }
+}
+
+/// Scratch space reused from target to target (one per thread).
+#[derive(Default)]
+pub struct Workspace {
+    pub(crate) batch: Batch,
+    pub(crate) w: Vec<f64>,
+    pub(crate) f: Vec<f64>,
+    pub(crate) radial: Vec<f64>,
+}
+
+/// Per-field scaling by a power of two near `1 / max |f_j|`, exact in both directions, so that
+/// values near `1e±300` neither overflow nor underflow in `b̂` (METHOD.md §9, issue "extremes").
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FieldScale {
+    /// Multiply the field by this before the solve.
+    pub down: f64,
+    /// Multiply the solution by this after.
+    pub up: f64,
+}
+
+impl FieldScale {
+    pub(crate) fn for_max(max_abs: f64) -> FieldScale {
+        if !(max_abs > 0.0) || !max_abs.is_finite() {
+            return FieldScale { down: 1.0, up: 1.0 };
+        }
+        // max_abs = m · 2^e with m in [1, 2); both 2^e and 2^-e are representable for
+        // e in [-1022, 1023] when built as below.
+        let e = max_abs.log2().floor() as i32;
+        let e = e.clamp(-1020, 1020);
+        FieldScale { down: pow2(-e), up: pow2(e) }
+    }
+}
+
+/// `2^e` exactly, for `e` in `[-1074, 1023]`.
+pub(crate) fn pow2(e: i32) -> f64 {
+    if e >= -1022 {
+        f64::from_bits(((e + 1023) as u64) << 52)
+    } else {
+        f64::from_bits(1u64 << (e + 1074))
+    }
+}
+
+/// `v / H^n` by repeated division (no overflow of `H^-n` on the way).
+#[inline]
+pub(crate) fn unscale(mut v: f64, h: f64, n: u32) -> f64 {
+    for _ in 0..n {
+        v /= h;
+    }
+    v
+}
+
+/// Derivatives of several fields at one target: `out[f * rows + i]` is kept derivative `i` of
+/// field `f`. `fields[f][j]` is the value at particle `j` (indexed like `nb.index`). On failure
+/// `out` is zeroed and the outcome says why.
+pub fn solve(
+    nb: &Neighbourhood,
+    spec: &SystemSpec,
+    fields: &[&[f64]],
+    ws: &mut Workspace,
+    out: &mut [f64],
+) -> Outcome {
+    debug_assert_eq!(out.len(), fields.len() * spec.rows.len());
+    let outcome = if spec.uses_generated_code() {
+        fast::solve(nb, spec, fields, ws, out)
+    } else {
+        reference::solve(nb, spec, fields, out)
+    };
+    if !outcome.status.is_ok() {
+        out.fill(0.0);
+    }
+    outcome
+}
+
+/// Stencil weights (METHOD.md §5) of one target: `weights[i * n + j]` multiplies `f` at
+/// neighbour `j` (particle `nb.index[j]`) in kept derivative `i`, `n = nb.len()`. On failure the
+/// weights are zeroed and the outcome says why.
+pub fn stencil(nb: &Neighbourhood, spec: &SystemSpec, ws: &mut Workspace, weights: &mut Vec<f64>) -> Outcome {
+    weights.clear();
+    weights.resize(spec.rows.len() * nb.len(), 0.0);
+    let outcome = if spec.uses_generated_code() {
+        fast::stencil(nb, spec, ws, weights)
+    } else {
+        reference::stencil(nb, spec, weights)
+    };
+    if !outcome.status.is_ok() {
+        weights.fill(0.0);
+    }
+    outcome
+}

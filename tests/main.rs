@@ -1,0 +1,5 @@
+//! ksph's integration tests, one binary with a module per concern (nalgebra's habit: one test
+//! binary keeps builds fast).
+
+mod common;
+mod reproduction;

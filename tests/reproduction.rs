@@ -1,0 +1,80 @@
+//! Polynomial reproduction to machine precision (METHOD.md §3), on the generated path, for every
+//! generated `(d, k)` pair and every kernel smooth enough, on random irregular neighbourhoods
+//! with `h` from 1e-6 to 1e6.
+
+use crate::common::*;
+use ksph::kernel::Kernel;
+use ksph::multi_index;
+use ksph::system::{self, Backend, SystemSpec, Workspace};
+use ksph::testing::{neighbourhood, polynomial};
+use proptest::prelude::*;
+
+/// METHOD.md §3: `|c_α − D^α p| h^{|α|} ≤ C ε κ(Â) max_j |f_j|` with `C = n + 4M` for `n`
+/// neighbours and `M` unknowns: the sums over neighbours carry a relative error up to `γ_n ≈ nε`,
+/// the LU factorisation and solve a backward error up to `γ_{3M}`, and the test's own evaluation
+/// of the polynomial one rounding per term (`≤ M`). The observed constants are far smaller (the
+/// test prints them), as rounding errors rarely add up in the worst way.
+pub fn c_reproduction(n: usize, m: usize) -> f64 {
+    (n + 4 * m) as f64
+}
+
+fn check_pair(d: usize, k: u32, backend: Backend) {
+    let m = unknowns(d, k);
+    let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+        cases: 48,
+        ..Default::default()
+    });
+    let strategy = (neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0), polynomial(d, k), 0..kernels_for(k).len());
+    let worst = std::cell::Cell::new(0.0f64);
+    runner
+        .run(&strategy, |(spec, poly, ki)| {
+            let kind = kernels_for(k)[ki];
+            let kernel = Kernel::new(kind, d, k).unwrap();
+            let nb = spec.build(kind.support_radius());
+            let f: Vec<f64> = nb.offset.iter().map(|o| poly.at_offset(o, nb.scale)).collect();
+            let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let kappa = condition(&nb, &kernel, k);
+            let mut sys = SystemSpec::new(kernel, k);
+            sys.backend = backend;
+            sys.rcond_min = 0.0;
+            let mut out = vec![0.0; m];
+            let outcome = system::solve(&nb, &sys, &[&f], &mut Workspace::default(), &mut out);
+            if !kappa.is_finite() || kappa > 1e13 {
+                return Ok(()); // numerically singular: nothing to reproduce
+            }
+            prop_assert!(outcome.status.is_ok(), "{:?} with κ = {kappa:e}", outcome);
+            for (i, alpha) in multi_index::up_to(d, k).into_iter().enumerate() {
+                let exact = poly.scaled_derivative(alpha);
+                let mut got = out[i];
+                for _ in 0..alpha.degree() {
+                    got *= nb.scale;
+                }
+                let err = (got - exact).abs();
+                let ratio = err / (EPS * kappa * fmax);
+                worst.set(worst.get().max(ratio));
+                prop_assert!(
+                    ratio <= c_reproduction(nb.len(), m),
+                    "{kind} d={d} k={k} {alpha}: got {got}, exact {exact}, error {err:e} = {ratio:.1} ε κ max|f| (κ = {kappa:e}, h = {:e}, {:?})",
+                    nb.scale,
+                    spec.region
+                );
+            }
+            Ok(())
+        })
+        .unwrap();
+    eprintln!("d={d} k={k} {backend:?}: worst observed C = {:.2}", worst.get());
+}
+
+#[test]
+fn generated_path_reproduces_polynomials() {
+    for (d, k) in generated_pairs() {
+        check_pair(d, k, Backend::Auto);
+    }
+}
+
+#[test]
+fn reference_path_reproduces_polynomials() {
+    for (d, k) in [(1, 5), (2, 2), (3, 2), (3, 4)] {
+        check_pair(d, k, Backend::Reference);
+    }
+}
