@@ -70,8 +70,13 @@ pub(crate) struct GatherScratch {
     nearest: Vec<(f64, u32)>,
 }
 
-fn offset(p: &[f64; 3], x: &[f64; 3]) -> [f64; 3] {
-    [p[0] - x[0], p[1] - x[1], p[2] - x[2]]
+/// `p − x` in the first `dim` components (the others are 0 whatever `x` holds there).
+fn offset(p: &[f64; 3], x: &[f64; 3], dim: usize) -> [f64; 3] {
+    let mut d = [0.0; 3];
+    for i in 0..dim {
+        d[i] = p[i] - x[i];
+    }
+    d
 }
 
 fn norm2(d: &[f64; 3]) -> f64 {
@@ -88,14 +93,15 @@ pub(crate) fn gather(
     nb: &mut Neighbourhood,
     scratch: &mut GatherScratch,
 ) {
-    nb.clear(particles.dim());
+    let dim = particles.dim();
+    nb.clear(dim);
     let positions = particles.positions();
     let volumes = particles.volumes();
     match smoothing {
         Smoothing::Fixed(h) => {
             let radius = support * h;
             particles.index().for_each_within(x, radius, |j, _| {
-                let d = offset(&positions[j as usize], x);
+                let d = offset(&positions[j as usize], x, dim);
                 if norm2(&d).sqrt() < radius {
                     nb.push(j, d, h, volumes[j as usize]);
                 }
@@ -105,7 +111,7 @@ pub(crate) fn gather(
         Smoothing::PerParticle => {
             let hs = particles.smoothing_lengths().expect("validated by the caller");
             particles.index().for_each_within(x, support * particles.max_smoothing_length(), |j, _| {
-                let d = offset(&positions[j as usize], x);
+                let d = offset(&positions[j as usize], x, dim);
                 let hj = hs[j as usize];
                 if norm2(&d).sqrt() < support * hj {
                     nb.push(j, d, hj, volumes[j as usize]);
@@ -127,7 +133,7 @@ pub(crate) fn gather(
             if radius > 0.0 {
                 let h = radius / support;
                 for &(_, j) in near.iter() {
-                    let d = offset(&positions[j as usize], x);
+                    let d = offset(&positions[j as usize], x, dim);
                     if norm2(&d).sqrt() < radius {
                         nb.push(j, d, h, volumes[j as usize]);
                     }

@@ -15,7 +15,7 @@ mod wendland_c6;
 
 use crate::error::Error;
 use crate::multi_index::MultiIndex;
-use poly::Factored;
+use poly::{Factored, FactoredF64, LaurentF64};
 use std::fmt;
 use std::str::FromStr;
 
@@ -124,12 +124,19 @@ fn sphere_area(dim: usize) -> f64 {
     }
 }
 
-/// One polynomial piece with its radial functions `F_0..=F_order`.
+/// One polynomial piece with its radial functions `F_0..=F_order`, factored for accuracy near
+/// the edge of the support and multiplied out for `q < NEAR_ORIGIN`, where the poles of the
+/// `F_m` must meet the terms they cancel against (METHOD.md §7).
 #[derive(Clone, Debug)]
 struct Piece {
     end: f64,
-    f: Vec<Factored>,
+    f: Vec<FactoredF64>,
+    near_origin: Vec<LaurentF64>,
 }
+
+/// Below this radius the expanded form is used (it is well conditioned there: no cancellation
+/// between large terms of opposite sign).
+const NEAR_ORIGIN: f64 = 0.5;
 
 /// A kernel ready to evaluate in one dimension up to one derivative order.
 #[derive(Clone, Debug)]
@@ -161,13 +168,19 @@ impl Kernel {
                 let mut mass = 0.0;
                 let mut out = Vec::new();
                 for (end, w) in pieces {
-                    mass += poly::gauss_legendre(start, end, |q| w.eval(q) * q.powi(dim as i32 - 1));
+                    let w64 = w.to_f64();
+                    mass += poly::gauss_legendre(start, end, |q| w64.eval(q) * q.powi(dim as i32 - 1));
                     let mut f = vec![w];
                     for m in 0..order as usize {
                         let next = f[m].derivative_over_q();
                         f.push(next);
                     }
-                    out.push(Piece { end, f });
+                    let near_origin = if start == 0.0 {
+                        f.iter().map(|p| p.expanded().to_f64()).collect()
+                    } else {
+                        Vec::new()
+                    };
+                    out.push(Piece { end, f: f.iter().map(Factored::to_f64).collect(), near_origin });
                     start = end;
                 }
                 (1.0 / (sphere_area(dim) * mass), out)
@@ -217,8 +230,14 @@ impl Kernel {
             .iter()
             .find(|p| q < p.end)
             .unwrap_or(&self.pieces[self.pieces.len() - 1]);
-        for (o, f) in out.iter_mut().zip(&piece.f) {
-            *o = f.eval(q);
+        if q < NEAR_ORIGIN && !piece.near_origin.is_empty() {
+            for (o, f) in out.iter_mut().zip(&piece.near_origin) {
+                *o = f.eval(q);
+            }
+        } else {
+            for (o, f) in out.iter_mut().zip(&piece.f) {
+                *o = f.eval(q);
+            }
         }
     }
 

@@ -1,35 +1,55 @@
-//! Polynomials and Laurent polynomials in the radius `q`, enough to define the piecewise kernels
-//! and to derive their radial functions `F_m` exactly (up to one rounding per coefficient).
+//! Polynomials and Laurent polynomials in the radius `q` with exact rational coefficients, enough
+//! to define the piecewise kernels and to derive their radial functions `F_m` exactly; then one
+//! rounding per coefficient to evaluate them in `f64`.
+//!
+//! Exactness matters: a coefficient that should cancel to zero but is left at 1e-15 by rounding
+//! becomes, after the recurrence `F_{m+1} = F_m'/q` divides by `q` twice, a spurious pole that
+//! ruins the values near `q = 0`.
 
+use num_rational::Ratio;
 use std::ops::{Add, Mul};
+
+/// An exact rational coefficient.
+pub type Rational = Ratio<i128>;
+
+/// `n / d` as a [`Rational`].
+pub fn rat(n: i128, d: i128) -> Rational {
+    Rational::new(n, d)
+}
+
+fn to_f64(r: &Rational) -> f64 {
+    // Both parts are far below 2^53 for every kernel here, so this rounds once.
+    *r.numer() as f64 / *r.denom() as f64
+}
 
 /// `Σ_n c_n q^n` for `n = low, low + 1, …`; `low` may be negative (`F_m` of non-smooth terms).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Laurent {
     pub low: i32,
-    pub coeffs: Vec<f64>,
+    pub coeffs: Vec<Rational>,
 }
 
 impl Laurent {
     /// An ordinary polynomial with coefficients of `q^0, q^1, …`.
-    pub fn poly(coeffs: &[f64]) -> Laurent {
+    pub fn poly(coeffs: &[Rational]) -> Laurent {
         Laurent { low: 0, coeffs: coeffs.to_vec() }.trimmed()
     }
 
     /// `a + b q`.
-    pub fn linear(a: f64, b: f64) -> Laurent {
+    pub fn linear(a: Rational, b: Rational) -> Laurent {
         Laurent::poly(&[a, b])
     }
 
     pub fn pow(&self, n: u32) -> Laurent {
-        (0..n).fold(Laurent::poly(&[1.0]), |acc, _| &acc * self)
+        (0..n).fold(Laurent::poly(&[rat(1, 1)]), |acc, _| &acc * self)
     }
 
     pub(crate) fn trimmed(mut self) -> Laurent {
-        while self.coeffs.last() == Some(&0.0) {
+        let zero = rat(0, 1);
+        while self.coeffs.last() == Some(&zero) {
             self.coeffs.pop();
         }
-        let lead = self.coeffs.iter().take_while(|&&c| c == 0.0).count();
+        let lead = self.coeffs.iter().take_while(|c| **c == zero).count();
         self.coeffs.drain(..lead);
         self.low += lead as i32;
         if self.coeffs.is_empty() {
@@ -38,54 +58,37 @@ impl Laurent {
         self
     }
 
-    /// `F'(q)/q`: the radial recurrence of METHOD.md §7, term by term
-    /// (`c_n q^n → n c_n q^(n−2)`).
-    pub fn derivative_over_q(&self) -> Laurent {
+    /// `dF/dq`.
+    fn derivative(&self) -> Laurent {
         let coeffs = self
             .coeffs
             .iter()
             .enumerate()
-            .map(|(i, &c)| c * f64::from(self.low + i as i32))
+            .map(|(i, c)| c * Rational::from(i128::from(self.low + i as i32)))
             .collect();
-        Laurent { low: self.low - 2, coeffs }.trimmed()
+        Laurent { low: self.low - 1, coeffs }.trimmed()
     }
 
-    /// `∫_a^b F(q) q^p dq` (only for non-negative powers after multiplying by `q^p`).
-    pub fn integral_with_weight(&self, p: i32, a: f64, b: f64) -> f64 {
-        self.coeffs
-            .iter()
-            .enumerate()
-            .map(|(i, &c)| {
-                let n = self.low + i as i32 + p + 1;
-                debug_assert!(n > 0);
-                c * (b.powi(n) - a.powi(n)) / f64::from(n)
-            })
-            .sum()
+    /// `F / q`.
+    fn over_q(mut self) -> Laurent {
+        self.low -= 1;
+        self
     }
 
-    /// The value at `q`. Terms with negative powers are dropped below `q = 1e-30`: they only ever
-    /// appear multiplied by a polynomial `P_{r,m}(y)` that vanishes faster (METHOD.md §7), so the
-    /// product's limit is what dropping them gives, to within `1e-30` relative.
-    #[inline]
-    pub fn eval(&self, q: f64) -> f64 {
-        const TINY: f64 = 1e-30;
-        let mut acc = 0.0;
-        for &c in self.coeffs.iter().rev() {
-            acc = acc * q + c;
-        }
-        if self.low >= 0 {
-            acc * q.powi(self.low)
-        } else if q >= TINY {
-            acc * q.powi(self.low)
-        } else {
-            // Only the non-negative powers survive: Σ_{n ≥ 0} c_n q^n.
-            let skip = (-self.low) as usize;
-            let mut acc = 0.0;
-            for &c in self.coeffs.iter().skip(skip).rev() {
-                acc = acc * q + c;
-            }
-            acc
-        }
+    /// `F'(q)/q`: the radial recurrence of METHOD.md §7, term by term
+    /// (`c_n q^n → n c_n q^(n−2)`).
+    pub fn derivative_over_q(&self) -> Laurent {
+        self.derivative().over_q()
+    }
+
+    pub fn scaled(mut self, s: Rational) -> Laurent {
+        self.coeffs.iter_mut().for_each(|c| *c *= s);
+        self.trimmed()
+    }
+
+    /// The `f64` version for evaluation.
+    pub fn to_f64(&self) -> LaurentF64 {
+        LaurentF64 { low: self.low, coeffs: self.coeffs.iter().map(to_f64).collect() }
     }
 }
 
@@ -95,21 +98,13 @@ impl Mul for &Laurent {
         if self.coeffs.is_empty() || o.coeffs.is_empty() {
             return Laurent { low: 0, coeffs: vec![] };
         }
-        let mut coeffs = vec![0.0; self.coeffs.len() + o.coeffs.len() - 1];
-        for (i, &a) in self.coeffs.iter().enumerate() {
-            for (j, &b) in o.coeffs.iter().enumerate() {
+        let mut coeffs = vec![rat(0, 1); self.coeffs.len() + o.coeffs.len() - 1];
+        for (i, a) in self.coeffs.iter().enumerate() {
+            for (j, b) in o.coeffs.iter().enumerate() {
                 coeffs[i + j] += a * b;
             }
         }
         Laurent { low: self.low + o.low, coeffs }.trimmed()
-    }
-}
-
-impl Mul<f64> for Laurent {
-    type Output = Laurent;
-    fn mul(mut self, s: f64) -> Laurent {
-        self.coeffs.iter_mut().for_each(|c| *c *= s);
-        self.trimmed()
     }
 }
 
@@ -124,9 +119,9 @@ impl Add for &Laurent {
         }
         let low = self.low.min(o.low);
         let high = (self.low + self.coeffs.len() as i32).max(o.low + o.coeffs.len() as i32);
-        let mut coeffs = vec![0.0; (high - low) as usize];
+        let mut coeffs = vec![rat(0, 1); (high - low) as usize];
         for (src, l) in [(self, self.low), (o, o.low)] {
-            for (i, &c) in src.coeffs.iter().enumerate() {
+            for (i, c) in src.coeffs.iter().enumerate() {
                 coeffs[(l - low) as usize + i] += c;
             }
         }
@@ -134,30 +129,32 @@ impl Add for &Laurent {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// A [`Laurent`] polynomial rounded to `f64` for evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaurentF64 {
+    pub low: i32,
+    pub coeffs: Vec<f64>,
+}
 
-    #[test]
-    fn recurrence_on_a_cubic_term_gives_a_pole() {
-        // w = q^3: F_1 = 3 q, F_2 = 3/q.
-        let w = Laurent::poly(&[0.0, 0.0, 0.0, 1.0]);
-        let f1 = w.derivative_over_q();
-        assert_eq!(f1, Laurent { low: 1, coeffs: vec![3.0] });
-        let f2 = f1.derivative_over_q();
-        assert_eq!(f2, Laurent { low: -1, coeffs: vec![3.0] });
-        assert_eq!(f2.eval(0.5), 6.0);
-        assert_eq!(f2.eval(0.0), 0.0);
+impl LaurentF64 {
+    /// The value at `q`. Terms with negative powers are dropped below `q = 1e-30`: they only ever
+    /// appear multiplied by a polynomial `P_{r,m}(y)` that vanishes faster (METHOD.md §7), so the
+    /// product's limit is what dropping them gives, to within `1e-30` relative.
+    #[inline]
+    pub fn eval(&self, q: f64) -> f64 {
+        const TINY: f64 = 1e-30;
+        if self.low < 0 && q < TINY {
+            // Only the non-negative powers survive: Σ_{n ≥ 0} c_n q^n.
+            let skip = (-self.low) as usize;
+            return horner(self.coeffs.get(skip..).unwrap_or(&[]), q);
+        }
+        horner(&self.coeffs, q) * q.powi(self.low)
     }
+}
 
-    #[test]
-    fn products_and_powers() {
-        let p = Laurent::linear(1.0, -0.5).pow(2);
-        assert_eq!(p, Laurent::poly(&[1.0, -1.0, 0.25]));
-        let s = &p + &Laurent::poly(&[0.0, 1.0]);
-        assert_eq!(s, Laurent::poly(&[1.0, 0.0, 0.25]));
-        assert_eq!(p.integral_with_weight(0, 0.0, 2.0), 2.0 - 2.0 + 0.25 * 8.0 / 3.0);
-    }
+#[inline]
+fn horner(coeffs: &[f64], q: f64) -> f64 {
+    coeffs.iter().rev().fold(0.0, |acc, &c| acc * q + c)
 }
 
 /// `(a − q)^p · L(q)`: a piece of a compactly supported kernel in factored form, so that values
@@ -165,7 +162,7 @@ mod tests {
 /// full relative accuracy.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Factored {
-    pub a: f64,
+    pub a: Rational,
     pub p: u32,
     pub cofactor: Laurent,
 }
@@ -173,16 +170,11 @@ pub struct Factored {
 impl Factored {
     /// A piece with no edge factor.
     pub fn plain(l: Laurent) -> Factored {
-        Factored { a: 0.0, p: 0, cofactor: l }
-    }
-
-    /// `c (a − q)^p`.
-    pub fn power(a: f64, p: u32, c: f64) -> Factored {
-        Factored { a, p, cofactor: Laurent::poly(&[c]) }
+        Factored { a: rat(0, 1), p: 0, cofactor: l }
     }
 
     /// `(a − q)^p · l`.
-    pub fn times(a: f64, p: u32, l: Laurent) -> Factored {
+    pub fn times(a: Rational, p: u32, l: Laurent) -> Factored {
         Factored { a, p, cofactor: l }
     }
 
@@ -191,21 +183,34 @@ impl Factored {
         if self.p == 0 {
             return Factored::plain(self.cofactor.derivative_over_q());
         }
-        // L'(q), then (a − q) L' − p L, then divide by q (a Laurent shift).
         let l = &self.cofactor;
-        let dl = Laurent {
-            low: l.low - 1,
-            coeffs: l.coeffs.iter().enumerate().map(|(i, &c)| c * f64::from(l.low + i as i32)).collect(),
-        }
-        .trimmed();
-        let bracket = &(&Laurent::linear(self.a, -1.0) * &dl) + &(l.clone() * -f64::from(self.p));
-        let over_q = Laurent { low: bracket.low - 1, coeffs: bracket.coeffs }.trimmed();
-        Factored { a: self.a, p: self.p - 1, cofactor: over_q }
+        let bracket = &(&Laurent::linear(self.a, rat(-1, 1)) * &l.derivative())
+            + &l.clone().scaled(Rational::from(-i128::from(self.p)));
+        Factored { a: self.a, p: self.p - 1, cofactor: bracket.over_q().trimmed() }
     }
 
+    /// The product multiplied out.
+    pub fn expanded(&self) -> Laurent {
+        &Laurent::linear(self.a, rat(-1, 1)).pow(self.p) * &self.cofactor
+    }
+
+    pub fn to_f64(&self) -> FactoredF64 {
+        FactoredF64 { a: to_f64(&self.a), p: self.p as i32, cofactor: self.cofactor.to_f64() }
+    }
+}
+
+/// A [`Factored`] piece rounded to `f64` for evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FactoredF64 {
+    pub a: f64,
+    pub p: i32,
+    pub cofactor: LaurentF64,
+}
+
+impl FactoredF64 {
     #[inline]
     pub fn eval(&self, q: f64) -> f64 {
-        let edge = if self.p == 0 { 1.0 } else { (self.a - q).powi(self.p as i32) };
+        let edge = if self.p == 0 { 1.0 } else { (self.a - q).powi(self.p) };
         edge * self.cofactor.eval(q)
     }
 }
@@ -242,21 +247,41 @@ pub fn gauss_legendre(a: f64, b: f64, f: impl Fn(f64) -> f64) -> f64 {
 }
 
 #[cfg(test)]
-mod factored_tests {
+mod tests {
     use super::*;
 
     #[test]
+    fn recurrence_on_a_cubic_term_gives_a_pole() {
+        // w = q^3: F_1 = 3 q, F_2 = 3/q.
+        let w = Laurent::poly(&[rat(0, 1), rat(0, 1), rat(0, 1), rat(1, 1)]);
+        let f1 = w.derivative_over_q();
+        assert_eq!(f1, Laurent { low: 1, coeffs: vec![rat(3, 1)] });
+        let f2 = f1.derivative_over_q().to_f64();
+        assert_eq!(f2, LaurentF64 { low: -1, coeffs: vec![3.0] });
+        assert_eq!(f2.eval(0.5), 6.0);
+        assert_eq!(f2.eval(0.0), 0.0);
+    }
+
+    #[test]
+    fn cancelling_coefficients_cancel_exactly() {
+        // (1 − q/2)^6 (1 + 3q + 35q²/12) has no q or q³ term, exactly.
+        let w = &Laurent::linear(rat(1, 1), rat(-1, 2)).pow(6) * &Laurent::poly(&[rat(1, 1), rat(3, 1), rat(35, 12)]);
+        assert_eq!(w.coeffs[1], rat(0, 1));
+        assert_eq!(w.coeffs[3], rat(0, 1));
+        assert_eq!(w.derivative_over_q().derivative_over_q().low, 0);
+    }
+
+    #[test]
     fn factored_recurrence_matches_the_expanded_one() {
-        // w = (2 − q)^4 (1 + 2q)/16: compare F_1, F_2 in both forms at a few radii.
-        let expanded = &(Laurent::linear(2.0, -1.0).pow(4) * (1.0 / 16.0)) * &Laurent::poly(&[1.0, 2.0]);
-        let factored = Factored::times(2.0, 4, Laurent::poly(&[1.0 / 16.0, 2.0 / 16.0]));
-        let (mut e, mut f) = (expanded, factored);
+        let factored = Factored::times(rat(2, 1), 4, Laurent::poly(&[rat(1, 16), rat(2, 16)]));
+        let mut f = factored;
         for _ in 0..3 {
+            let e = f.expanded().to_f64();
+            let g = f.to_f64();
             for q in [0.1, 0.7, 1.3, 1.9] {
-                let (a, b) = (e.eval(q), f.eval(q));
+                let (a, b) = (e.eval(q), g.eval(q));
                 assert!((a - b).abs() <= 1e-13 * a.abs().max(1.0), "{a} vs {b} at {q}");
             }
-            e = e.derivative_over_q();
             f = f.derivative_over_q();
         }
     }

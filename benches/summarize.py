@@ -1,0 +1,34 @@
+#!/usr/bin/env python3
+"""Prints the medians criterion measured for `cargo bench --bench assembly` as a Markdown table,
+with the reference/generated ratio of each (d, k) pair (both measured in the same run)."""
+import json
+import pathlib
+import platform
+import re
+import sys
+
+root = pathlib.Path(__file__).resolve().parent.parent / "target" / "criterion" / "assemble+solve"
+if not root.is_dir():
+    sys.exit(f"no criterion results under {root}: run `cargo bench --bench assembly` first")
+
+medians = {}
+for est in root.glob("*/*/new/estimates.json"):
+    backend, pair = est.parts[-4], est.parts[-3]
+    medians[(pair, backend)] = json.loads(est.read_text())["median"]["point_estimate"]
+
+def key(pair):
+    d, k, n = map(int, re.match(r"d(\d)k(\d)_n(\d+)", pair).groups())
+    return (d, k)
+
+cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
+print(f"Machine: {cpu}, {platform.machine()}; medians of criterion samples, one thread.\n")
+print("| (d, k) | M | neighbours | generated µs | reference µs | reference / generated |")
+print("|---|---|---|---|---|---|")
+for pair in sorted({p for p, _ in medians}, key=key):
+    d, k = key(pair)
+    n = int(pair.split("_n")[1])
+    g, r = medians.get((pair, "generated")), medians.get((pair, "reference"))
+    if g is None or r is None:
+        continue
+    from math import comb
+    print(f"| ({d}, {k}) | {comb(d + k, k)} | {n} | {g / 1e3:.3f} | {r / 1e3:.3f} | {r / g:.1f}× |")

@@ -1,0 +1,133 @@
+//! The generated path agrees with the reference path (and stencils with direct solves) within
+//! `2 (n + 4M) ε κ max|f|`: each path alone is within `(n + 4M) ε κ max|f|` of the exact
+//! solution of the same system (see `reproduction::c_reproduction`), so their difference is within
+//! twice that — a few hundred `ε κ` for the neighbour counts used here.
+
+use crate::common::*;
+use crate::reproduction::c_reproduction;
+use ksph::kernel::Kernel;
+use ksph::multi_index;
+use ksph::system::{self, Backend, Method, SystemSpec, Workspace};
+use ksph::testing::neighbourhood;
+use proptest::prelude::*;
+
+fn spec(kernel: &Kernel, k: u32, backend: Backend, method: Method) -> SystemSpec {
+    let mut s = SystemSpec::new(kernel.clone(), k);
+    s.backend = backend;
+    s.method = method;
+    s.rcond_min = 0.0;
+    s
+}
+
+/// Scales derivative `i` back to `H^{|α|} D^α f`.
+fn scaled(values: &[f64], alphas: &[ksph::MultiIndex], h: f64) -> Vec<f64> {
+    values.iter().zip(alphas).map(|(&v, a)| v * h.powi(a.degree() as i32)).collect()
+}
+
+#[test]
+fn generated_and_reference_paths_agree() {
+    for (d, k) in generated_pairs() {
+        let m = unknowns(d, k);
+        let alphas = multi_index::up_to(d, k);
+        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+            cases: 24,
+            ..Default::default()
+        });
+        let strategy = (
+            neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0),
+            proptest::collection::vec(-1.0..1.0f64, 4 * m + 12),
+            0..kernels_for(k).len(),
+        );
+        runner
+            .run(&strategy, |(nspec, values, ki)| {
+                let kind = kernels_for(k)[ki];
+                let kernel = Kernel::new(kind, d, k).unwrap();
+                let nb = nspec.build(kind.support_radius());
+                let f = &values[..nb.len()];
+                let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let kappa = condition(&nb, &kernel, k);
+                prop_assume!(kappa.is_finite() && kappa < 1e13);
+                let mut ws = Workspace::default();
+                let (mut fast, mut slow) = (vec![0.0; m], vec![0.0; m]);
+                let gen_spec = spec(&kernel, k, Backend::Auto, Method::Corrected);
+                prop_assert!(gen_spec.uses_generated_code());
+                let o1 = system::solve(&nb, &gen_spec, &[f], &mut ws, &mut fast);
+                let o2 = system::solve(&nb, &spec(&kernel, k, Backend::Reference, Method::Corrected), &[f], &mut ws, &mut slow);
+                prop_assert!(o1.status.is_ok() && o2.status.is_ok(), "{o1:?} {o2:?}");
+                // Both estimate 1/κ₁ from an inverse computed in floating point: they agree to
+                // within the inverse's own relative accuracy, ~κε.
+                let (r1, r2) = (o1.rcond.unwrap(), o2.rcond.unwrap());
+                prop_assert!((r1 / r2 - 1.0).abs() <= 1e-6f64.max(100.0 * EPS * kappa), "rcond {r1:e} vs {r2:e}");
+                let tol = 2.0 * c_reproduction(nb.len(), m) * EPS * kappa * fmax;
+                let (a, b) = (scaled(&fast, &alphas, nb.scale), scaled(&slow, &alphas, nb.scale));
+                for i in 0..m {
+                    prop_assert!(
+                        (a[i] - b[i]).abs() <= tol,
+                        "{kind} d={d} k={k} {}: generated {} vs reference {} (tolerance {tol:e}, κ = {kappa:e})",
+                        alphas[i],
+                        a[i],
+                        b[i]
+                    );
+                }
+                // Plain SPH: the same sums, no solve; only summation order differs.
+                let (mut p1, mut p2) = (vec![0.0; m], vec![0.0; m]);
+                system::solve(&nb, &spec(&kernel, k, Backend::Auto, Method::PlainSph), &[f], &mut ws, &mut p1);
+                system::solve(&nb, &spec(&kernel, k, Backend::Reference, Method::PlainSph), &[f], &mut ws, &mut p2);
+                let (a, b) = (scaled(&p1, &alphas, nb.scale), scaled(&p2, &alphas, nb.scale));
+                let wsum: f64 = a.iter().chain(&b).map(|v| v.abs()).sum::<f64>() + fmax;
+                for i in 0..m {
+                    prop_assert!((a[i] - b[i]).abs() <= 2.0 * nb.len() as f64 * EPS * wsum * 10.0, "plain {}: {} vs {}", alphas[i], a[i], b[i]);
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
+}
+
+#[test]
+fn stencils_agree_with_direct_solves() {
+    for (d, k) in [(1, 3), (2, 2), (2, 4), (3, 2), (3, 3)] {
+        let m = unknowns(d, k);
+        let alphas = multi_index::up_to(d, k);
+        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+            cases: 16,
+            ..Default::default()
+        });
+        let strategy = (neighbourhood(d, m + 2..3 * m + 12, -3.0..3.0), proptest::collection::vec(-1.0..1.0f64, 3 * m + 12));
+        runner
+            .run(&strategy, |(nspec, values)| {
+                let kind = ksph::KernelKind::Gaussian;
+                let kernel = Kernel::new(kind, d, k).unwrap();
+                let nb = nspec.build(kind.support_radius());
+                let f = &values[..nb.len()];
+                let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let kappa = condition(&nb, &kernel, k);
+                prop_assume!(kappa.is_finite() && kappa < 1e13);
+                for backend in [Backend::Auto, Backend::Reference] {
+                    let s = spec(&kernel, k, backend, Method::Corrected);
+                    let mut ws = Workspace::default();
+                    let mut direct = vec![0.0; m];
+                    system::solve(&nb, &s, &[f], &mut ws, &mut direct);
+                    let mut w = Vec::new();
+                    let o = system::stencil(&nb, &s, &mut ws, &mut w);
+                    prop_assert!(o.status.is_ok());
+                    let n = nb.len();
+                    // Applying the inverse explicitly instead of the LU solve adds an error of
+                    // the same order as the solve's own.
+                    let tol = 2.0 * c_reproduction(n, m) * EPS * kappa * fmax;
+                    for i in 0..m {
+                        let applied: f64 = (0..n).map(|j| w[i * n + j] * f[j]).sum();
+                        let scale = nb.scale.powi(alphas[i].degree() as i32);
+                        prop_assert!(
+                            ((applied - direct[i]) * scale).abs() <= tol,
+                            "{backend:?} {}: stencil {applied} vs direct {}",
+                            alphas[i],
+                            direct[i]
+                        );
+                    }
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
+}
