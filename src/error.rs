@@ -26,7 +26,7 @@ pub enum Error {
     #[error("order {order} is too high: ksph supports orders up to {max}")]
     OrderTooHigh { order: u32, max: u32 },
     #[error(
-        "{requested} neighbours per target are fewer than the {unknowns} unknowns of order {order} in {dim}-D"
+        "{requested} neighbours per target are fewer than the {unknowns} needed at order {order} in {dim}-D"
     )]
     TooFewNeighborsRequested { requested: usize, unknowns: usize, order: u32, dim: usize },
     #[error("the targets are {found}-dimensional but the particles are {expected}-dimensional")]

@@ -1,7 +1,9 @@
 //! The generated path agrees with the reference path (and stencils with direct solves) within
-//! `2 (n + 4M) ε κ max|f|`: each path alone is within `(n + 4M) ε κ max|f|` of the exact
-//! solution of the same system (see `reproduction::c_reproduction`), so their difference is within
-//! twice that — a few hundred `ε κ` for the neighbour counts used here.
+//! `2 (n + 4M) ε κ (max|f| + ‖ĉ‖∞)`. Perturbation theory for `Â ĉ = b̂` gives
+//! `‖δĉ‖ ≲ κ (‖δb̂‖/‖Â‖ + ‖δÂ‖/‖Â‖ ‖ĉ‖)`; the rounding errors of either path are bounded by
+//! `(n + 4M) ε` relative (see `reproduction::c_reproduction`), `b̂` scales with `max|f|`, and for
+//! random data (unlike polynomials) `‖ĉ‖` can be far larger than `max|f|`, so it enters the
+//! scale. The difference of two paths is within twice one path's bound: a few hundred `ε κ`.
 
 use crate::common::*;
 use crate::reproduction::c_reproduction;
@@ -58,8 +60,9 @@ fn generated_and_reference_paths_agree() {
                 // within the inverse's own relative accuracy, ~κε.
                 let (r1, r2) = (o1.rcond.unwrap(), o2.rcond.unwrap());
                 prop_assert!((r1 / r2 - 1.0).abs() <= 1e-6f64.max(100.0 * EPS * kappa), "rcond {r1:e} vs {r2:e}");
-                let tol = 2.0 * c_reproduction(nb.len(), m) * EPS * kappa * fmax;
                 let (a, b) = (scaled(&fast, &alphas, nb.scale), scaled(&slow, &alphas, nb.scale));
+                let cmax = b.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+                let tol = 2.0 * c_reproduction(nb.len(), m) * EPS * kappa * (fmax + cmax);
                 for i in 0..m {
                     prop_assert!(
                         (a[i] - b[i]).abs() <= tol,
@@ -114,7 +117,8 @@ fn stencils_agree_with_direct_solves() {
                     let n = nb.len();
                     // Applying the inverse explicitly instead of the LU solve adds an error of
                     // the same order as the solve's own.
-                    let tol = 2.0 * c_reproduction(n, m) * EPS * kappa * fmax;
+                    let cmax = (0..m).map(|i| (direct[i] * nb.scale.powi(alphas[i].degree() as i32)).abs()).fold(0.0, f64::max);
+                    let tol = 2.0 * c_reproduction(n, m) * EPS * kappa * (fmax + cmax);
                     for i in 0..m {
                         let applied: f64 = (0..n).map(|j| w[i * n + j] * f[j]).sum();
                         let scale = nb.scale.powi(alphas[i].degree() as i32);

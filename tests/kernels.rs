@@ -98,6 +98,11 @@ fn every_kernel_integrates_to_one() {
 
 /// At `y = 0` and as `y → 0` from any direction every derivative up to the kernel's smoothness
 /// is finite, and tends to its value at 0 (the radial functions' poles cancel, METHOD.md §7).
+/// The remainder `D^r K(y) − D^r K(0)` is `O(|y|^p)` with `p ≥ 1` (the kernels are `C^s` with a
+/// leading non-smooth term `|y|^{s+1}`, and the smooth part is Lipschitz), so its slope at
+/// `|y| = 1e-3` along the same direction bounds it below: `|remainder(y)| ≤ |y| · L` with
+/// `L = |D^r K(1e-3 u) − D^r K(0)| / 1e-3` (a factor 2 of margin), plus rounding
+/// `≈ 1e-14 · scale` in evaluating the radial polynomials.
 #[test]
 fn limits_at_the_origin_are_finite_and_continuous() {
     for kind in KernelKind::ALL {
@@ -107,16 +112,23 @@ fn limits_at_the_origin_are_finite_and_continuous() {
             for r in multi_index::up_to(dim, k) {
                 let at0 = kernel.derivative(r, &[0.0; 3]);
                 assert!(at0.is_finite(), "{kind} d={dim} D^{r} at 0 is {at0}");
-                for s in [1e-300, 1e-200, 1e-100, 1e-31, 1e-29, 1e-12, 1e-8] {
+                let direction = |s: f64| {
                     let mut y = [0.0; 3];
+                    let u = [[1.0, 0.0, 0.0], [0.6, -0.8, 0.0], [0.6, -0.48, 0.64]][dim - 1];
                     for (i, v) in y.iter_mut().enumerate().take(dim) {
-                        *v = s * [0.6, -0.48, 0.64][i];
+                        *v = s * u[i];
                     }
-                    let v = kernel.derivative(r, &y);
+                    y
+                };
+                let slope = (kernel.derivative(r, &direction(1e-3)) - at0).abs() / 1e-3;
+                let scale = at0.abs().max(kernel.normalisation());
+                for s in [1e-300, 1e-200, 1e-100, 1e-31, 1e-29, 1e-12, 1e-8, 1e-5] {
+                    let v = kernel.derivative(r, &direction(s));
                     assert!(v.is_finite(), "{kind} d={dim} D^{r} at |y| = {s:e} is {v}");
-                    // The non-smooth remainder is O(|y|^{s − |r|}) with s − |r| ≥ 1 here.
-                    let scale = at0.abs().max(kernel.normalisation());
-                    assert!((v - at0).abs() <= 1e3 * s * scale + 1e-13 * scale, "{kind} d={dim} D^{r}: {v} at |y| = {s:e} vs {at0} at 0");
+                    assert!(
+                        (v - at0).abs() <= 2.0 * s * slope + 1e-14 * scale,
+                        "{kind} d={dim} D^{r}: {v} at |y| = {s:e} vs {at0} at 0 (slope {slope:e})"
+                    );
                 }
             }
         }

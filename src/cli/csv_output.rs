@@ -1,0 +1,80 @@
+//! Writing the results as CSV: the column names of METHOD.md §6, numbers in shortest
+//! round-trip form (so that they parse back to the same `f64`), and empty cells wherever there
+//! is no trustworthy number: a failed target's derivatives, plain SPH's rcond. Nothing here ever
+//! writes `nan` or `inf` (METHOD.md §9).
+
+use super::csv_input::AXES;
+use ksph::{Evaluation, MultiIndex};
+use std::io::{self, Write};
+
+/// The output header: coordinates, each field's derivatives, `rcond`, `status`.
+pub fn header(dim: usize, field_names: &[String], derivatives: &[MultiIndex]) -> Vec<String> {
+    let mut names: Vec<String> = AXES[..dim].iter().map(|a| a.to_string()).collect();
+    for field in field_names {
+        names.extend(derivatives.iter().map(|alpha| alpha.column_name(field)));
+    }
+    names.push("rcond".into());
+    names.push("status".into());
+    names
+}
+
+/// The first output column name that repeats an earlier one, e.g. a field `rho_x` next to the
+/// derivative `rho_x` of a field `rho`: the output would be ambiguous.
+pub fn repeated_name(header: &[String]) -> Option<&str> {
+    let mut seen = std::collections::HashSet::new();
+    header
+        .iter()
+        .find(|n| !seen.insert(n.as_str()))
+        .map(String::as_str)
+}
+
+/// Writes `v` if it is finite; a non-finite value (which the library never returns for an ok
+/// target) becomes an empty cell rather than text that looks like a number.
+fn number<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: f64) -> csv::Result<()> {
+    if v.is_finite() {
+        out.write_field(buffer.format_finite(v))
+    } else {
+        out.write_field("")
+    }
+}
+
+/// Writes the header and one row per target.
+pub fn write<W: Write>(
+    out: W,
+    header: &[String],
+    dim: usize,
+    targets: &[f64],
+    evaluation: &Evaluation,
+) -> io::Result<()> {
+    let mut out = csv::WriterBuilder::new().from_writer(out);
+    let mut buffer = ryu::Buffer::new();
+    let width = evaluation.derivatives().len();
+    out.write_record(header)?;
+    for (t, x) in targets.chunks_exact(dim).enumerate() {
+        for &c in x {
+            number(&mut out, &mut buffer, c)?;
+        }
+        for field in 0..evaluation.n_fields() {
+            match evaluation.row(t, field) {
+                Some(row) => {
+                    for &v in row {
+                        number(&mut out, &mut buffer, v)?;
+                    }
+                }
+                None => {
+                    for _ in 0..width {
+                        out.write_field("")?;
+                    }
+                }
+            }
+        }
+        match evaluation.rcond(t) {
+            Some(r) => number(&mut out, &mut buffer, r)?,
+            None => out.write_field("")?,
+        }
+        out.write_field(evaluation.status(t).name())?;
+        out.write_record(None::<&[u8]>)?;
+    }
+    out.flush()?;
+    Ok(())
+}

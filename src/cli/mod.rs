@@ -1,0 +1,119 @@
+//! The command line: clap definitions, dispatch to the subcommands, and the one way a bad
+//! request is reported (`ksph: error: …` on stderr, exit status 2), so that every subcommand
+//! fails alike.
+
+mod approx;
+mod csv_input;
+mod csv_output;
+mod demo;
+mod progress;
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Corrected SPH: fields and every derivative up to order k on scattered particles.
+#[derive(Parser, Debug)]
+#[command(name = "ksph", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Evaluate the fields of a particle CSV and their derivatives at targets.
+    ///
+    /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
+    /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
+    /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
+    /// F_xx, F_xy, … (METHOD.md §6), then `rcond` and `status`.
+    #[command(after_long_help = APPROX_AFTER_HELP)]
+    Approx(ApproxArgs),
+    /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
+    /// errors and timings (the default when no subcommand is given).
+    Demo,
+}
+
+const APPROX_AFTER_HELP: &str = "\
+A target that is not ok (too_few_neighbors, ill_conditioned, non_finite) has empty derivative
+cells; its rcond is still given (0 where no system was formed). Numbers are written in shortest
+round-trip form; nan and inf are never written. A one-line summary of the statuses goes to stderr.
+
+Exit status: 0 when the run completed (even if some targets are not ok), 1 with --strict when
+any target is not ok, 2 for bad input or usage (one message on stderr, nothing on stdout).";
+
+fn rcond_min_help() -> String {
+    format!(
+        "Targets whose reciprocal condition number is below X are ill_conditioned (X in [0, 1); default {:e})",
+        ksph::system::DEFAULT_RCOND_MIN
+    )
+}
+
+/// The options of `ksph approx`.
+#[derive(Args, Debug)]
+pub struct ApproxArgs {
+    /// Particle CSV: coordinates, optional `vol` and `h`, fields.
+    #[arg(long, value_name = "P.csv")]
+    pub particles: PathBuf,
+    /// Target CSV: its coordinate columns are read, other columns ignored (default: the particles).
+    #[arg(long, value_name = "T.csv")]
+    pub targets: Option<PathBuf>,
+    /// Highest derivative order k.
+    #[arg(long, value_name = "K")]
+    pub order: u32,
+    /// Kernel: gaussian, cubic-spline, quintic-spline, wendland-c2, wendland-c4, wendland-c6.
+    // A string, not a clap enum, so that an unknown name gets the library's own message.
+    #[arg(long, value_name = "NAME")]
+    pub kernel: String,
+    /// One smoothing length for every particle and target.
+    // Values starting with '-' (`-1`, `-1e-3`) are taken as values so that they reach the
+    // library's "must be > 0" check instead of being read as an unknown flag.
+    #[arg(
+        long = "h",
+        value_name = "H",
+        allow_hyphen_values = true,
+        conflicts_with = "neighbors"
+    )]
+    pub h: Option<f64>,
+    /// A per-target smoothing length that takes the N nearest particles.
+    #[arg(long, value_name = "N", visible_alias = "neighbours")]
+    pub neighbors: Option<usize>,
+    /// Write the output here instead of stdout.
+    #[arg(long, value_name = "O.csv")]
+    pub out: Option<PathBuf>,
+    /// Plain (uncorrected) SPH sums instead of the corrected method.
+    #[arg(long)]
+    pub plain: bool,
+    // The default is the library's, so the help text is built from it.
+    #[arg(long, value_name = "X", allow_hyphen_values = true, help = rcond_min_help())]
+    pub rcond_min: Option<f64>,
+    /// Exit with status 1 when any target is not ok.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+/// A request that cannot be carried out: bad input, a bad flag, an unwritable output. The
+/// message is complete (it names the file, line and column where there is one).
+#[derive(Debug)]
+pub struct Failure(pub String);
+
+/// Exit status for bad input, the same as clap's for usage errors.
+const EXIT_BAD_INPUT: u8 = 2;
+
+/// Parses the command line and runs the subcommand.
+pub fn main() -> ExitCode {
+    // `exit` prints clap's message and exits 2 for usage errors, 0 for --help and --version.
+    let cli = Cli::try_parse().unwrap_or_else(|e| e.exit());
+    let result = match cli.command {
+        Some(Command::Approx(args)) => approx::run(&args),
+        Some(Command::Demo) | None => demo::run(),
+    };
+    match result {
+        Ok(code) => code,
+        Err(Failure(message)) => {
+            eprintln!("ksph: error: {message}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
+}

@@ -1,0 +1,1808 @@
+//! The `ksph` command line, run as a user runs it: the built binary on files in a temporary
+//! folder. Covers the output contract (column names and order, numbers that round-trip, empty
+//! cells for failed targets, exit statuses, the stderr summary), polynomial reproduction
+//! through the CLI, every option, and every kind of bad input (exit 2, one message naming the
+//! file, line and column, nothing on stdout).
+
+use ksph::kernel::{Kernel, KernelKind};
+use ksph::scene::{self, Layout, SplitMix64};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+
+/// A fresh folder under the system's temporary directory, removed when dropped.
+struct Dir(PathBuf);
+
+impl Dir {
+    fn new(name: &str) -> Dir {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("ksph-cli-{}-{n}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        Dir(path)
+    }
+
+    /// Writes `contents` to `name` and returns its path as a string (the form messages use).
+    fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> String {
+        let path = self.0.join(name);
+        std::fs::write(&path, contents).unwrap();
+        path.to_str().unwrap().to_string()
+    }
+
+    fn path(&self, name: &str) -> String {
+        self.0.join(name).to_str().unwrap().to_string()
+    }
+}
+
+impl Drop for Dir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+fn ksph(args: &[&str]) -> Run {
+    let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("the ksph binary runs");
+    let run = Run {
+        code: out.status.code(),
+        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
+        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
+    };
+    assert!(
+        !run.stderr.contains("panicked"),
+        "ksph panicked on {args:?}:\n{}",
+        run.stderr
+    );
+    run
+}
+
+/// `ksph approx` with `args`, which must succeed (exit 0).
+fn approx_ok(args: &[&str]) -> (Table, String) {
+    let mut all = vec!["approx"];
+    all.extend_from_slice(args);
+    let run = ksph(&all);
+    assert_eq!(run.code, Some(0), "ksph {all:?} failed:\n{}", run.stderr);
+    (Table::parse(&run.stdout), run.stderr)
+}
+
+/// The shortest round-trip form, as the CLI writes numbers.
+fn fmt(v: f64) -> String {
+    ryu::Buffer::new().format(v).to_string()
+}
+
+/// A CSV file: the header, then one line per row.
+fn csv_text(header: &[&str], rows: &[Vec<f64>]) -> String {
+    let mut s = header.join(",") + "\n";
+    for r in rows {
+        s += &r.iter().map(|&v| fmt(v)).collect::<Vec<_>>().join(",");
+        s += "\n";
+    }
+    s
+}
+
+/// Output parsed by the csv crate (so quoting would be handled), cells kept as text.
+struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    fn parse(text: &str) -> Table {
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(text.as_bytes());
+        let mut records = reader
+            .records()
+            .map(|r| r.unwrap().iter().map(str::to_string).collect::<Vec<_>>());
+        let header = records.next().expect("a header line");
+        let rows: Vec<Vec<String>> = records.collect();
+        for r in &rows {
+            assert_eq!(r.len(), header.len(), "row {r:?} against header {header:?}");
+        }
+        Table { header, rows }
+    }
+
+    fn col(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
+    }
+
+    fn cell(&self, row: usize, name: &str) -> &str {
+        &self.rows[row][self.col(name)]
+    }
+
+    fn num(&self, row: usize, name: &str) -> f64 {
+        let c = self.cell(row, name);
+        c.parse()
+            .unwrap_or_else(|_| panic!("row {row} column {name}: {c:?} is not a number"))
+    }
+
+    fn status(&self, row: usize) -> &str {
+        self.cell(row, "status")
+    }
+}
+
+/// Columns that hold numbers (all but `status`).
+fn assert_numbers_round_trip(t: &Table) {
+    for (r, row) in t.rows.iter().enumerate() {
+        for (name, cell) in t.header.iter().zip(row) {
+            if name == "status" || cell.is_empty() {
+                continue;
+            }
+            let v: f64 = cell
+                .parse()
+                .unwrap_or_else(|_| panic!("row {r} {name}: {cell:?} does not parse"));
+            assert!(v.is_finite(), "row {r} {name}: {cell}");
+            assert_eq!(
+                &fmt(v),
+                cell,
+                "row {r} {name}: not in shortest round-trip form"
+            );
+        }
+    }
+}
+
+fn assert_no_nan_or_inf(text: &str) {
+    let lower = text.to_lowercase();
+    assert!(
+        !lower.contains("nan") && !lower.contains("inf"),
+        "nan or inf in:\n{text}"
+    );
+}
+
+/// Bad input: exit status 2, nothing on stdout, one line `ksph: error: …` containing every
+/// needle.
+#[track_caller]
+fn assert_rejected(run: &Run, needles: &[&str]) {
+    assert_eq!(run.code, Some(2), "exit status; stderr:\n{}", run.stderr);
+    assert!(
+        run.stdout.is_empty(),
+        "stdout should be empty:\n{}",
+        run.stdout
+    );
+    let lines: Vec<&str> = run.stderr.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "exactly one line on stderr:\n{}",
+        run.stderr
+    );
+    assert!(lines[0].starts_with("ksph: error: "), "{}", lines[0]);
+    for needle in needles {
+        assert!(
+            lines[0].contains(needle),
+            "{needle:?} missing from: {}",
+            lines[0]
+        );
+    }
+}
+
+/// The 2-D scene used by most tests: a jittered 12 × 12 lattice, volumes near Δx², and a
+/// smooth field `f` and a second field `g`.
+fn scene_2d() -> (Vec<[f64; 3]>, f64) {
+    scene::layout(Layout::Jittered, 2, 144, 7)
+}
+
+fn franke(p: &[f64; 3]) -> f64 {
+    scene::TestFunction::Franke.value(p, 2)
+}
+
+/// Particles x, y, f (Franke), g (= x y) in 2-D.
+fn particles_2d(dir: &Dir) -> (String, Vec<[f64; 3]>, f64) {
+    let (pts, dx) = scene_2d();
+    let rows: Vec<Vec<f64>> = pts
+        .iter()
+        .map(|p| vec![p[0], p[1], franke(p), p[0] * p[1]])
+        .collect();
+    (
+        dir.write("p.csv", csv_text(&["x", "y", "f", "g"], &rows)),
+        pts,
+        dx,
+    )
+}
+
+// ---------------------------------------------------------------------------------------------
+// Column names and order (METHOD.md §6, written out here independently of the library)
+
+const NAMES_1D: [&str; 4] = ["", "_x", "_xx", "_xxx"];
+const NAMES_2D: [&str; 10] = [
+    "", "_x", "_y", "_xx", "_xy", "_yy", "_xxx", "_xxy", "_xyy", "_yyy",
+];
+const NAMES_3D: [&str; 20] = [
+    "", "_x", "_y", "_z", "_xx", "_xy", "_xz", "_yy", "_yz", "_zz", "_xxx", "_xxy", "_xxz", "_xyy",
+    "_xyz", "_xzz", "_yyy", "_yyz", "_yzz", "_zzz",
+];
+
+fn expected_header(coords: &[&str], fields: &[&str], suffixes: &[&str]) -> Vec<String> {
+    let mut h: Vec<String> = coords.iter().map(|c| c.to_string()).collect();
+    for f in fields {
+        h.extend(suffixes.iter().map(|s| format!("{f}{s}")));
+    }
+    h.push("rcond".into());
+    h.push("status".into());
+    h
+}
+
+#[test]
+fn columns_1d_two_fields_order_3() {
+    let dir = Dir::new("cols1");
+    let rows: Vec<Vec<f64>> = (0..30)
+        .map(|i| i as f64 / 29.0)
+        .map(|x| vec![x * x, x, x.sin()])
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["a", "x", "b"], &rows));
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "3",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.08",
+    ]);
+    assert_eq!(t.header, expected_header(&["x"], &["a", "b"], &NAMES_1D));
+    assert_eq!(t.rows.len(), 30);
+    // The coordinate column is x (the second column of the file), not the first.
+    for (r, row) in rows.iter().enumerate() {
+        assert_eq!(t.num(r, "x"), row[1]);
+    }
+}
+
+#[test]
+fn columns_2d_fields_in_file_order_whatever_the_column_order() {
+    let dir = Dir::new("cols2");
+    let (pts, dx) = scene_2d();
+    let rows: Vec<Vec<f64>> = pts
+        .iter()
+        .map(|p| vec![franke(p), p[1], dx * dx, p[0], p[0] + p[1], 1.0])
+        .collect();
+    let p = dir.write(
+        "p.csv",
+        csv_text(&["rho", "y", "vol", "x", "T", "a"], &rows),
+    );
+    let h = fmt(2.0 * dx);
+    for (order, n) in [(0, 1), (1, 3), (2, 6), (3, 10)] {
+        let o = order.to_string();
+        let (t, _) = approx_ok(&[
+            "--particles",
+            &p,
+            "--order",
+            &o,
+            "--kernel",
+            "wendland-c6",
+            "--h",
+            &h,
+        ]);
+        assert_eq!(
+            t.header,
+            expected_header(&["x", "y"], &["rho", "T", "a"], &NAMES_2D[..n]),
+            "order {order}"
+        );
+        assert_eq!((t.num(5, "x"), t.num(5, "y")), (pts[5][0], pts[5][1]));
+    }
+}
+
+#[test]
+fn columns_3d_orders_2_and_3() {
+    let dir = Dir::new("cols3");
+    let (pts, dx) = scene::layout(Layout::Jittered, 3, 216, 2);
+    let rows: Vec<Vec<f64>> = pts
+        .iter()
+        .map(|p| vec![p[2], p[0], p[1], p[0] - p[2]])
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["z", "x", "y", "u"], &rows));
+    let h = fmt(1.6 * dx);
+    for (order, n) in [(2, 10), (3, 20)] {
+        let o = order.to_string();
+        let (t, _) = approx_ok(&[
+            "--particles",
+            &p,
+            "--order",
+            &o,
+            "--kernel",
+            "gaussian",
+            "--h",
+            &h,
+        ]);
+        assert_eq!(
+            t.header,
+            expected_header(&["x", "y", "z"], &["u"], &NAMES_3D[..n])
+        );
+        assert_eq!(t.rows.len(), pts.len());
+    }
+}
+
+#[test]
+fn no_field_gives_coordinates_rcond_and_status() {
+    let dir = Dir::new("nofield");
+    let (pts, dx) = scene_2d();
+    let rows: Vec<Vec<f64>> = pts.iter().map(|p| vec![p[0], p[1]]).collect();
+    let p = dir.write("p.csv", csv_text(&["x", "y"], &rows));
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &fmt(1.5 * dx),
+    ]);
+    assert_eq!(t.header, ["x", "y", "rcond", "status"]);
+    assert!(t.rows.iter().enumerate().all(|(r, _)| t.status(r) == "ok"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Polynomial reproduction through the CLI (METHOD.md §3)
+
+/// METHOD.md §3's bound `|c_α − D^α p| H^{|α|} ≤ C ε κ max_j |f_j|`, with `κ = 1/rcond` (the
+/// library's rcond is `1/(‖Â‖₁ ‖Â⁻¹‖₁)` from the computed inverse) and `C = n + 4M` for `n`
+/// neighbours and `M` unknowns, as in `tests/reproduction.rs`: the neighbour sums carry a
+/// relative error up to `γ_n ≈ nε`, the factorisation and solve a backward error up to `γ_{3M}`,
+/// and this test's own evaluation of the exact derivatives (in f64) one rounding per term (≤ M).
+/// The CLI adds nothing: its numbers round-trip exactly in both directions.
+fn bound(n: usize, m: usize, rcond: f64, fmax: f64) -> f64 {
+    (n + 4 * m) as f64 * f64::EPSILON * fmax / rcond
+}
+
+/// Neighbours of target `x` (brute force): the count and `max |f_j|`.
+fn brute_neighbours(pts: &[[f64; 3]], f: &[f64], x: &[f64; 3], radius: f64) -> (usize, f64) {
+    let mut n = 0;
+    let mut fmax = 0.0f64;
+    for (p, v) in pts.iter().zip(f) {
+        let d = ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2)).sqrt();
+        if d < radius {
+            n += 1;
+            fmax = fmax.max(v.abs());
+        }
+    }
+    (n, fmax)
+}
+
+/// The neighbourhood facts of a target the bound needs: (neighbour count, max |f_j|, H).
+type Local<'a> = &'a dyn Fn(&[f64; 3]) -> (usize, f64, f64);
+
+/// Checks every derivative column of `field` at every ok target against `exact(suffix, x)`;
+/// `local(x)` gives (neighbour count, max |f_j|, H). Returns the worst observed `C`.
+fn check_reproduction(
+    t: &Table,
+    field: &str,
+    coords: &[&str],
+    suffixes: &[&str],
+    exact: &dyn Fn(&str, &[f64; 3]) -> f64,
+    local: Local,
+) -> (f64, usize) {
+    let m = suffixes.len();
+    let mut worst = 0.0f64;
+    let mut ok = 0;
+    for r in 0..t.rows.len() {
+        let mut x = [0.0; 3];
+        for (i, c) in coords.iter().enumerate() {
+            x[i] = t.num(r, c);
+        }
+        if t.status(r) != "ok" {
+            continue;
+        }
+        ok += 1;
+        let rcond = t.num(r, "rcond");
+        let (n, fmax, h) = local(&x);
+        for s in suffixes {
+            let degree = s.len().saturating_sub(1) as i32;
+            let got = t.num(r, &format!("{field}{s}"));
+            let want = exact(s, &x);
+            let err = (got - want).abs() * h.powi(degree);
+            let tol = bound(n, m, rcond, fmax);
+            worst = worst.max(err / (tol / (n + 4 * m) as f64));
+            assert!(
+                err <= tol,
+                "target {r} {field}{s}: got {got}, exact {want}, scaled error {err:e} > {tol:e} (n = {n}, rcond = {rcond:e})"
+            );
+        }
+    }
+    (worst, ok)
+}
+
+#[test]
+fn quadratic_reproduced_to_rounding_on_a_jittered_2d_layout() {
+    let dir = Dir::new("repro2");
+    let (pts, dx) = scene::layout(Layout::Jittered, 2, 400, 3);
+    let mut rng = SplitMix64::new(11);
+    let q = |p: &[f64; 3]| {
+        let (x, y) = (p[0], p[1]);
+        0.3 + 2.0 * x - 3.0 * y + 0.5 * x * x + 1.5 * x * y - 2.0 * y * y
+    };
+    let exact = |s: &str, p: &[f64; 3]| {
+        let (x, y) = (p[0], p[1]);
+        match s {
+            "" => q(p),
+            "_x" => 2.0 + x + 1.5 * y,
+            "_y" => -3.0 + 1.5 * x - 4.0 * y,
+            "_xx" => 1.0,
+            "_xy" => 1.5,
+            "_yy" => -4.0,
+            _ => unreachable!(),
+        }
+    };
+    let f: Vec<f64> = pts.iter().map(q).collect();
+    let rows: Vec<Vec<f64>> = pts
+        .iter()
+        .zip(&f)
+        .map(|(p, &v)| vec![p[0], p[1], (0.5 + rng.uniform()) * dx * dx, v])
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["x", "y", "vol", "q"], &rows));
+    let h = 2.0 * dx;
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        &fmt(h),
+    ]);
+    let radius = KernelKind::WendlandC4.support_radius() * h;
+    let local = |x: &[f64; 3]| {
+        let (n, fmax) = brute_neighbours(&pts, &f, x, radius);
+        (n, fmax, h)
+    };
+    let (worst, ok) = check_reproduction(&t, "q", &["x", "y"], &NAMES_2D[..6], &exact, &local);
+    assert!(
+        ok >= pts.len() * 9 / 10,
+        "only {ok} of {} targets ok",
+        pts.len()
+    );
+    eprintln!("2-D order 2 through the CLI: worst observed C = {worst:.2}");
+}
+
+#[test]
+fn quadratic_reproduced_in_3d_with_neighbors() {
+    let dir = Dir::new("repro3");
+    let (pts, _) = scene::layout(Layout::Jittered, 3, 343, 5);
+    let q = |p: &[f64; 3]| {
+        let (x, y, z) = (p[0], p[1], p[2]);
+        1.0 + x - 2.0 * y + 0.5 * z + x * x - x * y + 2.0 * x * z + 0.5 * y * y
+            - y * z
+            - 1.5 * z * z
+    };
+    let exact = |s: &str, p: &[f64; 3]| {
+        let (x, y, z) = (p[0], p[1], p[2]);
+        match s {
+            "" => q(p),
+            "_x" => 1.0 + 2.0 * x - y + 2.0 * z,
+            "_y" => -2.0 - x + y - z,
+            "_z" => 0.5 + 2.0 * x - y - 3.0 * z,
+            "_xx" => 2.0,
+            "_xy" => -1.0,
+            "_xz" => 2.0,
+            "_yy" => 1.0,
+            "_yz" => -1.0,
+            "_zz" => -3.0,
+            _ => unreachable!(),
+        }
+    };
+    let f: Vec<f64> = pts.iter().map(q).collect();
+    let rows: Vec<Vec<f64>> = pts
+        .iter()
+        .zip(&f)
+        .map(|(p, &v)| vec![v, p[0], p[1], p[2]])
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["q", "x", "y", "z"], &rows));
+    let nn = 30;
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "gaussian",
+        "--neighbors",
+        &nn.to_string(),
+    ]);
+    // Smoothing::Adaptive: R H = (d_N + d_{N+1}) / 2 and the N nearest particles are inside.
+    let local = |x: &[f64; 3]| {
+        let mut d: Vec<f64> = pts
+            .iter()
+            .map(|p| ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2)).sqrt())
+            .collect();
+        d.sort_by(f64::total_cmp);
+        let radius = 0.5 * (d[nn - 1] + d[nn]);
+        let (n, fmax) = brute_neighbours(&pts, &f, x, radius);
+        (n, fmax, radius / KernelKind::Gaussian.support_radius())
+    };
+    let (worst, ok) =
+        check_reproduction(&t, "q", &["x", "y", "z"], &NAMES_3D[..10], &exact, &local);
+    assert!(
+        ok >= pts.len() * 9 / 10,
+        "only {ok} of {} targets ok",
+        pts.len()
+    );
+    eprintln!("3-D order 2 with --neighbors through the CLI: worst observed C = {worst:.2}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Numbers, failures, exit statuses, summary
+
+/// Particles on a short 1-D line plus one target far away from all of them.
+fn line_with_far_target(dir: &Dir) -> (String, String) {
+    let rows: Vec<Vec<f64>> = (0..21)
+        .map(|i| i as f64 * 0.05)
+        .map(|x| vec![x, 1.0 + x])
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["x", "f"], &rows));
+    let t = dir.write("t.csv", "x\n0.5\n100\n0.25\n");
+    (p, t)
+}
+
+#[test]
+fn failed_target_has_empty_cells_and_exit_0_but_1_with_strict() {
+    let dir = Dir::new("fail");
+    let (p, tgt) = line_with_far_target(&dir);
+    let args = [
+        "approx",
+        "--particles",
+        &p,
+        "--targets",
+        &tgt,
+        "--order",
+        "1",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        "0.1",
+    ];
+    let run = ksph(&args);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    let t = Table::parse(&run.stdout);
+    assert_eq!(t.rows.len(), 3);
+    assert_eq!(t.status(1), "too_few_neighbors");
+    assert_eq!((t.cell(1, "f"), t.cell(1, "f_x")), ("", ""));
+    assert_eq!(
+        t.num(1, "rcond"),
+        0.0,
+        "rcond is 0 where no system was formed"
+    );
+    assert_eq!(t.num(1, "x"), 100.0);
+    for r in [0, 2] {
+        assert_eq!(t.status(r), "ok");
+        assert!((t.num(r, "f") - (1.0 + t.num(r, "x"))).abs() < 1e-12);
+        assert!((t.num(r, "f_x") - 1.0).abs() < 1e-10);
+    }
+    assert_eq!(
+        run.stderr.trim(),
+        "ksph: 3 targets: 2 ok, 1 too_few_neighbors"
+    );
+
+    let mut strict = args.to_vec();
+    strict.push("--strict");
+    let run = ksph(&strict);
+    assert_eq!(run.code, Some(1), "--strict with a failed target");
+    assert_eq!(
+        Table::parse(&run.stdout).rows,
+        t.rows,
+        "--strict changes only the exit status"
+    );
+
+    // --strict with every target ok exits 0.
+    let ok_targets = dir.write("ok.csv", "x\n0.5\n0.25\n");
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--targets",
+        &ok_targets,
+        "--order",
+        "1",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        "0.1",
+        "--strict",
+    ]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    assert_eq!(run.stderr.trim(), "ksph: 2 targets: 2 ok");
+}
+
+#[test]
+fn rcond_min_makes_targets_ill_conditioned_with_their_rcond() {
+    let dir = Dir::new("rcond");
+    let (p, _, dx) = particles_2d(&dir);
+    let h = fmt(1.5 * dx);
+    let base = [
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &h,
+    ];
+    let (t, _) = approx_ok(&base[1..]);
+    let n = t.rows.len();
+    assert!(
+        (0..n).all(|r| t.status(r) == "ok"),
+        "default threshold: all ok"
+    );
+    let mut args = base.to_vec();
+    args.extend(["--rcond-min", "0.999"]);
+    let run = ksph(&args);
+    assert_eq!(run.code, Some(0));
+    let u = Table::parse(&run.stdout);
+    for r in 0..n {
+        assert_eq!(u.status(r), "ill_conditioned");
+        assert_eq!(u.cell(r, "f"), "");
+        assert_eq!(u.cell(r, "g_yy"), "");
+        // The rcond is still reported, and is the same as in the ok run.
+        assert_eq!(u.cell(r, "rcond"), t.cell(r, "rcond"));
+        assert!(u.num(r, "rcond") < 0.999);
+    }
+    assert_eq!(
+        run.stderr.trim(),
+        format!("ksph: {n} targets: 0 ok, {n} ill_conditioned")
+    );
+    // --rcond-min 0 keeps everything that could be solved.
+    let mut args = base.to_vec();
+    args.extend(["--rcond-min", "0"]);
+    let (z, _) = approx_ok(&args[1..]);
+    assert_eq!(z.rows, t.rows);
+}
+
+#[test]
+fn every_number_round_trips_and_nothing_is_nan_or_inf() {
+    let dir = Dir::new("roundtrip");
+    // Awkward coordinates and values: decimals without exact binary form, tiny and huge
+    // magnitudes, negative zero; one far target fails.
+    let rows: Vec<Vec<f64>> = (0..25)
+        .map(|i| {
+            let x = 0.1 * i as f64 + 1e-9 * (i % 3) as f64;
+            vec![
+                x,
+                1e-300 * (1.0 + x),
+                1.234567890123e250 * x.cos(),
+                if i == 3 { -0.0 } else { 0.1 + x },
+            ]
+        })
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["x", "tiny", "huge", "w"], &rows));
+    let tgt = dir.write("t.csv", "x\n0.3\n1.05\n-7.7e3\n2.4\n");
+    for extra in [
+        &[][..],
+        &["--plain"][..],
+        &["--targets", &tgt][..],
+        &["--targets", &tgt, "--plain"][..],
+    ] {
+        let mut args = vec![
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            "3",
+            "--kernel",
+            "quintic-spline",
+            "--h",
+            "0.13",
+        ];
+        args.extend_from_slice(extra);
+        let run = ksph(&args);
+        assert_eq!(run.code, Some(0), "{extra:?}: {}", run.stderr);
+        assert_no_nan_or_inf(&run.stdout);
+        assert_no_nan_or_inf(&run.stderr);
+        let t = Table::parse(&run.stdout);
+        assert_numbers_round_trip(&t);
+        assert!(
+            t.rows.iter().enumerate().any(|(r, _)| t.status(r) == "ok"),
+            "{extra:?}"
+        );
+    }
+    // The coordinates written are the ones read, bit for bit.
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.2",
+    ]);
+    for (r, row) in rows.iter().enumerate() {
+        assert_eq!(t.num(r, "x").to_bits(), row[0].to_bits());
+    }
+}
+
+#[test]
+fn out_file_has_exactly_what_stdout_has() {
+    let dir = Dir::new("out");
+    let (p, _, dx) = particles_2d(&dir);
+    let h = fmt(1.4 * dx);
+    let args = [
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        &h,
+    ];
+    let to_stdout = ksph(&args);
+    let o = dir.path("o.csv");
+    let mut with_out = args.to_vec();
+    with_out.extend(["--out", &o]);
+    let to_file = ksph(&with_out);
+    assert_eq!(to_file.code, Some(0), "{}", to_file.stderr);
+    assert!(to_file.stdout.is_empty(), "nothing on stdout with --out");
+    assert_eq!(std::fs::read_to_string(&o).unwrap(), to_stdout.stdout);
+    assert_eq!(to_file.stderr, to_stdout.stderr, "the same summary");
+    assert!(to_stdout.stdout.lines().count() == 145);
+}
+
+#[test]
+fn summary_line_on_stderr() {
+    let dir = Dir::new("summary");
+    let (p, _, dx) = particles_2d(&dir);
+    let (_, stderr) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &fmt(1.5 * dx),
+    ]);
+    assert_eq!(stderr, "ksph: 144 targets: 144 ok\n");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Options
+
+/// Plain SPH (METHOD.md §2) computed here from the library's kernel, `K(y; h) = h^{-d} K(y/h; 1)`.
+fn plain_value(
+    kind: KernelKind,
+    pts: &[[f64; 3]],
+    vol: &[f64],
+    f: &[f64],
+    x: &[f64; 3],
+    h: f64,
+) -> f64 {
+    let k = Kernel::new(kind, 2, 0).unwrap();
+    pts.iter()
+        .zip(vol)
+        .zip(f)
+        .map(|((p, v), fj)| {
+            let y = [(p[0] - x[0]) / h, (p[1] - x[1]) / h, 0.0];
+            fj * k.value(&y) / (h * h) * v
+        })
+        .sum()
+}
+
+#[test]
+fn plain_is_plain_sph_with_empty_rcond_and_uses_the_vol_column() {
+    let dir = Dir::new("plain");
+    let (pts, dx) = scene_2d();
+    let f: Vec<f64> = pts.iter().map(franke).collect();
+    let mut rng = SplitMix64::new(3);
+    let vol: Vec<f64> = pts
+        .iter()
+        .map(|_| (0.5 + rng.uniform()) * dx * dx)
+        .collect();
+    let rows: Vec<Vec<f64>> = (0..pts.len())
+        .map(|i| vec![pts[i][0], pts[i][1], vol[i], f[i]])
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["x", "y", "vol", "f"], &rows));
+    let h = 1.5 * dx;
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        &fmt(h),
+        "--plain",
+    ]);
+    assert_eq!(t.header.last().unwrap(), "status");
+    for r in 0..pts.len() {
+        assert_eq!(t.cell(r, "rcond"), "", "plain SPH solves nothing: no rcond");
+        assert_eq!(t.status(r), "ok");
+        let want = plain_value(KernelKind::WendlandC2, &pts, &vol, &f, &pts[r], h);
+        let got = t.num(r, "f");
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "target {r}: {got} vs {want}"
+        );
+    }
+    // Without a vol column every volume is 1.
+    let rows1: Vec<Vec<f64>> = (0..pts.len())
+        .map(|i| vec![pts[i][0], pts[i][1], f[i]])
+        .collect();
+    let p1 = dir.write("p1.csv", csv_text(&["x", "y", "f"], &rows1));
+    let (t1, _) = approx_ok(&[
+        "--particles",
+        &p1,
+        "--order",
+        "0",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        &fmt(h),
+        "--plain",
+    ]);
+    let ones = vec![1.0; pts.len()];
+    for r in [0, 50, 143] {
+        let want = plain_value(KernelKind::WendlandC2, &pts, &ones, &f, &pts[r], h);
+        assert!((t1.num(r, "f") - want).abs() <= 1e-12 * want.abs());
+    }
+    // The corrected method at the same settings reports an rcond and differs.
+    let (c, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        &fmt(h),
+    ]);
+    assert!(c.num(0, "rcond") > 0.0);
+    assert_ne!(c.cell(0, "f"), t.cell(0, "f"));
+}
+
+#[test]
+fn targets_file_coordinates_in_any_order_other_columns_ignored() {
+    let dir = Dir::new("targets");
+    let (p, pts, dx) = particles_2d(&dir);
+    let h = fmt(1.5 * dx);
+    let picks = [0usize, 17, 80, 143];
+    let mut text = String::from("label,y,f,x\n");
+    for &i in &picks {
+        // The ignored columns may hold anything, text included.
+        text += &format!("p{i},{},not-a-number,{}\n", fmt(pts[i][1]), fmt(pts[i][0]));
+    }
+    let tgt = dir.write("t.csv", text);
+    let (all, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &h,
+    ]);
+    let (some, stderr) = approx_ok(&[
+        "--particles",
+        &p,
+        "--targets",
+        &tgt,
+        "--order",
+        "2",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &h,
+    ]);
+    assert_eq!(some.header, all.header);
+    assert_eq!(some.rows.len(), picks.len());
+    for (r, &i) in picks.iter().enumerate() {
+        assert_eq!(some.rows[r], all.rows[i], "target {r} is particle {i}");
+    }
+    assert_eq!(stderr, "ksph: 4 targets: 4 ok\n");
+    // A target file with a header and no rows: no targets, just the header.
+    let none = dir.write("none.csv", "x,y\n");
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--targets",
+        &none,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &h,
+    ]);
+    assert_eq!(run.code, Some(0));
+    assert_eq!(run.stdout.lines().count(), 1);
+}
+
+#[test]
+fn neighbors_sets_a_per_target_smoothing_length() {
+    let dir = Dir::new("neighbors");
+    let (p, _, _) = particles_2d(&dir);
+    let run = |n: &str, flag: &str| {
+        approx_ok(&[
+            "--particles",
+            &p,
+            "--order",
+            "2",
+            "--kernel",
+            "gaussian",
+            flag,
+            n,
+        ])
+        .0
+    };
+    let a = run("12", "--neighbors");
+    let b = run("25", "--neighbors");
+    assert!((0..a.rows.len()).all(|r| a.status(r) == "ok" && b.status(r) == "ok"));
+    // Franke is not a quadratic: another neighbour count gives other numbers ...
+    assert_ne!(a.cell(40, "f_xx"), b.cell(40, "f_xx"));
+    // ... but the product g = x y is reproduced whatever the count.
+    for t in [&a, &b] {
+        for r in 0..t.rows.len() {
+            assert!(
+                (t.num(r, "g_xy") - 1.0).abs() < 1e-6,
+                "{}",
+                t.num(r, "g_xy")
+            );
+        }
+    }
+    // The British spelling is an alias.
+    assert_eq!(run("12", "--neighbours").rows, a.rows);
+}
+
+#[test]
+fn h_column_is_used_when_no_flag_is_given() {
+    let dir = Dir::new("hcol");
+    let (pts, dx) = scene_2d();
+    let h = 1.5 * dx;
+    let f: Vec<f64> = pts.iter().map(franke).collect();
+    let with_h = |hs: &dyn Fn(usize) -> f64| {
+        let rows: Vec<Vec<f64>> = (0..pts.len())
+            .map(|i| vec![pts[i][0], hs(i), pts[i][1], f[i]])
+            .collect();
+        csv_text(&["x", "h", "y", "f"], &rows)
+    };
+    let constant = dir.write("const.csv", with_h(&|_| h));
+    let rows: Vec<Vec<f64>> = (0..pts.len())
+        .map(|i| vec![pts[i][0], pts[i][1], f[i]])
+        .collect();
+    let plain = dir.write("plain.csv", csv_text(&["x", "y", "f"], &rows));
+
+    let (c, stderr) = approx_ok(&[
+        "--particles",
+        &constant,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c4",
+    ]);
+    assert_eq!(
+        c.header,
+        expected_header(&["x", "y"], &["f"], &NAMES_2D[..6]),
+        "h is not a field"
+    );
+    assert!(!stderr.contains("note"), "no flag, no note: {stderr}");
+    let (fixed, _) = approx_ok(&[
+        "--particles",
+        &plain,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        &fmt(h),
+    ]);
+    // Equal h_j are the fixed h (up to the rounding of their mean, the system's scale).
+    for r in 0..pts.len() {
+        assert_eq!(c.status(r), fixed.status(r));
+        for s in &NAMES_2D[..6] {
+            let name = format!("f{s}");
+            let (u, v) = (c.num(r, &name), fixed.num(r, &name));
+            assert!(
+                (u - v).abs() <= 1e-9 * v.abs().max(1.0),
+                "target {r} {name}: {u} vs {v}"
+            );
+        }
+    }
+    // Varying h_j change the result.
+    let varying = dir.write("vary.csv", with_h(&|i| h * (1.0 + 0.3 * (i % 3) as f64)));
+    let (v, _) = approx_ok(&[
+        "--particles",
+        &varying,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c4",
+    ]);
+    assert_ne!(v.cell(30, "f_x"), c.cell(30, "f_x"));
+}
+
+#[test]
+fn a_flag_overrides_the_h_column_with_a_note() {
+    let dir = Dir::new("hflag");
+    let (pts, dx) = scene_2d();
+    let f: Vec<f64> = pts.iter().map(franke).collect();
+    let with_col: Vec<Vec<f64>> = (0..pts.len())
+        .map(|i| vec![pts[i][0], pts[i][1], 1.1 * dx, f[i]])
+        .collect();
+    let col = dir.write("col.csv", csv_text(&["x", "y", "h", "f"], &with_col));
+    let without: Vec<Vec<f64>> = (0..pts.len())
+        .map(|i| vec![pts[i][0], pts[i][1], f[i]])
+        .collect();
+    let plain = dir.write("plain.csv", csv_text(&["x", "y", "f"], &without));
+    for flag in [["--h", &fmt(1.7 * dx)], ["--neighbors", "20"]] {
+        let (a, stderr) = approx_ok(&[
+            "--particles",
+            &col,
+            "--order",
+            "2",
+            "--kernel",
+            "gaussian",
+            flag[0],
+            flag[1],
+        ]);
+        let (b, _) = approx_ok(&[
+            "--particles",
+            &plain,
+            "--order",
+            "2",
+            "--kernel",
+            "gaussian",
+            flag[0],
+            flag[1],
+        ]);
+        assert_eq!(a.rows, b.rows, "{} wins over the column", flag[0]);
+        let lines: Vec<&str> = stderr.lines().collect();
+        assert_eq!(lines.len(), 2, "{stderr}");
+        assert_eq!(
+            lines[0],
+            format!("ksph: note: {} overrides the h column of {col}", flag[0])
+        );
+        assert!(lines[1].starts_with("ksph: 144 targets: "));
+    }
+}
+
+#[test]
+fn cells_are_trimmed_and_blank_lines_skipped() {
+    let dir = Dir::new("trim");
+    let p = dir.write(
+        "p.csv",
+        " x , f \n0.0, 1\n\n 0.1 ,1.1\n0.2 , 1.2\n0.3,1.3 \n",
+    );
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.1",
+    ]);
+    assert_eq!(t.header, ["x", "f", "f_x", "rcond", "status"]);
+    assert_eq!(t.rows.len(), 4);
+    assert_eq!(t.num(1, "x"), 0.1);
+    // A bad cell is reported at its real line, whatever blank lines, line endings and quoted
+    // line breaks come before it (the csv reader's own line count gets these wrong).
+    for (i, (text, line)) in [
+        ("x,f\n0.0,1\n\n0.1,oops\n", 4),
+        ("x,f\n0.0,1\n\n\n\n0.1,oops\n", 6),
+        ("x,f\r\n0.0,1\r\n\r\n0.1,oops\r\n", 4),
+        ("\n\nx,f\n0.1,1\n0.2,oops\n", 5),
+        // A quoted cell with a line break (trimmed to a number).
+        ("x,f,s\n0.0,1,\"2\n\"\n0.1,oops,3\n", 4),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let bad = dir.write(&format!("bad{i}.csv"), text);
+        let run = ksph(&[
+            "approx",
+            "--particles",
+            &bad,
+            "--order",
+            "1",
+            "--kernel",
+            "gaussian",
+            "--h",
+            "0.1",
+        ]);
+        assert_rejected(
+            &run,
+            &[&bad, &format!("line {line},"), "column 2 (f)", "\"oops\""],
+        );
+    }
+    let crlf = dir.write("crlf.csv", "x,f\r\n0,1\r\n0.1,1.1\r\n");
+    let (t, _) = approx_ok(&[
+        "--particles",
+        &crlf,
+        "--order",
+        "0",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.1",
+    ]);
+    assert_eq!((t.header.len(), t.rows.len()), (4, 2));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input: exit 2, one message, nothing on stdout
+
+/// `ksph approx` on particle file contents `text` with `flags` (default order 1, gaussian, h).
+fn reject_particles(name: &str, text: &[u8], needles: &[&str]) {
+    let dir = Dir::new(name);
+    let p = dir.write("p.csv", text);
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.5",
+    ]);
+    let mut all = vec![p.as_str()];
+    all.extend_from_slice(needles);
+    assert_rejected(&run, &all);
+}
+
+#[test]
+fn rejects_an_unreadable_particle_file() {
+    let dir = Dir::new("unreadable");
+    let missing = dir.path("missing.csv");
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &missing,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.5",
+    ]);
+    assert_rejected(&run, &["cannot read", &missing]);
+    // A folder is not a file either.
+    let folder = dir.0.to_str().unwrap();
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        folder,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.5",
+    ]);
+    assert_rejected(&run, &["cannot read", folder]);
+}
+
+#[test]
+fn rejects_an_empty_file_and_an_empty_particle_set() {
+    reject_particles("empty", b"", &["empty", "header"]);
+    reject_particles("norows", b"x,y,f\n", &["empty", "no rows"]);
+}
+
+#[test]
+fn rejects_missing_or_incomplete_coordinate_columns() {
+    reject_particles("nox", b"a,b\n1,2\n", &["line 1", "\"x\""]);
+    reject_particles("ywithoutx", b"y,f\n1,2\n", &["line 1", "\"x\""]);
+    reject_particles(
+        "zwithouty",
+        b"x,z,f\n1,2,3\n",
+        &["line 1", "column 2 (z)", "\"y\""],
+    );
+}
+
+#[test]
+fn rejects_duplicate_and_empty_column_names() {
+    reject_particles(
+        "dup",
+        b"x,y,f,x\n1,2,3,4\n",
+        &["line 1", "column 4 (x)", "duplicate", "column 1"],
+    );
+    reject_particles(
+        "dupfield",
+        b"x,f,f\n1,2,3\n",
+        &["line 1", "column 3 (f)", "duplicate"],
+    );
+    reject_particles(
+        "emptyname",
+        b"x,,f\n1,2,3\n",
+        &["line 1", "column 2", "empty column name"],
+    );
+    reject_particles(
+        "trailing",
+        b"x,f,\n1,2,3\n",
+        &["line 1", "column 3", "empty column name"],
+    );
+}
+
+#[test]
+fn rejects_non_numeric_and_empty_cells() {
+    reject_particles(
+        "text",
+        b"x,f\n0,1\n0.5,abc\n",
+        &["line 3", "column 2 (f)", "\"abc\"", "not a number"],
+    );
+    reject_particles(
+        "comma",
+        b"x,vol,f\n0,1,1\n\"0,5\",1,1\n",
+        &["line 3", "column 1 (x)", "not a number"],
+    );
+    reject_particles(
+        "emptycell",
+        b"x,f\n,1\n",
+        &["line 2", "column 1 (x)", "empty"],
+    );
+    reject_particles(
+        "blankcell",
+        b"x,f\n0,1\n1,  \n",
+        &["line 3", "column 2 (f)", "empty"],
+    );
+    reject_particles(
+        "utf8",
+        b"x,f\n0,1\n1,\xff\n",
+        &["line 3", "column 2", "UTF-8"],
+    );
+}
+
+#[test]
+fn rejects_nan_and_inf_cells_that_rust_would_parse() {
+    for (i, cell) in [
+        "nan",
+        "NaN",
+        "inf",
+        "-inf",
+        "infinity",
+        "+Infinity",
+        "1e999",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let text = format!("x,y,vol,f\n0,0,1,1\n0,1,1,1\n1,0,{cell},1\n");
+        reject_particles(
+            &format!("nonfinite{i}"),
+            text.as_bytes(),
+            &["line 4", "column 3 (vol)", cell, "not a finite number"],
+        );
+        let text = format!("x,f\n0,1\n{cell},1\n");
+        reject_particles(
+            &format!("nonfinitex{i}"),
+            text.as_bytes(),
+            &["line 3", "column 1 (x)", cell],
+        );
+    }
+}
+
+#[test]
+fn rejects_rows_with_the_wrong_number_of_cells() {
+    reject_particles(
+        "toomany",
+        b"x,f\n0,1\n1,2\n2,3,4\n",
+        &["line 4", "3 cells", "2 columns"],
+    );
+    reject_particles(
+        "toofew",
+        b"x,y,f\n0,0,1\n1\n",
+        &["line 3", "1 cell,", "3 columns"],
+    );
+}
+
+#[test]
+fn rejects_non_positive_volumes_and_smoothing_lengths() {
+    reject_particles(
+        "vol0",
+        b"x,f,vol\n0,1,1\n1,1,0\n",
+        &["line 3", "column 3 (vol)", "volume", "> 0"],
+    );
+    reject_particles(
+        "volneg",
+        b"vol,x,f\n-1,0,1\n1,1,1\n",
+        &["line 2", "column 1 (vol)", "volume", "> 0"],
+    );
+    // The h column is checked even when --h overrides it.
+    reject_particles(
+        "h0",
+        b"x,h,f\n0,0.5,1\n1,0.5,1\n2,0,1\n",
+        &["line 4", "column 2 (h)", "smoothing length", "> 0"],
+    );
+    reject_particles(
+        "hneg",
+        b"x,h\n0,-0.5\n",
+        &["line 2", "column 2 (h)", "smoothing length"],
+    );
+}
+
+fn good_particles(dir: &Dir) -> String {
+    let (p, _, _) = particles_2d(dir);
+    p
+}
+
+#[test]
+fn rejects_bad_h_flags() {
+    let dir = Dir::new("hflagbad");
+    let p = good_particles(&dir);
+    for h in ["0", "-1", "-1e-3", "nan", "inf", "-0"] {
+        let run = ksph(&[
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            "1",
+            "--kernel",
+            "gaussian",
+            "--h",
+            h,
+        ]);
+        assert_rejected(&run, &["--h", "smoothing length", "finite and > 0"]);
+    }
+}
+
+#[test]
+fn rejects_a_missing_smoothing_length() {
+    let dir = Dir::new("nosmoothing");
+    let p = good_particles(&dir);
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+    ]);
+    assert_rejected(&run, &[&p, "no h column", "--h", "--neighbors"]);
+}
+
+#[test]
+fn rejects_unknown_kernels_listing_the_known_ones() {
+    let dir = Dir::new("kernel");
+    let p = good_particles(&dir);
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gauss",
+        "--h",
+        "0.1",
+    ]);
+    let mut needles = vec!["--kernel", "\"gauss\""];
+    needles.extend([
+        "gaussian",
+        "cubic-spline",
+        "quintic-spline",
+        "wendland-c2",
+        "wendland-c4",
+        "wendland-c6",
+    ]);
+    assert_rejected(&run, &needles);
+    // Names are exact: no case folding.
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "Gaussian",
+        "--h",
+        "0.1",
+    ]);
+    assert_rejected(&run, &["\"Gaussian\""]);
+}
+
+#[test]
+fn rejects_orders_above_the_kernels_smoothness_or_the_maximum() {
+    let dir = Dir::new("order");
+    let p = good_particles(&dir);
+    for (kernel, order, smooth) in [
+        ("cubic-spline", "3", "2"),
+        ("wendland-c2", "3", "2"),
+        ("quintic-spline", "5", "4"),
+        ("wendland-c6", "7", "6"),
+    ] {
+        let run = ksph(&[
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            order,
+            "--kernel",
+            kernel,
+            "--h",
+            "0.1",
+        ]);
+        assert_rejected(
+            &run,
+            &[
+                kernel,
+                &format!("order {order}"),
+                &format!("smooth to order {smooth}"),
+            ],
+        );
+    }
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "11",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.1",
+    ]);
+    assert_rejected(&run, &["--order 11", "up to 10"]);
+    // The same with --plain: plain SPH needs the kernel's derivatives too.
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "3",
+        "--kernel",
+        "cubic-spline",
+        "--h",
+        "0.1",
+        "--plain",
+    ]);
+    assert_rejected(&run, &["cubic-spline", "order 3"]);
+}
+
+#[test]
+fn rejects_too_few_neighbors_for_the_unknowns() {
+    let dir = Dir::new("fewnb");
+    let p = good_particles(&dir);
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "gaussian",
+        "--neighbors",
+        "5",
+    ]);
+    assert_rejected(&run, &["--neighbors 5", "6 needed", "order 2", "2-D"]);
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "gaussian",
+        "--neighbors",
+        "0",
+        "--plain",
+    ]);
+    assert_rejected(&run, &["--neighbors 0"]);
+    // Exactly M is accepted.
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "2",
+        "--kernel",
+        "gaussian",
+        "--neighbors",
+        "6",
+    ]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+}
+
+#[test]
+fn rejects_an_rcond_min_outside_0_1() {
+    let dir = Dir::new("rcondbad");
+    let p = good_particles(&dir);
+    for x in ["1", "-0.5", "nan", "2"] {
+        let run = ksph(&[
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            "1",
+            "--kernel",
+            "gaussian",
+            "--h",
+            "0.1",
+            "--rcond-min",
+            x,
+        ]);
+        assert_rejected(&run, &["--rcond-min", "[0, 1)"]);
+    }
+}
+
+#[test]
+fn rejects_targets_of_another_dimension_and_bad_target_files() {
+    let dir = Dir::new("badtargets");
+    let p = good_particles(&dir);
+    let run_with = |t: &str| {
+        ksph(&[
+            "approx",
+            "--particles",
+            &p,
+            "--targets",
+            t,
+            "--order",
+            "1",
+            "--kernel",
+            "gaussian",
+            "--h",
+            "0.1",
+        ])
+    };
+    let t3 = dir.write("t3.csv", "x,y,z\n0,0,0\n1,1,1\n2,2,2\n");
+    assert_rejected(
+        &run_with(&t3),
+        &[&t3, "line 1", "3-dimensional", "2-dimensional", &p],
+    );
+    let t1 = dir.write("t1.csv", "x,f\n0,1\n0.5,2\n");
+    assert_rejected(
+        &run_with(&t1),
+        &[&t1, "line 1", "1-dimensional", "2-dimensional"],
+    );
+    let bad = dir.write("bad.csv", "x,y\n0,0\n0.5,inf\n");
+    assert_rejected(
+        &run_with(&bad),
+        &[&bad, "line 3", "column 2 (y)", "\"inf\""],
+    );
+    let short = dir.write("short.csv", "x,y,label\n0,0,a\n0.5,0.5\n");
+    assert_rejected(
+        &run_with(&short),
+        &[&short, "line 3", "2 cells", "3 columns"],
+    );
+    let nox = dir.write("nox.csv", "y\n0\n");
+    assert_rejected(&run_with(&nox), &[&nox, "line 1", "\"x\""]);
+    let missing = dir.path("missing.csv");
+    assert_rejected(&run_with(&missing), &["cannot read", &missing]);
+}
+
+#[test]
+fn rejects_output_columns_that_would_repeat() {
+    let dir = Dir::new("collide");
+    let rows: Vec<Vec<f64>> = (0..10)
+        .map(|i| i as f64 / 9.0)
+        .map(|x| vec![x, x, x * x])
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["x", "rho", "rho_x"], &rows));
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.3",
+    ]);
+    assert_rejected(&run, &[&p, "\"rho_x\"", "rename"]);
+    let p2 = dir.write("p2.csv", csv_text(&["x", "status", "f"], &rows));
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p2,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.3",
+    ]);
+    assert_rejected(&run, &[&p2, "\"status\""]);
+    // At order 0 a field rho_x next to rho is no clash.
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "0",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.3",
+    ]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+}
+
+#[test]
+fn rejects_an_unwritable_output_and_writes_no_output_on_bad_input() {
+    let dir = Dir::new("unwritable");
+    let p = good_particles(&dir);
+    let o = dir.path("no/such/folder/o.csv");
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.1",
+        "--out",
+        &o,
+    ]);
+    assert_rejected(&run, &["cannot write", &o]);
+    // Bad input is rejected before the output file is created.
+    let out = dir.path("o.csv");
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "nope",
+        "--h",
+        "0.1",
+        "--out",
+        &out,
+    ]);
+    assert_rejected(&run, &["nope"]);
+    assert!(!Path::new(&out).exists());
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let dir = Dir::new("usage");
+    let p = good_particles(&dir);
+    let cases: [&[&str]; 6] = [
+        &[
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            "1",
+            "--kernel",
+            "gaussian",
+            "--h",
+            "0.1",
+            "--neighbors",
+            "20",
+        ],
+        &[
+            "approx", "--order", "1", "--kernel", "gaussian", "--h", "0.1",
+        ],
+        &[
+            "approx",
+            "--particles",
+            &p,
+            "--kernel",
+            "gaussian",
+            "--h",
+            "0.1",
+        ],
+        &[
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            "-1",
+            "--kernel",
+            "gaussian",
+            "--h",
+            "0.1",
+        ],
+        &[
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            "1",
+            "--kernel",
+            "gaussian",
+            "--h",
+            "abc",
+        ],
+        &["frobnicate"],
+    ];
+    for args in cases {
+        let run = ksph(args);
+        assert_eq!(run.code, Some(2), "{args:?}: {}", run.stderr);
+        assert!(run.stdout.is_empty(), "{args:?}");
+        assert!(run.stderr.contains("error"), "{args:?}: {}", run.stderr);
+    }
+    let help = ksph(&["approx", "--help"]);
+    assert_eq!(help.code, Some(0));
+    assert!(help.stdout.contains("--neighbors") && help.stdout.contains("--rcond-min"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The demo
+
+/// The table rows of the demo: method name → cells after the name.
+fn demo_rows(stdout: &str) -> Vec<(String, Vec<String>)> {
+    stdout
+        .lines()
+        .filter(|l| l.starts_with("plain SPH") || l.starts_with("corrected k="))
+        .map(|l| {
+            let (name, rest) = l.split_at(15);
+            (
+                name.trim().to_string(),
+                rest.split_whitespace().map(str::to_string).collect(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn demo_and_no_arguments_print_the_same_table() {
+    let demo = ksph(&["demo"]);
+    assert_eq!(demo.code, Some(0), "{}", demo.stderr);
+    let bare = ksph(&[]);
+    assert_eq!(bare.code, Some(0), "{}", bare.stderr);
+    for s in [
+        "N = 10000",
+        "Halton",
+        "gaussian",
+        "h/Δx = 1.3",
+        "rayon threads",
+        "µs/target",
+    ] {
+        assert!(demo.stdout.contains(s), "{s:?} missing:\n{}", demo.stdout);
+    }
+    let rows = demo_rows(&demo.stdout);
+    let names: Vec<&str> = rows.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "plain SPH",
+            "corrected k=1",
+            "corrected k=2",
+            "corrected k=3"
+        ]
+    );
+    let num = |r: usize, c: usize| rows[r].1[c].parse::<f64>().unwrap();
+    for (r, (_, cells)) in rows.iter().enumerate() {
+        assert_eq!(cells.len(), 8, "{cells:?}");
+        assert_eq!(cells[6], "0", "no failed target on Halton points");
+        assert!(num(r, 7) > 0.0);
+    }
+    // Order 1 has no Hessian.
+    assert_eq!((rows[1].1[4].as_str(), rows[1].1[5].as_str()), ("—", "—"));
+    // Correction beats plain SPH, and the error of f falls with the order.
+    assert!(
+        num(1, 0) < num(0, 0) && num(2, 0) < num(1, 0) && num(3, 0) < num(2, 0),
+        "{:?}",
+        rows
+    );
+    assert!(
+        num(2, 4) < num(0, 4),
+        "Hessian: corrected order 2 beats plain SPH"
+    );
+    // Everything but the timings is deterministic.
+    let strip = |s: &str| {
+        demo_rows(s)
+            .into_iter()
+            .map(|(n, mut c)| (n, c.drain(..7).collect::<Vec<_>>()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(strip(&bare.stdout), strip(&demo.stdout));
+}
