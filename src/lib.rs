@@ -15,6 +15,7 @@
 //! or a non-representable result has no numbers, never NaN (METHOD.md §9).
 
 pub mod approximator;
+pub mod audit;
 pub mod batch;
 pub mod error;
 pub mod evaluation;

@@ -3,10 +3,15 @@
 //! orders of magnitude of `h`, and random polynomials with their exact derivatives.
 //!
 //! ksph's own tests use these; users can use them to write consistency property tests for their
-//! own layouts and kernels.
+//! own layouts and kernels. Whole particle layouts ([`particle_layout`], [`consistency_case`])
+//! feed [`crate::audit::audit`] for end-to-end checks.
 
+use crate::approximator::Config;
+use crate::kernel::KernelKind;
 use crate::multi_index::{self, MultiIndex};
-use crate::neighbourhood::Neighbourhood;
+use crate::neighbourhood::{Neighbourhood, Smoothing};
+use crate::particles::ParticleSet;
+use crate::scene::Layout;
 use proptest::prelude::*;
 
 /// Where the target sits relative to its neighbours.
@@ -149,4 +154,160 @@ pub fn polynomial(dim: usize, degree: u32) -> impl Strategy<Value = Polynomial> 
             shift[..dim].copy_from_slice(&s[..dim]);
             Polynomial { dim, terms: betas.iter().copied().zip(coeffs).collect(), shift }
         })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Whole particle layouts, for audits and end-to-end consistency tests.
+
+/// Any of the scene layouts of [`crate::scene::Layout`].
+pub fn layout_kind() -> impl Strategy<Value = Layout> {
+    proptest::sample::select(Layout::ALL.to_vec())
+}
+
+/// A particle layout: one of the scene layouts of the unit cube, with its seed and size, mapped
+/// by `x ↦ origin + scale · x` so that tests cover tiny and huge coordinates and spacings
+/// (METHOD.md §4), with volumes `scale^d / N`, each multiplied by a factor in `[0.5, 2]` when
+/// `uneven_volumes` (the method must not care, METHOD.md §3).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayoutCase {
+    pub dim: usize,
+    pub layout: Layout,
+    /// About this many particles (the lattices round to `side^d`).
+    pub count: usize,
+    pub seed: u64,
+    pub scale: f64,
+    pub origin: [f64; 3],
+    pub uneven_volumes: bool,
+}
+
+impl LayoutCase {
+    /// The particle positions (components beyond the dimension are 0).
+    pub fn points(&self) -> Vec<[f64; 3]> {
+        let (pts, _) = crate::scene::layout(self.layout, self.dim, self.count, self.seed);
+        pts.into_iter()
+            .map(|p| {
+                let mut q = [0.0; 3];
+                for i in 0..self.dim {
+                    q[i] = self.origin[i] + self.scale * p[i];
+                }
+                q
+            })
+            .collect()
+    }
+
+    /// Row-major `N × dim` coordinates.
+    pub fn coords(&self) -> Vec<f64> {
+        self.points().iter().flat_map(|p| p[..self.dim].to_vec()).collect()
+    }
+
+    /// The mean spacing `Δx = scale · N^{-1/d}`.
+    pub fn spacing(&self) -> f64 {
+        self.scale * (self.points().len() as f64).powf(-1.0 / self.dim as f64)
+    }
+
+    /// The volumes `ΔΩ_j`.
+    pub fn volumes(&self) -> Vec<f64> {
+        let n = self.points().len();
+        let base = self.scale.powi(self.dim as i32) / n as f64;
+        let mut rng = crate::scene::SplitMix64::new(self.seed ^ 0x5bd1_e995);
+        (0..n)
+            .map(|_| {
+                if self.uneven_volumes {
+                    base * 2f64.powf(2.0 * rng.uniform() - 1.0)
+                } else {
+                    base
+                }
+            })
+            .collect()
+    }
+
+    /// The particle set (coordinates and volumes).
+    pub fn particle_set(&self) -> ParticleSet {
+        ParticleSet::new(self.dim, &self.coords())
+            .and_then(|p| p.with_volumes(self.volumes()))
+            .expect("layouts are finite and volumes positive")
+    }
+
+    /// A fixed smoothing length `h = h_over_dx · Δx`.
+    pub fn smoothing(&self, h_over_dx: f64) -> Smoothing {
+        Smoothing::Fixed(h_over_dx * self.spacing())
+    }
+}
+
+/// A random layout in `dim` dimensions with about `count` particles (any layout kind, any seed),
+/// scaled by `10^e` with `e ∈ log10_scale` and moved by up to `10^4` times that scale.
+pub fn particle_layout(
+    dim: usize,
+    count: std::ops::Range<usize>,
+    log10_scale: std::ops::Range<f64>,
+) -> impl Strategy<Value = LayoutCase> {
+    (
+        layout_kind(),
+        count,
+        any::<u64>(),
+        log10_scale,
+        proptest::array::uniform3(-1e4..1e4f64),
+        any::<bool>(),
+    )
+        .prop_map(move |(layout, count, seed, e, shift, uneven_volumes)| {
+            let scale = 10f64.powf(e);
+            let mut origin = [0.0; 3];
+            for i in 0..dim {
+                origin[i] = shift[i] * scale;
+            }
+            LayoutCase {
+                dim,
+                layout,
+                count,
+                seed,
+                scale,
+                origin,
+                uneven_volumes,
+            }
+        })
+}
+
+/// The kernels smooth enough for `order`.
+pub fn kernel_for(order: u32) -> impl Strategy<Value = KernelKind> {
+    let kinds: Vec<KernelKind> = KernelKind::ALL
+        .into_iter()
+        .filter(|k| k.smoothness().is_none_or(|s| s >= order))
+        .collect();
+    proptest::sample::select(kinds)
+}
+
+/// A whole consistency test case: a layout, a kernel, an order and a smoothing length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConsistencyCase {
+    pub layout: LayoutCase,
+    pub kernel: KernelKind,
+    pub order: u32,
+    pub h_over_dx: f64,
+}
+
+impl ConsistencyCase {
+    /// The configuration: corrected, all derivatives, fixed `h = h_over_dx · Δx`.
+    pub fn config(&self) -> Config {
+        Config::new(self.kernel, self.order, self.layout.smoothing(self.h_over_dx))
+    }
+}
+
+/// Cases for "my layouts reproduce polynomials": a [`particle_layout`] with `count` particles
+/// and coordinates scaled by `10^e`, `e ∈ log10_scale`, an order in `orders`, a kernel smooth
+/// enough, and `h/Δx ∈ h_over_dx`.
+pub fn consistency_case(
+    dim: usize,
+    count: std::ops::Range<usize>,
+    log10_scale: std::ops::Range<f64>,
+    orders: std::ops::RangeInclusive<u32>,
+    h_over_dx: std::ops::Range<f64>,
+) -> impl Strategy<Value = ConsistencyCase> {
+    (particle_layout(dim, count, log10_scale), orders, h_over_dx).prop_flat_map(|(layout, order, ratio)| {
+        kernel_for(order).prop_map(move |kernel| ConsistencyCase {
+            layout: layout.clone(),
+            kernel,
+            order,
+            h_over_dx: ratio,
+        })
+    })
 }

@@ -2,7 +2,11 @@
 //! binary keeps builds fast).
 
 mod agreement;
+mod audit;
 mod cli;
 mod common;
+mod extremes;
+mod fuzz;
 mod kernels;
 mod reproduction;
+mod tradeoff;

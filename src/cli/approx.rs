@@ -13,7 +13,7 @@ use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
 /// The checks that need no file, done first so that a typo costs no reading.
-fn check_flags(args: &ApproxArgs) -> Result<KernelKind, Failure> {
+pub(super) fn check_flags(args: &ApproxArgs) -> Result<KernelKind, Failure> {
     let kernel: KernelKind = args
         .kernel
         .parse()
@@ -53,7 +53,7 @@ fn check_flags(args: &ApproxArgs) -> Result<KernelKind, Failure> {
 
 /// The smoothing length from the flags and the file, and the note to print if a flag overrides
 /// the file's `h` column.
-fn smoothing(args: &ApproxArgs, has_column: bool) -> Result<(Smoothing, Option<String>), Failure> {
+pub(super) fn smoothing(args: &ApproxArgs, has_column: bool) -> Result<(Smoothing, Option<String>), Failure> {
     let file = args.particles.display();
     let note = |flag: &str| {
         has_column.then(|| format!("ksph: note: {flag} overrides the h column of {file}"))
@@ -71,7 +71,7 @@ fn smoothing(args: &ApproxArgs, has_column: bool) -> Result<(Smoothing, Option<S
 }
 
 /// An `Approximator::new` error, with the flag it is about.
-fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
+pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
     match e {
         Error::TooFewNeighborsRequested { requested, .. } => {
             Failure(format!("--neighbors {requested}: {e}"))

@@ -3,10 +3,14 @@
 //! fails alike.
 
 mod approx;
+mod audit;
 mod csv_input;
 mod csv_output;
 mod demo;
+mod plot;
 mod progress;
+mod table;
+mod tradeoff;
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -33,6 +37,20 @@ enum Command {
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
     /// errors and timings (the default when no subcommand is given).
     Demo,
+    /// Measure what plain SPH and each order cost and buy, per kernel, on a synthetic scene.
+    ///
+    /// Plain SPH and orders 0..K per kernel: time per target (search, assembly + solve, apply)
+    /// and errors of f, ∇f, the Hessian and the Laplacian in the interior and the boundary band,
+    /// convergence rates over a resolution sequence, and the cheapest configuration that meets a
+    /// tolerance (--want).
+    #[command(after_long_help = tradeoff::AFTER_HELP)]
+    Tradeoff(tradeoff::TradeoffArgs),
+    /// Audit whether a particle layout reproduces polynomials to the order asked for.
+    ///
+    /// Per monomial, the scaled reproduction errors of the value and every derivative; the
+    /// distribution of rcond; the statuses; the moment defects of the uncorrected kernel.
+    #[command(after_long_help = audit::AFTER_HELP)]
+    Audit(audit::AuditArgs),
 }
 
 const APPROX_AFTER_HELP: &str = "\
@@ -108,6 +126,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Approx(args)) => approx::run(&args),
         Some(Command::Demo) | None => demo::run(),
+        Some(Command::Tradeoff(args)) => tradeoff::run(&args),
+        Some(Command::Audit(args)) => audit::run(&args),
     };
     match result {
         Ok(code) => code,

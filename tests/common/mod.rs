@@ -1,5 +1,7 @@
 //! Helpers shared by the test modules.
 
+pub mod highprec;
+
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index;
 use ksph::neighbourhood::Neighbourhood;

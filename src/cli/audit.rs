@@ -1,0 +1,521 @@
+//! `ksph audit`: the reproducing-polynomial audit of [`ksph::audit`] on the user's own particle
+//! files. It reads the files exactly as `ksph approx` does (the same checks, the same messages),
+//! runs the library audit, and reports it as text or one JSON object, optionally with the
+//! per-target figures as a VTK unstructured grid (`--vtu`, points with point data, which ParaView
+//! opens) and, for 2-D layouts, an SVG map of the moment defects and rcond (`--plot`).
+
+use super::csv_input::{ParticleFile, read_targets};
+use super::plot::{self, MapPanel};
+use super::progress::Progress;
+use super::table::{Table, sci};
+use super::{ApproxArgs, Failure, approx};
+use clap::Args;
+use ksph::approximator::MAX_ORDER;
+use ksph::audit::{self, Audit, AuditOptions, Spread};
+use ksph::{Approximator, Config, MultiIndex, Smoothing, Status};
+use serde_json::{Map, Value, json};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The options of `ksph audit`.
+#[derive(Args, Debug)]
+pub struct AuditArgs {
+    /// Particle CSV, as for `ksph approx` (coordinates, optional `vol` and `h`; fields are ignored).
+    #[arg(long, value_name = "P.csv")]
+    pub particles: PathBuf,
+    /// Target CSV (default: the particles).
+    #[arg(long, value_name = "T.csv")]
+    pub targets: Option<PathBuf>,
+    /// The order k whose consistency is audited.
+    #[arg(long, value_name = "K")]
+    pub order: u32,
+    /// Kernel: gaussian, cubic-spline, quintic-spline, wendland-c2, wendland-c4, wendland-c6.
+    #[arg(long, value_name = "NAME")]
+    pub kernel: String,
+    /// One smoothing length for every particle and target.
+    #[arg(
+        long = "h",
+        value_name = "H",
+        allow_hyphen_values = true,
+        conflicts_with = "neighbors"
+    )]
+    pub h: Option<f64>,
+    /// A per-target smoothing length that takes the N nearest particles.
+    #[arg(long, value_name = "N", visible_alias = "neighbours")]
+    pub neighbors: Option<usize>,
+    #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::rcond_min_help())]
+    pub rcond_min: Option<f64>,
+    /// Also run monomials up to this degree; those above the order are not reproduced by design
+    /// and are reported as the method's truncation constants, never as failures.
+    #[arg(long, value_name = "D")]
+    pub degree: Option<u32>,
+    /// The constant C of the tolerance C·ε·κ₁(Â) (default n + 4M per target: n neighbours, M
+    /// unknowns).
+    #[arg(long, value_name = "C", allow_hyphen_values = true)]
+    pub constant: Option<f64>,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the per-target figures as a VTK unstructured grid (.vtu).
+    #[arg(long, value_name = "out.vtu")]
+    pub vtu: Option<PathBuf>,
+    /// 2-D only: write an SVG map of the moment defects and rcond.
+    #[arg(long, value_name = "map.svg")]
+    pub plot: Option<PathBuf>,
+    /// Exit with status 1 also when some target is not ok.
+    #[arg(long)]
+    pub strict: bool,
+    /// How many of the worst-conditioned targets to list.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    pub worst: usize,
+}
+
+pub const AFTER_HELP: &str = "\
+For every monomial y^β of degree ≤ K in each target's scaled coordinates y = (x − x_t)/H, the
+audit evaluates the value and every derivative up to order K, on both the evaluate path and the
+stencil path, and measures the scaled error |H^|α| D^α − β! δ_αβ| / max_j |y_j^β|. A target that
+is ok passes when every such error is at most C·ε·κ₁(Â) (METHOD.md §3). It also reports the
+distribution of rcond = 1/κ₁(Â), the statuses, and the discrete moment defects of the uncorrected
+kernel: |Σ K ΔΩ − 1|, |Σ (x_j − x) K ΔΩ| / h and max |m₂ − μ₂ I| / μ₂ with m₂ the second moments
+in units of h² and μ₂ their continuum value. Targets are numbered from 0 in file order.
+
+The .vtu file has one vertex per target with the point data status (0 ok, 1 too_few_neighbors,
+2 ill_conditioned, 3 non_finite), rcond, neighbours, scale, max_scaled_error,
+observed_constant (error / (ε κ)), failed (0 or 1), moment0_defect, moment1_defect and
+moment2_defect.
+
+JSON keys: passed, targets, failed_targets (ok targets that failed the check), not_ok_targets,
+statuses, max_scaled_error, max_observed_constant, tolerance, rcond {min, median, max, worst},
+per_monomial, moments, failures, and the request (dim, kernel, order, degree, unknowns,
+smoothing).
+
+Exit status: 0 when the audit passes, 1 when reproduction fails at some ok target (or, with
+--strict, when some target is not ok), 2 for bad input or usage.";
+
+/// How many failing targets the report lists.
+const LISTED_FAILURES: usize = 10;
+
+fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
+    ApproxArgs {
+        particles: args.particles.clone(),
+        targets: args.targets.clone(),
+        order: args.order,
+        kernel: args.kernel.clone(),
+        h: args.h,
+        neighbors: args.neighbors,
+        out: None,
+        plain: false,
+        rcond_min: args.rcond_min,
+        strict: false,
+    }
+}
+
+fn status_code(s: Status) -> i32 {
+    Status::ALL.iter().position(|&x| x == s).unwrap_or(0) as i32
+}
+
+fn position(p: &[f64; 3], dim: usize) -> String {
+    let c: Vec<String> = p[..dim].iter().map(|v| format!("{v}")).collect();
+    format!("({})", c.join(", "))
+}
+
+fn monomial_name(b: MultiIndex) -> String {
+    if b.degree() == 0 { "1".into() } else { b.letters() }
+}
+
+fn spread_json(s: Option<Spread>) -> Value {
+    match s {
+        Some(s) => json!({ "min": s.min, "median": s.median, "max": s.max }),
+        None => json!({ "min": null, "median": null, "max": null }),
+    }
+}
+
+fn smoothing_json(s: Smoothing) -> Value {
+    match s {
+        Smoothing::Fixed(h) => json!({ "kind": "fixed", "h": h }),
+        Smoothing::PerParticle => json!({ "kind": "per_particle" }),
+        Smoothing::Adaptive { neighbours } => json!({ "kind": "adaptive", "neighbors": neighbours }),
+    }
+}
+
+fn describe_smoothing(s: Smoothing) -> String {
+    match s {
+        Smoothing::Fixed(h) => format!("fixed h = {h}"),
+        Smoothing::PerParticle => "per-particle h (the h column)".into(),
+        Smoothing::Adaptive { neighbours } => format!("adaptive h, {neighbours} neighbours"),
+    }
+}
+
+fn failing(a: &Audit) -> Vec<usize> {
+    (0..a.targets.len()).filter(|&t| a.targets[t].failed()).collect()
+}
+
+fn constant_text(a: &Audit) -> String {
+    match a.constant {
+        Some(c) => format!("C = {c}"),
+        None => "C = n + 4M".into(),
+    }
+}
+
+fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
+    let statuses: Map<String, Value> = a
+        .status_counts()
+        .into_iter()
+        .map(|(s, n)| (s.name().into(), json!(n)))
+        .collect();
+    let not_ok = a.targets.iter().filter(|t| !t.status.is_ok()).count();
+    let worst_list: Vec<Value> = a
+        .worst_conditioned(worst)
+        .into_iter()
+        .map(|t| {
+            let r = &a.targets[t];
+            json!({ "target": t, "position": &r.position[..a.dim], "rcond": r.rcond, "status": r.status.name(), "neighbours": r.neighbours })
+        })
+        .collect();
+    let per_monomial: Vec<Value> = a
+        .per_monomial
+        .iter()
+        .map(|m| {
+            let errors: Map<String, Value> = a
+                .derivatives
+                .iter()
+                .zip(&m.errors)
+                .map(|(d, &e)| (d.column_name("f"), json!(e)))
+                .collect();
+            json!({
+                "monomial": monomial_name(m.monomial), "degree": m.monomial.degree(), "reproduced": m.reproduced,
+                "max_scaled_error": m.max(), "worst_target": m.worst_target, "errors": errors,
+            })
+        })
+        .collect();
+    let failures: Vec<Value> = failing(a)
+        .into_iter()
+        .take(LISTED_FAILURES)
+        .map(|t| {
+            let r = &a.targets[t];
+            json!({
+                "target": t, "position": &r.position[..a.dim], "max_scaled_error": r.max_scaled_error,
+                "tolerance": if r.tolerance.is_finite() { json!(r.tolerance) } else { Value::Null },
+                "monomial": r.worst.map(|w| monomial_name(w.0)), "derivative": r.worst.map(|w| w.1.column_name("f")),
+                "paths_agree": r.paths_agree,
+            })
+        })
+        .collect();
+    let rcond = a.rcond();
+    json!({
+        "passed": a.passed(),
+        "targets": a.targets.len(),
+        "failed_targets": a.failed_targets(),
+        "not_ok_targets": not_ok,
+        "statuses": statuses,
+        "max_scaled_error": a.max_scaled_error(),
+        "max_observed_constant": a.max_observed_constant(),
+        "tolerance": {
+            "formula": "C * eps * kappa_1(A_hat)",
+            "constant": match a.constant { Some(c) => json!(c), None => json!("n + 4M") },
+            "epsilon": f64::EPSILON,
+        },
+        "rcond": {
+            "min": rcond.map(|s| s.min), "median": rcond.map(|s| s.median), "max": rcond.map(|s| s.max),
+            "worst": worst_list,
+        },
+        "per_monomial": per_monomial,
+        "monomials": "y^beta with y = (x - x_t)/H, the target's scaled coordinates",
+        "moments": {
+            "mu2": a.mu2,
+            "zeroth": spread_json(a.zeroth_moment_defects()),
+            "first": spread_json(a.first_moment_defects()),
+            "second": spread_json(a.second_moment_defects()),
+        },
+        "failures": failures,
+        "dim": a.dim,
+        "kernel": a.kernel.name(),
+        "order": a.order,
+        "degree": a.degree,
+        "unknowns": a.unknowns,
+        "smoothing": smoothing_json(smoothing),
+    })
+}
+
+fn text_report(
+    a: &Audit,
+    smoothing: Smoothing,
+    source: &str,
+    worst: usize,
+    out: &mut dyn Write,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "ksph audit: {} targets ({source}), {}-D, {} kernel, order {} (M = {}), {}",
+        a.targets.len(),
+        a.dim,
+        a.kernel,
+        a.order,
+        a.unknowns,
+        describe_smoothing(smoothing)
+    )?;
+    writeln!(
+        out,
+        "monomials y^β, |β| ≤ {}, in each target's scaled coordinates y = (x − x_t)/H; scaled error\n\
+         |H^|α| D^α − β! δ_αβ| / max_j |y_j^β| on the evaluate and stencil paths; tolerance C ε κ₁(Â), {}.",
+        a.degree,
+        constant_text(a)
+    )?;
+    let counts: Vec<String> = a
+        .status_counts()
+        .into_iter()
+        .filter(|&(s, n)| s.is_ok() || n > 0)
+        .map(|(s, n)| format!("{n} {}", s.name()))
+        .collect();
+    writeln!(out, "statuses: {}", counts.join(", "))?;
+    let bad = failing(a);
+    if bad.is_empty() {
+        writeln!(
+            out,
+            "reproduction: PASSED at every ok target; max scaled error {}, largest observed C = {:.2}",
+            sci(Some(a.max_scaled_error())),
+            a.max_observed_constant()
+        )?;
+    } else {
+        writeln!(out, "reproduction: FAILED at {} ok targets:", bad.len())?;
+        for &t in bad.iter().take(LISTED_FAILURES) {
+            let r = &a.targets[t];
+            let (b, d) = r
+                .worst
+                .map(|w| (monomial_name(w.0), w.1.column_name("f")))
+                .unwrap_or_default();
+            writeln!(
+                out,
+                "  target {t} at {}: {d} of y^{b} off by {} > {} (rcond {}){}",
+                position(&r.position, a.dim),
+                sci(Some(r.max_scaled_error)),
+                sci(Some(r.tolerance)),
+                sci(Some(r.rcond)),
+                if r.paths_agree {
+                    ""
+                } else {
+                    "; the stencil path's status differs"
+                }
+            )?;
+        }
+    }
+    writeln!(out, "\nper monomial: max over the ok targets of the scaled error")?;
+    let mut header = vec!["monomial".to_string()];
+    header.extend(a.derivatives.iter().map(|d| d.column_name("f")));
+    header.push("worst target".into());
+    let mut t = Table::new(header);
+    for m in &a.per_monomial {
+        let mut cells = vec![if m.reproduced {
+            monomial_name(m.monomial)
+        } else {
+            format!("{} (truncation)", monomial_name(m.monomial))
+        }];
+        cells.extend(m.errors.iter().map(|&e| sci(Some(e))));
+        cells.push(m.worst_target.map_or("—".into(), |t| t.to_string()));
+        t.row(cells);
+    }
+    write!(out, "{}", t.render())?;
+    match a.rcond() {
+        Some(s) => writeln!(
+            out,
+            "\nrcond = 1/κ₁(Â): min {}, median {}, max {}",
+            sci(Some(s.min)),
+            sci(Some(s.median)),
+            sci(Some(s.max))
+        )?,
+        None => writeln!(out, "\nrcond: no target formed a system")?,
+    }
+    for t in a.worst_conditioned(worst) {
+        let r = &a.targets[t];
+        writeln!(
+            out,
+            "  target {t} at {}: rcond {}, {}, {} neighbours",
+            position(&r.position, a.dim),
+            sci(Some(r.rcond)),
+            r.status,
+            r.neighbours
+        )?;
+    }
+    writeln!(
+        out,
+        "\nmoment defects of the uncorrected kernel over the targets (continuum values 1, 0, μ₂ = {:.6} h²)",
+        a.mu2
+    )?;
+    let mut t = Table::new(["defect", "min", "median", "max"]);
+    for (name, s) in [
+        ("|Σ K ΔΩ − 1|", a.zeroth_moment_defects()),
+        ("|Σ (x_j − x) K ΔΩ| / h", a.first_moment_defects()),
+        ("max |m₂ − μ₂ I| / μ₂", a.second_moment_defects()),
+    ] {
+        t.row([
+            name.to_string(),
+            sci(s.map(|s| s.min)),
+            sci(s.map(|s| s.median)),
+            sci(s.map(|s| s.max)),
+        ]);
+    }
+    write!(out, "{}", t.render())?;
+    Ok(())
+}
+
+/// The per-target figures as a VTK unstructured grid of vertices.
+fn write_vtu(a: &Audit, path: &Path) -> Result<(), String> {
+    use vtkio::model::*;
+    let n = a.targets.len();
+    let points: Vec<f64> = a.targets.iter().flat_map(|t| t.position).collect();
+    let f64s = |name: &str, v: Vec<f64>| Attribute::scalars(name, 1).with_data(v);
+    let i32s = |name: &str, v: Vec<i32>| Attribute::scalars(name, 1).with_data(v);
+    let t = &a.targets;
+    let point = vec![
+        i32s("status", t.iter().map(|r| status_code(r.status)).collect()),
+        f64s("rcond", t.iter().map(|r| r.rcond).collect()),
+        i32s("neighbours", t.iter().map(|r| r.neighbours as i32).collect()),
+        f64s("scale", t.iter().map(|r| r.scale).collect()),
+        f64s("max_scaled_error", t.iter().map(|r| r.max_scaled_error).collect()),
+        f64s("observed_constant", t.iter().map(|r| r.observed_constant()).collect()),
+        i32s("failed", t.iter().map(|r| i32::from(r.failed())).collect()),
+        f64s("moment0_defect", t.iter().map(|r| r.moments.zeroth_defect()).collect()),
+        f64s("moment1_defect", t.iter().map(|r| r.moments.first_defect()).collect()),
+        f64s(
+            "moment2_defect",
+            t.iter().map(|r| r.moments.second_defect(a.mu2, a.dim)).collect(),
+        ),
+    ];
+    let vtk = Vtk {
+        version: Version::new((1, 0)),
+        byte_order: ByteOrder::LittleEndian,
+        title: format!("ksph audit: {} order {}", a.kernel, a.order),
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: points.into(),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity: (0..n as u64).collect(),
+                    offsets: (1..=n as u64).collect(),
+                },
+                types: vec![CellType::Vertex; n],
+            },
+            data: Attributes {
+                point,
+                cell: Vec::new(),
+            },
+        }),
+    };
+    vtk.export(path).map_err(|e| e.to_string())
+}
+
+fn map_svg(a: &Audit, source: &str) -> Result<String, String> {
+    let xy = |r: &audit::TargetReport| (r.position[0], r.position[1]);
+    let panel = |title: &str, value: &dyn Fn(&audit::TargetReport) -> Option<f64>| MapPanel {
+        title: title.into(),
+        points: a.targets.iter().map(|r| (xy(r).0, xy(r).1, value(r))).collect(),
+    };
+    let panels = [
+        panel("|Σ K ΔΩ − 1|", &|r| Some(r.moments.zeroth_defect())),
+        panel("|Σ (x_j − x) K ΔΩ| / h", &|r| Some(r.moments.first_defect())),
+        panel("max |m₂ − μ₂ I| / μ₂", &|r| {
+            Some(r.moments.second_defect(a.mu2, a.dim))
+        }),
+        panel("rcond = 1/κ₁(Â)", &|r| (r.rcond > 0.0).then_some(r.rcond)),
+    ];
+    plot::map_figure(
+        &format!("ksph audit: {source}, {} kernel, order {}", a.kernel, a.order),
+        &panels,
+        "colour: log10 of the value per target; grey: no system formed",
+    )
+}
+
+fn extension_is(path: &Path, ext: &str) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(ext))
+}
+
+pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
+    let shared = as_approx_args(args);
+    let kernel = approx::check_flags(&shared)?;
+    if let Some(d) = args.degree {
+        if d > MAX_ORDER {
+            return Err(Failure(format!(
+                "--degree {d}: monomials are audited up to degree {MAX_ORDER}"
+            )));
+        }
+    }
+    if let Some(c) = args.constant {
+        if !(c.is_finite() && c >= 0.0) {
+            return Err(Failure(format!("--constant {c}: must be finite and ≥ 0")));
+        }
+    }
+    if let Some(p) = &args.vtu {
+        if !extension_is(p, "vtu") {
+            return Err(Failure(format!(
+                "--vtu {}: the file name must end in .vtu",
+                p.display()
+            )));
+        }
+    }
+    let file = ParticleFile::read(&args.particles)?;
+    if args.plot.is_some() && file.dim != 2 {
+        return Err(Failure(format!(
+            "--plot: the map is drawn for 2-D particles only, and {} is {}-D",
+            args.particles.display(),
+            file.dim
+        )));
+    }
+    let particles = file.particle_set()?;
+    let (smoothing, note) = approx::smoothing(&shared, file.has_smoothing_lengths())?;
+    let mut config = Config::new(kernel, args.order, smoothing);
+    if let Some(x) = args.rcond_min {
+        config = config.rcond_min(x);
+    }
+    let approximator = Approximator::new(&particles, config).map_err(|e| approx::config_failure(&shared, e))?;
+    let target_coords;
+    let (targets, source): (&[f64], String) = match &args.targets {
+        Some(path) => {
+            target_coords = read_targets(path, file.dim, &args.particles)?;
+            (&target_coords, path.display().to_string())
+        }
+        None => (&file.coords, format!("the particles of {}", args.particles.display())),
+    };
+    // Checked before the work, so that an unwritable path fails at once.
+    for path in [&args.vtu, &args.plot].into_iter().flatten() {
+        std::fs::File::create(path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+    }
+    if let Some(note) = note {
+        eprintln!("{note}");
+    }
+    let options = AuditOptions {
+        degree: args.degree,
+        constant: args.constant,
+    };
+    // A target costs the audit several solves: counted four times, the bar shows from 5000 targets.
+    let progress = Progress::new(targets.len() / file.dim * 4);
+    let report = audit::audit_with_progress(&approximator, targets, &options, &|done| progress.update(done * 4))
+        .map_err(|e| Failure(e.to_string()))?;
+    progress.finish();
+
+    let stdout = std::io::stdout();
+    let mut so = stdout.lock();
+    let io = |e: std::io::Error| Failure(format!("cannot write to stdout: {e}"));
+    if args.json {
+        let v = json_report(&report, smoothing, args.worst);
+        serde_json::to_writer_pretty(&mut so, &v).map_err(|e| Failure(format!("cannot write to stdout: {e}")))?;
+        writeln!(so).map_err(io)?;
+    } else {
+        text_report(&report, smoothing, &source, args.worst, &mut so).map_err(io)?;
+    }
+    if let Some(path) = &args.vtu {
+        write_vtu(&report, path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+    }
+    if let Some(path) = &args.plot {
+        let svg = map_svg(&report, &source).map_err(Failure)?;
+        std::fs::write(path, svg).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+    }
+    let not_ok = report.targets.iter().any(|t| !t.status.is_ok());
+    Ok(if !report.passed() || (args.strict && not_ok) {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
+}

@@ -1,0 +1,1397 @@
+//! `ksph tradeoff`: what each choice costs and what it buys, measured on a scene like the user's.
+//!
+//! Users choose between plain SPH and orders 0..K, between kernels and smoothing lengths. This
+//! runs a synthetic scene (a layout in the unit cube, a test function with exact derivatives of
+//! every order) through each configuration and reports, per configuration, the time per target
+//! split into neighbour search, assembly + solve and apply, and the RMS and maximum errors of the
+//! value, the gradient, the Hessian and the Laplacian, separately for the interior and for the
+//! boundary band (targets whose kernel support reaches outside the cube). With several
+//! resolutions it fits the observed convergence rates; `--want` names the cheapest configuration
+//! that met a tolerance; `--out` and `--plot` write the numbers and the two figures.
+//!
+//! Timing uses only the public API: search is [`Approximator::neighbourhood`] for every target
+//! (in parallel, as the library does it), assembly + solve is [`Approximator::stencils`] minus the
+//! search, apply is [`ksph::Stencils::apply`] for one field. The errors are those of the applied
+//! stencils.
+
+use super::Failure;
+use super::plot::{self, Marker, Panel, Series};
+use super::progress::Progress;
+use super::table::{Table, fixed, sci};
+use clap::Args;
+use ksph::approximator::MAX_ORDER;
+use ksph::multi_index;
+use ksph::scene::{self, Layout, TestFunction};
+use ksph::{
+    Approximator, Config, Error, Evaluation, Kernel, KernelKind, Method, MultiIndex, Neighbourhood, ParticleSet,
+};
+use ksph::{Smoothing, Stencils};
+use rayon::prelude::*;
+use serde_json::{Map, Value, json};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// The options of `ksph tradeoff`.
+#[derive(Args, Debug)]
+pub struct TradeoffArgs {
+    /// Dimension of the scene, the unit cube [0, 1]^d: 1, 2 or 3.
+    #[arg(long, value_name = "D", default_value_t = 2)]
+    pub dim: usize,
+    /// Particle layout: lattice, jittered, halton, random, clustered.
+    #[arg(long, value_name = "NAME", default_value = "halton")]
+    pub layout: String,
+    /// Test function: franke, sine (a phase-shifted sine product), exp.
+    #[arg(long, value_name = "NAME", default_value = "franke")]
+    pub function: String,
+    /// Particle counts, one scene each (comma-separated): a resolution sequence gives convergence
+    /// rates. Lattices round each count to side^d.
+    #[arg(long, value_name = "N,…", value_delimiter = ',', default_value = "2500,10000")]
+    pub n: Vec<usize>,
+    /// Kernels to compare (comma-separated).
+    #[arg(
+        long,
+        value_name = "NAME,…",
+        value_delimiter = ',',
+        default_value = "gaussian,wendland-c4"
+    )]
+    pub kernels: Vec<String>,
+    /// Corrected orders 0..=K are measured (each kernel up to its smoothness), with plain SPH.
+    #[arg(long, value_name = "K", default_value_t = 3)]
+    pub max_order: u32,
+    /// Fixed h = X·Δx for every kernel.
+    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with_all = ["support_over_dx", "neighbors"])]
+    pub h_over_dx: Option<f64>,
+    /// Fixed h with the support radius R·h = S·Δx for each kernel (default S = 4).
+    #[arg(long, value_name = "S", allow_hyphen_values = true, conflicts_with = "neighbors")]
+    pub support_over_dx: Option<f64>,
+    /// Adaptive h: each target's support takes its N nearest particles.
+    #[arg(long, value_name = "N", visible_alias = "neighbours")]
+    pub neighbors: Option<usize>,
+    /// Seed of the jittered, random and clustered layouts.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Timed passes per configuration; each phase keeps its median.
+    #[arg(long, value_name = "R", default_value_t = 1)]
+    pub repeat: usize,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_name = "T")]
+    pub threads: Option<usize>,
+    /// Write every number here: CSV (.csv) or JSON (.json).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Write the figures here as SVG: error against time per target with the Pareto front, and
+    /// error against h (log-log) with the fitted rates.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+    /// A tolerance on the maximum error over the whole scene, e.g. f_x=1e-4 (any derivative
+    /// name f, f_x, f_xy, … or gradient, laplacian, hessian); prints the cheapest configuration
+    /// that met it. Repeatable.
+    #[arg(long, value_name = "NAME=TOL")]
+    pub want: Vec<String>,
+}
+
+pub const AFTER_HELP: &str = "\
+Targets are the particles; volumes are 1/N. Errors are absolute, over the targets that are ok; a
+target that is not ok counts as failed. ∇f is the Euclidean norm of the gradient's error, H the
+Frobenius norm of the Hessian's, Δf the Laplacian's absolute error. The boundary band holds the
+targets closer to the boundary of the unit cube than their support radius R·h; the others are the
+interior. Times are wall-clock microseconds per target with all worker threads.
+
+--want is met by a configuration whose maximum error over all targets is within the tolerance and
+whose every target is ok; the cheapest is the one with the least total time (per-target time ×
+targets), so that a coarser resolution that suffices wins.
+
+Exit status: 0, or 1 when some --want was met by no configuration, 2 for bad input or usage.";
+
+/// Targets per block: stencils are built, applied and dropped block by block, so that memory
+/// stays bounded in 3-D at high order.
+const BLOCK: usize = 4096;
+/// Targets of the untimed warm-up run of each configuration.
+const WARM_UP: usize = 512;
+const DEFAULT_SUPPORT_OVER_DX: f64 = 4.0;
+
+// ---------------------------------------------------------------------------------------------
+// Quantities, regions, statistics
+
+/// What an error is measured on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Quantity {
+    Derivative(MultiIndex),
+    Gradient,
+    Hessian,
+    Laplacian,
+}
+
+impl Quantity {
+    pub const VALUE: Quantity = Quantity::Derivative(MultiIndex::ZERO);
+
+    pub fn name(self) -> String {
+        match self {
+            Quantity::Derivative(a) => a.column_name("f"),
+            Quantity::Gradient => "gradient".into(),
+            Quantity::Hessian => "hessian".into(),
+            Quantity::Laplacian => "laplacian".into(),
+        }
+    }
+
+    /// The short name of the tables.
+    fn symbol(self) -> String {
+        match self {
+            Quantity::Derivative(a) => a.column_name("f"),
+            Quantity::Gradient => "∇f".into(),
+            Quantity::Hessian => "H".into(),
+            Quantity::Laplacian => "Δf".into(),
+        }
+    }
+
+    /// The highest derivative order it needs.
+    fn degree(self) -> u32 {
+        match self {
+            Quantity::Derivative(a) => a.degree(),
+            Quantity::Gradient => 1,
+            Quantity::Hessian | Quantity::Laplacian => 2,
+        }
+    }
+
+    /// Parses `f`, `f_xy`, `gradient`, `laplacian`, `hessian`.
+    fn parse(name: &str, dim: usize) -> Option<Quantity> {
+        match name {
+            "gradient" => Some(Quantity::Gradient),
+            "hessian" => Some(Quantity::Hessian),
+            "laplacian" => Some(Quantity::Laplacian),
+            "f" => Some(Quantity::VALUE),
+            _ => {
+                let letters = name.strip_prefix("f_").filter(|l| !l.is_empty())?;
+                MultiIndex::from_letters(letters, dim).ok().map(Quantity::Derivative)
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Region {
+    Interior,
+    Boundary,
+    All,
+}
+
+impl Region {
+    const ALL: [Region; 3] = [Region::Interior, Region::Boundary, Region::All];
+
+    fn name(self) -> &'static str {
+        match self {
+            Region::Interior => "interior",
+            Region::Boundary => "boundary",
+            Region::All => "all",
+        }
+    }
+}
+
+/// RMS and maximum of absolute errors.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Stat {
+    sum_sq: f64,
+    max: f64,
+    count: usize,
+}
+
+impl Stat {
+    fn add(&mut self, e: f64) {
+        self.sum_sq += e * e;
+        self.max = self.max.max(e);
+        self.count += 1;
+    }
+
+    fn rms(&self) -> Option<f64> {
+        (self.count > 0).then(|| (self.sum_sq / self.count as f64).sqrt())
+    }
+
+    fn max(&self) -> Option<f64> {
+        (self.count > 0).then_some(self.max)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The request
+
+/// One configuration: a kernel and a method with its order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Variant {
+    kernel: KernelKind,
+    method: Method,
+    order: u32,
+}
+
+impl Variant {
+    fn label(&self) -> String {
+        format!("{} {}", self.kernel, self.method_label())
+    }
+
+    fn method_label(&self) -> String {
+        match self.method {
+            Method::PlainSph => "plain".into(),
+            Method::Corrected => format!("k={}", self.order),
+        }
+    }
+
+    /// Whether it computes this quantity.
+    fn has(&self, q: Quantity) -> bool {
+        q.degree() <= self.order
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+enum HChoice {
+    HOverDx(f64),
+    SupportOverDx(f64),
+    Adaptive(usize),
+}
+
+struct Want {
+    text: String,
+    quantity: Quantity,
+    tolerance: f64,
+}
+
+impl Want {
+    /// The tolerance as the user wrote it.
+    fn tolerance_text(&self) -> &str {
+        self.text.split_once('=').map_or("", |(_, t)| t.trim())
+    }
+}
+
+struct Request {
+    dim: usize,
+    layout: Layout,
+    function: TestFunction,
+    n: Vec<usize>,
+    kernels: Vec<KernelKind>,
+    max_order: u32,
+    h: HChoice,
+    variants: Vec<Variant>,
+    /// Notes about orders skipped for a kernel's smoothness.
+    notes: Vec<String>,
+    wants: Vec<Want>,
+    /// The highest derivative order whose exact values are needed.
+    exact_order: u32,
+}
+
+fn names<T: Copy>(all: &[T], name: impl Fn(T) -> &'static str) -> String {
+    all.iter().map(|&t| name(t)).collect::<Vec<_>>().join(", ")
+}
+
+fn positive(flag: &str, v: f64) -> Result<f64, Failure> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Failure(format!("{flag} {v}: must be finite and > 0")))
+    }
+}
+
+fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
+    if !(1..=3).contains(&args.dim) {
+        return Err(Failure(format!(
+            "--dim {}: {}",
+            args.dim,
+            Error::Dimension { dim: args.dim }
+        )));
+    }
+    let dim = args.dim;
+    let layout = Layout::from_name(&args.layout).ok_or_else(|| {
+        Failure(format!(
+            "--layout {}: unknown layout; the layouts are {}",
+            args.layout,
+            names(&Layout::ALL, Layout::name)
+        ))
+    })?;
+    let function = TestFunction::from_name(&args.function).ok_or_else(|| {
+        Failure(format!(
+            "--function {}: unknown test function; the functions are {}",
+            args.function,
+            names(&TestFunction::ALL, TestFunction::name)
+        ))
+    })?;
+    let mut n = args.n.clone();
+    if let Some(&bad) = n.iter().find(|&&c| c < 2) {
+        return Err(Failure(format!("--n {bad}: each particle count must be at least 2")));
+    }
+    n.sort_unstable();
+    n.dedup();
+    let mut kernels = Vec::new();
+    for name in &args.kernels {
+        let k: KernelKind = name.parse().map_err(|e: Error| Failure(format!("--kernels: {e}")))?;
+        if !kernels.contains(&k) {
+            kernels.push(k);
+        }
+    }
+    if args.max_order > MAX_ORDER {
+        let e = Error::OrderTooHigh {
+            order: args.max_order,
+            max: MAX_ORDER,
+        };
+        return Err(Failure(format!("--max-order {}: {e}", args.max_order)));
+    }
+    let h = match (args.h_over_dx, args.support_over_dx, args.neighbors) {
+        (Some(x), _, _) => HChoice::HOverDx(positive("--h-over-dx", x)?),
+        (None, Some(s), _) => HChoice::SupportOverDx(positive("--support-over-dx", s)?),
+        (None, None, Some(0)) => return Err(Failure("--neighbors 0: must be at least 1".into())),
+        (None, None, Some(nb)) => HChoice::Adaptive(nb),
+        (None, None, None) => HChoice::SupportOverDx(DEFAULT_SUPPORT_OVER_DX),
+    };
+    if args.repeat == 0 {
+        return Err(Failure("--repeat 0: must be at least 1".into()));
+    }
+    if args.threads == Some(0) {
+        return Err(Failure("--threads 0: must be at least 1".into()));
+    }
+    let mut wants = Vec::new();
+    for text in &args.want {
+        let bad = |why: &str| Failure(format!("--want {text}: {why}"));
+        let (name, tol) = text
+            .split_once('=')
+            .ok_or_else(|| bad("expected NAME=TOL, e.g. f_x=1e-4"))?;
+        let quantity = Quantity::parse(name.trim(), dim).ok_or_else(|| {
+            bad(&format!(
+                "unknown quantity {:?} in {dim}-D (use f, f_x, f_xy, … with letters among {}, or gradient, \
+                 laplacian, hessian)",
+                name.trim(),
+                &"xyz"[..dim]
+            ))
+        })?;
+        let tolerance: f64 = tol
+            .trim()
+            .parse()
+            .map_err(|_| bad(&format!("{:?} is not a number", tol.trim())))?;
+        if !(tolerance.is_finite() && tolerance > 0.0) {
+            return Err(bad("the tolerance must be finite and > 0"));
+        }
+        wants.push(Want {
+            text: text.clone(),
+            quantity,
+            tolerance,
+        });
+    }
+    let wanted_degree = wants.iter().map(|w| w.quantity.degree()).max().unwrap_or(0);
+    let mut variants = Vec::new();
+    let mut notes = Vec::new();
+    for &kernel in &kernels {
+        let smooth = kernel.smoothness().unwrap_or(u32::MAX);
+        // Plain SPH differentiates the kernel: up to the Hessian, or what --want asks for.
+        let plain = wanted_degree.max(2).min(smooth).min(MAX_ORDER);
+        variants.push(Variant {
+            kernel,
+            method: Method::PlainSph,
+            order: plain,
+        });
+        let top = args.max_order.min(smooth);
+        if top < args.max_order {
+            notes.push(format!(
+                "{kernel} is smooth to order {smooth}: orders {}..={} skipped",
+                top + 1,
+                args.max_order
+            ));
+        }
+        for order in 0..=top {
+            variants.push(Variant {
+                kernel,
+                method: Method::Corrected,
+                order,
+            });
+        }
+    }
+    let exact_order = variants.iter().map(|v| v.order).max().unwrap_or(0);
+    Ok(Request {
+        dim,
+        layout,
+        function,
+        n,
+        kernels,
+        max_order: args.max_order,
+        h,
+        variants,
+        notes,
+        wants,
+        exact_order,
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// The scene
+
+struct Scene {
+    dim: usize,
+    dx: f64,
+    points: Vec<[f64; 3]>,
+    coords: Vec<f64>,
+    particles: ParticleSet,
+    f: Vec<f64>,
+    /// `exact[i][t]`: derivative `derivatives[i]` at target `t`.
+    derivatives: Vec<MultiIndex>,
+    exact: Vec<Vec<f64>>,
+    /// Distance of each target to the boundary of the unit cube.
+    to_boundary: Vec<f64>,
+}
+
+impl Scene {
+    fn new(req: &Request, n: usize, seed: u64) -> Result<Scene, Failure> {
+        let dim = req.dim;
+        let (points, dx) = scene::layout(req.layout, dim, n, seed);
+        let count = points.len();
+        let coords: Vec<f64> = points.iter().flat_map(|p| p[..dim].to_vec()).collect();
+        let particles = ParticleSet::new(dim, &coords)
+            .and_then(|p| p.with_volumes(vec![1.0 / count as f64; count]))
+            .map_err(|e| Failure(e.to_string()))?;
+        let f: Vec<f64> = points.iter().map(|p| req.function.value(p, dim)).collect();
+        let derivatives = multi_index::up_to(dim, req.exact_order);
+        let exact = derivatives
+            .iter()
+            .map(|&a| points.iter().map(|p| req.function.derivative(a, p, dim)).collect())
+            .collect();
+        let to_boundary = points
+            .iter()
+            .map(|p| p[..dim].iter().map(|&c| c.min(1.0 - c)).fold(f64::INFINITY, f64::min))
+            .collect();
+        Ok(Scene {
+            dim,
+            dx,
+            points,
+            coords,
+            particles,
+            f,
+            derivatives,
+            exact,
+            to_boundary,
+        })
+    }
+
+    fn len(&self) -> usize {
+        self.points.len()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Measuring
+
+/// One configuration on one scene.
+pub struct Measurement {
+    variant: Variant,
+    n: usize,
+    dx: f64,
+    /// The mean scaling length over the targets (the fixed h, or the mean adaptive one).
+    h: f64,
+    neighbours: f64,
+    /// µs per target: search, assembly + solve, apply.
+    times: [f64; 3],
+    /// Targets per region (failed ones included) and failed targets per region.
+    targets: BTreeMap<Region, usize>,
+    failed: BTreeMap<Region, usize>,
+    errors: BTreeMap<(Region, Quantity), Stat>,
+}
+
+impl Measurement {
+    fn total(&self) -> f64 {
+        self.times.iter().sum()
+    }
+
+    fn stat(&self, region: Region, q: Quantity) -> Option<&Stat> {
+        self.errors.get(&(region, q)).filter(|s| s.count > 0)
+    }
+
+    fn all_ok(&self) -> bool {
+        self.failed[&Region::All] == 0
+    }
+}
+
+fn smoothing_for(req: &Request, kernel: KernelKind, dx: f64) -> Smoothing {
+    match req.h {
+        HChoice::HOverDx(x) => Smoothing::Fixed(x * dx),
+        HChoice::SupportOverDx(s) => Smoothing::Fixed(s * dx / kernel.support_radius()),
+        HChoice::Adaptive(n) => Smoothing::Adaptive { neighbours: n },
+    }
+}
+
+fn library_failure(flag: &str, e: Error) -> Failure {
+    match e {
+        Error::TooFewNeighborsRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
+        _ => Failure(format!("{flag}{e}")),
+    }
+}
+
+/// Gathers every target's neighbourhood, in parallel chunks as the library does; returns the
+/// total neighbour count (so that the work cannot be optimised away).
+fn search(approx: &Approximator<'_>, points: &[[f64; 3]]) -> usize {
+    points
+        .par_chunks(256)
+        .map_init(Neighbourhood::default, |nb, chunk| {
+            chunk
+                .iter()
+                .map(|x| {
+                    approx.neighbourhood(x, nb);
+                    nb.len()
+                })
+                .sum::<usize>()
+        })
+        .sum()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Adds the errors of targets `offset..offset + eval.len()` of the scene.
+fn accumulate(m: &mut Measurement, scene: &Scene, eval: &Evaluation, offset: usize, support: f64) {
+    let dim = scene.dim;
+    let kept = eval.derivatives();
+    let index_of = |a: MultiIndex| {
+        scene
+            .derivatives
+            .iter()
+            .position(|&b| b == a)
+            .expect("exact up to every order")
+    };
+    let exact_rows: Vec<usize> = kept.iter().map(|&a| index_of(a)).collect();
+    let firsts = multi_index::of_degree(dim, 1);
+    let seconds = multi_index::of_degree(dim, 2);
+    let pos = |a: MultiIndex| kept.iter().position(|&b| b == a);
+    let first_pos: Option<Vec<usize>> = firsts.iter().map(|&a| pos(a)).collect();
+    let second_pos: Option<Vec<usize>> = seconds.iter().map(|&a| pos(a)).collect();
+    let mut e = vec![0.0; kept.len()];
+    for t in 0..eval.len() {
+        let g = offset + t;
+        let region = if scene.to_boundary[g] < support * eval.scale(t) {
+            Region::Boundary
+        } else {
+            Region::Interior
+        };
+        for r in [region, Region::All] {
+            *m.targets.entry(r).or_default() += 1;
+        }
+        let Some(row) = eval.row(t, 0) else {
+            for r in [region, Region::All] {
+                *m.failed.entry(r).or_default() += 1;
+            }
+            continue;
+        };
+        for (i, (&v, &x)) in row.iter().zip(&exact_rows).enumerate() {
+            e[i] = v - scene.exact[x][g];
+        }
+        let mut add = |q: Quantity, v: f64| {
+            for r in [region, Region::All] {
+                m.errors.entry((r, q)).or_default().add(v);
+            }
+        };
+        for (i, &a) in kept.iter().enumerate() {
+            add(Quantity::Derivative(a), e[i].abs());
+        }
+        if let Some(p) = &first_pos {
+            add(Quantity::Gradient, p.iter().map(|&i| e[i] * e[i]).sum::<f64>().sqrt());
+        }
+        if let Some(p) = &second_pos {
+            // Frobenius norm of the symmetric Hessian: off-diagonal entries count twice.
+            let frob: f64 = p
+                .iter()
+                .zip(&seconds)
+                .map(|(&i, a)| {
+                    if a.0.contains(&2) {
+                        e[i] * e[i]
+                    } else {
+                        2.0 * e[i] * e[i]
+                    }
+                })
+                .sum();
+            add(Quantity::Hessian, frob.sqrt());
+            let lap: f64 = p
+                .iter()
+                .zip(&seconds)
+                .filter(|(_, a)| a.0.contains(&2))
+                .map(|(&i, _)| e[i])
+                .sum();
+            add(Quantity::Laplacian, lap.abs());
+        }
+    }
+}
+
+fn measure(
+    req: &Request,
+    scene: &Scene,
+    variant: Variant,
+    repeat: usize,
+    progress: &dyn Fn(usize),
+) -> Result<Measurement, Failure> {
+    let smoothing = smoothing_for(req, variant.kernel, scene.dx);
+    let config = Config::new(variant.kernel, variant.order, smoothing).method(variant.method);
+    let approx = Approximator::new(&scene.particles, config).map_err(|e| library_failure("", e))?;
+    let n = scene.len();
+    let dim = scene.dim;
+    let lib = |e: Error| Failure(e.to_string());
+    let fields: [&[f64]; 1] = [&scene.f];
+    // Untimed: starts the thread pool and faults the buffers in.
+    let warm = WARM_UP.min(n);
+    approx
+        .stencils(&scene.coords[..warm * dim])
+        .and_then(|s| s.apply(&fields))
+        .map_err(lib)?;
+    let mut m = Measurement {
+        variant,
+        n,
+        dx: scene.dx,
+        h: 0.0,
+        neighbours: 0.0,
+        times: [0.0; 3],
+        targets: Region::ALL.iter().map(|&r| (r, 0)).collect(),
+        failed: Region::ALL.iter().map(|&r| (r, 0)).collect(),
+        errors: BTreeMap::new(),
+    };
+    let mut passes: Vec<[f64; 3]> = Vec::with_capacity(repeat);
+    let mut sum_h = 0.0;
+    let mut sum_nb = 0usize;
+    let mut checksum = 0usize;
+    for pass in 0..repeat {
+        let mut t = [0.0; 3];
+        for start in (0..n).step_by(BLOCK) {
+            let end = (start + BLOCK).min(n);
+            let t0 = Instant::now();
+            checksum = checksum.wrapping_add(search(&approx, &scene.points[start..end]));
+            let t1 = Instant::now();
+            let stencils: Stencils = approx.stencils(&scene.coords[start * dim..end * dim]).map_err(lib)?;
+            let t2 = Instant::now();
+            let eval = stencils.apply(&fields).map_err(lib)?;
+            let t3 = Instant::now();
+            drop(stencils);
+            let search_s = (t1 - t0).as_secs_f64();
+            t[0] += search_s;
+            t[1] += ((t2 - t1).as_secs_f64() - search_s).max(0.0);
+            t[2] += (t3 - t2).as_secs_f64();
+            if pass + 1 == repeat {
+                for i in 0..eval.len() {
+                    sum_h += eval.scale(i);
+                    sum_nb += eval.neighbour_count(i);
+                }
+                accumulate(&mut m, scene, &eval, start, variant.kernel.support_radius());
+            }
+            progress(end - start);
+        }
+        passes.push(t.map(|s| s * 1e6 / n as f64));
+    }
+    std::hint::black_box(checksum);
+    for (phase, time) in m.times.iter_mut().enumerate() {
+        *time = median(passes.iter().map(|p| p[phase]).collect());
+    }
+    m.h = sum_h / n as f64;
+    m.neighbours = sum_nb as f64 / n as f64;
+    Ok(m)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rates, Pareto fronts, recommendations
+
+/// The least-squares slope of `log y` against `log x`; `None` with fewer than two usable points.
+pub fn fit_slope(points: &[(f64, f64)]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
+        .map(|&(x, y)| (x.ln(), y.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// The quantities of the tables, plots and rates.
+fn headline(dim: usize) -> Vec<Quantity> {
+    if dim == 1 {
+        // In 1-D the gradient is f_x and the Hessian and the Laplacian are f_xx.
+        vec![Quantity::VALUE, Quantity::Gradient, Quantity::Hessian]
+    } else {
+        vec![
+            Quantity::VALUE,
+            Quantity::Gradient,
+            Quantity::Hessian,
+            Quantity::Laplacian,
+        ]
+    }
+}
+
+/// Every quantity that some measurement has, in a fixed order.
+fn all_quantities(req: &Request) -> Vec<Quantity> {
+    let mut q = vec![Quantity::Gradient, Quantity::Hessian, Quantity::Laplacian];
+    q.extend(
+        multi_index::up_to(req.dim, req.exact_order)
+            .into_iter()
+            .map(Quantity::Derivative),
+    );
+    q
+}
+
+/// The measurements of one variant across resolutions, coarsest first.
+fn series_of<'m>(all: &'m [Measurement], v: &Variant) -> Vec<&'m Measurement> {
+    all.iter().filter(|m| m.variant == *v).collect()
+}
+
+/// The rate of `q` in `region` for one variant: slope of log RMS error against log h.
+fn rate(series: &[&Measurement], region: Region, q: Quantity) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .filter_map(|m| m.stat(region, q).and_then(Stat::rms).map(|e| (m.h, e)))
+        .collect();
+    fit_slope(&pts)
+}
+
+/// Indices (into `points`) of the Pareto-optimal ones: no other point is at most as slow and at
+/// most as wrong and better in one.
+pub fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
+    (0..points.len())
+        .filter(|&i| {
+            let (ti, ei) = points[i];
+            !points.iter().any(|&(t, e)| t <= ti && e <= ei && (t < ti || e < ei))
+        })
+        .collect()
+}
+
+/// For each quantity, the labels on the Pareto front of the finest resolution: error is the
+/// maximum over all targets, cost the total time per target; configurations with failed targets
+/// are not candidates.
+fn fronts(all: &[Measurement], quantities: &[Quantity]) -> BTreeMap<Quantity, Vec<usize>> {
+    let finest = all.iter().map(|m| m.n).max().unwrap_or(0);
+    quantities
+        .iter()
+        .map(|&q| {
+            let idx: Vec<usize> = (0..all.len())
+                .filter(|&i| all[i].n == finest && all[i].all_ok() && all[i].stat(Region::All, q).is_some())
+                .collect();
+            let pts: Vec<(f64, f64)> = idx
+                .iter()
+                .map(|&i| (all[i].total(), all[i].stat(Region::All, q).unwrap().max))
+                .collect();
+            (q, pareto(&pts).into_iter().map(|j| idx[j]).collect())
+        })
+        .collect()
+}
+
+struct Answer<'m> {
+    best: Option<&'m Measurement>,
+    /// Why nothing met it, when nothing did.
+    why: String,
+}
+
+fn answer<'m>(all: &'m [Measurement], want: &Want) -> Answer<'m> {
+    let q = want.quantity;
+    let cost = |m: &Measurement| m.total() * m.n as f64;
+    let best = all
+        .iter()
+        .filter(|m| m.all_ok() && m.stat(Region::All, q).is_some_and(|s| s.max <= want.tolerance))
+        .min_by(|a, b| cost(a).total_cmp(&cost(b)));
+    let why = if best.is_some() {
+        String::new()
+    } else if !all.iter().any(|m| m.variant.has(q)) {
+        format!(
+            "no configuration computes {} (orders up to {})",
+            q.name(),
+            all.iter().map(|m| m.variant.order).max().unwrap_or(0)
+        )
+    } else {
+        let closest = all
+            .iter()
+            .filter_map(|m| m.stat(Region::All, q).map(|s| (m, s.max)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match closest {
+            Some((m, e)) => format!(
+                "the smallest max error was {} ({} at N = {}{})",
+                sci(Some(e)),
+                m.variant.label(),
+                m.n,
+                if m.all_ok() {
+                    String::new()
+                } else {
+                    format!(", {} failed targets", m.failed[&Region::All])
+                }
+            ),
+            None => "no configuration had an ok target".into(),
+        }
+    };
+    Answer { best, why }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output
+
+fn describe_h(req: &Request) -> String {
+    match req.h {
+        HChoice::HOverDx(x) => format!("fixed h = {x}·Δx for every kernel"),
+        HChoice::SupportOverDx(s) => {
+            let per: Vec<String> = req
+                .kernels
+                .iter()
+                .map(|k| format!("h/Δx = {:.3} {k}", s / k.support_radius()))
+                .collect();
+            format!("fixed h with support radius R·h = {s}·Δx ({})", per.join(", "))
+        }
+        HChoice::Adaptive(n) => format!("adaptive h: each target's support holds its {n} nearest particles"),
+    }
+}
+
+fn print_tables(req: &Request, all: &[Measurement], out: &mut dyn Write) -> std::io::Result<()> {
+    let heads = headline(req.dim);
+    for &n in &all.iter().map(|m| m.n).collect::<std::collections::BTreeSet<_>>() {
+        let rows: Vec<&Measurement> = all.iter().filter(|m| m.n == n).collect();
+        let first = rows[0];
+        writeln!(
+            out,
+            "\nN = {n}, Δx = {}: {} interior targets, {} in the boundary band",
+            sci(Some(first.dx)),
+            first.targets[&Region::Interior],
+            first.targets[&Region::Boundary]
+        )?;
+        let mut t = Table::new([
+            "time (µs/target)",
+            "h",
+            "nbrs",
+            "search",
+            "assembly",
+            "apply",
+            "total",
+            "failed",
+        ]);
+        for m in &rows {
+            t.row([
+                m.variant.label(),
+                sci(Some(m.h)),
+                fixed(Some(m.neighbours), 1),
+                fixed(Some(m.times[0]), 2),
+                fixed(Some(m.times[1]), 2),
+                fixed(Some(m.times[2]), 2),
+                fixed(Some(m.total()), 2),
+                format!("{}/{}", m.failed[&Region::Interior], m.failed[&Region::Boundary]),
+            ]);
+        }
+        write!(out, "{}", t.render())?;
+        for region in [Region::Interior, Region::Boundary] {
+            let mut header = vec![format!(
+                "errors, {}",
+                if region == Region::Interior {
+                    "interior"
+                } else {
+                    "boundary band"
+                }
+            )];
+            for q in &heads {
+                header.push(format!("{} rms", q.symbol()));
+                header.push(format!("{} max", q.symbol()));
+            }
+            let mut t = Table::new(header);
+            for m in &rows {
+                let mut cells = vec![m.variant.label()];
+                for &q in &heads {
+                    let s = m.stat(region, q);
+                    cells.push(sci(s.and_then(Stat::rms)));
+                    cells.push(sci(s.and_then(Stat::max)));
+                }
+                t.row(cells);
+            }
+            write!(out, "{}", t.render())?;
+        }
+    }
+    let resolutions = all.iter().map(|m| m.n).collect::<std::collections::BTreeSet<_>>();
+    if resolutions.len() >= 2 {
+        writeln!(
+            out,
+            "\nobserved rates: slope of log RMS error against log h over N = {}",
+            resolutions.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+        )?;
+        let mut header = vec!["rate".to_string()];
+        for region in ["int", "bnd"] {
+            for q in &heads {
+                header.push(format!("{} {region}", q.symbol()));
+            }
+        }
+        let mut t = Table::new(header);
+        for v in &req.variants {
+            let s = series_of(all, v);
+            let mut cells = vec![v.label()];
+            for region in [Region::Interior, Region::Boundary] {
+                for &q in &heads {
+                    cells.push(fixed(rate(&s, region, q), 2));
+                }
+            }
+            t.row(cells);
+        }
+        write!(out, "{}", t.render())?;
+    }
+    Ok(())
+}
+
+fn stat_json(s: Option<&Stat>) -> Value {
+    match s {
+        Some(s) => json!({ "rms": s.rms(), "max": s.max(), "count": s.count }),
+        None => Value::Null,
+    }
+}
+
+fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers: &[(usize, Answer)]) -> Value {
+    let quantities = all_quantities(req);
+    let heads = headline(req.dim);
+    let front = fronts(all, &heads);
+    let smoothing = match req.h {
+        HChoice::HOverDx(x) => json!({ "kind": "fixed", "h_over_dx": x }),
+        HChoice::SupportOverDx(s) => json!({
+            "kind": "fixed",
+            "support_over_dx": s,
+            "h_over_dx": req.kernels.iter().map(|k| (k.name().to_string(), json!(s / k.support_radius()))).collect::<Map<_, _>>(),
+        }),
+        HChoice::Adaptive(n) => json!({ "kind": "adaptive", "neighbors": n }),
+    };
+    let measurements: Vec<Value> = all
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let mut errors = Map::new();
+            for region in Region::ALL {
+                let per: Map<String, Value> = quantities
+                    .iter()
+                    .filter(|&&q| m.variant.has(q))
+                    .map(|&q| (q.name(), stat_json(m.stat(region, q))))
+                    .collect();
+                errors.insert(region.name().into(), Value::Object(per));
+            }
+            let on_front: Vec<String> =
+                front.iter().filter(|(_, idx)| idx.contains(&i)).map(|(q, _)| q.name()).collect();
+            json!({
+                "label": m.variant.label(),
+                "kernel": m.variant.kernel.name(),
+                "method": if m.variant.method == Method::PlainSph { "plain" } else { "corrected" },
+                "order": m.variant.order,
+                "n": m.n,
+                "dx": m.dx,
+                "h": m.h,
+                "h_over_dx": m.h / m.dx,
+                "neighbours": m.neighbours,
+                "targets": Region::ALL.iter().map(|r| (r.name().to_string(), json!(m.targets[r]))).collect::<Map<_, _>>(),
+                "failed": Region::ALL.iter().map(|r| (r.name().to_string(), json!(m.failed[r]))).collect::<Map<_, _>>(),
+                "time_us_per_target": { "search": m.times[0], "assembly": m.times[1], "apply": m.times[2], "total": m.total() },
+                "errors": errors,
+                "pareto": on_front,
+            })
+        })
+        .collect();
+    let mut rates = Vec::new();
+    for v in &req.variants {
+        let s = series_of(all, v);
+        for region in [Region::Interior, Region::Boundary, Region::All] {
+            for &q in quantities.iter().filter(|&&q| v.has(q)) {
+                rates.push(json!({
+                    "label": v.label(), "kernel": v.kernel.name(), "order": v.order,
+                    "method": if v.method == Method::PlainSph { "plain" } else { "corrected" },
+                    "region": region.name(), "quantity": q.name(), "rate": rate(&s, region, q),
+                }));
+            }
+        }
+    }
+    let wants: Vec<Value> = answers
+        .iter()
+        .map(|(w, a)| {
+            let want = &req.wants[*w];
+            match a.best {
+                Some(m) => json!({
+                    "want": want.text, "quantity": want.quantity.name(), "tolerance": want.tolerance, "met": true,
+                    "label": m.variant.label(), "n": m.n, "max_error": m.stat(Region::All, want.quantity).map(|s| s.max),
+                    "total_us_per_target": m.total(),
+                }),
+                None => json!({
+                    "want": want.text, "quantity": want.quantity.name(), "tolerance": want.tolerance, "met": false, "why": a.why,
+                }),
+            }
+        })
+        .collect();
+    json!({
+        "scene": {
+            "dim": req.dim, "layout": req.layout.name(), "function": req.function.name(), "seed": args.seed,
+            "n": req.n, "kernels": req.kernels.iter().map(|k| k.name()).collect::<Vec<_>>(), "max_order": req.max_order,
+            "smoothing": smoothing, "threads": rayon::current_num_threads(), "repeat": args.repeat,
+            "domain": "unit cube", "volumes": "1/N", "targets": "particles",
+        },
+        "measurements": measurements,
+        "rates": rates,
+        "want": wants,
+    })
+}
+
+fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), csv::Error> {
+    let quantities = all_quantities(req);
+    let mut w = csv::Writer::from_writer(out);
+    let mut header: Vec<String> = [
+        "label",
+        "kernel",
+        "method",
+        "order",
+        "n",
+        "dx",
+        "h",
+        "h_over_dx",
+        "neighbours",
+        "targets",
+        "interior",
+        "boundary",
+        "failed_interior",
+        "failed_boundary",
+        "search_us",
+        "assembly_us",
+        "apply_us",
+        "total_us",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for q in &quantities {
+        for region in Region::ALL {
+            header.push(format!("{}_{}_rms", q.name(), region.name()));
+            header.push(format!("{}_{}_max", q.name(), region.name()));
+        }
+    }
+    w.write_record(&header)?;
+    let num = |v: Option<f64>| {
+        v.filter(|x| x.is_finite())
+            .map(|x| ryu::Buffer::new().format_finite(x).to_string())
+            .unwrap_or_default()
+    };
+    for m in all {
+        let mut row = vec![
+            m.variant.label(),
+            m.variant.kernel.name().into(),
+            if m.variant.method == Method::PlainSph {
+                "plain".into()
+            } else {
+                "corrected".into()
+            },
+            m.variant.order.to_string(),
+            m.n.to_string(),
+            num(Some(m.dx)),
+            num(Some(m.h)),
+            num(Some(m.h / m.dx)),
+            num(Some(m.neighbours)),
+            m.targets[&Region::All].to_string(),
+            m.targets[&Region::Interior].to_string(),
+            m.targets[&Region::Boundary].to_string(),
+            m.failed[&Region::Interior].to_string(),
+            m.failed[&Region::Boundary].to_string(),
+            num(Some(m.times[0])),
+            num(Some(m.times[1])),
+            num(Some(m.times[2])),
+            num(Some(m.total())),
+        ];
+        for &q in &quantities {
+            for region in Region::ALL {
+                let s = m.stat(region, q);
+                row.push(num(s.and_then(Stat::rms)));
+                row.push(num(s.and_then(Stat::max)));
+            }
+        }
+        w.write_record(&row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Colour index of a variant: plain SPH first, then the orders.
+fn colour_index(v: &Variant) -> usize {
+    match v.method {
+        Method::PlainSph => 0,
+        Method::Corrected => v.order as usize + 1,
+    }
+}
+
+fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
+    let heads = headline(req.dim);
+    let quantities: Vec<Quantity> = heads.iter().copied().filter(|&q| q != Quantity::Laplacian).collect();
+    let finest = all.iter().map(|m| m.n).max().unwrap_or(0);
+    let marker_of =
+        |k: KernelKind| Marker::ALL[req.kernels.iter().position(|&x| x == k).unwrap_or(0) % Marker::ALL.len()];
+    let front = fronts(all, &quantities);
+    let mut top = Vec::new();
+    for &q in &quantities {
+        let mut series = Vec::new();
+        for m in all.iter().filter(|m| m.n == finest) {
+            if let Some(s) = m.stat(Region::All, q) {
+                series.push(Series {
+                    label: None,
+                    colour: plot::colour(colour_index(&m.variant)),
+                    points: vec![(m.total(), s.max)],
+                    line: plot::Line::None,
+                    marker: Some(marker_of(m.variant.kernel)),
+                    hollow: !m.all_ok(),
+                });
+            }
+        }
+        let mut pts: Vec<(f64, f64)> = front[&q]
+            .iter()
+            .map(|&i| (all[i].total(), all[i].stat(Region::All, q).unwrap().max))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if !pts.is_empty() {
+            series.push(Series {
+                label: Some("Pareto front".into()),
+                colour: plot::BLACK,
+                points: plot::staircase(&pts),
+                line: plot::Line::Dotted,
+                marker: None,
+                hollow: false,
+            });
+        }
+        top.push(Panel {
+            title: format!("(a) {}: max error vs time, N = {finest}", q.symbol()),
+            x_label: "µs per target (search + assembly + apply)".into(),
+            y_label: format!("max |error| of {}", q.symbol()),
+            series,
+            legend: plot::SeriesLabelPosition::UpperRight,
+        });
+    }
+    let resolutions = all.iter().map(|m| m.n).collect::<std::collections::BTreeSet<_>>();
+    let mut bottom = Vec::new();
+    if resolutions.len() >= 2 {
+        for &kernel in &req.kernels {
+            let mut row = Vec::new();
+            for &q in &quantities {
+                let mut series = Vec::new();
+                for v in req.variants.iter().filter(|v| v.kernel == kernel && v.has(q)) {
+                    let s = series_of(all, v);
+                    for (region, line) in [
+                        (Region::Interior, plot::Line::Solid),
+                        (Region::Boundary, plot::Line::Dashed),
+                    ] {
+                        let pts: Vec<(f64, f64)> = s
+                            .iter()
+                            .filter_map(|m| m.stat(region, q).and_then(Stat::rms).map(|e| (m.h, e)))
+                            .collect();
+                        let label = (region == Region::Interior).then(|| {
+                            format!(
+                                "{}: {} / {}",
+                                v.method_label(),
+                                fixed(rate(&s, Region::Interior, q), 1),
+                                fixed(rate(&s, Region::Boundary, q), 1)
+                            )
+                        });
+                        series.push(Series {
+                            label,
+                            colour: plot::colour(colour_index(v)),
+                            points: pts,
+                            line,
+                            marker: Some(if region == Region::Interior {
+                                Marker::Circle
+                            } else {
+                                Marker::Cross
+                            }),
+                            hollow: false,
+                        });
+                    }
+                }
+                row.push(Panel {
+                    title: format!("(b) {kernel}: {} RMS error vs h", q.symbol()),
+                    x_label: "h".into(),
+                    y_label: format!("RMS |error| of {}", q.symbol()),
+                    series,
+                    legend: plot::SeriesLabelPosition::LowerRight,
+                });
+            }
+            bottom.push(row);
+        }
+    }
+    let mut legend: Vec<(String, plot::Rgb, Option<Marker>)> = Vec::new();
+    for &k in &req.kernels {
+        legend.push((k.name().into(), plot::GREY, Some(marker_of(k))));
+    }
+    let mut methods: Vec<(usize, String)> = req
+        .variants
+        .iter()
+        .map(|v| (colour_index(v), v.method_label()))
+        .collect();
+    methods.sort();
+    methods.dedup();
+    for (c, label) in methods {
+        legend.push((label, plot::colour(c), None));
+    }
+    legend.push(("(a) hollow: targets failed".into(), plot::GREY, None));
+    let title = format!(
+        "ksph tradeoff: {} on {} points in [0, 1]^{}, {}",
+        req.function.name(),
+        req.layout.name(),
+        req.dim,
+        describe_h(req)
+    );
+    let note = "(a) marker = kernel, colour = method, error = max over all targets; (b) solid, ● = interior, dashed, × = \
+                boundary band; the panel legends give the fitted rates interior / boundary";
+    plot::tradeoff_figure(&title, top, bottom, &legend, note)
+}
+
+// ---------------------------------------------------------------------------------------------
+// The command
+
+fn create(path: &std::path::Path) -> Result<std::fs::File, Failure> {
+    std::fs::File::create(path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))
+}
+
+enum OutKind {
+    Csv,
+    Json,
+}
+
+pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
+    let req = parse_request(args)?;
+    for v in &req.variants {
+        // The library's own checks (smoothness, neighbour counts) before any work.
+        Kernel::new(v.kernel, req.dim, v.order).map_err(|e| Failure(format!("--kernels {}: {e}", v.kernel)))?;
+        if let HChoice::Adaptive(nb) = req.h {
+            let needed = if v.method == Method::PlainSph {
+                1
+            } else {
+                multi_index::count(req.dim, v.order)
+            };
+            if nb < needed {
+                let e = Error::TooFewNeighborsRequested {
+                    requested: nb,
+                    unknowns: needed,
+                    order: v.order,
+                    dim: req.dim,
+                };
+                return Err(Failure(format!(
+                    "--neighbors {nb}: {e} (lower --max-order or raise --neighbors)"
+                )));
+            }
+        }
+    }
+    let out_kind = match &args.out {
+        None => None,
+        Some(p) => match p
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("csv") => Some(OutKind::Csv),
+            Some("json") => Some(OutKind::Json),
+            _ => {
+                return Err(Failure(format!(
+                    "--out {}: the file name must end in .csv or .json",
+                    p.display()
+                )));
+            }
+        },
+    };
+    // Opened before the work, so that an unwritable path fails at once.
+    let out_file = args.out.as_deref().map(create).transpose()?;
+    let plot_file = args.plot.as_deref().map(create).transpose()?;
+    if let Some(t) = args.threads {
+        // Fails only if the pool was already built, which the command never does before.
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(t).build_global();
+    }
+
+    let stdout = std::io::stdout();
+    let mut so = stdout.lock();
+    let io = |e: std::io::Error| Failure(format!("cannot write to stdout: {e}"));
+    writeln!(
+        so,
+        "ksph tradeoff: {} on N = {} {} points in [0, 1]^{}, volumes 1/N, targets = particles; {} worker threads.\n\
+         {}; boundary band: targets within R·h of the boundary.\n\
+         Absolute errors over the ok targets; ∇f: Euclidean norm, H: Frobenius norm, Δf: Laplacian of the error.\n\
+         failed = targets not ok, interior/boundary.",
+        req.function.name(),
+        req.n.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", "),
+        req.layout.name(),
+        req.dim,
+        rayon::current_num_threads(),
+        describe_h(&req),
+    )
+    .map_err(io)?;
+    for note in &req.notes {
+        writeln!(so, "note: {note}").map_err(io)?;
+    }
+
+    let scenes: Vec<Scene> = req
+        .n
+        .iter()
+        .map(|&n| Scene::new(&req, n, args.seed))
+        .collect::<Result<_, _>>()?;
+    let work: usize = scenes.iter().map(|s| s.len()).sum::<usize>() * req.variants.len() * args.repeat;
+    let progress = Progress::new(work);
+    let done = std::cell::Cell::new(0usize);
+    let mut all = Vec::new();
+    for scene in &scenes {
+        for &v in &req.variants {
+            let m = measure(&req, scene, v, args.repeat, &|k| {
+                done.set(done.get() + k);
+                progress.update(done.get());
+            })?;
+            all.push(m);
+        }
+    }
+    progress.finish();
+    print_tables(&req, &all, &mut so).map_err(io)?;
+
+    let answers: Vec<(usize, Answer)> = req
+        .wants
+        .iter()
+        .enumerate()
+        .map(|(i, w)| (i, answer(&all, w)))
+        .collect();
+    if !answers.is_empty() {
+        writeln!(so).map_err(io)?;
+    }
+    for (i, a) in &answers {
+        let w = &req.wants[*i];
+        match a.best {
+            Some(m) => writeln!(
+                so,
+                "want {} ≤ {}: cheapest {} at N = {} (max error {}, {} µs/target, {} ms for the scene)",
+                w.quantity.name(),
+                w.tolerance_text(),
+                m.variant.label(),
+                m.n,
+                sci(m.stat(Region::All, w.quantity).map(|s| s.max)),
+                fixed(Some(m.total()), 2),
+                fixed(Some(m.total() * m.n as f64 / 1e3), 1)
+            ),
+            None => writeln!(
+                so,
+                "want {} ≤ {}: no measured configuration met it; {}",
+                w.quantity.name(),
+                w.tolerance_text(),
+                a.why
+            ),
+        }
+        .map_err(io)?;
+    }
+
+    if let (Some(file), Some(kind), Some(path)) = (out_file, out_kind, &args.out) {
+        let fail = |e: String| Failure(format!("cannot write {}: {e}", path.display()));
+        let mut buf = std::io::BufWriter::new(file);
+        match kind {
+            OutKind::Csv => write_csv(&req, &all, &mut buf).map_err(|e| fail(e.to_string()))?,
+            OutKind::Json => {
+                let v = json_report(&req, args, &all, &answers);
+                serde_json::to_writer_pretty(&mut buf, &v).map_err(|e| fail(e.to_string()))?;
+                writeln!(buf).map_err(|e| fail(e.to_string()))?;
+            }
+        }
+        buf.flush().map_err(|e| fail(e.to_string()))?;
+    }
+    if let (Some(mut file), Some(path)) = (plot_file, &args.plot) {
+        let svg = figure(&req, &all).map_err(Failure)?;
+        file.write_all(svg.as_bytes())
+            .map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+    }
+    let unmet = answers.iter().any(|(_, a)| a.best.is_none());
+    Ok(if unmet { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+}
