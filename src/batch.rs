@@ -2,8 +2,8 @@
 
 use crate::lanes::LANES;
 
-/// Scaled offsets `y_j = (x_j − x)/H` and scaled radial values `G_{m,j}` of one target's
-/// neighbours, padded with zero-weight entries to a multiple of [`LANES`].
+/// Scaled offsets `y_j = (x_j − x)/H`, scaled radial values `G_{m,j}` and field values of one
+/// target's neighbours, padded with zero-weight entries to a multiple of [`LANES`].
 ///
 /// `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)` with `q_j = |x_j − x|/h_j`, so that the
 /// kernel-derivative row `W_r = Σ_m P_{r,m}(y_j) G_{m,j}` equals `ΔΩ_j · H^{|r|} (D^r K)(x_j − x; h_j)`
@@ -12,51 +12,51 @@ use crate::lanes::LANES;
 pub struct Batch {
     len: usize,
     padded: usize,
-    /// `y[i][j]`: component `i` of the scaled offset of neighbour `j`.
+    /// `y[i][j]`: component `i` of the scaled offset of neighbour `j` (raw offsets until scaled).
     pub y: [Vec<f64>; 3],
     /// `g[m][j]`: scaled radial function `m` of neighbour `j`.
     pub g: Vec<Vec<f64>>,
+    /// `f[field][j]`: field value at neighbour `j`, scaled by the field's power of two.
+    pub f: Vec<Vec<f64>>,
     /// Particle index of neighbour `j`.
     pub index: Vec<u32>,
+    /// `σ ΔΩ_j h_j^{-d}`, the kernel's weight before its radial factor.
+    pub base: Vec<f64>,
+    /// `(H/h_j)²`.
+    pub t2: Vec<f64>,
 }
 
 impl Batch {
-    /// Empties the batch for a new target whose radial functions go up to `order`.
+    /// Sets the number of radial functions per neighbour (`order + 1`).
     pub fn reset(&mut self, order: usize) {
-        self.len = 0;
-        self.padded = 0;
-        for y in &mut self.y {
-            y.clear();
-        }
         self.g.resize_with(order + 1, Vec::new);
-        self.g.truncate(order + 1);
-        for g in &mut self.g {
-            g.clear();
-        }
-        self.index.clear();
     }
 
-    /// Adds one neighbour.
-    #[inline]
-    pub fn push(&mut self, index: u32, y: [f64; 3], g: &[f64]) {
-        for (dst, v) in self.y.iter_mut().zip(y) {
-            dst.push(v);
+    /// Sizes every array for `n` neighbours plus padding, with the padding already set to
+    /// zero-weight entries; the caller then writes entries `0..n` by index.
+    pub fn prepare(&mut self, n: usize) {
+        self.len = n;
+        self.padded = n.div_ceil(LANES) * LANES;
+        let p = self.padded;
+        for v in self.y.iter_mut().chain(self.g.iter_mut()).chain([&mut self.base]) {
+            v.resize(p, 0.0);
+            v[n..].fill(0.0);
         }
-        for (dst, &v) in self.g.iter_mut().zip(g) {
-            dst.push(v);
-        }
-        self.index.push(index);
-        self.len += 1;
+        self.t2.resize(p, 1.0);
+        self.t2[n..].fill(1.0);
+        self.index.resize(n, 0);
     }
 
-    /// Pads with zero-weight neighbours to a multiple of [`LANES`]; call once after the pushes.
-    pub fn pad(&mut self) {
-        self.padded = self.len.div_ceil(LANES) * LANES;
-        for y in &mut self.y {
-            y.resize(self.padded, 0.0);
-        }
-        for g in &mut self.g {
-            g.resize(self.padded, 0.0);
+    /// Gathers `fields` at the neighbours, padded with zeros.
+    pub fn gather_fields(&mut self, fields: &[&[f64]]) {
+        self.f.resize_with(fields.len(), Vec::new);
+        self.f.truncate(fields.len());
+        for (dst, field) in self.f.iter_mut().zip(fields) {
+            dst.resize(self.padded, 0.0);
+            for (d, &j) in dst.iter_mut().zip(&self.index) {
+                *d = field[j as usize];
+            }
+            dst[self.len..].fill(0.0);
         }
     }
 

@@ -1,71 +1,105 @@
-//! The generated path: fill a [`Batch`] from a [`Neighbourhood`], then run the generated assembly
-//! and LU of the target's `(d, k)` pair (METHOD.md §3–§5).
+//! The generated path: fill a [`Batch`] from a [`Neighbourhood`], then run the generated
+//! moment-based assembly and LU of the target's `(d, k)` pair (METHOD.md §3–§5).
+//!
+//! Everything from the batch to the solution is inlined into one function per instruction-set
+//! level ([`isa`]), so the same generated code runs with AVX-512 or AVX2 and fused multiply-adds
+//! where the processor has them, and with baseline SSE2 elsewhere.
 
 use crate::batch::Batch;
 use crate::generated::{self, Pair, PairVisitor};
-use crate::kernel::{self, Kernel};
-use crate::lanes::{LANES, V};
+use crate::kernel::{Kernel, KernelKind};
+use crate::lanes::{Isa, LANES, V};
 use crate::neighbourhood::Neighbourhood;
 use crate::status::Status;
 use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, unscale};
 
-/// Scaled offsets and radial values of every neighbour (METHOD.md §4): `y_j = (x_j − x)/H`,
-/// `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(|x_j − x|/h_j)`. Neighbours outside their
-/// kernel's support get `G = 0`. Returns how many are inside it.
-pub(crate) fn fill_batch(nb: &Neighbourhood, kernel: &Kernel, order: u32, batch: &mut Batch, radial: &mut Vec<f64>) -> usize {
+/// Copies the neighbourhood into the batch and computes, lane by lane, the scaled offsets
+/// `y_j = (x_j − x)/H` and radial values `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)`
+/// (METHOD.md §4). Neighbours outside their kernel's support get `G = 0`. Returns how many are
+/// inside it, and whether every `h_j = H` (then the Gaussian's `G_m` are proportional).
+#[inline(always)]
+pub(crate) fn fill_batch(nb: &Neighbourhood, kernel: &Kernel, order: u32, batch: &mut Batch) -> (usize, bool) {
     let g = order as usize + 1;
+    let n = nb.len();
     batch.reset(order as usize);
-    radial.resize(g, 0.0);
-    let (scale, dim, sigma, support) = (nb.scale, nb.dim, kernel.normalisation(), kernel.support_radius());
+    batch.prepare(n);
+    let (scale, dim, sigma) = (nb.scale, nb.dim, kernel.normalisation());
+    let support2 = kernel.support_radius() * kernel.support_radius();
+    let power = |h: f64| match dim {
+        1 => h,
+        2 => h * h,
+        _ => h * h * h,
+    };
+    let uniform_h = nb.h.iter().all(|&hj| hj == scale);
+    batch.index.copy_from_slice(&nb.index);
+    for (j, off) in nb.offset.iter().enumerate() {
+        batch.y[0][j] = off[0];
+        batch.y[1][j] = off[1];
+        batch.y[2][j] = off[2];
+    }
+    if uniform_h {
+        let w = sigma / power(scale);
+        for (dst, &v) in batch.base.iter_mut().zip(&nb.volume) {
+            *dst = w * v;
+        }
+    } else {
+        for j in 0..n {
+            let hj = nb.h[j];
+            let t = scale / hj;
+            batch.base[j] = sigma * nb.volume[j] / power(hj);
+            batch.t2[j] = t * t;
+        }
+    }
+    let inv_h = 1.0 / scale;
     let mut inside = 0;
-    let mut gs = [0.0; 16];
-    for j in 0..nb.len() {
-        let off = nb.offset[j];
-        let hj = nb.h[j];
-        let q = kernel::norm(&off, dim) / hj;
-        kernel.radial(q, &mut radial[..g]);
-        if q < support {
-            inside += 1;
+    let mut radial = [V::ZERO; 16];
+    let radial = &mut radial[..g];
+    let mut c = 0;
+    while c < batch.padded() {
+        let mut r2 = V::ZERO;
+        for i in 0..dim {
+            let y = V::load(&batch.y[i][c..]) * inv_h;
+            y.store(&mut batch.y[i][c..]);
+            r2 = r2 + y * y;
         }
-        let t2 = (scale / hj) * (scale / hj);
-        let mut factor = sigma * nb.volume[j] / hj.powi(dim as i32);
-        for m in 0..g {
-            gs[m] = factor * radial[m];
-            factor *= t2;
+        let t2 = V::load(&batch.t2[c..]);
+        // q² = |x_j − x|²/h_j² = |y|² (H/h_j)².
+        let q2 = if uniform_h { r2 } else { r2 * t2 };
+        kernel.radial_lanes(q2, radial);
+        let base = V::load(&batch.base[c..]);
+        let mut factor = base;
+        for (m, f) in radial.iter().enumerate() {
+            (*f * factor).store(&mut batch.g[m][c..]);
+            factor = factor * t2;
         }
-        let y = [off[0] / scale, off[1] / scale, off[2] / scale];
-        batch.push(nb.index[j], y, &gs[..g]);
+        let real = (batch.len() - c).min(LANES);
+        inside += q2.0[..real].iter().filter(|&&v| v < support2).count();
+        c += LANES;
     }
-    batch.pad();
-    inside
+    (inside, uniform_h)
 }
 
-/// `max_j |f_j|` of one field over the batch.
-fn max_abs(field: &[f64], batch: &Batch) -> f64 {
-    batch.index.iter().map(|&j| field[j as usize].abs()).fold(0.0, f64::max)
-}
-
-/// `b̂_r = Σ_j W_{r,j} f_j · down` for every row, with the field gathered into `buf`.
-fn right_hand_side<const M: usize>(w: &[f64], batch: &Batch, field: &[f64], down: f64, buf: &mut Vec<f64>) -> [f64; M] {
-    let stride = batch.padded();
-    buf.clear();
-    buf.extend(batch.index.iter().map(|&j| field[j as usize] * down));
-    buf.resize(stride, 0.0);
-    let mut b = [0.0; M];
-    for (r, br) in b.iter_mut().enumerate() {
-        let row = &w[r * stride..(r + 1) * stride];
-        let mut acc = V::ZERO;
-        for c in (0..stride).step_by(LANES) {
-            acc = acc + V::load(&row[c..]) * V::load(&buf[c..]);
-        }
-        *br = acc.sum();
+/// The Gaussian's `G_m / G_0 = (−2)^m` when every `h_j = H`.
+fn gaussian_ratios<const G: usize>() -> [f64; G] {
+    let mut r = [1.0; G];
+    for m in 1..G {
+        r[m] = -2.0 * r[m - 1];
     }
-    b
+    r
 }
 
 /// `‖A‖₁`, the largest column sum of absolute values.
+#[inline(always)]
 fn norm1<const M: usize>(a: &[[f64; M]; M]) -> f64 {
-    (0..M).map(|c| (0..M).map(|r| a[r][c].abs()).sum::<f64>()).fold(0.0, f64::max)
+    let mut best = 0.0f64;
+    for c in 0..M {
+        let mut s = 0.0;
+        for row in a {
+            s += row[c].abs();
+        }
+        best = best.max(s);
+    }
+    best
 }
 
 /// The factors of `Â`, its inverse and `1/κ₁(Â)`, or why there are none.
@@ -76,6 +110,7 @@ struct Factored<const M: usize> {
     rcond: f64,
 }
 
+#[inline(always)]
 fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
     a: &[[f64; M]; M],
     rcond_min: f64,
@@ -96,10 +131,12 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
         let mut x = [0.0; M];
         x[c] = 1.0;
         P::lu_solve(&lu, &piv, &mut x);
-        inv_norm = inv_norm.max(x.iter().map(|v| v.abs()).sum());
-        for r in 0..M {
-            inverse[r][c] = x[r];
+        let mut s = 0.0;
+        for (r, v) in x.iter().enumerate() {
+            s += v.abs();
+            inverse[r][c] = *v;
         }
+        inv_norm = inv_norm.max(s);
     }
     let rcond = 1.0 / (anorm * inv_norm);
     // `!(rcond >= min)` also catches a NaN from an overflowed inverse.
@@ -107,61 +144,6 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
         return Err(Outcome::failed(Status::IllConditioned, if rcond.is_finite() { rcond } else { 0.0 }));
     }
     Ok(Factored { lu, piv, inverse, rcond })
-}
-
-struct SolveJob<'a> {
-    nb: &'a Neighbourhood,
-    spec: &'a SystemSpec,
-    fields: &'a [&'a [f64]],
-    ws: &'a mut Workspace,
-    out: &'a mut [f64],
-}
-
-impl PairVisitor for SolveJob<'_> {
-    type Output = Outcome;
-
-    fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) -> Outcome {
-        let SolveJob { nb, spec, fields, ws, out } = self;
-        let inside = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch, &mut ws.radial);
-        let batch = &ws.batch;
-        ws.w.resize(M * batch.padded(), 0.0);
-        let h = nb.scale;
-        let degrees = P::MULTI_INDICES.map(|e| u32::from(e[0]) + u32::from(e[1]) + u32::from(e[2]));
-        let nrows = spec.rows.len();
-        if spec.method == Method::PlainSph {
-            if inside == 0 {
-                return Outcome::failed(Status::TooFewNeighbors, 0.0);
-            }
-            P::weights(batch, &mut ws.w);
-            for (f, field) in fields.iter().enumerate() {
-                let scale = FieldScale::for_max(max_abs(field, batch));
-                let b = right_hand_side::<M>(&ws.w, batch, field, scale.down, &mut ws.f);
-                for (i, &r) in spec.rows.iter().enumerate() {
-                    let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
-                    out[f * nrows + i] = sign * unscale(b[r] * scale.up, h, degrees[r]);
-                }
-            }
-            return finite_or_fail(out, None);
-        }
-        if inside < M {
-            return Outcome::failed(Status::TooFewNeighbors, 0.0);
-        }
-        let mut a = [[0.0; M]; M];
-        P::assemble(batch, &mut a, &mut ws.w);
-        let fac = match factor::<D, G, M, P>(&a, spec.rcond_min) {
-            Ok(f) => f,
-            Err(o) => return o,
-        };
-        for (f, field) in fields.iter().enumerate() {
-            let scale = FieldScale::for_max(max_abs(field, batch));
-            let mut c = right_hand_side::<M>(&ws.w, batch, field, scale.down, &mut ws.f);
-            P::lu_solve(&fac.lu, &fac.piv, &mut c);
-            for (i, &r) in spec.rows.iter().enumerate() {
-                out[f * nrows + i] = unscale(c[r] * scale.up, h, degrees[r]);
-            }
-        }
-        finite_or_fail(out, Some(fac.rcond))
-    }
 }
 
 fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
@@ -172,6 +154,102 @@ fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
     }
 }
 
+fn degrees<const M: usize>(indices: &[[u8; 3]; M]) -> [u32; M] {
+    indices.map(|e| u32::from(e[0]) + u32::from(e[1]) + u32::from(e[2]))
+}
+
+/// Gathers the fields into the batch, each scaled by a power of two near `1 / max |f_j|`
+/// (the maximum taken lane-wise, with no serial dependence), and records the scales.
+#[inline(always)]
+fn gather_fields(batch: &mut Batch, fields: &[&[f64]], scales: &mut Vec<FieldScale>) {
+    batch.gather_fields(fields);
+    scales.clear();
+    for f in &mut batch.f {
+        let mut m = V::ZERO;
+        for c in (0..f.len()).step_by(LANES) {
+            m = m.max_abs(V::load(&f[c..]));
+        }
+        let s = FieldScale::for_max(m.0.iter().fold(0.0, |a: f64, &b| if b > a { b } else { a }));
+        if s.down != 1.0 {
+            for v in f.iter_mut() {
+                *v *= s.down;
+            }
+        }
+        scales.push(s);
+    }
+}
+
+struct SolveJob<'a> {
+    nb: &'a Neighbourhood,
+    spec: &'a SystemSpec,
+    fields: &'a [&'a [f64]],
+    ws: &'a mut Workspace,
+    out: &'a mut [f64],
+}
+
+#[inline(always)]
+fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(job: SolveJob<'_>) -> Outcome {
+    let SolveJob { nb, spec, fields, ws, out } = job;
+    let (inside, uniform_h) = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch);
+    gather_fields(&mut ws.batch, fields, &mut ws.scales);
+    let batch = &ws.batch;
+    let h = nb.scale;
+    let degrees = degrees(&P::MULTI_INDICES);
+    let nrows = spec.rows.len();
+    if spec.method == Method::PlainSph {
+        if inside == 0 {
+            return Outcome::failed(Status::TooFewNeighbors, 0.0);
+        }
+        let stride = batch.padded();
+        ws.w.resize(M * stride, 0.0);
+        P::weights(batch, &mut ws.w);
+        for (f, scale) in ws.scales.iter().enumerate() {
+            let fv = &batch.f[f];
+            for (i, &r) in spec.rows.iter().enumerate() {
+                let row = &ws.w[r * stride..(r + 1) * stride];
+                let mut acc = V::ZERO;
+                for c in (0..stride).step_by(LANES) {
+                    acc = I::fma(V::load(&row[c..]), V::load(&fv[c..]), acc);
+                }
+                let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
+                out[f * nrows + i] = sign * unscale(acc.sum() * scale.up, h, degrees[r]);
+            }
+        }
+        return finite_or_fail(out, None);
+    }
+    if inside < M {
+        return Outcome::failed(Status::TooFewNeighbors, 0.0);
+    }
+    let mut a = [[0.0; M]; M];
+    ws.b.resize(fields.len() * M, 0.0);
+    let b: &mut [[f64; M]] = as_rows(&mut ws.b);
+    if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
+        ws.t.resize(fields.len() * P::T_PROPORTIONAL, V::ZERO);
+        P::assemble_proportional::<I>(batch, &gaussian_ratios::<G>(), &mut a, b, &mut ws.t);
+    } else {
+        ws.t.resize(fields.len() * P::T_GENERAL, V::ZERO);
+        P::assemble_general::<I>(batch, &mut a, b, &mut ws.t);
+    }
+    let fac = match factor::<D, G, M, P>(&a, spec.rcond_min) {
+        Ok(f) => f,
+        Err(o) => return o,
+    };
+    for (f, (rhs, scale)) in b.iter_mut().zip(&ws.scales).enumerate() {
+        P::lu_solve(&fac.lu, &fac.piv, rhs);
+        for (i, &r) in spec.rows.iter().enumerate() {
+            out[f * nrows + i] = unscale(rhs[r] * scale.up, h, degrees[r]);
+        }
+    }
+    finite_or_fail(out, Some(fac.rcond))
+}
+
+/// Views a flat buffer of `n · M` values as `n` rows of `M`.
+fn as_rows<const M: usize>(v: &mut [f64]) -> &mut [[f64; M]] {
+    let (rows, rest) = v.as_chunks_mut::<M>();
+    debug_assert!(rest.is_empty());
+    rows
+}
+
 struct StencilJob<'a> {
     nb: &'a Neighbourhood,
     spec: &'a SystemSpec,
@@ -179,57 +257,140 @@ struct StencilJob<'a> {
     weights: &'a mut [f64],
 }
 
-impl PairVisitor for StencilJob<'_> {
-    type Output = Outcome;
-
-    fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) -> Outcome {
-        let StencilJob { nb, spec, ws, weights } = self;
-        let inside = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch, &mut ws.radial);
-        let batch = &ws.batch;
-        let (n, stride) = (batch.len(), batch.padded());
-        ws.w.resize(M * stride, 0.0);
-        let h = nb.scale;
-        let degrees = P::MULTI_INDICES.map(|e| u32::from(e[0]) + u32::from(e[1]) + u32::from(e[2]));
-        if spec.method == Method::PlainSph {
-            if inside == 0 {
-                return Outcome::failed(Status::TooFewNeighbors, 0.0);
-            }
-            P::weights(batch, &mut ws.w);
-            for (i, &r) in spec.rows.iter().enumerate() {
-                let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
-                for j in 0..n {
-                    weights[i * n + j] = sign * unscale(ws.w[r * stride + j], h, degrees[r]);
-                }
-            }
-            return finite_or_fail(weights, None);
-        }
-        if inside < M {
+#[inline(always)]
+fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(job: StencilJob<'_>) -> Outcome {
+    let StencilJob { nb, spec, ws, weights } = job;
+    let (inside, uniform_h) = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch);
+    ws.batch.gather_fields(&[]);
+    let batch = &ws.batch;
+    let (n, stride) = (batch.len(), batch.padded());
+    ws.w.resize(M * stride, 0.0);
+    let h = nb.scale;
+    let degrees = degrees(&P::MULTI_INDICES);
+    if spec.method == Method::PlainSph {
+        if inside == 0 {
             return Outcome::failed(Status::TooFewNeighbors, 0.0);
         }
-        let mut a = [[0.0; M]; M];
-        P::assemble(batch, &mut a, &mut ws.w);
-        let fac = match factor::<D, G, M, P>(&a, spec.rcond_min) {
-            Ok(f) => f,
-            Err(o) => return o,
-        };
-        // φ_{α j} = Σ_r (Â⁻¹)_{α r} W_{r j} / H^{|α|} (METHOD.md §5), only for the kept rows.
-        for (i, &alpha) in spec.rows.iter().enumerate() {
-            let row = &mut weights[i * n..(i + 1) * n];
-            row.fill(0.0);
-            for r in 0..M {
-                let coef = fac.inverse[alpha][r];
-                let wr = &ws.w[r * stride..r * stride + n];
-                for (o, &wv) in row.iter_mut().zip(wr) {
-                    *o += coef * wv;
-                }
-            }
-            for o in row.iter_mut() {
-                *o = unscale(*o, h, degrees[alpha]);
+        P::weights(batch, &mut ws.w);
+        for (i, &r) in spec.rows.iter().enumerate() {
+            let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
+            for j in 0..n {
+                weights[i * n + j] = sign * unscale(ws.w[r * stride + j], h, degrees[r]);
             }
         }
-        finite_or_fail(weights, Some(fac.rcond))
+        return finite_or_fail(weights, None);
+    }
+    if inside < M {
+        return Outcome::failed(Status::TooFewNeighbors, 0.0);
+    }
+    let mut a = [[0.0; M]; M];
+    if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
+        P::assemble_proportional::<I>(batch, &gaussian_ratios::<G>(), &mut a, &mut [], &mut []);
+    } else {
+        P::assemble_general::<I>(batch, &mut a, &mut [], &mut []);
+    }
+    let fac = match factor::<D, G, M, P>(&a, spec.rcond_min) {
+        Ok(f) => f,
+        Err(o) => return o,
+    };
+    P::weights(batch, &mut ws.w);
+    // φ_{α j} = Σ_r (Â⁻¹)_{α r} W_{r j} / H^{|α|} (METHOD.md §5), only for the kept rows.
+    for (i, &alpha) in spec.rows.iter().enumerate() {
+        let row = &mut weights[i * n..(i + 1) * n];
+        row.fill(0.0);
+        for r in 0..M {
+            let coef = fac.inverse[alpha][r];
+            let wr = &ws.w[r * stride..r * stride + n];
+            for (o, &wv) in row.iter_mut().zip(wr) {
+                *o += coef * wv;
+            }
+        }
+        for o in row.iter_mut() {
+            *o = unscale(*o, h, degrees[alpha]);
+        }
+    }
+    finite_or_fail(weights, Some(fac.rcond))
+}
+
+/// Instruction-set levels and the per-level entry points.
+mod isa {
+    /// The best level this processor supports, detected once.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub(crate) enum Level {
+        Baseline,
+        #[cfg(target_arch = "x86_64")]
+        Avx2,
+        #[cfg(target_arch = "x86_64")]
+        Avx512,
+    }
+
+    pub(crate) fn level() -> Level {
+        use std::sync::OnceLock;
+        static LEVEL: OnceLock<Level> = OnceLock::new();
+        *LEVEL.get_or_init(|| {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::env::var_os("KSPH_NO_SIMD").is_none() {
+                    if is_x86_feature_detected!("avx512f")
+                        && is_x86_feature_detected!("avx512dq")
+                        && is_x86_feature_detected!("avx512vl")
+                        && is_x86_feature_detected!("fma")
+                    {
+                        return Level::Avx512;
+                    }
+                    if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+                        return Level::Avx2;
+                    }
+                }
+            }
+            Level::Baseline
+        })
     }
 }
+
+pub(crate) use isa::{Level, level};
+
+macro_rules! per_level {
+    ($job:ident, $run:ident, $avx512:ident, $avx2:ident, $baseline:ident, $out:ty) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+        fn $avx512<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
+            $run::<D, G, M, P, crate::lanes::Fused>(job)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn $avx2<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
+            $run::<D, G, M, P, crate::lanes::Fused>(job)
+        }
+
+        fn $baseline<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
+            // aarch64 always has fused multiply-add; x86-64's baseline does not.
+            #[cfg(target_arch = "aarch64")]
+            return $run::<D, G, M, P, crate::lanes::Fused>(job);
+            #[cfg(not(target_arch = "aarch64"))]
+            return $run::<D, G, M, P, crate::lanes::Separate>(job);
+        }
+
+        impl PairVisitor for $job<'_> {
+            type Output = $out;
+
+            fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) -> $out {
+                match level() {
+                    // SAFETY: `level()` returned these levels only after detecting the features.
+                    #[cfg(target_arch = "x86_64")]
+                    Level::Avx512 => unsafe { $avx512::<D, G, M, P>(self) },
+                    #[cfg(target_arch = "x86_64")]
+                    Level::Avx2 => unsafe { $avx2::<D, G, M, P>(self) },
+                    Level::Baseline => $baseline::<D, G, M, P>(self),
+                }
+            }
+        }
+    };
+}
+
+per_level!(SolveJob, solve_target, solve_avx512, solve_avx2, solve_baseline, Outcome);
+per_level!(StencilJob, stencil_target, stencil_avx512, stencil_avx2, stencil_baseline, Outcome);
 
 pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ws: &mut Workspace, out: &mut [f64]) -> Outcome {
     generated::dispatch(spec.dim(), spec.order, SolveJob { nb, spec, fields, ws, out })

@@ -99,9 +99,13 @@ impl Outcome {
 #[derive(Default)]
 pub struct Workspace {
     pub(crate) batch: Batch,
+    /// Kernel-derivative rows `W` (stencils and plain SPH).
     pub(crate) w: Vec<f64>,
-    pub(crate) f: Vec<f64>,
-    pub(crate) radial: Vec<f64>,
+    /// Right-hand sides, `M` per field.
+    pub(crate) b: Vec<f64>,
+    /// Lane accumulators of the right-hand-side moments.
+    pub(crate) t: Vec<crate::lanes::V>,
+    pub(crate) scales: Vec<FieldScale>,
 }
 
 /// Per-field scaling by a power of two near `1 / max |f_j|`, exact in both directions, so that

@@ -38,10 +38,16 @@ pub struct PairInfo {
     pub d: usize,
     pub k: u32,
     pub m: usize,
-    /// Per neighbour: monomials and kernel-derivative rows.
-    pub rows: OpCount,
-    /// Per neighbour: accumulation of `Â`.
-    pub accumulate: OpCount,
+    /// Per neighbour, for one field: the proportional-moment loop (Gaussian, one `h`).
+    pub proportional: OpCount,
+    /// Per target: forming `Â` and `b̂` from the proportional moments.
+    pub proportional_entries: OpCount,
+    /// Per neighbour, for one field: the general-moment loop.
+    pub general: OpCount,
+    /// Per target: forming `Â` and `b̂` from the general moments.
+    pub general_entries: OpCount,
+    /// Number of moments accumulated by the two loops (`S` then `T` per field).
+    pub moments: [(usize, usize); 2],
     /// Once per target: LU factorisation.
     pub factor: OpCount,
     /// Once per right-hand side: forward and backward substitution.
@@ -53,7 +59,7 @@ pub fn module_name(d: usize, k: u32) -> String {
     format!("d{d}_k{k}")
 }
 
-fn comment(text: &str) -> TokenStream {
+pub(crate) fn comment(text: &str) -> TokenStream {
     quote! { __comment(#text); }
 }
 
@@ -65,19 +71,12 @@ fn row_ident(r: &[u32]) -> proc_macro2::Ident {
     format_ident!("w_{}", multi_index::ident(r))
 }
 
-fn acc_ident(r: &[u32], alpha: &[u32]) -> proc_macro2::Ident {
-    format_ident!(
-        "a_{}_{}",
-        multi_index::ident(r),
-        multi_index::ident(alpha)
-    )
-}
 
-fn float(v: f64) -> Literal {
+pub(crate) fn float(v: f64) -> Literal {
     Literal::f64_unsuffixed(v)
 }
 
-fn int(v: usize) -> Literal {
+pub(crate) fn int(v: usize) -> Literal {
     Literal::usize_unsuffixed(v)
 }
 
@@ -89,35 +88,6 @@ pub fn doc(text: &str) -> TokenStream {
             quote! { #[doc = #l] }
         })
         .collect()
-}
-
-/// The shared monomials `p_β = y^β` for `1 ≤ |β| ≤ k`, each one product of a lower one.
-fn emit_monomials(d: usize, k: u32, ops: &mut OpCount) -> TokenStream {
-    let mut out = TokenStream::new();
-    let axes = ["x", "y", "z"];
-    for (i, axis) in axes.iter().enumerate().take(d) {
-        let name = format_ident!("p_{}", axis);
-        let i = int(i);
-        out.extend(quote! { let #name = V::load(&batch.y[#i][c..]); });
-    }
-    if k >= 2 {
-        out.extend(comment("Monomials y^beta, each the product of a lower one and one coordinate."));
-    }
-    for n in 2..=k {
-        for beta in multi_index::of_degree(d, n) {
-            let i = beta.iter().rposition(|&b| b > 0).expect("degree ≥ 2");
-            let mut parent = beta.clone();
-            parent[i] -= 1;
-            let (name, parent, axis) = (
-                mono_ident(&beta),
-                mono_ident(&parent),
-                format_ident!("p_{}", axes[i]),
-            );
-            out.extend(quote! { let #name = #parent * #axis; });
-            ops.mul += 1;
-        }
-    }
-    out
 }
 
 /// `Σ c_β p_β` over the non-constant terms as an expression (parenthesised when it is a sum),
@@ -208,70 +178,10 @@ fn emit_rows(d: usize, k: u32, ops: &mut OpCount) -> TokenStream {
     out
 }
 
-fn emit_assemble(d: usize, k: u32, m: usize, rows_ops: &mut OpCount, acc_ops: &mut OpCount) -> TokenStream {
-    let alphas = multi_index::up_to(d, k);
-    let monomials = emit_monomials(d, k, rows_ops);
-    let rows = emit_rows(d, k, rows_ops);
-    let mut init = TokenStream::new();
-    let mut accumulate = comment("A_{r alpha} += W_r y^alpha; the 1/alpha! is applied once, at the end.");
-    let mut finish = TokenStream::new();
-    let mut store = comment("Keep W for the right-hand sides and the stencils.");
-    for (ri, r) in alphas.iter().enumerate() {
-        let w = row_ident(r);
-        let ri = int(ri);
-        store.extend(quote! { #w.store(&mut w[#ri * stride + c..]); });
-        for (ai, alpha) in alphas.iter().enumerate() {
-            let acc = acc_ident(r, alpha);
-            let ai = int(ai);
-            init.extend(quote! { let mut #acc = V::ZERO; });
-            if multi_index::degree(alpha) == 0 {
-                acc_ops.add += 1;
-                accumulate.extend(quote! { #acc = #acc + #w; });
-            } else {
-                acc_ops.add += 1;
-                acc_ops.mul += 1;
-                let p = mono_ident(alpha);
-                accumulate.extend(quote! { #acc = #acc + #w * #p; });
-            }
-            let fact = multi_index::factorial(alpha);
-            finish.extend(if fact == 1 {
-                quote! { a[#ri][#ai] = #acc.sum(); }
-            } else {
-                let f = float(fact as f64);
-                quote! { a[#ri][#ai] = #acc.sum() / #f; }
-            });
-        }
-    }
-    let doc = doc(&format!(
-        "Accumulates the scaled moment matrix `Â` ({m}×{m}) over the neighbours of one target and\n\
-         writes the kernel-derivative rows `W` (row `r` at `w[r * stride..]`, `stride = batch.padded()`).\n\
-         Padding lanes carry `G = 0`, so they add nothing."
-    ));
-    let m = int(m);
-    quote! {
-        #doc
-        #[inline]
-        pub fn assemble(batch: &Batch, a: &mut [[f64; #m]; #m], w: &mut [f64]) {
-            let stride = batch.padded();
-            debug_assert!(w.len() >= #m * stride);
-            #init
-            let mut c = 0;
-            while c < stride {
-                #monomials
-                #rows
-                #accumulate
-                #store
-                c += LANES;
-            }
-            #finish
-        }
-    }
-}
-
 /// The rows `W` alone (plain SPH needs no matrix).
 fn emit_weights(d: usize, k: u32, m: usize) -> TokenStream {
     let mut ignored = OpCount::default();
-    let monomials = emit_monomials(d, k, &mut ignored);
+    let monomials = crate::moments::emit_monomials(d, k, &mut ignored);
     let rows = emit_rows(d, k, &mut ignored);
     let mut store = TokenStream::new();
     for (ri, r) in multi_index::up_to(d, k).iter().enumerate() {
@@ -285,7 +195,7 @@ fn emit_weights(d: usize, k: u32, m: usize) -> TokenStream {
     let m = int(m);
     quote! {
         #doc
-        #[inline]
+        #[inline(always)]
         pub fn weights(batch: &Batch, w: &mut [f64]) {
             let stride = batch.padded();
             debug_assert!(w.len() >= #m * stride);
@@ -359,7 +269,7 @@ fn emit_lu_factor(m: usize, ops: &mut OpCount) -> TokenStream {
     let m = int(m);
     quote! {
         #doc
-        #[inline]
+        #[inline(always)]
         pub fn lu_factor(a: &mut [[f64; #m]; #m], piv: &mut [usize; #m]) -> bool {
             #body
             true
@@ -397,7 +307,7 @@ fn emit_lu_solve(m: usize, ops: &mut OpCount) -> TokenStream {
     let m = int(m);
     quote! {
         #doc
-        #[inline]
+        #[inline(always)]
         pub fn lu_solve(lu: &[[f64; #m]; #m], piv: &[usize; #m], x: &mut [f64; #m]) {
             #body
         }
@@ -408,8 +318,13 @@ fn emit_lu_solve(m: usize, ops: &mut OpCount) -> TokenStream {
 pub fn pair(d: usize, k: u32) -> PairInfo {
     let m = multi_index::count(d, k);
     let g = k as usize + 1;
-    let (mut rows, mut accumulate, mut factor, mut solve) = Default::default();
-    let assemble = emit_assemble(d, k, m, &mut rows, &mut accumulate);
+    let (mut factor, mut solve) = Default::default();
+    let prop_plan = crate::moments::Plan::new(d, k, true);
+    let gen_plan = crate::moments::Plan::new(d, k, false);
+    let (assemble_proportional, proportional, proportional_entries) = crate::moments::emit(&prop_plan, m);
+    let (assemble_general, general, general_entries) = crate::moments::emit(&gen_plan, m);
+    let moments = [(prop_plan.s.len(), prop_plan.t.len()), (gen_plan.s.len(), gen_plan.t.len())];
+    let (tp, tg) = (int(prop_plan.t.len()), int(gen_plan.t.len()));
     let weights = emit_weights(d, k, m);
     let lu_factor = emit_lu_factor(m, &mut factor);
     let lu_solve = emit_lu_solve(m, &mut solve);
@@ -430,7 +345,7 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
     let code = quote! {
         use crate::batch::Batch;
         use crate::generated::Pair;
-        use crate::lanes::{LANES, V};
+        use crate::lanes::{Isa, LANES, V};
 
         /// Marks a comment of the generator's; compiled away.
         #[inline(always)]
@@ -445,30 +360,44 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
         /// Derivative letters of the unknowns (`""` is the value).
         pub const NAMES: [&str; #ml] = [#(#names),*];
 
-        #assemble
+        #assemble_proportional
+        #assemble_general
         #weights
         #lu_factor
         #lu_solve
 
         impl Pair<#dl, #gl, #ml> for Generated {
             const MULTI_INDICES: [[u8; 3]; #ml] = MULTI_INDICES;
+            const T_PROPORTIONAL: usize = #tp;
+            const T_GENERAL: usize = #tg;
 
-            #[inline]
-            fn assemble(batch: &Batch, a: &mut [[f64; #ml]; #ml], w: &mut [f64]) {
-                assemble(batch, a, w)
+            #[inline(always)]
+            fn assemble_proportional<I: Isa>(
+                batch: &Batch,
+                ratios: &[f64; #gl],
+                a: &mut [[f64; #ml]; #ml],
+                b: &mut [[f64; #ml]],
+                t: &mut [V],
+            ) {
+                assemble_proportional::<I>(batch, ratios, a, b, t)
             }
 
-            #[inline]
+            #[inline(always)]
+            fn assemble_general<I: Isa>(batch: &Batch, a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [V]) {
+                assemble_general::<I>(batch, a, b, t)
+            }
+
+            #[inline(always)]
             fn weights(batch: &Batch, w: &mut [f64]) {
                 weights(batch, w)
             }
 
-            #[inline]
+            #[inline(always)]
             fn lu_factor(a: &mut [[f64; #ml]; #ml], piv: &mut [usize; #ml]) -> bool {
                 lu_factor(a, piv)
             }
 
-            #[inline]
+            #[inline(always)]
             fn lu_solve(lu: &[[f64; #ml]; #ml], piv: &[usize; #ml], x: &mut [f64; #ml]) {
                 lu_solve(lu, piv, x)
             }
@@ -478,8 +407,11 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
         d,
         k,
         m,
-        rows,
-        accumulate,
+        proportional,
+        proportional_entries,
+        general,
+        general_entries,
+        moments,
         factor,
         solve,
         code,

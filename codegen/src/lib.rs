@@ -11,6 +11,7 @@
 pub mod emit;
 pub mod format;
 pub mod json;
+pub mod moments;
 pub mod multi_index;
 pub mod radial;
 
@@ -50,26 +51,25 @@ fn header(info: &emit::PairInfo) -> String {
         "// `cargo run -p ksph-codegen -- --print d{}k{}` prints this module.",
         info.d, info.k
     );
-    let per_neighbour = {
-        let mut c = info.rows;
-        c += info.accumulate;
-        c
-    };
+    let [(sp, tp), (sg, tg)] = info.moments;
     let _ = writeln!(
         h,
-        "// Per neighbour: {} mul + {} add for the monomials and rows W, {} mul + {} add to accumulate A.",
-        info.rows.mul, info.rows.add, info.accumulate.mul, info.accumulate.add
+        "// Proportional moments (Gaussian, one h): {sp} S + {tp} T per field; per neighbour {} mul + {} add, per target {} flops.",
+        info.proportional.mul,
+        info.proportional.add,
+        info.proportional_entries.flops()
     );
     let _ = writeln!(
         h,
-        "// ({} flops per neighbour in all.) Per target: LU {} mul + {} add + {} div; each solve {} mul + {} add + {} div.",
-        per_neighbour.flops(),
-        info.factor.mul,
-        info.factor.add,
-        info.factor.div,
-        info.solve.mul,
-        info.solve.add,
-        info.solve.div
+        "// General moments: {sg} S + {tg} T per field; per neighbour {} mul + {} add, per target {} flops.",
+        info.general.mul,
+        info.general.add,
+        info.general_entries.flops()
+    );
+    let _ = writeln!(
+        h,
+        "// LU: {} mul + {} add + {} div; each solve: {} mul + {} add + {} div.",
+        info.factor.mul, info.factor.add, info.factor.div, info.solve.mul, info.solve.add, info.solve.div
     );
     h.push('\n');
     h

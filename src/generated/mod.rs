@@ -1,22 +1,32 @@
 //! The generated fast path: one module per `(d, k)` pair, written by `ksph-codegen` at build time,
 //! and the table that dispatches to them.
 //!
-//! Each module provides [`Pair`]: the unrolled assembly of `Â` and of the kernel-derivative rows
-//! `W` over a [`Batch`], and an unrolled LU factorisation with partial pivoting and its solve.
+//! Each module provides [`Pair`]: the moment-based assembly of `Â` and `b̂` over a [`Batch`] (two
+//! variants: proportional radial functions, as for the Gaussian with one `h` per target, and
+//! general ones), the kernel-derivative rows `W` for stencils and plain SPH, and an unrolled LU
+//! factorisation with partial pivoting and its solve.
 //! `cargo run -p ksph-codegen -- --print d2k2` shows one module.
 
 use crate::batch::Batch;
+use crate::lanes::{Isa, V};
 
 /// What a generated module provides for dimension `D`, `G = k + 1` radial functions and `M`
 /// unknowns.
 pub trait Pair<const D: usize, const G: usize, const M: usize> {
     /// Multi-indices of the unknowns, METHOD.md §6 order (`[x, y, z]` exponents).
     const MULTI_INDICES: [[u8; 3]; M];
+    /// Lane accumulators per field needed by [`Pair::assemble_proportional`].
+    const T_PROPORTIONAL: usize;
+    /// Lane accumulators per field needed by [`Pair::assemble_general`].
+    const T_GENERAL: usize;
 
-    /// `Â` and the rows `W` (row-major, stride `batch.padded()`) of one target.
-    fn assemble(batch: &Batch, a: &mut [[f64; M]; M], w: &mut [f64]);
+    /// `Â` and `b̂` (one per field of the batch) when `G_m = ratios[m] G_0` for every neighbour.
+    fn assemble_proportional<I: Isa>(batch: &Batch, ratios: &[f64; G], a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
 
-    /// The rows `W` alone, for plain SPH.
+    /// `Â` and `b̂` for any radial functions.
+    fn assemble_general<I: Isa>(batch: &Batch, a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
+
+    /// The rows `W` (row-major, stride `batch.padded()`), for stencils and plain SPH.
     fn weights(batch: &Batch, w: &mut [f64]);
 
     /// In-place LU factorisation with partial pivoting; `false` on a zero or NaN pivot.

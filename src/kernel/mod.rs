@@ -14,6 +14,7 @@ mod wendland_c4;
 mod wendland_c6;
 
 use crate::error::Error;
+use crate::lanes::V;
 use crate::multi_index::MultiIndex;
 use poly::{Factored, FactoredF64, LaurentF64};
 use std::fmt;
@@ -241,6 +242,41 @@ impl Kernel {
         }
     }
 
+    /// [`Kernel::radial`] for [`LANES`](crate::lanes::LANES) neighbours at once, from their
+    /// squared radii `q2`: `out[m]` receives `F_m` (without `σ_d`), zero outside the support.
+    #[inline(always)]
+    pub fn radial_lanes(&self, q2: V, out: &mut [V]) {
+        let r = self.kind.support_radius();
+        let r2 = V::splat(r * r);
+        if self.pieces.is_empty() {
+            // Gaussian: F_m = (−2)^m exp(−q²), no square root needed.
+            let mut v = q2.select_lt(r2, (-q2).exp(), V::ZERO);
+            for o in out.iter_mut() {
+                *o = v;
+                v = v * -2.0;
+            }
+            return;
+        }
+        const TINY: f64 = 1e-30;
+        let q = q2.sqrt();
+        let inv_q = V(q.0.map(|v| 1.0 / v.max(TINY)));
+        for o in out.iter_mut() {
+            *o = V::ZERO;
+        }
+        let mut start = 0.0;
+        for piece in &self.pieces {
+            for (m, o) in out.iter_mut().enumerate() {
+                let far = piece.f[m].eval_lanes(q, inv_q);
+                let v = match piece.near_origin.get(m) {
+                    Some(near) => q.select_lt(V::splat(NEAR_ORIGIN), near.eval_lanes(q, inv_q), far),
+                    None => far,
+                };
+                *o = q.select_in(start, piece.end.min(r), v, *o);
+            }
+            start = piece.end;
+        }
+    }
+
     /// `K(y; 1) = σ_d w(|y|)`.
     pub fn value(&self, y: &[f64; 3]) -> f64 {
         let mut f = [0.0];
@@ -301,6 +337,31 @@ mod tests {
             let k = Kernel::new(kind, dim, 0).unwrap();
             let rel = (k.normalisation() - sigma).abs() / sigma;
             assert!(rel < 1e-14, "{kind} d={dim}: {} vs {sigma}", k.normalisation());
+        }
+    }
+
+    #[test]
+    fn lane_evaluation_matches_the_scalar_one() {
+        for kind in KernelKind::ALL {
+            let order = kind.smoothness().unwrap_or(6);
+            let kernel = Kernel::new(kind, 2, order).unwrap();
+            let qs: Vec<f64> = (0..400).map(|i| i as f64 * 0.0081).chain([0.0, 1e-31, 1e-20, 0.4999, 0.5, 1.0, 2.0, 3.0]).collect();
+            for chunk in qs.chunks(crate::lanes::LANES) {
+                let mut q2 = [0.0; crate::lanes::LANES];
+                for (d, q) in q2.iter_mut().zip(chunk) {
+                    *d = q * q;
+                }
+                let mut lanes = vec![V::ZERO; order as usize + 1];
+                kernel.radial_lanes(V(q2), &mut lanes);
+                for (i, &q) in chunk.iter().enumerate() {
+                    let mut scalar = vec![0.0; order as usize + 1];
+                    kernel.radial(q2[i].sqrt(), &mut scalar);
+                    for m in 0..=order as usize {
+                        let (a, b) = (lanes[m].0[i], scalar[m]);
+                        assert!((a - b).abs() <= 1e-13 * b.abs().max(1.0), "{kind} F_{m}({q}): lanes {a} vs scalar {b}");
+                    }
+                }
+            }
         }
     }
 

@@ -6,6 +6,7 @@
 //! becomes, after the recurrence `F_{m+1} = F_m'/q` divides by `q` twice, a spurious pole that
 //! ruins the values near `q = 0`.
 
+use crate::lanes::V;
 use num_rational::Ratio;
 use std::ops::{Add, Mul};
 
@@ -155,6 +156,41 @@ impl LaurentF64 {
 #[inline]
 fn horner(coeffs: &[f64], q: f64) -> f64 {
     coeffs.iter().rev().fold(0.0, |acc, &c| acc * q + c)
+}
+
+#[inline(always)]
+fn horner_lanes(coeffs: &[f64], q: V) -> V {
+    coeffs.iter().rev().fold(V::ZERO, |acc, &c| acc * q + c)
+}
+
+impl LaurentF64 {
+    /// [`LaurentF64::eval`] on [`LANES`](crate::lanes::LANES) radii at once;
+    /// `inv_q = 1/max(q, 1e-30)`.
+    #[inline(always)]
+    pub fn eval_lanes(&self, q: V, inv_q: V) -> V {
+        let full = horner_lanes(&self.coeffs, q);
+        if self.low >= 0 {
+            return (0..self.low).fold(full, |acc, _| acc * q);
+        }
+        let scaled = (0..-self.low).fold(full, |acc, _| acc * inv_q);
+        let skip = (-self.low) as usize;
+        let regular = horner_lanes(self.coeffs.get(skip..).unwrap_or(&[]), q);
+        q.select_lt(V::splat(1e-30), regular, scaled)
+    }
+}
+
+impl FactoredF64 {
+    /// [`FactoredF64::eval`] on [`LANES`](crate::lanes::LANES) radii at once (see
+    /// [`LaurentF64::eval_lanes`]).
+    #[inline(always)]
+    pub fn eval_lanes(&self, q: V, inv_q: V) -> V {
+        let c = self.cofactor.eval_lanes(q, inv_q);
+        if self.p == 0 {
+            return c;
+        }
+        let e = V::splat(self.a) - q;
+        (0..self.p).fold(c, |acc, _| acc * e)
+    }
 }
 
 /// `(a − q)^p · L(q)`: a piece of a compactly supported kernel in factored form, so that values
