@@ -234,6 +234,11 @@ impl<'p> Approximator<'p> {
     ) -> Result<Evaluation, Error> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
+        if let (Smoothing::Fixed(h), Method::Corrected) = (self.config.smoothing, self.config.method) {
+            if let Some(eval) = crate::pipeline::evaluate(self, h, &targets, fields, progress) {
+                return Ok(eval);
+            }
+        }
         let n = targets.len();
         let width = fields.len() * self.spec.rows.len();
         let mut values = vec![0.0; n * width];

@@ -6,12 +6,12 @@
 //! where the processor has them, and with baseline SSE2 elsewhere.
 
 use crate::batch::Batch;
-use crate::generated::{self, Pair, PairVisitor};
+use crate::generated::{self, Pair};
 use crate::kernel::{Kernel, KernelKind};
 use crate::lanes::{Isa, LANES, V};
 use crate::neighbourhood::Neighbourhood;
 use crate::status::Status;
-use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, unscale};
+use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
 
 /// Copies the neighbourhood into the batch and computes, lane by lane, the scaled offsets
 /// `y_j = (x_j − x)/H` and radial values `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)`
@@ -80,7 +80,7 @@ pub(crate) fn fill_batch(nb: &Neighbourhood, kernel: &Kernel, order: u32, batch:
 }
 
 /// The Gaussian's `G_m / G_0 = (−2)^m` when every `h_j = H`.
-fn gaussian_ratios<const G: usize>() -> [f64; G] {
+pub(crate) fn gaussian_ratios<const G: usize>() -> [f64; G] {
     let mut r = [1.0; G];
     for m in 1..G {
         r[m] = -2.0 * r[m - 1];
@@ -135,6 +135,10 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
         for (r, v) in x.iter().enumerate() {
             s += v.abs();
             inverse[r][c] = *v;
+        }
+        // A NaN column (an inverse that overflowed) must not vanish into a `max`.
+        if !(s < f64::INFINITY) {
+            return Err(Outcome::failed(Status::IllConditioned, 0.0));
         }
         inv_norm = inv_norm.max(s);
     }
@@ -212,7 +216,7 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
                     acc = I::fma(V::load(&row[c..]), V::load(&fv[c..]), acc);
                 }
                 let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
-                out[f * nrows + i] = sign * unscale(acc.sum() * scale.up, h, degrees[r]);
+                out[f * nrows + i] = sign * rescale(acc.sum(), scale.up, h, degrees[r]);
             }
         }
         return finite_or_fail(out, None);
@@ -225,26 +229,42 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
     let b: &mut [[f64; M]] = as_rows(&mut ws.b);
     if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
         ws.t.resize(fields.len() * P::T_PROPORTIONAL, V::ZERO);
-        P::assemble_proportional::<I>(batch, &gaussian_ratios::<G>(), &mut a, b, &mut ws.t);
+        P::assemble_proportional::<I, Batch>(batch, &gaussian_ratios::<G>(), &mut a, b, &mut ws.t);
     } else {
         ws.t.resize(fields.len() * P::T_GENERAL, V::ZERO);
-        P::assemble_general::<I>(batch, &mut a, b, &mut ws.t);
+        P::assemble_general::<I, Batch>(batch, &mut a, b, &mut ws.t);
     }
-    let fac = match factor::<D, G, M, P>(&a, spec.rcond_min) {
+    finish::<D, G, M, P>(&a, b, &ws.scales, spec, h, out)
+}
+
+/// Factors `Â`, checks its condition, solves for every right-hand side in `b` and writes the kept
+/// derivatives, unscaled (METHOD.md §4), into `out` (`rows` per field).
+#[inline(always)]
+pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
+    a: &[[f64; M]; M],
+    b: &mut [[f64; M]],
+    scales: &[FieldScale],
+    spec: &SystemSpec,
+    h: f64,
+    out: &mut [f64],
+) -> Outcome {
+    let degrees = degrees(&P::MULTI_INDICES);
+    let nrows = spec.rows.len();
+    let fac = match factor::<D, G, M, P>(a, spec.rcond_min) {
         Ok(f) => f,
         Err(o) => return o,
     };
-    for (f, (rhs, scale)) in b.iter_mut().zip(&ws.scales).enumerate() {
+    for (f, (rhs, scale)) in b.iter_mut().zip(scales).enumerate() {
         P::lu_solve(&fac.lu, &fac.piv, rhs);
         for (i, &r) in spec.rows.iter().enumerate() {
-            out[f * nrows + i] = unscale(rhs[r] * scale.up, h, degrees[r]);
+            out[f * nrows + i] = rescale(rhs[r], scale.up, h, degrees[r]);
         }
     }
     finite_or_fail(out, Some(fac.rcond))
 }
 
 /// Views a flat buffer of `n · M` values as `n` rows of `M`.
-fn as_rows<const M: usize>(v: &mut [f64]) -> &mut [[f64; M]] {
+pub(crate) fn as_rows<const M: usize>(v: &mut [f64]) -> &mut [[f64; M]] {
     let (rows, rest) = v.as_chunks_mut::<M>();
     debug_assert!(rest.is_empty());
     rows
@@ -285,9 +305,9 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
     }
     let mut a = [[0.0; M]; M];
     if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
-        P::assemble_proportional::<I>(batch, &gaussian_ratios::<G>(), &mut a, &mut [], &mut []);
+        P::assemble_proportional::<I, Batch>(batch, &gaussian_ratios::<G>(), &mut a, &mut [], &mut []);
     } else {
-        P::assemble_general::<I>(batch, &mut a, &mut [], &mut []);
+        P::assemble_general::<I, Batch>(batch, &mut a, &mut [], &mut []);
     }
     let fac = match factor::<D, G, M, P>(&a, spec.rcond_min) {
         Ok(f) => f,
@@ -350,6 +370,8 @@ mod isa {
 
 pub(crate) use isa::{Level, level};
 
+/// Defines, for a job type and a generic `run::<D, G, M, P, I>(job)`, one entry point per
+/// instruction-set level and the [`PairVisitor`] that picks among them at run time.
 macro_rules! per_level {
     ($job:ident, $run:ident, $avx512:ident, $avx2:ident, $baseline:ident, $out:ty) => {
         #[cfg(target_arch = "x86_64")]
@@ -372,22 +394,24 @@ macro_rules! per_level {
             return $run::<D, G, M, P, crate::lanes::Separate>(job);
         }
 
-        impl PairVisitor for $job<'_> {
+        impl $crate::generated::PairVisitor for $job<'_> {
             type Output = $out;
 
             fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) -> $out {
-                match level() {
+                match $crate::fast::level() {
                     // SAFETY: `level()` returned these levels only after detecting the features.
                     #[cfg(target_arch = "x86_64")]
-                    Level::Avx512 => unsafe { $avx512::<D, G, M, P>(self) },
+                    $crate::fast::Level::Avx512 => unsafe { $avx512::<D, G, M, P>(self) },
                     #[cfg(target_arch = "x86_64")]
-                    Level::Avx2 => unsafe { $avx2::<D, G, M, P>(self) },
-                    Level::Baseline => $baseline::<D, G, M, P>(self),
+                    $crate::fast::Level::Avx2 => unsafe { $avx2::<D, G, M, P>(self) },
+                    $crate::fast::Level::Baseline => $baseline::<D, G, M, P>(self),
                 }
             }
         }
     };
 }
+
+pub(crate) use per_level;
 
 per_level!(SolveJob, solve_target, solve_avx512, solve_avx2, solve_baseline, Outcome);
 per_level!(StencilJob, stencil_target, stencil_avx512, stencil_avx2, stencil_baseline, Outcome);

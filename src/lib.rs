@@ -16,6 +16,7 @@
 
 pub mod approximator;
 pub mod batch;
+mod cells;
 pub mod error;
 pub mod evaluation;
 mod fast;
@@ -26,6 +27,7 @@ pub mod multi_index;
 pub mod neighbourhood;
 pub mod neighbours;
 pub mod particles;
+mod pipeline;
 pub mod reference;
 pub mod scene;
 pub mod status;

@@ -123,7 +123,9 @@ pub(crate) fn gather(
         }
         Smoothing::Adaptive { neighbours } => {
             let near = &mut scratch.nearest;
-            particles.index().nearest(x, neighbours + 1, near);
+            // More neighbours than particles means all of them.
+            let neighbours = neighbours.min(particles.len());
+            particles.index().nearest(x, neighbours.saturating_add(1).min(particles.len()), near);
             let dist = |i: usize| near[i].0.sqrt();
             let radius = if near.len() > neighbours {
                 0.5 * (dist(neighbours - 1) + dist(neighbours))

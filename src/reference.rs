@@ -6,7 +6,7 @@ use crate::kernel::{self, Kernel, derivatives};
 use crate::multi_index::{self, MultiIndex};
 use crate::neighbourhood::Neighbourhood;
 use crate::status::Status;
-use crate::system::{FieldScale, Method, Outcome, SystemSpec, unscale};
+use crate::system::{FieldScale, Method, Outcome, SystemSpec, rescale, unscale};
 use nalgebra::{DMatrix, DVector};
 
 /// The scaled system of one target: `Â` (`M × M`) and the kernel-derivative rows `W` (`M × n`),
@@ -53,11 +53,11 @@ pub fn assemble(nb: &Neighbourhood, kernel: &Kernel, order: u32) -> (DMatrix<f64
 pub fn reciprocal_condition(a: &DMatrix<f64>) -> f64 {
     let norm1 = |m: &DMatrix<f64>| m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
     match a.clone().lu().try_inverse() {
-        Some(inv) => {
+        Some(inv) if inv.iter().all(|v| v.is_finite()) => {
             let r = 1.0 / (norm1(a) * norm1(&inv));
             if r.is_finite() { r } else { 0.0 }
         }
-        None => 0.0,
+        _ => 0.0,
     }
 }
 
@@ -107,7 +107,7 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
             let b = &w * fv;
             for (i, &r) in spec.rows.iter().enumerate() {
                 let sign = if deg[r] % 2 == 0 { 1.0 } else { -1.0 };
-                out[f * nrows + i] = sign * unscale(b[r] * scale.up, nb.scale, deg[r]);
+                out[f * nrows + i] = sign * rescale(b[r], scale.up, nb.scale, deg[r]);
             }
         }
         return finite_or_fail(out, None);
@@ -123,7 +123,7 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
             return Outcome::failed(Status::IllConditioned, 0.0);
         };
         for (i, &r) in spec.rows.iter().enumerate() {
-            out[f * nrows + i] = unscale(c[r] * scale.up, nb.scale, deg[r]);
+            out[f * nrows + i] = rescale(c[r], scale.up, nb.scale, deg[r]);
         }
     }
     finite_or_fail(out, Some(rcond))

@@ -14,10 +14,15 @@ pub enum Status {
     IllConditioned,
     /// The result is not representable in `f64` (overflow), or an intermediate was not finite.
     NonFinite,
+    /// A hand-built neighbourhood given to [`crate::system`] was inconsistent (lengths, indices,
+    /// dimension, non-finite or non-positive entries). Never produced by the `Approximator`,
+    /// which validates its inputs.
+    BadInput,
 }
 
 impl Status {
-    pub const ALL: [Status; 4] = [Status::Ok, Status::TooFewNeighbors, Status::IllConditioned, Status::NonFinite];
+    pub const ALL: [Status; 5] =
+        [Status::Ok, Status::TooFewNeighbors, Status::IllConditioned, Status::NonFinite, Status::BadInput];
 
     /// The name written in the `status` column.
     pub fn name(self) -> &'static str {
@@ -26,6 +31,7 @@ impl Status {
             Status::TooFewNeighbors => "too_few_neighbors",
             Status::IllConditioned => "ill_conditioned",
             Status::NonFinite => "non_finite",
+            Status::BadInput => "bad_input",
         }
     }
 

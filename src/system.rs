@@ -149,6 +149,38 @@ pub(crate) fn unscale(mut v: f64, h: f64, n: u32) -> f64 {
     v
 }
 
+/// `c · up / H^n`, the solution of the scaled system back in the user's units (METHOD.md §4
+/// and the per-field power of two `up`). The two factors are applied in the order that keeps the
+/// intermediate in range: a representable result never overflows on the way.
+#[inline]
+pub(crate) fn rescale(c: f64, up: f64, h: f64, n: u32) -> f64 {
+    let v = if h >= 1.0 { unscale(c, h, n) * up } else { unscale(c * up, h, n) };
+    if v.is_finite() && (v != 0.0 || c == 0.0) {
+        return v;
+    }
+    let w = if h >= 1.0 { unscale(c * up, h, n) } else { unscale(c, h, n) * up };
+    if w.is_finite() { w } else { v }
+}
+
+/// Whether a hand-built neighbourhood can be solved: the dimension is the kernel's, the
+/// per-neighbour arrays have one entry per index, every index is inside every field, and the
+/// scale and smoothing lengths are positive and finite (the `Approximator` always builds such
+/// neighbourhoods; callers of this layer may not).
+fn consistent(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]]) -> bool {
+    let n = nb.len();
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    nb.dim == spec.dim()
+        && nb.offset.len() == n
+        && nb.h.len() == n
+        && nb.volume.len() == n
+        && positive(nb.scale)
+        && nb.h.iter().all(|&h| positive(h))
+        && nb.volume.iter().all(|&v| v.is_finite() && v >= 0.0)
+        && nb.offset.iter().all(|o| o.iter().all(|v| v.is_finite()))
+        && spec.rows.iter().all(|&r| r < spec.unknowns())
+        && fields.iter().all(|f| nb.index.iter().all(|&j| (j as usize) < f.len()))
+}
+
 /// Derivatives of several fields at one target: `out[f * rows + i]` is kept derivative `i` of
 /// field `f`. `fields[f][j]` is the value at particle `j` (indexed like `nb.index`). On failure
 /// `out` is zeroed and the outcome says why.
@@ -159,7 +191,10 @@ pub fn solve(
     ws: &mut Workspace,
     out: &mut [f64],
 ) -> Outcome {
-    debug_assert_eq!(out.len(), fields.len() * spec.rows.len());
+    if !consistent(nb, spec, fields) || out.len() != fields.len() * spec.rows.len() {
+        out.fill(0.0);
+        return Outcome::failed(Status::BadInput, 0.0);
+    }
     let outcome = if spec.uses_generated_code() {
         fast::solve(nb, spec, fields, ws, out)
     } else {
@@ -177,6 +212,9 @@ pub fn solve(
 pub fn stencil(nb: &Neighbourhood, spec: &SystemSpec, ws: &mut Workspace, weights: &mut Vec<f64>) -> Outcome {
     weights.clear();
     weights.resize(spec.rows.len() * nb.len(), 0.0);
+    if !consistent(nb, spec, &[]) {
+        return Outcome::failed(Status::BadInput, 0.0);
+    }
     let outcome = if spec.uses_generated_code() {
         fast::stencil(nb, spec, ws, weights)
     } else {

@@ -5,7 +5,7 @@
 // LU: 70 mul + 55 add + 5 div; each solve: 30 mul + 30 add + 6 div.
 
 use crate::batch::Batch;
-use crate::generated::Pair;
+use crate::generated::{Pair, Source};
 use crate::lanes::{Isa, LANES, V};
 
 /// Marks a comment of the generator's; compiled away.
@@ -28,18 +28,18 @@ pub const MULTI_INDICES: [[u8; 3]; 6] = [
 /// Derivative letters of the unknowns (`""` is the value).
 pub const NAMES: [&str; 6] = ["", "x", "y", "xx", "xy", "yy"];
 
-/// `Â` (6×6) and, for each field `f` of the batch, `b̂` into `b[f]`, from the moments
+/// `Â` (6×6) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments
 /// `S_γ = Σ_j G_0 y^γ` (|γ| ≤ 2k) and `T_β = Σ_j G_0 f_j y^β` (|β| ≤ k); valid when every `G_m = ratios[m] G_0` (the Gaussian with one `h` per target).
 /// `t` is scratch for `6` lane accumulators per field. Padding lanes carry `G = 0`.
 #[inline(always)]
-pub fn assemble_proportional<I: Isa>(
-    batch: &Batch,
+pub fn assemble_proportional<I: Isa, S: Source<2, 3>>(
+    src: &S,
     ratios: &[f64; 3],
     a: &mut [[f64; 6]; 6],
     b: &mut [[f64; 6]],
     t: &mut [V],
 ) {
-    let stride = batch.padded();
+    let stride = src.padded();
     let nf = b.len();
     let t = &mut t[..nf * 6];
     t.fill(V::ZERO);
@@ -60,8 +60,7 @@ pub fn assemble_proportional<I: Isa>(
     let mut s_yyyy = V::ZERO;
     let mut c = 0;
     while c < stride {
-        let p_x = V::load(&batch.y[0][c..]);
-        let p_y = V::load(&batch.y[1][c..]);
+        let ([p_x, p_y], [g_0, g_1, g_2]) = src.load::<I>(c);
         // Monomials y^beta, each the product of a lower one and one coordinate.
         let p_xx = p_x * p_x;
         let p_xy = p_x * p_y;
@@ -75,7 +74,6 @@ pub fn assemble_proportional<I: Isa>(
         let p_xxyy = p_xxy * p_y;
         let p_xyyy = p_xyy * p_y;
         let p_yyyy = p_yyy * p_y;
-        let g_0 = V::load(&batch.g[0][c..]);
         // S_gamma += G_0 y^gamma: every G_m is ratios[m] G_0.
         s_0 = s_0 + g_0;
         s_x = I::fma(g_0, p_x, s_x);
@@ -93,7 +91,7 @@ pub fn assemble_proportional<I: Isa>(
         s_xyyy = I::fma(g_0, p_xyyy, s_xyyy);
         s_yyyy = I::fma(g_0, p_yyyy, s_yyyy);
         for (fi, tf) in t.chunks_exact_mut(6).enumerate() {
-            let f = V::load(&batch.f[fi][c..]);
+            let f = src.field(fi, c);
             let v_0 = g_0 * f;
             tf[0] = tf[0] + v_0;
             tf[1] = I::fma(v_0, p_x, tf[1]);
@@ -172,17 +170,17 @@ pub fn assemble_proportional<I: Isa>(
     }
 }
 
-/// `Â` (6×6) and, for each field `f` of the batch, `b̂` into `b[f]`, from the moments
+/// `Â` (6×6) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments
 /// `S_{m,γ} = Σ_j G_m y^γ` and `T_{m,β} = Σ_j G_m f_j y^β`, for any radial functions.
 /// `t` is scratch for `7` lane accumulators per field. Padding lanes carry `G = 0`.
 #[inline(always)]
-pub fn assemble_general<I: Isa>(
-    batch: &Batch,
+pub fn assemble_general<I: Isa, S: Source<2, 3>>(
+    src: &S,
     a: &mut [[f64; 6]; 6],
     b: &mut [[f64; 6]],
     t: &mut [V],
 ) {
-    let stride = batch.padded();
+    let stride = src.padded();
     let nf = b.len();
     let t = &mut t[..nf * 7];
     t.fill(V::ZERO);
@@ -216,8 +214,7 @@ pub fn assemble_general<I: Isa>(
     let mut s2_yyyy = V::ZERO;
     let mut c = 0;
     while c < stride {
-        let p_x = V::load(&batch.y[0][c..]);
-        let p_y = V::load(&batch.y[1][c..]);
+        let ([p_x, p_y], [g_0, g_1, g_2]) = src.load::<I>(c);
         // Monomials y^beta, each the product of a lower one and one coordinate.
         let p_xx = p_x * p_x;
         let p_xy = p_x * p_y;
@@ -231,9 +228,6 @@ pub fn assemble_general<I: Isa>(
         let p_xxyy = p_xxy * p_y;
         let p_xyyy = p_xyy * p_y;
         let p_yyyy = p_yyy * p_y;
-        let g_0 = V::load(&batch.g[0][c..]);
-        let g_1 = V::load(&batch.g[1][c..]);
-        let g_2 = V::load(&batch.g[2][c..]);
         // S_{m,gamma} += G_m y^gamma.
         s0_0 = s0_0 + g_0;
         s0_x = I::fma(g_0, p_x, s0_x);
@@ -264,7 +258,7 @@ pub fn assemble_general<I: Isa>(
         s2_xyyy = I::fma(g_2, p_xyyy, s2_xyyy);
         s2_yyyy = I::fma(g_2, p_yyyy, s2_yyyy);
         for (fi, tf) in t.chunks_exact_mut(7).enumerate() {
-            let f = V::load(&batch.f[fi][c..]);
+            let f = src.field(fi, c);
             let v_0 = g_0 * f;
             let v_1 = g_1 * f;
             let v_2 = g_2 * f;
@@ -639,23 +633,23 @@ impl Pair<2, 3, 6> for Generated {
     const T_PROPORTIONAL: usize = 6;
     const T_GENERAL: usize = 7;
     #[inline(always)]
-    fn assemble_proportional<I: Isa>(
-        batch: &Batch,
+    fn assemble_proportional<I: Isa, S: Source<2, 3>>(
+        src: &S,
         ratios: &[f64; 3],
         a: &mut [[f64; 6]; 6],
         b: &mut [[f64; 6]],
         t: &mut [V],
     ) {
-        assemble_proportional::<I>(batch, ratios, a, b, t)
+        assemble_proportional::<I, S>(src, ratios, a, b, t)
     }
     #[inline(always)]
-    fn assemble_general<I: Isa>(
-        batch: &Batch,
+    fn assemble_general<I: Isa, S: Source<2, 3>>(
+        src: &S,
         a: &mut [[f64; 6]; 6],
         b: &mut [[f64; 6]],
         t: &mut [V],
     ) {
-        assemble_general::<I>(batch, a, b, t)
+        assemble_general::<I, S>(src, a, b, t)
     }
     #[inline(always)]
     fn weights(batch: &Batch, w: &mut [f64]) {

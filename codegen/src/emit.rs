@@ -181,7 +181,7 @@ fn emit_rows(d: usize, k: u32, ops: &mut OpCount) -> TokenStream {
 /// The rows `W` alone (plain SPH needs no matrix).
 fn emit_weights(d: usize, k: u32, m: usize) -> TokenStream {
     let mut ignored = OpCount::default();
-    let monomials = crate::moments::emit_monomials(d, k, &mut ignored);
+    let monomials = crate::moments::emit_monomials(d, k, &mut ignored, true);
     let rows = emit_rows(d, k, &mut ignored);
     let mut store = TokenStream::new();
     for (ri, r) in multi_index::up_to(d, k).iter().enumerate() {
@@ -344,7 +344,7 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
     let (dl, gl, ml) = (int(d), int(g), int(m));
     let code = quote! {
         use crate::batch::Batch;
-        use crate::generated::Pair;
+        use crate::generated::{Pair, Source};
         use crate::lanes::{Isa, LANES, V};
 
         /// Marks a comment of the generator's; compiled away.
@@ -372,19 +372,19 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
             const T_GENERAL: usize = #tg;
 
             #[inline(always)]
-            fn assemble_proportional<I: Isa>(
-                batch: &Batch,
+            fn assemble_proportional<I: Isa, S: Source<#dl, #gl>>(
+                src: &S,
                 ratios: &[f64; #gl],
                 a: &mut [[f64; #ml]; #ml],
                 b: &mut [[f64; #ml]],
                 t: &mut [V],
             ) {
-                assemble_proportional::<I>(batch, ratios, a, b, t)
+                assemble_proportional::<I, S>(src, ratios, a, b, t)
             }
 
             #[inline(always)]
-            fn assemble_general<I: Isa>(batch: &Batch, a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [V]) {
-                assemble_general::<I>(batch, a, b, t)
+            fn assemble_general<I: Isa, S: Source<#dl, #gl>>(src: &S, a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [V]) {
+                assemble_general::<I, S>(src, a, b, t)
             }
 
             #[inline(always)]

@@ -79,11 +79,16 @@ impl Plan {
     }
 }
 
-/// The monomials `p_β = y^β` for `1 ≤ |β| ≤ max`, each one product of a lower one.
-pub fn emit_monomials(d: usize, max: u32, ops: &mut OpCount) -> TokenStream {
+/// The monomials `p_β = y^β` for `1 ≤ |β| ≤ max`, each one product of a lower one. With
+/// `load_from_batch`, the coordinates `p_x, …` are first loaded from `batch.y`; otherwise they
+/// are already bound.
+pub fn emit_monomials(d: usize, max: u32, ops: &mut OpCount, load_from_batch: bool) -> TokenStream {
     let mut out = TokenStream::new();
     let axes = ["x", "y", "z"];
     for (i, axis) in axes.iter().enumerate().take(d) {
+        if !load_from_batch {
+            break;
+        }
         let name = format_ident!("p_{}", axis);
         let i = int(i);
         out.extend(quote! { let #name = V::load(&batch.y[#i][c..]); });
@@ -177,7 +182,7 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
     let mut per_neighbour = OpCount::default();
     let mut per_target = OpCount::default();
 
-    let monomials = emit_monomials(d, plan.max_degree(), &mut per_neighbour);
+    let monomials = emit_monomials(d, plan.max_degree(), &mut per_neighbour, false);
     let mut init = TokenStream::new();
     let mut body = comment(if plan.proportional {
         "S_gamma += G_0 y^gamma: every G_m is ratios[m] G_0."
@@ -185,13 +190,9 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
         "S_{m,gamma} += G_m y^gamma."
     });
     let mut finish = TokenStream::new();
-    let mut loads = TokenStream::new();
-    let used_m: std::collections::BTreeSet<usize> = plan.s.iter().map(|(m, _)| *m).collect();
-    for &m in &used_m {
-        let g = format_ident!("g_{}", m);
-        let mi = int(m);
-        loads.extend(quote! { let #g = V::load(&batch.g[#mi][c..]); });
-    }
+    let coords: Vec<_> = ["x", "y", "z"].iter().take(d).map(|a| format_ident!("p_{}", a)).collect();
+    let gs: Vec<_> = (0..g_count).map(|m| format_ident!("g_{}", m)).collect();
+    let loads = quote! { let ([#(#coords),*], [#(#gs),*]) = src.load::<I>(c); };
     for (m, gamma) in &plan.s {
         let s = plan.s_ident(*m, gamma);
         let g = format_ident!("g_{}", m);
@@ -274,12 +275,13 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
         (format_ident!("assemble_general"), "`S_{m,γ} = Σ_j G_m y^γ` and `T_{m,β} = Σ_j G_m f_j y^β`, for any radial functions")
     };
     let docs = doc(&format!(
-        "`Â` ({m_unknowns}×{m_unknowns}) and, for each field `f` of the batch, `b̂` into `b[f]`, from the moments\n\
+        "`Â` ({m_unknowns}×{m_unknowns}) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments\n\
          {what}.\n\
          `t` is scratch for `{nt}` lane accumulators per field. Padding lanes carry `G = 0`."
     ));
     let ml = int(m_unknowns);
     let gl = int(g_count);
+    let dl = int(d);
     let ntl = int(nt);
     let ratios_param = if plan.proportional {
         quote! { ratios: &[f64; #gl], }
@@ -289,19 +291,19 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
     let code = quote! {
         #docs
         #[inline(always)]
-        pub fn #name<I: Isa>(batch: &Batch, #ratios_param a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [V]) {
-            let stride = batch.padded();
+        pub fn #name<I: Isa, S: Source<#dl, #gl>>(src: &S, #ratios_param a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [V]) {
+            let stride = src.padded();
             let nf = b.len();
             let t = &mut t[..nf * #ntl];
             t.fill(V::ZERO);
             #init
             let mut c = 0;
             while c < stride {
-                #monomials
                 #loads
+                #monomials
                 #body
                 for (fi, tf) in t.chunks_exact_mut(#ntl).enumerate() {
-                    let f = V::load(&batch.f[fi][c..]);
+                    let f = src.field(fi, c);
                     #field_body
                 }
                 c += LANES;

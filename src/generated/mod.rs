@@ -20,11 +20,11 @@ pub trait Pair<const D: usize, const G: usize, const M: usize> {
     /// Lane accumulators per field needed by [`Pair::assemble_general`].
     const T_GENERAL: usize;
 
-    /// `Â` and `b̂` (one per field of the batch) when `G_m = ratios[m] G_0` for every neighbour.
-    fn assemble_proportional<I: Isa>(batch: &Batch, ratios: &[f64; G], a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
+    /// `Â` and `b̂` (one per field of the source) when `G_m = ratios[m] G_0` for every neighbour.
+    fn assemble_proportional<I: Isa, S: Source<D, G>>(src: &S, ratios: &[f64; G], a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
 
     /// `Â` and `b̂` for any radial functions.
-    fn assemble_general<I: Isa>(batch: &Batch, a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
+    fn assemble_general<I: Isa, S: Source<D, G>>(src: &S, a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
 
     /// The rows `W` (row-major, stride `batch.padded()`), for stencils and plain SPH.
     fn weights(batch: &Batch, w: &mut [f64]);
@@ -34,6 +34,44 @@ pub trait Pair<const D: usize, const G: usize, const M: usize> {
 
     /// Solves with the factors of [`Pair::lu_factor`], in place.
     fn lu_solve(lu: &[[f64; M]; M], piv: &[usize; M], x: &mut [f64; M]);
+}
+
+/// Where the generated loops read their neighbours from, [`LANES`](crate::lanes::LANES) at a
+/// time: a [`Batch`] filled beforehand, or a source that computes offsets and kernel values on
+/// the fly (fused with the accumulation). Padding lanes must carry `G = 0`.
+pub trait Source<const D: usize, const G: usize> {
+    /// Number of lanes to run over (a multiple of `LANES`).
+    fn padded(&self) -> usize;
+    /// Scaled offsets `y` and radial values `G_0..G_{G-1}` of lanes `c..c + LANES`, computed
+    /// with the arithmetic of `I`.
+    fn load<I: Isa>(&self, c: usize) -> ([V; D], [V; G]);
+    /// Values of field `f` at lanes `c..c + LANES`.
+    fn field(&self, f: usize, c: usize) -> V;
+}
+
+impl<const D: usize, const G: usize> Source<D, G> for Batch {
+    #[inline(always)]
+    fn padded(&self) -> usize {
+        Batch::padded(self)
+    }
+
+    #[inline(always)]
+    fn load<I: Isa>(&self, c: usize) -> ([V; D], [V; G]) {
+        let mut y = [V::ZERO; D];
+        for (i, v) in y.iter_mut().enumerate() {
+            *v = V::load(&self.y[i][c..]);
+        }
+        let mut g = [V::ZERO; G];
+        for (m, v) in g.iter_mut().enumerate() {
+            *v = V::load(&self.g[m][c..]);
+        }
+        (y, g)
+    }
+
+    #[inline(always)]
+    fn field(&self, f: usize, c: usize) -> V {
+        V::load(&self.f[f][c..])
+    }
 }
 
 /// Code that runs generically over a generated pair; see [`dispatch`].

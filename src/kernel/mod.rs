@@ -246,11 +246,17 @@ impl Kernel {
     /// squared radii `q2`: `out[m]` receives `F_m` (without `σ_d`), zero outside the support.
     #[inline(always)]
     pub fn radial_lanes(&self, q2: V, out: &mut [V]) {
+        self.radial_lanes_with::<crate::lanes::Separate>(q2, out)
+    }
+
+    /// [`Kernel::radial_lanes`] with the arithmetic of `I` (fused multiply-adds where available).
+    #[inline(always)]
+    pub fn radial_lanes_with<I: crate::lanes::Isa>(&self, q2: V, out: &mut [V]) {
         let r = self.kind.support_radius();
         let r2 = V::splat(r * r);
         if self.pieces.is_empty() {
             // Gaussian: F_m = (−2)^m exp(−q²), no square root needed.
-            let mut v = q2.select_lt(r2, (-q2).exp(), V::ZERO);
+            let mut v = q2.select_lt(r2, (-q2).exp_with::<I>(), V::ZERO);
             for o in out.iter_mut() {
                 *o = v;
                 v = v * -2.0;
@@ -259,7 +265,7 @@ impl Kernel {
         }
         const TINY: f64 = 1e-30;
         let q = q2.sqrt();
-        let inv_q = V(q.0.map(|v| 1.0 / v.max(TINY)));
+        let inv_q = q.recip_at_least(TINY);
         for o in out.iter_mut() {
             *o = V::ZERO;
         }
