@@ -32,7 +32,11 @@ fn assembly_and_solve(c: &mut Criterion) {
             spec.backend = backend;
             let mut ws = Workspace::default();
             let mut out = vec![0.0; spec.rows.len()];
-            let name = if backend == Backend::Auto { "generated" } else { "reference" };
+            let name = if backend == Backend::Auto {
+                "generated"
+            } else {
+                "reference"
+            };
             let id = BenchmarkId::new(name, format!("d{d}k{k}_n{}", nb.len()));
             group.bench_function(id, |b| {
                 b.iter(|| {

@@ -171,7 +171,7 @@ fn measure(d: usize, k: u32, kind: KernelKind, samples: usize) -> Row {
     for _ in 0..samples {
         let n = m + 2 + (rng.next_u64() % (3 * m as u64 + 10)) as usize;
         let region = random_region(&mut rng);
-        let variable = rng.next_u64() % 2 == 0;
+        let variable = rng.next_u64().is_multiple_of(2);
 
         // 1. The solve, h a power of two: y_j and the unscaling are exact.
         let h = 2f64.powi((rng.next_u64() % 41) as i32 - 20);

@@ -15,7 +15,10 @@ fn main() {
     let vol = 1.0 / pts.len() as f64;
     for rep in 0..3 {
         let t0 = std::time::Instant::now();
-        let particles = ParticleSet::new(dim, &coords).unwrap().with_volumes(vec![vol; pts.len()]).unwrap();
+        let particles = ParticleSet::new(dim, &coords)
+            .unwrap()
+            .with_volumes(vec![vol; pts.len()])
+            .unwrap();
         let approx = Approximator::new(&particles, Config::new(kind, k, Smoothing::Fixed(hdx * dx))).unwrap();
         let eval = approx.evaluate(&coords, &[&f]).unwrap();
         let dt = t0.elapsed().as_secs_f64();

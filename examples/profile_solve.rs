@@ -30,5 +30,9 @@ fn main() {
         acc += out[0] + o.rcond.unwrap_or(0.0);
     }
     let dt = t.elapsed().as_secs_f64() / iters as f64;
-    println!("d={dim} k={k} {kind} n={} : {:.3} µs/solve ({acc:.3})", nb.len(), dt * 1e6);
+    println!(
+        "d={dim} k={k} {kind} n={} : {:.3} µs/solve ({acc:.3})",
+        nb.len(),
+        dt * 1e6
+    );
 }

@@ -22,6 +22,9 @@ use ksph::system::{self, SystemSpec, Workspace};
 use ksph::{Approximator, Config, KernelKind, Neighbourhood, ParticleSet, Smoothing, Status, reference};
 use support::*;
 
+/// A (dimension, order) pair.
+type Pair = (usize, u32);
+
 fn main() {
     let samples: usize = arg("--samples", 60);
     let part: String = arg("--part", "all".to_string());
@@ -72,7 +75,7 @@ fn honesty_random(samples: usize) {
                 let n = m + 2 + (rng.next_u64() % (3 * m as u64 + 10)) as usize;
                 let region = random_region(&mut rng);
                 let h = 2f64.powi((rng.next_u64() % 41) as i32 - 20);
-                let variable = rng.next_u64() % 2 == 0;
+                let variable = rng.next_u64().is_multiple_of(2);
                 let nb = random_spec(&mut rng, d, n, region, h, variable).build(kind.support_radius());
                 let (rep, exact) = reported_and_exact(&nb, &kernel, k);
                 if exact > 0.0 && rep > 0.0 {
@@ -418,9 +421,9 @@ fn layouts() {
     const HEALTHY: f64 = 1e-10;
     let mut recommended: Vec<String> = Vec::new();
     // (d, k) → per threshold [rejected, total] over the recommended settings.
-    let mut reject: Vec<((usize, u32), Vec<[usize; 2]>, f64)> = Vec::new();
+    let mut reject: Vec<(Pair, Vec<[usize; 2]>, f64)> = Vec::new();
     // (d, k) → per rcond decade: scaled errors (all layouts and places).
-    let mut accuracy: Vec<((usize, u32), Vec<Vec<f64>>)> = Vec::new();
+    let mut accuracy: Vec<(Pair, Vec<Vec<f64>>)> = Vec::new();
     for dim in 1..=3 {
         let kmax = if dim == 3 { 3 } else { 4 };
         println!("### {dim}-D\n");

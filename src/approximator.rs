@@ -18,6 +18,15 @@ pub const MAX_ORDER: u32 = 10;
 /// Targets handed to one worker at a time.
 const CHUNK: usize = 256;
 
+/// One chunk of targets and its output slices, as the parallel loop hands them out.
+type ChunkItem<'a> = (
+    usize,
+    (
+        ((&'a mut [Outcome], Option<&'a mut [f64]>), &'a mut [f64]),
+        &'a mut [u32],
+    ),
+);
+
 /// What to compute: kernel, order, smoothing length, method and thresholds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Config {
@@ -101,7 +110,10 @@ impl<'p> Approximator<'p> {
     pub fn new(particles: &'p ParticleSet, config: Config) -> Result<Approximator<'p>, Error> {
         let dim = particles.dim();
         if config.order > MAX_ORDER {
-            return Err(Error::OrderTooHigh { order: config.order, max: MAX_ORDER });
+            return Err(Error::OrderTooHigh {
+                order: config.order,
+                max: MAX_ORDER,
+            });
         }
         let kernel = Kernel::new(config.kernel, dim, config.order)?;
         let unknowns = multi_index::count(dim, config.order);
@@ -126,7 +138,9 @@ impl<'p> Approximator<'p> {
             _ => {}
         }
         if !(0.0..1.0).contains(&config.rcond_min) {
-            return Err(Error::BadThreshold { value: config.rcond_min });
+            return Err(Error::BadThreshold {
+                value: config.rcond_min,
+            });
         }
         let all = multi_index::up_to(dim, config.order);
         let rows = match &config.derivatives {
@@ -135,7 +149,12 @@ impl<'p> Approximator<'p> {
                 .iter()
                 .map(|alpha| {
                     all.iter().position(|a| a == alpha).ok_or_else(|| Error::BadDerivative {
-                        name: format!("{} (order {} is above {})", alpha.letters(), alpha.degree(), config.order),
+                        name: format!(
+                            "{} (order {} is above {})",
+                            alpha.letters(),
+                            alpha.degree(),
+                            config.order
+                        ),
                         dim,
                     })
                 })
@@ -146,7 +165,11 @@ impl<'p> Approximator<'p> {
         spec.backend = config.backend;
         spec.rcond_min = config.rcond_min;
         spec.rows = rows;
-        Ok(Approximator { particles, config, spec })
+        Ok(Approximator {
+            particles,
+            config,
+            spec,
+        })
     }
 
     pub fn config(&self) -> &Config {
@@ -182,7 +205,12 @@ impl<'p> Approximator<'p> {
                 });
             }
             if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(Error::NonFinite { what: format!("the value of field {f}"), item: "particle", index, value });
+                return Err(Error::NonFinite {
+                    what: format!("the value of field {f}"),
+                    item: "particle",
+                    index,
+                    value,
+                });
             }
         }
         Ok(())
@@ -190,8 +218,11 @@ impl<'p> Approximator<'p> {
 
     pub(crate) fn targets(&self, targets: &[f64]) -> Result<Vec<[f64; 3]>, Error> {
         let dim = self.particles.dim();
-        if targets.len() % dim != 0 {
-            return Err(Error::TargetDimension { expected: dim, found: targets.len() % dim });
+        if !targets.len().is_multiple_of(dim) {
+            return Err(Error::TargetDimension {
+                expected: dim,
+                found: targets.len() % dim,
+            });
         }
         particles::points(dim, targets, "target")
     }
@@ -221,7 +252,11 @@ impl<'p> Approximator<'p> {
 
     pub(crate) fn particle_coordinates(&self) -> Vec<f64> {
         let dim = self.particles.dim();
-        self.particles.positions().iter().flat_map(|p| p[..dim].to_vec()).collect()
+        self.particles
+            .positions()
+            .iter()
+            .flat_map(|p| p[..dim].to_vec())
+            .collect()
     }
 
     /// [`Approximator::evaluate`], calling `progress(done)` with the number of targets finished
@@ -234,26 +269,39 @@ impl<'p> Approximator<'p> {
     ) -> Result<Evaluation, Error> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
-        if let (Smoothing::Fixed(h), Method::Corrected) = (self.config.smoothing, self.config.method) {
-            if let Some(eval) = crate::pipeline::evaluate(self, h, &targets, fields, progress) {
-                return Ok(eval);
-            }
+        if let (Smoothing::Fixed(h), Method::Corrected) = (self.config.smoothing, self.config.method)
+            && let Some(eval) = crate::pipeline::evaluate(self, h, &targets, fields, progress)
+        {
+            return Ok(eval);
         }
         let n = targets.len();
         let width = fields.len() * self.spec.rows.len();
         let mut values = vec![0.0; n * width];
-        let mut outcomes = vec![Outcome { status: crate::Status::Ok, rcond: None }; n];
+        let mut outcomes = vec![
+            Outcome {
+                status: crate::Status::Ok,
+                rcond: None
+            };
+            n
+        ];
         let mut scales = vec![0.0; n];
         let mut counts = vec![0u32; n];
         let done = std::sync::atomic::AtomicUsize::new(0);
-        let run_chunk = |(c, (((outs, vals), scs), cnts)): (usize, (((&mut [Outcome], Option<&mut [f64]>), &mut [f64]), &mut [u32])),
+        let run_chunk = |(c, (((outs, vals), scs), cnts)): ChunkItem<'_>,
                          state: &mut (Workspace, Neighbourhood, GatherScratch)| {
             let (ws, nb, scratch) = state;
             let mut empty: [f64; 0] = [];
             let vals = vals.map_or(&mut empty[..], |v| v);
             for (i, outcome) in outs.iter_mut().enumerate() {
                 let x = &targets[c * CHUNK + i];
-                neighbourhood::gather(self.particles, self.spec.kernel.support_radius(), self.config.smoothing, x, nb, scratch);
+                neighbourhood::gather(
+                    self.particles,
+                    self.spec.kernel.support_radius(),
+                    self.config.smoothing,
+                    x,
+                    nb,
+                    scratch,
+                );
                 let out = &mut vals[i * width..(i + 1) * width];
                 *outcome = system::solve(nb, &self.spec, fields, ws, out);
                 scs[i] = nb.scale;

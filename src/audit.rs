@@ -318,7 +318,7 @@ fn audit_spec(approx: &Approximator<'_>) -> SystemSpec {
 
 /// Checks and pads row-major `n × dim` target coordinates.
 fn target_points(dim: usize, targets: &[f64]) -> Result<Vec<[f64; 3]>, Error> {
-    if targets.len() % dim != 0 {
+    if !targets.len().is_multiple_of(dim) {
         return Err(Error::TargetDimension {
             expected: dim,
             found: targets.len() % dim,

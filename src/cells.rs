@@ -28,7 +28,11 @@ impl Grid {
         let mut c = [0; 3];
         for i in 0..self.dim {
             let v = ((x[i] - self.origin[i]) * self.inv_size).floor();
-            c[i] = if v.is_finite() && v > 0.0 { (v as usize).min(self.counts[i] - 1) } else { 0 };
+            c[i] = if v.is_finite() && v > 0.0 {
+                (v as usize).min(self.counts[i] - 1)
+            } else {
+                0
+            };
         }
         c
     }
@@ -66,7 +70,11 @@ impl SortedParticles {
         let mut hi = [0.0f64; 3];
         for i in 0..dim {
             lo[i] = particles.positions().iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
-            hi[i] = particles.positions().iter().map(|p| p[i]).fold(f64::NEG_INFINITY, f64::max);
+            hi[i] = particles
+                .positions()
+                .iter()
+                .map(|p| p[i])
+                .fold(f64::NEG_INFINITY, f64::max);
         }
         let mut counts = [1usize; 3];
         let limit = 8 * particles.len() + 1024;
@@ -82,8 +90,17 @@ impl SortedParticles {
             }
             counts[i] = n as usize;
         }
-        let grid = Grid { dim, origin: lo, inv_size: 1.0 / size, counts };
-        let cells: Vec<usize> = particles.positions().iter().map(|p| grid.linear(grid.cell_of(p))).collect();
+        let grid = Grid {
+            dim,
+            origin: lo,
+            inv_size: 1.0 / size,
+            counts,
+        };
+        let cells: Vec<usize> = particles
+            .positions()
+            .iter()
+            .map(|p| grid.linear(grid.cell_of(p)))
+            .collect();
         // Counting sort by cell.
         let mut start = vec![0u32; grid.cells() + 1];
         for &c in &cells {
@@ -101,7 +118,13 @@ impl SortedParticles {
         let p = particles.positions();
         let pos = std::array::from_fn(|i| order.iter().map(|&j| p[j as usize][i]).collect());
         let volume = order.iter().map(|&j| particles.volumes()[j as usize]).collect();
-        Some(SortedParticles { grid, start, order, pos, volume })
+        Some(SortedParticles {
+            grid,
+            start,
+            order,
+            pos,
+            volume,
+        })
     }
 
     /// The contiguous runs of sorted positions in the `5^d` cells around cell `c`.

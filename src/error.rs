@@ -10,9 +10,18 @@ pub enum Error {
     #[error("dimension {dim} is not supported (ksph works in 1, 2 or 3 dimensions)")]
     Dimension { dim: usize },
     #[error("{what} has {found} values, expected {expected}")]
-    Length { what: String, expected: usize, found: usize },
+    Length {
+        what: String,
+        expected: usize,
+        found: usize,
+    },
     #[error("{what} of {item} {index} is {value}, which is not finite")]
-    NonFinite { what: String, item: &'static str, index: usize, value: f64 },
+    NonFinite {
+        what: String,
+        item: &'static str,
+        index: usize,
+        value: f64,
+    },
     #[error("the volume of particle {index} is {value}; volumes must be > 0")]
     NonPositiveVolume { index: usize, value: f64 },
     #[error("the smoothing length of particle {index} is {value}; smoothing lengths must be > 0")]
@@ -22,13 +31,20 @@ pub enum Error {
     #[error("unknown kernel {name:?}; the known kernels are {}", KernelKind::names().join(", "))]
     UnknownKernel { name: String },
     #[error("order {order} is above the smoothness of the {kernel} kernel, which is smooth to order {smoothness}")]
-    OrderAboveSmoothness { kernel: KernelKind, order: u32, smoothness: u32 },
+    OrderAboveSmoothness {
+        kernel: KernelKind,
+        order: u32,
+        smoothness: u32,
+    },
     #[error("order {order} is too high: ksph supports orders up to {max}")]
     OrderTooHigh { order: u32, max: u32 },
-    #[error(
-        "{requested} neighbours per target are fewer than the {unknowns} needed at order {order} in {dim}-D"
-    )]
-    TooFewNeighborsRequested { requested: usize, unknowns: usize, order: u32, dim: usize },
+    #[error("{requested} neighbours per target are fewer than the {unknowns} needed at order {order} in {dim}-D")]
+    TooFewNeighborsRequested {
+        requested: usize,
+        unknowns: usize,
+        order: u32,
+        dim: usize,
+    },
     #[error("the targets are {found}-dimensional but the particles are {expected}-dimensional")]
     TargetDimension { expected: usize, found: usize },
     #[error("per-particle smoothing lengths were asked for, but the particle set has none")]

@@ -137,22 +137,33 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
             inverse[r][c] = *v;
         }
         // A NaN column (an inverse that overflowed) must not vanish into a `max`.
-        if !(s < f64::INFINITY) {
+        if !s.is_finite() {
             return Err(Outcome::failed(Status::IllConditioned, 0.0));
         }
         inv_norm = inv_norm.max(s);
     }
     let rcond = 1.0 / (anorm * inv_norm);
-    // `!(rcond >= min)` also catches a NaN from an overflowed inverse.
-    if !(rcond >= rcond_min) {
-        return Err(Outcome::failed(Status::IllConditioned, if rcond.is_finite() { rcond } else { 0.0 }));
+    // A NaN from an overflowed inverse is rejected too.
+    if rcond.is_nan() || rcond < rcond_min {
+        return Err(Outcome::failed(
+            Status::IllConditioned,
+            if rcond.is_finite() { rcond } else { 0.0 },
+        ));
     }
-    Ok(Factored { lu, piv, inverse, rcond })
+    Ok(Factored {
+        lu,
+        piv,
+        inverse,
+        rcond,
+    })
 }
 
 fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
     if out.iter().all(|v| v.is_finite()) {
-        Outcome { status: Status::Ok, rcond }
+        Outcome {
+            status: Status::Ok,
+            rcond,
+        }
     } else {
         Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))
     }
@@ -192,8 +203,16 @@ struct SolveJob<'a> {
 }
 
 #[inline(always)]
-fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(job: SolveJob<'_>) -> Outcome {
-    let SolveJob { nb, spec, fields, ws, out } = job;
+fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(
+    job: SolveJob<'_>,
+) -> Outcome {
+    let SolveJob {
+        nb,
+        spec,
+        fields,
+        ws,
+        out,
+    } = job;
     let (inside, uniform_h) = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch);
     gather_fields(&mut ws.batch, fields, &mut ws.scales);
     let batch = &ws.batch;
@@ -278,7 +297,9 @@ struct StencilJob<'a> {
 }
 
 #[inline(always)]
-fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(job: StencilJob<'_>) -> Outcome {
+fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(
+    job: StencilJob<'_>,
+) -> Outcome {
     let StencilJob { nb, spec, ws, weights } = job;
     let (inside, uniform_h) = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch);
     ws.batch.gather_fields(&[]);
@@ -413,12 +434,42 @@ macro_rules! per_level {
 
 pub(crate) use per_level;
 
-per_level!(SolveJob, solve_target, solve_avx512, solve_avx2, solve_baseline, Outcome);
-per_level!(StencilJob, stencil_target, stencil_avx512, stencil_avx2, stencil_baseline, Outcome);
+per_level!(
+    SolveJob,
+    solve_target,
+    solve_avx512,
+    solve_avx2,
+    solve_baseline,
+    Outcome
+);
+per_level!(
+    StencilJob,
+    stencil_target,
+    stencil_avx512,
+    stencil_avx2,
+    stencil_baseline,
+    Outcome
+);
 
-pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ws: &mut Workspace, out: &mut [f64]) -> Outcome {
-    generated::dispatch(spec.dim(), spec.order, SolveJob { nb, spec, fields, ws, out })
-        .expect("the caller checked that the pair is generated")
+pub(crate) fn solve(
+    nb: &Neighbourhood,
+    spec: &SystemSpec,
+    fields: &[&[f64]],
+    ws: &mut Workspace,
+    out: &mut [f64],
+) -> Outcome {
+    generated::dispatch(
+        spec.dim(),
+        spec.order,
+        SolveJob {
+            nb,
+            spec,
+            fields,
+            ws,
+            out,
+        },
+    )
+    .expect("the caller checked that the pair is generated")
 }
 
 pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, ws: &mut Workspace, weights: &mut [f64]) -> Outcome {

@@ -5,6 +5,10 @@
 //! neighbours stay lane-wise until [`V::sum`], which is why the loop vectorises at all (a scalar
 //! floating-point reduction cannot be reordered by the compiler).
 
+// Lane loops index several arrays in step on purpose: that is the shape the vectoriser maps onto
+// one instruction per operation.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, Mul, Neg, Sub};
 
 /// Neighbours processed per step of the generated loops.
@@ -148,7 +152,11 @@ impl V {
     pub fn select_in(self, lo: f64, hi: f64, a: V, b: V) -> V {
         let mut out = [0.0; LANES];
         for i in 0..LANES {
-            out[i] = if self.0[i] >= lo && self.0[i] < hi { a.0[i] } else { b.0[i] };
+            out[i] = if self.0[i] >= lo && self.0[i] < hi {
+                a.0[i]
+            } else {
+                b.0[i]
+            };
         }
         V(out)
     }
@@ -199,8 +207,8 @@ impl V {
     #[inline(always)]
     pub fn exp_with<I: Isa>(self) -> V {
         const LOG2E: f64 = std::f64::consts::LOG2_E;
-        const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-        const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+        const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+        const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
         // 1.5 · 2^52: adding and subtracting it rounds to the nearest integer.
         const SHIFTER: f64 = 6_755_399_441_055_744.0;
         // 1/i! for i = 0..=13.
@@ -274,6 +282,9 @@ mod exp_tests {
         assert!(worst <= 2.0, "worst relative error {worst} ulp");
         assert_eq!(V::splat(0.0).exp().0[0], 1.0);
         let clamped = V::splat(-800.0).exp().0[0];
-        assert!((clamped / (-708.0f64).exp() - 1.0).abs() < 4.0 * f64::EPSILON, "{clamped}");
+        assert!(
+            (clamped / (-708.0f64).exp() - 1.0).abs() < 4.0 * f64::EPSILON,
+            "{clamped}"
+        );
     }
 }

@@ -51,10 +51,18 @@ impl MultiIndex {
                 'x' => 0,
                 'y' => 1,
                 'z' => 2,
-                _ => return Err(Error::BadDerivative { name: letters.to_string(), dim }),
+                _ => {
+                    return Err(Error::BadDerivative {
+                        name: letters.to_string(),
+                        dim,
+                    });
+                }
             };
             if axis >= dim || e[axis] == u8::MAX {
-                return Err(Error::BadDerivative { name: letters.to_string(), dim });
+                return Err(Error::BadDerivative {
+                    name: letters.to_string(),
+                    dim,
+                });
             }
             e[axis] += 1;
         }
@@ -130,7 +138,10 @@ mod tests {
     #[test]
     fn order_and_names_follow_method_section_6() {
         let names: Vec<String> = up_to(3, 2).iter().map(|a| a.column_name("f")).collect();
-        assert_eq!(names, ["f", "f_x", "f_y", "f_z", "f_xx", "f_xy", "f_xz", "f_yy", "f_yz", "f_zz"]);
+        assert_eq!(
+            names,
+            ["f", "f_x", "f_y", "f_z", "f_xx", "f_xy", "f_xz", "f_yy", "f_yz", "f_zz"]
+        );
         let cubic: Vec<String> = of_degree(2, 3).iter().map(|a| a.letters()).collect();
         assert_eq!(cubic, ["xxx", "xxy", "xyy", "yyy"]);
         assert_eq!(up_to(1, 3).len(), 4);

@@ -110,13 +110,15 @@ pub(crate) fn gather(
         }
         Smoothing::PerParticle => {
             let hs = particles.smoothing_lengths().expect("validated by the caller");
-            particles.index().for_each_within(x, support * particles.max_smoothing_length(), |j, _| {
-                let d = offset(&positions[j as usize], x, dim);
-                let hj = hs[j as usize];
-                if norm2(&d).sqrt() < support * hj {
-                    nb.push(j, d, hj, volumes[j as usize]);
-                }
-            });
+            particles
+                .index()
+                .for_each_within(x, support * particles.max_smoothing_length(), |j, _| {
+                    let d = offset(&positions[j as usize], x, dim);
+                    let hj = hs[j as usize];
+                    if norm2(&d).sqrt() < support * hj {
+                        nb.push(j, d, hj, volumes[j as usize]);
+                    }
+                });
             if !nb.is_empty() {
                 nb.scale = nb.h.iter().sum::<f64>() / nb.len() as f64;
             }
@@ -125,7 +127,9 @@ pub(crate) fn gather(
             let near = &mut scratch.nearest;
             // More neighbours than particles means all of them.
             let neighbours = neighbours.min(particles.len());
-            particles.index().nearest(x, neighbours.saturating_add(1).min(particles.len()), near);
+            particles
+                .index()
+                .nearest(x, neighbours.saturating_add(1).min(particles.len()), near);
             let dist = |i: usize| near[i].0.sqrt();
             let radius = if near.len() > neighbours {
                 0.5 * (dist(neighbours - 1) + dist(neighbours))

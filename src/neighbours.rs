@@ -92,7 +92,9 @@ mod tests {
     fn within_and_nearest_match_a_linear_scan() {
         let mut state = 12345u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         for dim in 1..=3 {
@@ -114,8 +116,9 @@ mod tests {
                 let mut fast: Vec<u32> = Vec::new();
                 index.for_each_within(&x, radius, |i, _| fast.push(i));
                 fast.sort_unstable();
-                let slow: Vec<u32> =
-                    (0..pts.len() as u32).filter(|&i| d2(&pts[i as usize]) <= radius * radius).collect();
+                let slow: Vec<u32> = (0..pts.len() as u32)
+                    .filter(|&i| d2(&pts[i as usize]) <= radius * radius)
+                    .collect();
                 assert_eq!(fast, slow, "dim {dim}");
                 let mut near = Vec::new();
                 index.nearest(&x, 7, &mut near);

@@ -20,7 +20,7 @@ pub(crate) fn points(dim: usize, coords: &[f64], item: &'static str) -> Result<V
     if !(1..=3).contains(&dim) {
         return Err(Error::Dimension { dim });
     }
-    if coords.len() % dim != 0 {
+    if !coords.len().is_multiple_of(dim) {
         return Err(Error::Length {
             what: format!("the {item} coordinates ({dim} per {item})"),
             expected: coords.len().div_ceil(dim) * dim,
@@ -83,7 +83,12 @@ impl ParticleSet {
         self.check_len("the volumes", volumes.len())?;
         for (index, &value) in volumes.iter().enumerate() {
             if !value.is_finite() {
-                return Err(Error::NonFinite { what: "volume".into(), item: "particle", index, value });
+                return Err(Error::NonFinite {
+                    what: "volume".into(),
+                    item: "particle",
+                    index,
+                    value,
+                });
             }
             if value <= 0.0 {
                 return Err(Error::NonPositiveVolume { index, value });
@@ -99,7 +104,12 @@ impl ParticleSet {
         self.check_len("the smoothing lengths", h.len())?;
         for (index, &value) in h.iter().enumerate() {
             if !value.is_finite() {
-                return Err(Error::NonFinite { what: "smoothing length".into(), item: "particle", index, value });
+                return Err(Error::NonFinite {
+                    what: "smoothing length".into(),
+                    item: "particle",
+                    index,
+                    value,
+                });
             }
             if value <= 0.0 {
                 return Err(Error::NonPositiveSmoothingLength { index, value });
@@ -112,7 +122,11 @@ impl ParticleSet {
 
     fn check_len(&self, what: &str, found: usize) -> Result<(), Error> {
         if found != self.len() {
-            return Err(Error::Length { what: what.into(), expected: self.len(), found });
+            return Err(Error::Length {
+                what: what.into(),
+                expected: self.len(),
+                found,
+            });
         }
         Ok(())
     }

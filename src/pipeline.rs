@@ -67,35 +67,40 @@ struct Around<'a> {
     c: &'a Candidates,
     x: [f64; 3],
     inv_h: f64,
+    /// The support radius `R h`.
+    radius: V,
     kernel: &'a Kernel,
 }
 
 impl Around<'_> {
-    /// `|y|²` of lanes `c..c + LANES`, and the scaled offsets.
+    /// The scaled offsets `y` of lanes `c..c + LANES`, `|y|²`, and `|x_j − x|` in the user's
+    /// units (the support test uses the same arithmetic as the k-d tree path's gather, so both
+    /// paths see the same neighbours, even one exactly on the edge).
     #[inline(always)]
-    fn offsets<const D: usize>(&self, c: usize) -> ([V; D], V) {
-        let mut r2 = V::ZERO;
+    fn offsets<const D: usize>(&self, c: usize) -> ([V; D], V, V) {
+        let (mut r2, mut d2) = (V::ZERO, V::ZERO);
         let mut y = [V::ZERO; D];
         for (i, yi) in y.iter_mut().enumerate() {
             // x_j − x first, in full precision, then scaled (METHOD.md §4).
-            let v = (V::load(&self.c.pos[i][c..]) - V::splat(self.x[i])) * self.inv_h;
+            let d = V::load(&self.c.pos[i][c..]) - V::splat(self.x[i]);
+            let v = d * self.inv_h;
+            d2 = d2 + d * d;
             r2 = r2 + v * v;
             *yi = v;
         }
-        (y, r2)
+        (y, r2, d2.sqrt())
     }
 
     /// How many candidates are strictly inside the support.
     #[inline(always)]
     fn inside<const D: usize>(&self) -> usize {
-        let r = self.kernel.support_radius();
-        let bound = V::splat(r * r);
         let mut count = V::ZERO;
         for c in (0..self.c.padded).step_by(LANES) {
-            let (_, r2) = self.offsets::<D>(c);
+            let (_, _, dist) = self.offsets::<D>(c);
             let w = V::load(&self.c.weight[c..]);
             // Padding lanes have weight 0 and do not count.
-            count = count + r2.select_lt(bound, w.select_lt(V::splat(f64::MIN_POSITIVE), V::ZERO, V::splat(1.0)), V::ZERO);
+            let real = w.select_lt(V::splat(f64::MIN_POSITIVE), V::ZERO, V::splat(1.0));
+            count = count + dist.select_lt(self.radius, real, V::ZERO);
         }
         count.sum() as usize
     }
@@ -109,10 +114,10 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
 
     #[inline(always)]
     fn load<I: Isa>(&self, c: usize) -> ([V; D], [V; G]) {
-        let (y, r2) = self.offsets::<D>(c);
+        let (y, r2, dist) = self.offsets::<D>(c);
         let mut f = [V::ZERO; G];
         self.kernel.radial_lanes_with::<I>(r2, &mut f);
-        let w = V::load(&self.c.weight[c..]);
+        let w = dist.select_lt(self.radius, V::load(&self.c.weight[c..]), V::ZERO);
         for v in f.iter_mut() {
             *v = *v * w;
         }
@@ -161,7 +166,14 @@ struct GroupJob<'a> {
 
 #[inline(always)]
 fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(job: GroupJob<'_>) {
-    let GroupJob { ctx, cell, members, scratch, rows, values } = job;
+    let GroupJob {
+        ctx,
+        cell,
+        members,
+        scratch,
+        rows,
+        values,
+    } = job;
     let spec = ctx.spec;
     let nf = ctx.fields.len();
     let width = nf * spec.rows.len();
@@ -170,9 +182,18 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     cand.fill(ctx.sorted, &ctx.weight, &ctx.fields, D);
     scratch.b.resize(nf * M, 0.0);
     let proportional = spec.kernel.kind() == KernelKind::Gaussian;
-    scratch.t.resize(nf * if proportional { P::T_PROPORTIONAL } else { P::T_GENERAL }, V::ZERO);
+    scratch.t.resize(
+        nf * if proportional { P::T_PROPORTIONAL } else { P::T_GENERAL },
+        V::ZERO,
+    );
     for &t in members {
-        let around = Around { c: cand, x: ctx.targets[t as usize], inv_h: 1.0 / ctx.h, kernel: &spec.kernel };
+        let around = Around {
+            c: cand,
+            x: ctx.targets[t as usize],
+            inv_h: 1.0 / ctx.h,
+            radius: V::splat(spec.kernel.support_radius() * ctx.h),
+            kernel: &spec.kernel,
+        };
         let inside = around.inside::<D>();
         let start = values.len();
         values.resize(start + width, 0.0);
@@ -191,7 +212,11 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         if !outcome.status.is_ok() {
             values[start..].fill(0.0);
         }
-        rows.push(Row { target: t, outcome, inside: inside as u32 });
+        rows.push(Row {
+            target: t,
+            outcome,
+            inside: inside as u32,
+        });
     }
 }
 
@@ -219,7 +244,10 @@ pub(crate) fn evaluate(
         h,
         targets,
         weight: sorted.volume.iter().map(|v| v * sigma_over_hd).collect(),
-        fields: fields.iter().map(|f| sorted.order.iter().map(|&j| f[j as usize]).collect()).collect(),
+        fields: fields
+            .iter()
+            .map(|f| sorted.order.iter().map(|&j| f[j as usize]).collect())
+            .collect(),
         sorted: &sorted,
     };
     // Group the targets by cell (counting sort).
@@ -238,8 +266,10 @@ pub(crate) fn evaluate(
         grouped[next[c]] = t as u32;
         next[c] += 1;
     }
-    let groups: Vec<(usize, usize)> =
-        (0..grid.cells()).filter(|&c| start[c + 1] > start[c]).map(|c| (start[c], start[c + 1])).collect();
+    let groups: Vec<(usize, usize)> = (0..grid.cells())
+        .filter(|&c| start[c + 1] > start[c])
+        .map(|c| (start[c], start[c + 1]))
+        .collect();
     let counts = grid.counts;
     let unlinear = |mut c: usize| {
         let x = c % counts[0];
@@ -255,7 +285,14 @@ pub(crate) fn evaluate(
             for &(a, b) in chunk {
                 let members = &grouped[a..b];
                 let cell = unlinear(cell_of[members[0] as usize]);
-                let job = GroupJob { ctx: &ctx, cell, members, scratch, rows: &mut rows, values: &mut values };
+                let job = GroupJob {
+                    ctx: &ctx,
+                    cell,
+                    members,
+                    scratch,
+                    rows: &mut rows,
+                    values: &mut values,
+                };
                 generated::dispatch(dim, spec.order, job).expect("generated pair");
             }
             let n = rows.len();
@@ -268,7 +305,13 @@ pub(crate) fn evaluate(
         derivatives: spec.kept(),
         n_fields: fields.len(),
         values: vec![0.0; n * width],
-        outcomes: vec![Outcome { status: Status::Ok, rcond: None }; n],
+        outcomes: vec![
+            Outcome {
+                status: Status::Ok,
+                rcond: None
+            };
+            n
+        ],
         scales: vec![h; n],
         neighbours: vec![0; n],
     };

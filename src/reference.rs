@@ -62,13 +62,19 @@ pub fn reciprocal_condition(a: &DMatrix<f64>) -> f64 {
 }
 
 fn degrees(dim: usize, order: u32) -> Vec<u32> {
-    multi_index::up_to(dim, order).iter().map(|a: &MultiIndex| a.degree()).collect()
+    multi_index::up_to(dim, order)
+        .iter()
+        .map(|a: &MultiIndex| a.degree())
+        .collect()
 }
 
 fn field_vector(nb: &Neighbourhood, field: &[f64]) -> (DVector<f64>, FieldScale) {
     let max = nb.index.iter().map(|&j| field[j as usize].abs()).fold(0.0, f64::max);
     let scale = FieldScale::for_max(max);
-    (DVector::from_iterator(nb.len(), nb.index.iter().map(|&j| field[j as usize] * scale.down)), scale)
+    (
+        DVector::from_iterator(nb.len(), nb.index.iter().map(|&j| field[j as usize] * scale.down)),
+        scale,
+    )
 }
 
 /// Checks the system: enough neighbours, finite, well enough conditioned.
@@ -80,7 +86,7 @@ fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outc
         return Err(Outcome::failed(Status::NonFinite, 0.0));
     }
     let rcond = reciprocal_condition(a);
-    if !(rcond >= spec.rcond_min) || rcond == 0.0 {
+    if rcond.is_nan() || rcond < spec.rcond_min || rcond == 0.0 {
         return Err(Outcome::failed(Status::IllConditioned, rcond));
     }
     Ok(rcond)
@@ -88,7 +94,10 @@ fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outc
 
 fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
     if out.iter().all(|v| v.is_finite()) {
-        Outcome { status: Status::Ok, rcond }
+        Outcome {
+            status: Status::Ok,
+            rcond,
+        }
     } else {
         Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))
     }
@@ -106,7 +115,7 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
             let (fv, scale) = field_vector(nb, field);
             let b = &w * fv;
             for (i, &r) in spec.rows.iter().enumerate() {
-                let sign = if deg[r] % 2 == 0 { 1.0 } else { -1.0 };
+                let sign = if deg[r].is_multiple_of(2) { 1.0 } else { -1.0 };
                 out[f * nrows + i] = sign * rescale(b[r], scale.up, nb.scale, deg[r]);
             }
         }
@@ -138,7 +147,7 @@ pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]
             return Outcome::failed(Status::TooFewNeighbors, 0.0);
         }
         for (i, &r) in spec.rows.iter().enumerate() {
-            let sign = if deg[r] % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if deg[r].is_multiple_of(2) { 1.0 } else { -1.0 };
             for j in 0..n {
                 weights[i * n + j] = sign * unscale(w[(r, j)], nb.scale, deg[r]);
             }

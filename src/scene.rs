@@ -65,7 +65,13 @@ pub enum Layout {
 }
 
 impl Layout {
-    pub const ALL: [Layout; 5] = [Layout::Lattice, Layout::Jittered, Layout::Halton, Layout::Random, Layout::Clustered];
+    pub const ALL: [Layout; 5] = [
+        Layout::Lattice,
+        Layout::Jittered,
+        Layout::Halton,
+        Layout::Random,
+        Layout::Clustered,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -132,7 +138,11 @@ pub fn layout(layout: Layout, dim: usize, n: usize, seed: u64) -> (Vec<[f64; 3]>
                     let uniform = rng.uniform() < 0.3;
                     let c = centres[(rng.next_u64() % 8) as usize];
                     for (axis, v) in p.iter_mut().enumerate().take(dim) {
-                        *v = if uniform { rng.uniform() } else { fold(c[axis] + 0.08 * rng.normal()) };
+                        *v = if uniform {
+                            rng.uniform()
+                        } else {
+                            fold(c[axis] + 0.08 * rng.normal())
+                        };
                     }
                     p
                 })
@@ -175,7 +185,11 @@ pub enum TestFunction {
 }
 
 impl TestFunction {
-    pub const ALL: [TestFunction; 3] = [TestFunction::Franke, TestFunction::SineProduct, TestFunction::Exponential];
+    pub const ALL: [TestFunction; 3] = [
+        TestFunction::Franke,
+        TestFunction::SineProduct,
+        TestFunction::Exponential,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -283,7 +297,10 @@ mod tests {
         for l in Layout::ALL {
             let (p, _) = layout(l, 2, 400, 1);
             assert_eq!(p.len(), 400, "{}", l.name());
-            assert!(p.iter().all(|q| (0.0..=1.0).contains(&q[0]) && (0.0..=1.0).contains(&q[1])));
+            assert!(
+                p.iter()
+                    .all(|q| (0.0..=1.0).contains(&q[0]) && (0.0..=1.0).contains(&q[1]))
+            );
         }
     }
 }

@@ -21,8 +21,13 @@ pub enum Status {
 }
 
 impl Status {
-    pub const ALL: [Status; 5] =
-        [Status::Ok, Status::TooFewNeighbors, Status::IllConditioned, Status::NonFinite, Status::BadInput];
+    pub const ALL: [Status; 5] = [
+        Status::Ok,
+        Status::TooFewNeighbors,
+        Status::IllConditioned,
+        Status::NonFinite,
+        Status::BadInput,
+    ];
 
     /// The name written in the `status` column.
     pub fn name(self) -> &'static str {

@@ -40,7 +40,14 @@ impl Stencils {
         let parts: Vec<Part> = targets
             .par_chunks(256)
             .map_init(
-                || (Workspace::default(), Neighbourhood::default(), GatherScratch::default(), Vec::new()),
+                || {
+                    (
+                        Workspace::default(),
+                        Neighbourhood::default(),
+                        GatherScratch::default(),
+                        Vec::new(),
+                    )
+                },
                 |(ws, nb, scratch, w), chunk| {
                     let mut part = Part {
                         counts: Vec::with_capacity(chunk.len()),
@@ -123,15 +130,26 @@ impl Stencils {
     pub fn apply(&self, fields: &[&[f64]]) -> Result<Evaluation, Error> {
         for (f, field) in fields.iter().enumerate() {
             if field.len() != self.n_particles {
-                return Err(Error::Length { what: format!("field {f}"), expected: self.n_particles, found: field.len() });
+                return Err(Error::Length {
+                    what: format!("field {f}"),
+                    expected: self.n_particles,
+                    found: field.len(),
+                });
             }
             if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(Error::NonFinite { what: format!("the value of field {f}"), item: "particle", index, value });
+                return Err(Error::NonFinite {
+                    what: format!("the value of field {f}"),
+                    item: "particle",
+                    index,
+                    value,
+                });
             }
         }
         let nf = fields.len();
         let rows = self.derivatives.len();
-        let interleaved: Vec<f64> = (0..self.n_particles).flat_map(|j| fields.iter().map(move |f| f[j])).collect();
+        let interleaved: Vec<f64> = (0..self.n_particles)
+            .flat_map(|j| fields.iter().map(move |f| f[j]))
+            .collect();
         let width = nf * rows;
         let mut values = vec![0.0; self.len() * width];
         if width > 0 {

@@ -91,7 +91,10 @@ pub struct Outcome {
 
 impl Outcome {
     pub(crate) fn failed(status: Status, rcond: f64) -> Outcome {
-        Outcome { status, rcond: Some(rcond) }
+        Outcome {
+            status,
+            rcond: Some(rcond),
+        }
     }
 }
 
@@ -120,14 +123,17 @@ pub(crate) struct FieldScale {
 
 impl FieldScale {
     pub(crate) fn for_max(max_abs: f64) -> FieldScale {
-        if !(max_abs > 0.0) || !max_abs.is_finite() {
+        if max_abs.is_nan() || max_abs <= 0.0 || !max_abs.is_finite() {
             return FieldScale { down: 1.0, up: 1.0 };
         }
         // max_abs = m · 2^e with m in [1, 2); both 2^e and 2^-e are representable for
         // e in [-1022, 1023] when built as below.
         let e = max_abs.log2().floor() as i32;
         let e = e.clamp(-1020, 1020);
-        FieldScale { down: pow2(-e), up: pow2(e) }
+        FieldScale {
+            down: pow2(-e),
+            up: pow2(e),
+        }
     }
 }
 
@@ -154,11 +160,19 @@ pub(crate) fn unscale(mut v: f64, h: f64, n: u32) -> f64 {
 /// intermediate in range: a representable result never overflows on the way.
 #[inline]
 pub(crate) fn rescale(c: f64, up: f64, h: f64, n: u32) -> f64 {
-    let v = if h >= 1.0 { unscale(c, h, n) * up } else { unscale(c * up, h, n) };
+    let v = if h >= 1.0 {
+        unscale(c, h, n) * up
+    } else {
+        unscale(c * up, h, n)
+    };
     if v.is_finite() && (v != 0.0 || c == 0.0) {
         return v;
     }
-    let w = if h >= 1.0 { unscale(c * up, h, n) } else { unscale(c, h, n) * up };
+    let w = if h >= 1.0 {
+        unscale(c * up, h, n)
+    } else {
+        unscale(c, h, n) * up
+    };
     if w.is_finite() { w } else { v }
 }
 
@@ -184,13 +198,7 @@ fn consistent(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]]) -> bool 
 /// Derivatives of several fields at one target: `out[f * rows + i]` is kept derivative `i` of
 /// field `f`. `fields[f][j]` is the value at particle `j` (indexed like `nb.index`). On failure
 /// `out` is zeroed and the outcome says why.
-pub fn solve(
-    nb: &Neighbourhood,
-    spec: &SystemSpec,
-    fields: &[&[f64]],
-    ws: &mut Workspace,
-    out: &mut [f64],
-) -> Outcome {
+pub fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ws: &mut Workspace, out: &mut [f64]) -> Outcome {
     if !consistent(nb, spec, fields) || out.len() != fields.len() * spec.rows.len() {
         out.fill(0.0);
         return Outcome::failed(Status::BadInput, 0.0);

@@ -56,7 +56,11 @@ impl NeighbourhoodSpec {
             2 => std::f64::consts::PI,
             _ => 4.0 / 3.0 * std::f64::consts::PI,
         } * support.powi(d as i32);
-        let mut nb = Neighbourhood { dim: d, scale: self.h, ..Default::default() };
+        let mut nb = Neighbourhood {
+            dim: d,
+            scale: self.h,
+            ..Default::default()
+        };
         let mut hsum = 0.0;
         for (j, u) in self.cube_points.iter().enumerate() {
             let mut y = [0.0; 3];
@@ -72,12 +76,17 @@ impl NeighbourhoodSpec {
                 Region::Edge => y[0] = y[0].abs(),
                 Region::Corner => y.iter_mut().for_each(|v| *v = v.abs()),
             }
-            let hj = if self.variable_h { self.h * self.h_factors[j] } else { self.h };
+            let hj = if self.variable_h {
+                self.h * self.h_factors[j]
+            } else {
+                self.h
+            };
             hsum += hj;
             nb.index.push(j as u32);
             nb.offset.push(y.map(|v| v * self.h));
             nb.h.push(hj);
-            nb.volume.push(self.volumes[j] * self.h.powi(d as i32) * ball / n as f64);
+            nb.volume
+                .push(self.volumes[j] * self.h.powi(d as i32) * ball / n as f64);
         }
         if self.variable_h && n > 0 {
             nb.scale = hsum / n as f64;
@@ -123,7 +132,11 @@ pub struct Polynomial {
 impl Polynomial {
     /// `p` at offset `o = x − x_t` from the target, for scaling length `h`.
     pub fn at_offset(&self, o: &[f64; 3], h: f64) -> f64 {
-        let u = [o[0] / h - self.shift[0], o[1] / h - self.shift[1], o[2] / h - self.shift[2]];
+        let u = [
+            o[0] / h - self.shift[0],
+            o[1] / h - self.shift[1],
+            o[2] / h - self.shift[2],
+        ];
         self.terms.iter().map(|&(b, a)| a * b.monomial(&u)).sum()
     }
 
@@ -152,7 +165,11 @@ pub fn polynomial(dim: usize, degree: u32) -> impl Strategy<Value = Polynomial> 
         .prop_map(move |(coeffs, s)| {
             let mut shift = [0.0; 3];
             shift[..dim].copy_from_slice(&s[..dim]);
-            Polynomial { dim, terms: betas.iter().copied().zip(coeffs).collect(), shift }
+            Polynomial {
+                dim,
+                terms: betas.iter().copied().zip(coeffs).collect(),
+                shift,
+            }
         })
 }
 

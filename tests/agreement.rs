@@ -23,7 +23,11 @@ fn spec(kernel: &Kernel, k: u32, backend: Backend, method: Method) -> SystemSpec
 
 /// Scales derivative `i` back to `H^{|α|} D^α f`.
 fn scaled(values: &[f64], alphas: &[ksph::MultiIndex], h: f64) -> Vec<f64> {
-    values.iter().zip(alphas).map(|(&v, a)| v * h.powi(a.degree() as i32)).collect()
+    values
+        .iter()
+        .zip(alphas)
+        .map(|(&v, a)| v * h.powi(a.degree() as i32))
+        .collect()
 }
 
 #[test]
@@ -54,12 +58,21 @@ fn generated_and_reference_paths_agree() {
                 let gen_spec = spec(&kernel, k, Backend::Auto, Method::Corrected);
                 prop_assert!(gen_spec.uses_generated_code());
                 let o1 = system::solve(&nb, &gen_spec, &[f], &mut ws, &mut fast);
-                let o2 = system::solve(&nb, &spec(&kernel, k, Backend::Reference, Method::Corrected), &[f], &mut ws, &mut slow);
+                let o2 = system::solve(
+                    &nb,
+                    &spec(&kernel, k, Backend::Reference, Method::Corrected),
+                    &[f],
+                    &mut ws,
+                    &mut slow,
+                );
                 prop_assert!(o1.status.is_ok() && o2.status.is_ok(), "{o1:?} {o2:?}");
                 // Both estimate 1/κ₁ from an inverse computed in floating point: they agree to
                 // within the inverse's own relative accuracy, ~κε.
                 let (r1, r2) = (o1.rcond.unwrap(), o2.rcond.unwrap());
-                prop_assert!((r1 / r2 - 1.0).abs() <= 1e-6f64.max(100.0 * EPS * kappa), "rcond {r1:e} vs {r2:e}");
+                prop_assert!(
+                    (r1 / r2 - 1.0).abs() <= 1e-6f64.max(100.0 * EPS * kappa),
+                    "rcond {r1:e} vs {r2:e}"
+                );
                 let (a, b) = (scaled(&fast, &alphas, nb.scale), scaled(&slow, &alphas, nb.scale));
                 let cmax = b.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
                 let tol = 2.0 * c_reproduction(nb.len(), m) * EPS * kappa * (fmax + cmax);
@@ -74,12 +87,30 @@ fn generated_and_reference_paths_agree() {
                 }
                 // Plain SPH: the same sums, no solve; only summation order differs.
                 let (mut p1, mut p2) = (vec![0.0; m], vec![0.0; m]);
-                system::solve(&nb, &spec(&kernel, k, Backend::Auto, Method::PlainSph), &[f], &mut ws, &mut p1);
-                system::solve(&nb, &spec(&kernel, k, Backend::Reference, Method::PlainSph), &[f], &mut ws, &mut p2);
+                system::solve(
+                    &nb,
+                    &spec(&kernel, k, Backend::Auto, Method::PlainSph),
+                    &[f],
+                    &mut ws,
+                    &mut p1,
+                );
+                system::solve(
+                    &nb,
+                    &spec(&kernel, k, Backend::Reference, Method::PlainSph),
+                    &[f],
+                    &mut ws,
+                    &mut p2,
+                );
                 let (a, b) = (scaled(&p1, &alphas, nb.scale), scaled(&p2, &alphas, nb.scale));
                 let wsum: f64 = a.iter().chain(&b).map(|v| v.abs()).sum::<f64>() + fmax;
                 for i in 0..m {
-                    prop_assert!((a[i] - b[i]).abs() <= 2.0 * nb.len() as f64 * EPS * wsum * 10.0, "plain {}: {} vs {}", alphas[i], a[i], b[i]);
+                    prop_assert!(
+                        (a[i] - b[i]).abs() <= 2.0 * nb.len() as f64 * EPS * wsum * 10.0,
+                        "plain {}: {} vs {}",
+                        alphas[i],
+                        a[i],
+                        b[i]
+                    );
                 }
                 Ok(())
             })
@@ -96,7 +127,10 @@ fn stencils_agree_with_direct_solves() {
             cases: 16,
             ..Default::default()
         });
-        let strategy = (neighbourhood(d, m + 2..3 * m + 12, -3.0..3.0), proptest::collection::vec(-1.0..1.0f64, 3 * m + 12));
+        let strategy = (
+            neighbourhood(d, m + 2..3 * m + 12, -3.0..3.0),
+            proptest::collection::vec(-1.0..1.0f64, 3 * m + 12),
+        );
         runner
             .run(&strategy, |(nspec, values)| {
                 let kind = ksph::KernelKind::Gaussian;
@@ -117,7 +151,9 @@ fn stencils_agree_with_direct_solves() {
                     let n = nb.len();
                     // Applying the inverse explicitly instead of the LU solve adds an error of
                     // the same order as the solve's own.
-                    let cmax = (0..m).map(|i| (direct[i] * nb.scale.powi(alphas[i].degree() as i32)).abs()).fold(0.0, f64::max);
+                    let cmax = (0..m)
+                        .map(|i| (direct[i] * nb.scale.powi(alphas[i].degree() as i32)).abs())
+                        .fold(0.0, f64::max);
                     let tol = 2.0 * c_reproduction(n, m) * EPS * kappa * (fmax + cmax);
                     for i in 0..m {
                         let applied: f64 = (0..n).map(|j| w[i * n + j] * f[j]).sum();

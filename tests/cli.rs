@@ -148,11 +148,7 @@ fn assert_numbers_round_trip(t: &Table) {
                 .parse()
                 .unwrap_or_else(|_| panic!("row {r} {name}: {cell:?} does not parse"));
             assert!(v.is_finite(), "row {r} {name}: {cell}");
-            assert_eq!(
-                &fmt(v),
-                cell,
-                "row {r} {name}: not in shortest round-trip form"
-            );
+            assert_eq!(&fmt(v), cell, "row {r} {name}: not in shortest round-trip form");
         }
     }
 }
@@ -170,25 +166,12 @@ fn assert_no_nan_or_inf(text: &str) {
 #[track_caller]
 fn assert_rejected(run: &Run, needles: &[&str]) {
     assert_eq!(run.code, Some(2), "exit status; stderr:\n{}", run.stderr);
-    assert!(
-        run.stdout.is_empty(),
-        "stdout should be empty:\n{}",
-        run.stdout
-    );
+    assert!(run.stdout.is_empty(), "stdout should be empty:\n{}", run.stdout);
     let lines: Vec<&str> = run.stderr.lines().collect();
-    assert_eq!(
-        lines.len(),
-        1,
-        "exactly one line on stderr:\n{}",
-        run.stderr
-    );
+    assert_eq!(lines.len(), 1, "exactly one line on stderr:\n{}", run.stderr);
     assert!(lines[0].starts_with("ksph: error: "), "{}", lines[0]);
     for needle in needles {
-        assert!(
-            lines[0].contains(needle),
-            "{needle:?} missing from: {}",
-            lines[0]
-        );
+        assert!(lines[0].contains(needle), "{needle:?} missing from: {}", lines[0]);
     }
 }
 
@@ -205,27 +188,18 @@ fn franke(p: &[f64; 3]) -> f64 {
 /// Particles x, y, f (Franke), g (= x y) in 2-D.
 fn particles_2d(dir: &Dir) -> (String, Vec<[f64; 3]>, f64) {
     let (pts, dx) = scene_2d();
-    let rows: Vec<Vec<f64>> = pts
-        .iter()
-        .map(|p| vec![p[0], p[1], franke(p), p[0] * p[1]])
-        .collect();
-    (
-        dir.write("p.csv", csv_text(&["x", "y", "f", "g"], &rows)),
-        pts,
-        dx,
-    )
+    let rows: Vec<Vec<f64>> = pts.iter().map(|p| vec![p[0], p[1], franke(p), p[0] * p[1]]).collect();
+    (dir.write("p.csv", csv_text(&["x", "y", "f", "g"], &rows)), pts, dx)
 }
 
 // ---------------------------------------------------------------------------------------------
 // Column names and order (METHOD.md §6, written out here independently of the library)
 
 const NAMES_1D: [&str; 4] = ["", "_x", "_xx", "_xxx"];
-const NAMES_2D: [&str; 10] = [
-    "", "_x", "_y", "_xx", "_xy", "_yy", "_xxx", "_xxy", "_xyy", "_yyy",
-];
+const NAMES_2D: [&str; 10] = ["", "_x", "_y", "_xx", "_xy", "_yy", "_xxx", "_xxy", "_xyy", "_yyy"];
 const NAMES_3D: [&str; 20] = [
-    "", "_x", "_y", "_z", "_xx", "_xy", "_xz", "_yy", "_yz", "_zz", "_xxx", "_xxy", "_xxz", "_xyy",
-    "_xyz", "_xzz", "_yyy", "_yyz", "_yzz", "_zzz",
+    "", "_x", "_y", "_z", "_xx", "_xy", "_xz", "_yy", "_yz", "_zz", "_xxx", "_xxy", "_xxz", "_xyy", "_xyz", "_xzz",
+    "_yyy", "_yyz", "_yzz", "_zzz",
 ];
 
 fn expected_header(coords: &[&str], fields: &[&str], suffixes: &[&str]) -> Vec<String> {
@@ -246,16 +220,7 @@ fn columns_1d_two_fields_order_3() {
         .map(|x| vec![x * x, x, x.sin()])
         .collect();
     let p = dir.write("p.csv", csv_text(&["a", "x", "b"], &rows));
-    let (t, _) = approx_ok(&[
-        "--particles",
-        &p,
-        "--order",
-        "3",
-        "--kernel",
-        "gaussian",
-        "--h",
-        "0.08",
-    ]);
+    let (t, _) = approx_ok(&["--particles", &p, "--order", "3", "--kernel", "gaussian", "--h", "0.08"]);
     assert_eq!(t.header, expected_header(&["x"], &["a", "b"], &NAMES_1D));
     assert_eq!(t.rows.len(), 30);
     // The coordinate column is x (the second column of the file), not the first.
@@ -272,23 +237,11 @@ fn columns_2d_fields_in_file_order_whatever_the_column_order() {
         .iter()
         .map(|p| vec![franke(p), p[1], dx * dx, p[0], p[0] + p[1], 1.0])
         .collect();
-    let p = dir.write(
-        "p.csv",
-        csv_text(&["rho", "y", "vol", "x", "T", "a"], &rows),
-    );
+    let p = dir.write("p.csv", csv_text(&["rho", "y", "vol", "x", "T", "a"], &rows));
     let h = fmt(2.0 * dx);
     for (order, n) in [(0, 1), (1, 3), (2, 6), (3, 10)] {
         let o = order.to_string();
-        let (t, _) = approx_ok(&[
-            "--particles",
-            &p,
-            "--order",
-            &o,
-            "--kernel",
-            "wendland-c6",
-            "--h",
-            &h,
-        ]);
+        let (t, _) = approx_ok(&["--particles", &p, "--order", &o, "--kernel", "wendland-c6", "--h", &h]);
         assert_eq!(
             t.header,
             expected_header(&["x", "y"], &["rho", "T", "a"], &NAMES_2D[..n]),
@@ -302,28 +255,13 @@ fn columns_2d_fields_in_file_order_whatever_the_column_order() {
 fn columns_3d_orders_2_and_3() {
     let dir = Dir::new("cols3");
     let (pts, dx) = scene::layout(Layout::Jittered, 3, 216, 2);
-    let rows: Vec<Vec<f64>> = pts
-        .iter()
-        .map(|p| vec![p[2], p[0], p[1], p[0] - p[2]])
-        .collect();
+    let rows: Vec<Vec<f64>> = pts.iter().map(|p| vec![p[2], p[0], p[1], p[0] - p[2]]).collect();
     let p = dir.write("p.csv", csv_text(&["z", "x", "y", "u"], &rows));
     let h = fmt(1.6 * dx);
     for (order, n) in [(2, 10), (3, 20)] {
         let o = order.to_string();
-        let (t, _) = approx_ok(&[
-            "--particles",
-            &p,
-            "--order",
-            &o,
-            "--kernel",
-            "gaussian",
-            "--h",
-            &h,
-        ]);
-        assert_eq!(
-            t.header,
-            expected_header(&["x", "y", "z"], &["u"], &NAMES_3D[..n])
-        );
+        let (t, _) = approx_ok(&["--particles", &p, "--order", &o, "--kernel", "gaussian", "--h", &h]);
+        assert_eq!(t.header, expected_header(&["x", "y", "z"], &["u"], &NAMES_3D[..n]));
         assert_eq!(t.rows.len(), pts.len());
     }
 }
@@ -463,11 +401,7 @@ fn quadratic_reproduced_to_rounding_on_a_jittered_2d_layout() {
         (n, fmax, h)
     };
     let (worst, ok) = check_reproduction(&t, "q", &["x", "y"], &NAMES_2D[..6], &exact, &local);
-    assert!(
-        ok >= pts.len() * 9 / 10,
-        "only {ok} of {} targets ok",
-        pts.len()
-    );
+    assert!(ok >= pts.len() * 9 / 10, "only {ok} of {} targets ok", pts.len());
     eprintln!("2-D order 2 through the CLI: worst observed C = {worst:.2}");
 }
 
@@ -477,9 +411,7 @@ fn quadratic_reproduced_in_3d_with_neighbors() {
     let (pts, _) = scene::layout(Layout::Jittered, 3, 343, 5);
     let q = |p: &[f64; 3]| {
         let (x, y, z) = (p[0], p[1], p[2]);
-        1.0 + x - 2.0 * y + 0.5 * z + x * x - x * y + 2.0 * x * z + 0.5 * y * y
-            - y * z
-            - 1.5 * z * z
+        1.0 + x - 2.0 * y + 0.5 * z + x * x - x * y + 2.0 * x * z + 0.5 * y * y - y * z - 1.5 * z * z
     };
     let exact = |s: &str, p: &[f64; 3]| {
         let (x, y, z) = (p[0], p[1], p[2]);
@@ -498,11 +430,7 @@ fn quadratic_reproduced_in_3d_with_neighbors() {
         }
     };
     let f: Vec<f64> = pts.iter().map(q).collect();
-    let rows: Vec<Vec<f64>> = pts
-        .iter()
-        .zip(&f)
-        .map(|(p, &v)| vec![v, p[0], p[1], p[2]])
-        .collect();
+    let rows: Vec<Vec<f64>> = pts.iter().zip(&f).map(|(p, &v)| vec![v, p[0], p[1], p[2]]).collect();
     let p = dir.write("p.csv", csv_text(&["q", "x", "y", "z"], &rows));
     let nn = 30;
     let (t, _) = approx_ok(&[
@@ -526,13 +454,8 @@ fn quadratic_reproduced_in_3d_with_neighbors() {
         let (n, fmax) = brute_neighbours(&pts, &f, x, radius);
         (n, fmax, radius / KernelKind::Gaussian.support_radius())
     };
-    let (worst, ok) =
-        check_reproduction(&t, "q", &["x", "y", "z"], &NAMES_3D[..10], &exact, &local);
-    assert!(
-        ok >= pts.len() * 9 / 10,
-        "only {ok} of {} targets ok",
-        pts.len()
-    );
+    let (worst, ok) = check_reproduction(&t, "q", &["x", "y", "z"], &NAMES_3D[..10], &exact, &local);
+    assert!(ok >= pts.len() * 9 / 10, "only {ok} of {} targets ok", pts.len());
     eprintln!("3-D order 2 with --neighbors through the CLI: worst observed C = {worst:.2}");
 }
 
@@ -541,10 +464,7 @@ fn quadratic_reproduced_in_3d_with_neighbors() {
 
 /// Particles on a short 1-D line plus one target far away from all of them.
 fn line_with_far_target(dir: &Dir) -> (String, String) {
-    let rows: Vec<Vec<f64>> = (0..21)
-        .map(|i| i as f64 * 0.05)
-        .map(|x| vec![x, 1.0 + x])
-        .collect();
+    let rows: Vec<Vec<f64>> = (0..21).map(|i| i as f64 * 0.05).map(|x| vec![x, 1.0 + x]).collect();
     let p = dir.write("p.csv", csv_text(&["x", "f"], &rows));
     let t = dir.write("t.csv", "x\n0.5\n100\n0.25\n");
     (p, t)
@@ -573,21 +493,14 @@ fn failed_target_has_empty_cells_and_exit_0_but_1_with_strict() {
     assert_eq!(t.rows.len(), 3);
     assert_eq!(t.status(1), "too_few_neighbors");
     assert_eq!((t.cell(1, "f"), t.cell(1, "f_x")), ("", ""));
-    assert_eq!(
-        t.num(1, "rcond"),
-        0.0,
-        "rcond is 0 where no system was formed"
-    );
+    assert_eq!(t.num(1, "rcond"), 0.0, "rcond is 0 where no system was formed");
     assert_eq!(t.num(1, "x"), 100.0);
     for r in [0, 2] {
         assert_eq!(t.status(r), "ok");
         assert!((t.num(r, "f") - (1.0 + t.num(r, "x"))).abs() < 1e-12);
         assert!((t.num(r, "f_x") - 1.0).abs() < 1e-10);
     }
-    assert_eq!(
-        run.stderr.trim(),
-        "ksph: 3 targets: 2 ok, 1 too_few_neighbors"
-    );
+    assert_eq!(run.stderr.trim(), "ksph: 3 targets: 2 ok, 1 too_few_neighbors");
 
     let mut strict = args.to_vec();
     strict.push("--strict");
@@ -637,10 +550,7 @@ fn rcond_min_makes_targets_ill_conditioned_with_their_rcond() {
     ];
     let (t, _) = approx_ok(&base[1..]);
     let n = t.rows.len();
-    assert!(
-        (0..n).all(|r| t.status(r) == "ok"),
-        "default threshold: all ok"
-    );
+    assert!((0..n).all(|r| t.status(r) == "ok"), "default threshold: all ok");
     let mut args = base.to_vec();
     args.extend(["--rcond-min", "0.999"]);
     let run = ksph(&args);
@@ -707,22 +617,10 @@ fn every_number_round_trips_and_nothing_is_nan_or_inf() {
         assert_no_nan_or_inf(&run.stderr);
         let t = Table::parse(&run.stdout);
         assert_numbers_round_trip(&t);
-        assert!(
-            t.rows.iter().enumerate().any(|(r, _)| t.status(r) == "ok"),
-            "{extra:?}"
-        );
+        assert!(t.rows.iter().enumerate().any(|(r, _)| t.status(r) == "ok"), "{extra:?}");
     }
     // The coordinates written are the ones read, bit for bit.
-    let (t, _) = approx_ok(&[
-        "--particles",
-        &p,
-        "--order",
-        "1",
-        "--kernel",
-        "gaussian",
-        "--h",
-        "0.2",
-    ]);
+    let (t, _) = approx_ok(&["--particles", &p, "--order", "1", "--kernel", "gaussian", "--h", "0.2"]);
     for (r, row) in rows.iter().enumerate() {
         assert_eq!(t.num(r, "x").to_bits(), row[0].to_bits());
     }
@@ -777,14 +675,7 @@ fn summary_line_on_stderr() {
 // Options
 
 /// Plain SPH (METHOD.md §2) computed here from the library's kernel, `K(y; h) = h^{-d} K(y/h; 1)`.
-fn plain_value(
-    kind: KernelKind,
-    pts: &[[f64; 3]],
-    vol: &[f64],
-    f: &[f64],
-    x: &[f64; 3],
-    h: f64,
-) -> f64 {
+fn plain_value(kind: KernelKind, pts: &[[f64; 3]], vol: &[f64], f: &[f64], x: &[f64; 3], h: f64) -> f64 {
     let k = Kernel::new(kind, 2, 0).unwrap();
     pts.iter()
         .zip(vol)
@@ -802,10 +693,7 @@ fn plain_is_plain_sph_with_empty_rcond_and_uses_the_vol_column() {
     let (pts, dx) = scene_2d();
     let f: Vec<f64> = pts.iter().map(franke).collect();
     let mut rng = SplitMix64::new(3);
-    let vol: Vec<f64> = pts
-        .iter()
-        .map(|_| (0.5 + rng.uniform()) * dx * dx)
-        .collect();
+    let vol: Vec<f64> = pts.iter().map(|_| (0.5 + rng.uniform()) * dx * dx).collect();
     let rows: Vec<Vec<f64>> = (0..pts.len())
         .map(|i| vec![pts[i][0], pts[i][1], vol[i], f[i]])
         .collect();
@@ -834,9 +722,7 @@ fn plain_is_plain_sph_with_empty_rcond_and_uses_the_vol_column() {
         );
     }
     // Without a vol column every volume is 1.
-    let rows1: Vec<Vec<f64>> = (0..pts.len())
-        .map(|i| vec![pts[i][0], pts[i][1], f[i]])
-        .collect();
+    let rows1: Vec<Vec<f64>> = (0..pts.len()).map(|i| vec![pts[i][0], pts[i][1], f[i]]).collect();
     let p1 = dir.write("p1.csv", csv_text(&["x", "y", "f"], &rows1));
     let (t1, _) = approx_ok(&[
         "--particles",
@@ -881,16 +767,7 @@ fn targets_file_coordinates_in_any_order_other_columns_ignored() {
         text += &format!("p{i},{},not-a-number,{}\n", fmt(pts[i][1]), fmt(pts[i][0]));
     }
     let tgt = dir.write("t.csv", text);
-    let (all, _) = approx_ok(&[
-        "--particles",
-        &p,
-        "--order",
-        "2",
-        "--kernel",
-        "gaussian",
-        "--h",
-        &h,
-    ]);
+    let (all, _) = approx_ok(&["--particles", &p, "--order", "2", "--kernel", "gaussian", "--h", &h]);
     let (some, stderr) = approx_ok(&[
         "--particles",
         &p,
@@ -932,19 +809,7 @@ fn targets_file_coordinates_in_any_order_other_columns_ignored() {
 fn neighbors_sets_a_per_target_smoothing_length() {
     let dir = Dir::new("neighbors");
     let (p, _, _) = particles_2d(&dir);
-    let run = |n: &str, flag: &str| {
-        approx_ok(&[
-            "--particles",
-            &p,
-            "--order",
-            "2",
-            "--kernel",
-            "gaussian",
-            flag,
-            n,
-        ])
-        .0
-    };
+    let run = |n: &str, flag: &str| approx_ok(&["--particles", &p, "--order", "2", "--kernel", "gaussian", flag, n]).0;
     let a = run("12", "--neighbors");
     let b = run("25", "--neighbors");
     assert!((0..a.rows.len()).all(|r| a.status(r) == "ok" && b.status(r) == "ok"));
@@ -953,11 +818,7 @@ fn neighbors_sets_a_per_target_smoothing_length() {
     // ... but the product g = x y is reproduced whatever the count.
     for t in [&a, &b] {
         for r in 0..t.rows.len() {
-            assert!(
-                (t.num(r, "g_xy") - 1.0).abs() < 1e-6,
-                "{}",
-                t.num(r, "g_xy")
-            );
+            assert!((t.num(r, "g_xy") - 1.0).abs() < 1e-6, "{}", t.num(r, "g_xy"));
         }
     }
     // The British spelling is an alias.
@@ -977,19 +838,10 @@ fn h_column_is_used_when_no_flag_is_given() {
         csv_text(&["x", "h", "y", "f"], &rows)
     };
     let constant = dir.write("const.csv", with_h(&|_| h));
-    let rows: Vec<Vec<f64>> = (0..pts.len())
-        .map(|i| vec![pts[i][0], pts[i][1], f[i]])
-        .collect();
+    let rows: Vec<Vec<f64>> = (0..pts.len()).map(|i| vec![pts[i][0], pts[i][1], f[i]]).collect();
     let plain = dir.write("plain.csv", csv_text(&["x", "y", "f"], &rows));
 
-    let (c, stderr) = approx_ok(&[
-        "--particles",
-        &constant,
-        "--order",
-        "2",
-        "--kernel",
-        "wendland-c4",
-    ]);
+    let (c, stderr) = approx_ok(&["--particles", &constant, "--order", "2", "--kernel", "wendland-c4"]);
     assert_eq!(
         c.header,
         expected_header(&["x", "y"], &["f"], &NAMES_2D[..6]),
@@ -1020,14 +872,7 @@ fn h_column_is_used_when_no_flag_is_given() {
     }
     // Varying h_j change the result.
     let varying = dir.write("vary.csv", with_h(&|i| h * (1.0 + 0.3 * (i % 3) as f64)));
-    let (v, _) = approx_ok(&[
-        "--particles",
-        &varying,
-        "--order",
-        "2",
-        "--kernel",
-        "wendland-c4",
-    ]);
+    let (v, _) = approx_ok(&["--particles", &varying, "--order", "2", "--kernel", "wendland-c4"]);
     assert_ne!(v.cell(30, "f_x"), c.cell(30, "f_x"));
 }
 
@@ -1040,9 +885,7 @@ fn a_flag_overrides_the_h_column_with_a_note() {
         .map(|i| vec![pts[i][0], pts[i][1], 1.1 * dx, f[i]])
         .collect();
     let col = dir.write("col.csv", csv_text(&["x", "y", "h", "f"], &with_col));
-    let without: Vec<Vec<f64>> = (0..pts.len())
-        .map(|i| vec![pts[i][0], pts[i][1], f[i]])
-        .collect();
+    let without: Vec<Vec<f64>> = (0..pts.len()).map(|i| vec![pts[i][0], pts[i][1], f[i]]).collect();
     let plain = dir.write("plain.csv", csv_text(&["x", "y", "f"], &without));
     for flag in [["--h", &fmt(1.7 * dx)], ["--neighbors", "20"]] {
         let (a, stderr) = approx_ok(&[
@@ -1079,20 +922,8 @@ fn a_flag_overrides_the_h_column_with_a_note() {
 #[test]
 fn cells_are_trimmed_and_blank_lines_skipped() {
     let dir = Dir::new("trim");
-    let p = dir.write(
-        "p.csv",
-        " x , f \n0.0, 1\n\n 0.1 ,1.1\n0.2 , 1.2\n0.3,1.3 \n",
-    );
-    let (t, _) = approx_ok(&[
-        "--particles",
-        &p,
-        "--order",
-        "1",
-        "--kernel",
-        "gaussian",
-        "--h",
-        "0.1",
-    ]);
+    let p = dir.write("p.csv", " x , f \n0.0, 1\n\n 0.1 ,1.1\n0.2 , 1.2\n0.3,1.3 \n");
+    let (t, _) = approx_ok(&["--particles", &p, "--order", "1", "--kernel", "gaussian", "--h", "0.1"]);
     assert_eq!(t.header, ["x", "f", "f_x", "rcond", "status"]);
     assert_eq!(t.rows.len(), 4);
     assert_eq!(t.num(1, "x"), 0.1);
@@ -1121,10 +952,7 @@ fn cells_are_trimmed_and_blank_lines_skipped() {
             "--h",
             "0.1",
         ]);
-        assert_rejected(
-            &run,
-            &[&bad, &format!("line {line},"), "column 2 (f)", "\"oops\""],
-        );
+        assert_rejected(&run, &[&bad, &format!("line {line},"), "column 2 (f)", "\"oops\""]);
     }
     let crlf = dir.write("crlf.csv", "x,f\r\n0,1\r\n0.1,1.1\r\n");
     let (t, _) = approx_ok(&[
@@ -1205,11 +1033,7 @@ fn rejects_an_empty_file_and_an_empty_particle_set() {
 fn rejects_missing_or_incomplete_coordinate_columns() {
     reject_particles("nox", b"a,b\n1,2\n", &["line 1", "\"x\""]);
     reject_particles("ywithoutx", b"y,f\n1,2\n", &["line 1", "\"x\""]);
-    reject_particles(
-        "zwithouty",
-        b"x,z,f\n1,2,3\n",
-        &["line 1", "column 2 (z)", "\"y\""],
-    );
+    reject_particles("zwithouty", b"x,z,f\n1,2,3\n", &["line 1", "column 2 (z)", "\"y\""]);
 }
 
 #[test]
@@ -1219,11 +1043,7 @@ fn rejects_duplicate_and_empty_column_names() {
         b"x,y,f,x\n1,2,3,4\n",
         &["line 1", "column 4 (x)", "duplicate", "column 1"],
     );
-    reject_particles(
-        "dupfield",
-        b"x,f,f\n1,2,3\n",
-        &["line 1", "column 3 (f)", "duplicate"],
-    );
+    reject_particles("dupfield", b"x,f,f\n1,2,3\n", &["line 1", "column 3 (f)", "duplicate"]);
     reject_particles(
         "emptyname",
         b"x,,f\n1,2,3\n",
@@ -1248,36 +1068,16 @@ fn rejects_non_numeric_and_empty_cells() {
         b"x,vol,f\n0,1,1\n\"0,5\",1,1\n",
         &["line 3", "column 1 (x)", "not a number"],
     );
-    reject_particles(
-        "emptycell",
-        b"x,f\n,1\n",
-        &["line 2", "column 1 (x)", "empty"],
-    );
-    reject_particles(
-        "blankcell",
-        b"x,f\n0,1\n1,  \n",
-        &["line 3", "column 2 (f)", "empty"],
-    );
-    reject_particles(
-        "utf8",
-        b"x,f\n0,1\n1,\xff\n",
-        &["line 3", "column 2", "UTF-8"],
-    );
+    reject_particles("emptycell", b"x,f\n,1\n", &["line 2", "column 1 (x)", "empty"]);
+    reject_particles("blankcell", b"x,f\n0,1\n1,  \n", &["line 3", "column 2 (f)", "empty"]);
+    reject_particles("utf8", b"x,f\n0,1\n1,\xff\n", &["line 3", "column 2", "UTF-8"]);
 }
 
 #[test]
 fn rejects_nan_and_inf_cells_that_rust_would_parse() {
-    for (i, cell) in [
-        "nan",
-        "NaN",
-        "inf",
-        "-inf",
-        "infinity",
-        "+Infinity",
-        "1e999",
-    ]
-    .iter()
-    .enumerate()
+    for (i, cell) in ["nan", "NaN", "inf", "-inf", "infinity", "+Infinity", "1e999"]
+        .iter()
+        .enumerate()
     {
         let text = format!("x,y,vol,f\n0,0,1,1\n0,1,1,1\n1,0,{cell},1\n");
         reject_particles(
@@ -1301,11 +1101,7 @@ fn rejects_rows_with_the_wrong_number_of_cells() {
         b"x,f\n0,1\n1,2\n2,3,4\n",
         &["line 4", "3 cells", "2 columns"],
     );
-    reject_particles(
-        "toofew",
-        b"x,y,f\n0,0,1\n1\n",
-        &["line 3", "1 cell,", "3 columns"],
-    );
+    reject_particles("toofew", b"x,y,f\n0,0,1\n1\n", &["line 3", "1 cell,", "3 columns"]);
 }
 
 #[test]
@@ -1362,15 +1158,7 @@ fn rejects_bad_h_flags() {
 fn rejects_a_missing_smoothing_length() {
     let dir = Dir::new("nosmoothing");
     let p = good_particles(&dir);
-    let run = ksph(&[
-        "approx",
-        "--particles",
-        &p,
-        "--order",
-        "1",
-        "--kernel",
-        "gaussian",
-    ]);
+    let run = ksph(&["approx", "--particles", &p, "--order", "1", "--kernel", "gaussian"]);
     assert_rejected(&run, &[&p, "no h column", "--h", "--neighbors"]);
 }
 
@@ -1437,11 +1225,7 @@ fn rejects_orders_above_the_kernels_smoothness_or_the_maximum() {
         ]);
         assert_rejected(
             &run,
-            &[
-                kernel,
-                &format!("order {order}"),
-                &format!("smooth to order {smooth}"),
-            ],
+            &[kernel, &format!("order {order}"), &format!("smooth to order {smooth}")],
         );
     }
     let run = ksph(&[
@@ -1558,25 +1342,13 @@ fn rejects_targets_of_another_dimension_and_bad_target_files() {
         ])
     };
     let t3 = dir.write("t3.csv", "x,y,z\n0,0,0\n1,1,1\n2,2,2\n");
-    assert_rejected(
-        &run_with(&t3),
-        &[&t3, "line 1", "3-dimensional", "2-dimensional", &p],
-    );
+    assert_rejected(&run_with(&t3), &[&t3, "line 1", "3-dimensional", "2-dimensional", &p]);
     let t1 = dir.write("t1.csv", "x,f\n0,1\n0.5,2\n");
-    assert_rejected(
-        &run_with(&t1),
-        &[&t1, "line 1", "1-dimensional", "2-dimensional"],
-    );
+    assert_rejected(&run_with(&t1), &[&t1, "line 1", "1-dimensional", "2-dimensional"]);
     let bad = dir.write("bad.csv", "x,y\n0,0\n0.5,inf\n");
-    assert_rejected(
-        &run_with(&bad),
-        &[&bad, "line 3", "column 2 (y)", "\"inf\""],
-    );
+    assert_rejected(&run_with(&bad), &[&bad, "line 3", "column 2 (y)", "\"inf\""]);
     let short = dir.write("short.csv", "x,y,label\n0,0,a\n0.5,0.5\n");
-    assert_rejected(
-        &run_with(&short),
-        &[&short, "line 3", "2 cells", "3 columns"],
-    );
+    assert_rejected(&run_with(&short), &[&short, "line 3", "2 cells", "3 columns"]);
     let nox = dir.write("nox.csv", "y\n0\n");
     assert_rejected(&run_with(&nox), &[&nox, "line 1", "\"x\""]);
     let missing = dir.path("missing.csv");
@@ -1586,10 +1358,7 @@ fn rejects_targets_of_another_dimension_and_bad_target_files() {
 #[test]
 fn rejects_output_columns_that_would_repeat() {
     let dir = Dir::new("collide");
-    let rows: Vec<Vec<f64>> = (0..10)
-        .map(|i| i as f64 / 9.0)
-        .map(|x| vec![x, x, x * x])
-        .collect();
+    let rows: Vec<Vec<f64>> = (0..10).map(|i| i as f64 / 9.0).map(|x| vec![x, x, x * x]).collect();
     let p = dir.write("p.csv", csv_text(&["x", "rho", "rho_x"], &rows));
     let run = ksph(&[
         "approx",
@@ -1687,18 +1456,8 @@ fn usage_errors_exit_2() {
             "--neighbors",
             "20",
         ],
-        &[
-            "approx", "--order", "1", "--kernel", "gaussian", "--h", "0.1",
-        ],
-        &[
-            "approx",
-            "--particles",
-            &p,
-            "--kernel",
-            "gaussian",
-            "--h",
-            "0.1",
-        ],
+        &["approx", "--order", "1", "--kernel", "gaussian", "--h", "0.1"],
+        &["approx", "--particles", &p, "--kernel", "gaussian", "--h", "0.1"],
         &[
             "approx",
             "--particles",
@@ -1770,15 +1529,7 @@ fn demo_and_no_arguments_print_the_same_table() {
     }
     let rows = demo_rows(&demo.stdout);
     let names: Vec<&str> = rows.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(
-        names,
-        [
-            "plain SPH",
-            "corrected k=1",
-            "corrected k=2",
-            "corrected k=3"
-        ]
-    );
+    assert_eq!(names, ["plain SPH", "corrected k=1", "corrected k=2", "corrected k=3"]);
     let num = |r: usize, c: usize| rows[r].1[c].parse::<f64>().unwrap();
     for (r, (_, cells)) in rows.iter().enumerate() {
         assert_eq!(cells.len(), 8, "{cells:?}");
@@ -1793,10 +1544,7 @@ fn demo_and_no_arguments_print_the_same_table() {
         "{:?}",
         rows
     );
-    assert!(
-        num(2, 4) < num(0, 4),
-        "Hessian: corrected order 2 beats plain SPH"
-    );
+    assert!(num(2, 4) < num(0, 4), "Hessian: corrected order 2 beats plain SPH");
     // Everything but the timings is deterministic.
     let strip = |s: &str| {
         demo_rows(s)

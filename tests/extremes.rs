@@ -877,9 +877,6 @@ fn field_values_near_1e300_and_1e_minus_300() {
 /// The largest finite values: a derivative whose scaled value `H^{|α|} D^α f` exceeds `f64::MAX`
 /// while `D^α f` itself (with `H > 1`) is representable must still come out.
 #[test]
-#[ignore = "library bug: system::solve and reference::solve multiply the scaled solution ĉ_α by the field scale 2^e \
-            before dividing by H^|α| (unscale(c[r] * scale.up, h, n) in src/fast.rs and src/reference.rs), so with \
-            H > 1 and max|f| near f64::MAX the product overflows and a representable D^α f is reported non_finite"]
 fn values_near_f64_max_with_large_h() {
     let (d, k, h) = (1usize, 4u32, 10.0);
     let kind = KernelKind::WendlandC4;

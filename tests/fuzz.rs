@@ -64,7 +64,7 @@ fn build_particles(
         prop_assert_eq!(p.unwrap_err(), Error::Dimension { dim });
         return Ok(None);
     }
-    if coords.len() % dim != 0 {
+    if !coords.len().is_multiple_of(dim) {
         let e = p.unwrap_err();
         prop_assert!(
             matches!(e, Error::Length { .. }) && e.to_string().contains("coordinates"),
@@ -426,11 +426,6 @@ fn solve_on_arbitrary_neighbourhoods() {
 /// An adaptive smoothing length asking for more neighbours than there are particles (up to
 /// `usize::MAX`) takes them all.
 #[test]
-#[ignore = "library bug: any Smoothing::Adaptive { neighbours } ≥ the unknowns passes Approximator::new; then \
-            neighbourhood::gather computes `neighbours + 1` (usize::MAX: overflow panic in debug, 0 nearest in release) \
-            and asks kiddo's nearest_n for that many results however few particles exist, which allocates them up front \
-            (1 << 40: 'memory allocation of 17592186044432 bytes failed', the process aborts); clamp the count to the \
-            particle count"]
 fn adaptive_with_huge_neighbour_counts() {
     let coords: Vec<f64> = (0..20).map(|i| i as f64 * 0.1).collect();
     let particles = ParticleSet::new(1, &coords).unwrap();
@@ -450,10 +445,6 @@ fn adaptive_with_huge_neighbour_counts() {
 /// different lengths, particle indices beyond the fields) are misuse of a public struct with
 /// public fields; `system::solve` should report them, not panic.
 #[test]
-#[ignore = "library bug: system::solve/system::stencil index `fields[f][nb.index[j]]`, `nb.offset[j]`, `nb.h[j]` and \
-            `nb.volume[j]` without checking them (panic: index out of bounds), slice `offset[..nb.dim]` for nb.dim > 3 \
-            and recurse past the 3 axes in multi_index::of_degree for nb.dim = 0 (reference path), and \
-            debug_assert the length of `out`; they need a validation (e.g. Neighbourhood::check → Result<(), Error>)"]
 fn inconsistent_neighbourhoods_are_reported_not_panics() {
     let kernel = Kernel::new(KernelKind::WendlandC4, 2, 2).unwrap();
     // Eight neighbours on a circle and the target: enough for the six unknowns of order 2.
@@ -535,10 +526,6 @@ fn inconsistent_neighbourhoods_are_reported_not_panics() {
 /// subnormal volume. The explicit inverse of `Â` comes out NaN; `f64::max` drops the NaN column
 /// sums, so `‖Â⁻¹‖₁ = 0` and `rcond = 1/(‖Â‖₁ · 0) = +∞`, which passes any threshold.
 #[test]
-#[ignore = "library bug: src/fast.rs `factor` takes ‖Â⁻¹‖₁ with `inv_norm.max(column sum)`, which ignores NaN, so a \
-            NaN inverse (here from a pivot of ~1e-312) gives rcond = +inf: status ok with no fields, non_finite with \
-            rcond Some(inf) with one (an Inf from Outcome::rcond and Evaluation::rcond; the CLI's CSV writer blanks it); a NaN in the inverse should make the target \
-            ill_conditioned with a finite rcond"]
 fn nan_inverse_is_not_infinitely_well_conditioned() {
     let n = 38;
     let mut offset = vec![[0.0; 3]; n];

@@ -39,7 +39,8 @@ fn derivatives_match_finite_differences() {
                 let q = ksph::kernel::norm(&y, dim);
                 // Stay clear of the spline knots and the support edge, where derivatives of
                 // order above the smoothness jump.
-                if [1.0, 2.0, kind.support_radius()].iter().any(|&b| (q - b).abs() < 0.05) || q > kind.support_radius() {
+                if [1.0, 2.0, kind.support_radius()].iter().any(|&b| (q - b).abs() < 0.05) || q > kind.support_radius()
+                {
                     continue;
                 }
                 for r in multi_index::up_to(dim, k - 1) {
@@ -140,7 +141,10 @@ fn orders_above_smoothness_are_refused_with_both_named() {
     for kind in KernelKind::ALL {
         if let Some(s) = kind.smoothness() {
             let e = Kernel::new(kind, 2, s + 1).unwrap_err().to_string();
-            assert!(e.contains(kind.name()) && e.contains(&format!("order {}", s + 1)) && e.contains(&s.to_string()), "{e}");
+            assert!(
+                e.contains(kind.name()) && e.contains(&format!("order {}", s + 1)) && e.contains(&s.to_string()),
+                "{e}"
+            );
             assert!(Kernel::new(kind, 2, s).is_ok());
         }
     }

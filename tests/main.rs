@@ -9,4 +9,5 @@ mod extremes;
 mod fuzz;
 mod kernels;
 mod reproduction;
+mod sympy_values;
 mod tradeoff;

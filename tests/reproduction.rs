@@ -24,7 +24,11 @@ fn check_pair(d: usize, k: u32, backend: Backend) {
         cases: 48,
         ..Default::default()
     });
-    let strategy = (neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0), polynomial(d, k), 0..kernels_for(k).len());
+    let strategy = (
+        neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0),
+        polynomial(d, k),
+        0..kernels_for(k).len(),
+    );
     let worst = std::cell::Cell::new(0.0f64);
     runner
         .run(&strategy, |(spec, poly, ki)| {

@@ -354,7 +354,8 @@ pub fn assemble_general<I: Isa, S: Source<2, 3>>(
     }
 }
 
-/// Writes only the kernel-derivative rows `W` (as [`assemble`] does), for plain SPH.
+/// Writes the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` of every neighbour (row `r` at
+/// `w[r * stride..]`), for stencils and plain SPH.
 #[inline(always)]
 pub fn weights(batch: &Batch, w: &mut [f64]) {
     let stride = batch.padded();

@@ -71,7 +71,6 @@ fn row_ident(r: &[u32]) -> proc_macro2::Ident {
     format_ident!("w_{}", multi_index::ident(r))
 }
 
-
 pub(crate) fn float(v: f64) -> Literal {
     Literal::f64_unsuffixed(v)
 }
@@ -190,7 +189,8 @@ fn emit_weights(d: usize, k: u32, m: usize) -> TokenStream {
         store.extend(quote! { #w.store(&mut w[#ri * stride + c..]); });
     }
     let doc = doc(
-        "Writes only the kernel-derivative rows `W` (as [`assemble`] does), for plain SPH.",
+        "Writes the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` of every neighbour (row `r` at\n\
+         `w[r * stride..]`), for stencils and plain SPH.",
     );
     let m = int(m);
     quote! {
@@ -214,7 +214,9 @@ fn emit_weights(d: usize, k: u32, m: usize) -> TokenStream {
 fn emit_lu_factor(m: usize, ops: &mut OpCount) -> TokenStream {
     let mut body = TokenStream::new();
     for col in 0..m {
-        body.extend(comment(&format!("Column {col}: choose the pivot, swap it up, eliminate below it.")));
+        body.extend(comment(&format!(
+            "Column {col}: choose the pivot, swap it up, eliminate below it."
+        )));
         let c = int(col);
         if col + 1 < m {
             body.extend(quote! {
@@ -323,7 +325,10 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
     let gen_plan = crate::moments::Plan::new(d, k, false);
     let (assemble_proportional, proportional, proportional_entries) = crate::moments::emit(&prop_plan, m);
     let (assemble_general, general, general_entries) = crate::moments::emit(&gen_plan, m);
-    let moments = [(prop_plan.s.len(), prop_plan.t.len()), (gen_plan.s.len(), gen_plan.t.len())];
+    let moments = [
+        (prop_plan.s.len(), prop_plan.t.len()),
+        (gen_plan.s.len(), gen_plan.t.len()),
+    ];
     let (tp, tg) = (int(prop_plan.t.len()), int(gen_plan.t.len()));
     let weights = emit_weights(d, k, m);
     let lu_factor = emit_lu_factor(m, &mut factor);
@@ -334,7 +339,7 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
         for (slot, &v) in e.iter_mut().zip(a) {
             *slot = v as u8;
         }
-        let [ex, ey, ez] = e.map(|v| Literal::u8_unsuffixed(v));
+        let [ex, ey, ez] = e.map(Literal::u8_unsuffixed);
         quote! { [#ex, #ey, #ez] }
     });
     let names = alphas.iter().map(|a| multi_index::letters(a));

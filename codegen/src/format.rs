@@ -5,21 +5,18 @@ use proc_macro2::TokenStream;
 /// Parses the tokens as a whole Rust file (the generator's validation step), formats them with
 /// `prettyplease`, and turns the `__comment("…");` markers into `//` comments.
 pub fn format_file(tokens: TokenStream) -> Result<String, String> {
-    let file: syn::File =
-        syn::parse2(tokens).map_err(|e| format!("the generator emitted invalid Rust: {e}"))?;
+    let file: syn::File = syn::parse2(tokens).map_err(|e| format!("the generator emitted invalid Rust: {e}"))?;
     let text = join_comment_markers(&prettyplease::unparse(&file));
     let mut out = String::with_capacity(text.len());
     let mut previous = "";
     for line in text.lines() {
         let trimmed = line.trim_start();
         // prettyplease puts no blank line between items; put one before each top-level item.
-        const ITEM_STARTS: [&str; 9] =
-            ["///", "#[", "pub ", "fn ", "impl", "use ", "const ", "struct ", "mod "];
-        let top_level_start = ITEM_STARTS.iter().any(|s| line.starts_with(s))
-            && !previous.is_empty()
-            && !previous.starts_with("///")
-            && !previous.starts_with("#[")
-            && !(previous.starts_with("use ") && line.starts_with("use "));
+        const ITEM_STARTS: [&str; 9] = ["///", "#[", "pub ", "fn ", "impl", "use ", "const ", "struct ", "mod "];
+        let starts_item = ITEM_STARTS.iter().any(|s| line.starts_with(s));
+        let follows_its_attributes = previous.starts_with("///") || previous.starts_with("#[");
+        let use_after_use = previous.starts_with("use ") && line.starts_with("use ");
+        let top_level_start = starts_item && !previous.is_empty() && !follows_its_attributes && !use_after_use;
         if top_level_start {
             out.push('\n');
         }

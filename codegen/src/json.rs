@@ -17,11 +17,17 @@ pub fn derivative_tables(pairs: &[(usize, u32)]) -> String {
     let mut s = String::new();
     s.push_str("{\n");
     let _ = writeln!(s, "  \"generator\": \"ksph-codegen {}\",", env!("CARGO_PKG_VERSION"));
-    s.push_str("  \"convention\": \"D^r w(|y|) = sum_m P_{r,m}(y) F_m(q), q = |y|, F_0 = w, F_{m+1}(q) = F_m'(q)/q\",\n");
+    s.push_str(
+        "  \"convention\": \"D^r w(|y|) = sum_m P_{r,m}(y) F_m(q), q = |y|, F_0 = w, F_{m+1}(q) = F_m'(q)/q\",\n",
+    );
     s.push_str("  \"pairs\": [\n");
     for (pi, &(d, k)) in pairs.iter().enumerate() {
         let alphas: Vec<String> = multi_index::up_to(d, k).iter().map(|a| int_list(a)).collect();
-        let _ = writeln!(s, "    {{\"d\": {d}, \"k\": {k}, \"multi_indices\": [{}],", alphas.join(", "));
+        let _ = writeln!(
+            s,
+            "    {{\"d\": {d}, \"k\": {k}, \"multi_indices\": [{}],",
+            alphas.join(", ")
+        );
         s.push_str("     \"derivatives\": [\n");
         let table = radial::table(d, k);
         for (ri, entry) in table.iter().enumerate() {

@@ -35,7 +35,9 @@ fn run(args: &[String]) -> Result<(), String> {
             let pairs = match rest {
                 [] => ksph_codegen::default_pairs(),
                 [o, k] if o == "--max-order" => {
-                    let k: u32 = k.parse().map_err(|_| format!("--max-order takes a whole number, got {k:?}"))?;
+                    let k: u32 = k
+                        .parse()
+                        .map_err(|_| format!("--max-order takes a whole number, got {k:?}"))?;
                     (1..=3).flat_map(|d| (0..=k).map(move |k| (d, k))).collect()
                 }
                 _ => return Err("unexpected arguments after --export-json FILE".into()),

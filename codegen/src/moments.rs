@@ -62,7 +62,13 @@ impl Plan {
             tt.sort_by_key(order);
             (s, t) = (ss, tt);
         }
-        Plan { d, k, s, t, proportional }
+        Plan {
+            d,
+            k,
+            s,
+            t,
+            proportional,
+        }
     }
 
     /// Highest monomial degree the loop needs.
@@ -94,7 +100,9 @@ pub fn emit_monomials(d: usize, max: u32, ops: &mut OpCount, load_from_batch: bo
         out.extend(quote! { let #name = V::load(&batch.y[#i][c..]); });
     }
     if max >= 2 {
-        out.extend(comment("Monomials y^beta, each the product of a lower one and one coordinate."));
+        out.extend(comment(
+            "Monomials y^beta, each the product of a lower one and one coordinate.",
+        ));
     }
     for n in 2..=max {
         for beta in multi_index::of_degree(d, n) {
@@ -190,7 +198,11 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
         "S_{m,gamma} += G_m y^gamma."
     });
     let mut finish = TokenStream::new();
-    let coords: Vec<_> = ["x", "y", "z"].iter().take(d).map(|a| format_ident!("p_{}", a)).collect();
+    let coords: Vec<_> = ["x", "y", "z"]
+        .iter()
+        .take(d)
+        .map(|a| format_ident!("p_{}", a))
+        .collect();
     let gs: Vec<_> = (0..g_count).map(|m| format_ident!("g_{}", m)).collect();
     let loads = quote! { let ([#(#coords),*], [#(#gs),*]) = src.load::<I>(c); };
     for (m, gamma) in &plan.s {
@@ -270,9 +282,15 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
     }
 
     let (name, what) = if plan.proportional {
-        (format_ident!("assemble_proportional"), "`S_γ = Σ_j G_0 y^γ` (|γ| ≤ 2k) and `T_β = Σ_j G_0 f_j y^β` (|β| ≤ k); valid when every `G_m = ratios[m] G_0` (the Gaussian with one `h` per target)")
+        (
+            format_ident!("assemble_proportional"),
+            "`S_γ = Σ_j G_0 y^γ` (|γ| ≤ 2k) and `T_β = Σ_j G_0 f_j y^β` (|β| ≤ k); valid when every `G_m = ratios[m] G_0` (the Gaussian with one `h` per target)",
+        )
     } else {
-        (format_ident!("assemble_general"), "`S_{m,γ} = Σ_j G_m y^γ` and `T_{m,β} = Σ_j G_m f_j y^β`, for any radial functions")
+        (
+            format_ident!("assemble_general"),
+            "`S_{m,γ} = Σ_j G_m y^γ` and `T_{m,β} = Σ_j G_m f_j y^β`, for any radial functions",
+        )
     };
     let docs = doc(&format!(
         "`Â` ({m_unknowns}×{m_unknowns}) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments\n\

@@ -164,12 +164,7 @@ mod tests {
             by_m: vec![IntPoly::one(3)],
         };
         let alt = differentiate(&differentiate(&differentiate(&base, 2), 0), 1);
-        let trim = |v: &[IntPoly]| {
-            v.iter()
-                .filter(|p| !p.is_zero())
-                .cloned()
-                .collect::<Vec<_>>()
-        };
+        let trim = |v: &[IntPoly]| v.iter().filter(|p| !p.is_zero()).cloned().collect::<Vec<_>>();
         assert_eq!(trim(&alt.by_m), trim(&xyz.by_m));
     }
 

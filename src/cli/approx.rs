@@ -26,27 +26,20 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<KernelKind, Failure> {
         return Err(Failure(format!("--order {}: {e}", args.order)));
     }
     // Smoothness does not depend on the dimension: 1-D stands for any.
-    Kernel::new(kernel, 1, args.order).map_err(|e| {
-        Failure(format!(
-            "--order {} --kernel {}: {e}",
-            args.order, args.kernel
-        ))
-    })?;
-    if let Some(h) = args.h {
-        if !(h.is_finite() && h > 0.0) {
-            return Err(Failure(format!(
-                "--h {h}: {}",
-                Error::BadSmoothingLength { value: h }
-            )));
-        }
+    Kernel::new(kernel, 1, args.order)
+        .map_err(|e| Failure(format!("--order {} --kernel {}: {e}", args.order, args.kernel)))?;
+    if let Some(h) = args.h
+        && !(h.is_finite() && h > 0.0)
+    {
+        return Err(Failure(format!("--h {h}: {}", Error::BadSmoothingLength { value: h })));
     }
-    if let Some(x) = args.rcond_min {
-        if !(0.0..1.0).contains(&x) {
-            return Err(Failure(format!(
-                "--rcond-min {x}: {}",
-                Error::BadThreshold { value: x }
-            )));
-        }
+    if let Some(x) = args.rcond_min
+        && !(0.0..1.0).contains(&x)
+    {
+        return Err(Failure(format!(
+            "--rcond-min {x}: {}",
+            Error::BadThreshold { value: x }
+        )));
     }
     Ok(kernel)
 }
@@ -55,9 +48,7 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<KernelKind, Failure> {
 /// the file's `h` column.
 pub(super) fn smoothing(args: &ApproxArgs, has_column: bool) -> Result<(Smoothing, Option<String>), Failure> {
     let file = args.particles.display();
-    let note = |flag: &str| {
-        has_column.then(|| format!("ksph: note: {flag} overrides the h column of {file}"))
-    };
+    let note = |flag: &str| has_column.then(|| format!("ksph: note: {flag} overrides the h column of {file}"));
     match (args.h, args.neighbors) {
         (Some(h), None) => Ok((Smoothing::Fixed(h), note("--h"))),
         (None, Some(n)) => Ok((Smoothing::Adaptive { neighbours: n }, note("--neighbors"))),
@@ -73,15 +64,12 @@ pub(super) fn smoothing(args: &ApproxArgs, has_column: bool) -> Result<(Smoothin
 /// An `Approximator::new` error, with the flag it is about.
 pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
     match e {
-        Error::TooFewNeighborsRequested { requested, .. } => {
-            Failure(format!("--neighbors {requested}: {e}"))
-        }
+        Error::TooFewNeighborsRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
         Error::BadThreshold { value } => Failure(format!("--rcond-min {value}: {e}")),
         Error::BadSmoothingLength { value } => Failure(format!("--h {value}: {e}")),
-        Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => Failure(format!(
-            "--order {} --kernel {}: {e}",
-            args.order, args.kernel
-        )),
+        Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => {
+            Failure(format!("--order {} --kernel {}: {e}", args.order, args.kernel))
+        }
         _ => Failure(e.to_string()),
     }
 }
@@ -111,8 +99,7 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
-    let approximator =
-        Approximator::new(&particles, config).map_err(|e| config_failure(args, e))?;
+    let approximator = Approximator::new(&particles, config).map_err(|e| config_failure(args, e))?;
 
     let header = csv_output::header(file.dim, &file.field_names, &approximator.derivatives());
     if let Some(name) = csv_output::repeated_name(&header) {
@@ -134,14 +121,10 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     // Opened before the work, so that an unwritable path fails at once.
     let (mut out, out_name): (Box<dyn Write>, String) = match &args.out {
         Some(path) => {
-            let f = File::create(path)
-                .map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+            let f = File::create(path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
             (Box::new(BufWriter::new(f)), path.display().to_string())
         }
-        None => (
-            Box::new(BufWriter::new(io::stdout().lock())),
-            "to stdout".into(),
-        ),
+        None => (Box::new(BufWriter::new(io::stdout().lock())), "to stdout".into()),
     };
     if let Some(note) = note {
         eprintln!("{note}");
@@ -154,19 +137,14 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         .map_err(|e| Failure(e.to_string()))?;
     progress.finish();
 
-    match csv_output::write(&mut out, &header, file.dim, targets, &evaluation)
-        .and_then(|()| out.flush())
-    {
+    match csv_output::write(&mut out, &header, file.dim, targets, &evaluation).and_then(|()| out.flush()) {
         Ok(()) => {}
         // The reader went away (`ksph approx … | head`): not an error of ours.
         Err(e) if e.kind() == io::ErrorKind::BrokenPipe => {}
         Err(e) => return Err(Failure(format!("cannot write {out_name}: {e}"))),
     }
     eprintln!("{}", summary(&evaluation));
-    let all_ok = evaluation
-        .status_counts()
-        .iter()
-        .all(|&(s, n)| s.is_ok() || n == 0);
+    let all_ok = evaluation.status_counts().iter().all(|&(s, n)| s.is_ok() || n == 0);
     Ok(if args.strict && !all_ok {
         ExitCode::FAILURE
     } else {

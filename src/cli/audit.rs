@@ -435,25 +435,25 @@ fn extension_is(path: &Path, ext: &str) -> bool {
 pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     let shared = as_approx_args(args);
     let kernel = approx::check_flags(&shared)?;
-    if let Some(d) = args.degree {
-        if d > MAX_ORDER {
-            return Err(Failure(format!(
-                "--degree {d}: monomials are audited up to degree {MAX_ORDER}"
-            )));
-        }
+    if let Some(d) = args.degree
+        && d > MAX_ORDER
+    {
+        return Err(Failure(format!(
+            "--degree {d}: monomials are audited up to degree {MAX_ORDER}"
+        )));
     }
-    if let Some(c) = args.constant {
-        if !(c.is_finite() && c >= 0.0) {
-            return Err(Failure(format!("--constant {c}: must be finite and ≥ 0")));
-        }
+    if let Some(c) = args.constant
+        && !(c.is_finite() && c >= 0.0)
+    {
+        return Err(Failure(format!("--constant {c}: must be finite and ≥ 0")));
     }
-    if let Some(p) = &args.vtu {
-        if !extension_is(p, "vtu") {
-            return Err(Failure(format!(
-                "--vtu {}: the file name must end in .vtu",
-                p.display()
-            )));
-        }
+    if let Some(p) = &args.vtu
+        && !extension_is(p, "vtu")
+    {
+        return Err(Failure(format!(
+            "--vtu {}: the file name must end in .vtu",
+            p.display()
+        )));
     }
     let file = ParticleFile::read(&args.particles)?;
     if args.plot.is_some() && file.dim != 2 {

@@ -33,12 +33,7 @@ impl fmt::Display for Location<'_> {
     }
 }
 
-fn fail(
-    file: &Path,
-    line: Option<u64>,
-    column: Option<(usize, &str)>,
-    what: impl fmt::Display,
-) -> Failure {
+fn fail(file: &Path, line: Option<u64>, column: Option<(usize, &str)>, what: impl fmt::Display) -> Failure {
     Failure(format!("{}: {what}", Location { file, line, column }))
 }
 
@@ -87,17 +82,12 @@ impl<'d> Lines<'d> {
     }
 
     fn line_at(&mut self, position: Option<&csv::Position>) -> u64 {
-        let mut b = position
-            .map_or(0, |p| p.byte() as usize)
-            .min(self.data.len());
+        let mut b = position.map_or(0, |p| p.byte() as usize).min(self.data.len());
         while b < self.data.len() && matches!(self.data[b], b'\n' | b'\r') {
             b += 1;
         }
         if b >= self.counted_to {
-            self.newlines += self.data[self.counted_to..b]
-                .iter()
-                .filter(|&&c| c == b'\n')
-                .count() as u64;
+            self.newlines += self.data[self.counted_to..b].iter().filter(|&&c| c == b'\n').count() as u64;
             self.counted_to = b;
         }
         self.newlines + 1
@@ -134,8 +124,7 @@ fn parse_cell(cell: &str) -> Result<f64, String> {
 /// row, and parses the cells of the columns `wanted` says yes to.
 fn read_table(file: &Path, wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failure> {
     // Read whole, so that line numbers can be counted from the bytes (see `Lines`).
-    let data =
-        std::fs::read(file).map_err(|e| Failure(format!("cannot read {}: {e}", file.display())))?;
+    let data = std::fs::read(file).map_err(|e| Failure(format!("cannot read {}: {e}", file.display())))?;
     let mut lines_of = Lines::new(&data);
     let mut reader = ReaderBuilder::new()
         .has_headers(false)
@@ -162,12 +151,7 @@ fn read_table(file: &Path, wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failu
     }
     for (i, name) in names.iter().enumerate() {
         if name.is_empty() {
-            return Err(fail(
-                file,
-                Some(header_line),
-                Some((i, "")),
-                "empty column name",
-            ));
+            return Err(fail(file, Some(header_line), Some((i, "")), "empty column name"));
         }
         if let Some(first) = names[..i].iter().position(|n| n == name) {
             return Err(fail(
@@ -178,8 +162,7 @@ fn read_table(file: &Path, wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failu
             ));
         }
     }
-    let mut columns: Vec<Option<Vec<f64>>> =
-        names.iter().map(|n| wanted(n).then(Vec::new)).collect();
+    let mut columns: Vec<Option<Vec<f64>>> = names.iter().map(|n| wanted(n).then(Vec::new)).collect();
     let mut lines = Vec::new();
     loop {
         match reader.read_record(&mut record) {
@@ -203,8 +186,7 @@ fn read_table(file: &Path, wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failu
         }
         for (i, (cell, column)) in record.iter().zip(&mut columns).enumerate() {
             if let Some(values) = column {
-                let v = parse_cell(cell)
-                    .map_err(|why| fail(file, Some(line), Some((i, &names[i])), why))?;
+                let v = parse_cell(cell).map_err(|why| fail(file, Some(line), Some((i, &names[i])), why))?;
                 values.push(v);
             }
         }
@@ -243,11 +225,7 @@ fn coordinate_columns(file: &Path, table: &Table) -> Result<Vec<usize>, Failure>
                     file,
                     line,
                     Some((i, AXES[axis])),
-                    format_args!(
-                        "coordinate column {:?} without {:?}",
-                        AXES[axis],
-                        AXES[axis - 1]
-                    ),
+                    format_args!("coordinate column {:?} without {:?}", AXES[axis], AXES[axis - 1]),
                 ));
             }
             (None, _) => {}
@@ -335,12 +313,8 @@ impl<'a> ParticleFile<'a> {
                     None,
                     format_args!("{e} (the file has a header but no rows)"),
                 ),
-                (Error::NonPositiveVolume { index, .. }, Some((column, _)), _) => {
-                    at(*index, *column)
-                }
-                (Error::NonPositiveSmoothingLength { index, .. }, _, Some((column, _))) => {
-                    at(*index, *column)
-                }
+                (Error::NonPositiveVolume { index, .. }, Some((column, _)), _) => at(*index, *column),
+                (Error::NonPositiveSmoothingLength { index, .. }, _, Some((column, _))) => at(*index, *column),
                 _ => fail(file, None, None, &e),
             }
         };
@@ -369,10 +343,7 @@ pub fn read_targets(file: &Path, dim: usize, particles: &Path) -> Result<Vec<f64
             file,
             Some(table.header_line),
             None,
-            format_args!(
-                "{e} (in {}); the coordinate columns must match",
-                particles.display()
-            ),
+            format_args!("{e} (in {}); the coordinate columns must match", particles.display()),
         ));
     }
     Ok(interleave(&mut table, &axes))
@@ -384,16 +355,7 @@ mod tests {
 
     #[test]
     fn cells_that_rust_parses_but_are_not_values() {
-        for bad in [
-            "nan",
-            "NaN",
-            "inf",
-            "-inf",
-            "+infinity",
-            "Infinity",
-            "1e999",
-            "-1e400",
-        ] {
+        for bad in ["nan", "NaN", "inf", "-inf", "+infinity", "Infinity", "1e999", "-1e400"] {
             assert!(parse_cell(bad).is_err(), "{bad}");
         }
         for (good, v) in [

@@ -22,10 +22,7 @@ pub fn header(dim: usize, field_names: &[String], derivatives: &[MultiIndex]) ->
 /// derivative `rho_x` of a field `rho`: the output would be ambiguous.
 pub fn repeated_name(header: &[String]) -> Option<&str> {
     let mut seen = std::collections::HashSet::new();
-    header
-        .iter()
-        .find(|n| !seen.insert(n.as_str()))
-        .map(String::as_str)
+    header.iter().find(|n| !seen.insert(n.as_str())).map(String::as_str)
 }
 
 /// Writes `v` if it is finite; a non-finite value (which the library never returns for an ok

@@ -5,9 +5,7 @@
 
 use super::Failure;
 use ksph::scene::{self, Layout, TestFunction};
-use ksph::{
-    Approximator, Config, Evaluation, KernelKind, Method, MultiIndex, ParticleSet, Smoothing,
-};
+use ksph::{Approximator, Config, Evaluation, KernelKind, Method, MultiIndex, ParticleSet, Smoothing};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -126,10 +124,7 @@ pub fn run() -> Result<ExitCode, Failure> {
     let particles = ParticleSet::new(2, &coords)
         .and_then(|p| p.with_volumes(vec![1.0 / n as f64; n]))
         .map_err(lib)?;
-    let f: Vec<f64> = points
-        .iter()
-        .map(|p| TestFunction::Franke.value(p, 2))
-        .collect();
+    let f: Vec<f64> = points.iter().map(|p| TestFunction::Franke.value(p, 2)).collect();
     let h = H_OVER_DX * dx;
 
     println!(
@@ -160,17 +155,7 @@ pub fn run() -> Result<ExitCode, Failure> {
     let [e, g] = scale.hessian.cells();
     println!(
         "{}",
-        line(&[
-            "|exact|".into(),
-            a,
-            b,
-            c,
-            d,
-            e,
-            g,
-            String::new(),
-            String::new()
-        ])
+        line(&["|exact|".into(), a, b, c, d, e, g, String::new(), String::new()])
     );
 
     let methods = [

@@ -18,11 +18,9 @@ pub struct Progress {
 impl Progress {
     pub fn new(targets: usize) -> Progress {
         let bar = (targets >= MIN_TARGETS && std::io::stderr().is_terminal()).then(|| {
-            let style =
-                ProgressStyle::with_template("ksph: {bar:40} {pos}/{len} targets, {eta} left")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar());
-            ProgressBar::with_draw_target(Some(targets as u64), ProgressDrawTarget::stderr())
-                .with_style(style)
+            let style = ProgressStyle::with_template("ksph: {bar:40} {pos}/{len} targets, {eta} left")
+                .unwrap_or_else(|_| ProgressStyle::default_bar());
+            ProgressBar::with_draw_target(Some(targets as u64), ProgressDrawTarget::stderr()).with_style(style)
         });
         Progress {
             bar,
@@ -32,10 +30,10 @@ impl Progress {
 
     /// Called by the library's workers with the number of targets finished so far.
     pub fn update(&self, done: usize) {
-        if let Some(bar) = &self.bar {
-            if self.high.fetch_max(done, Ordering::Relaxed) < done {
-                bar.set_position(done as u64);
-            }
+        if let Some(bar) = &self.bar
+            && self.high.fetch_max(done, Ordering::Relaxed) < done
+        {
+            bar.set_position(done as u64);
         }
     }
 

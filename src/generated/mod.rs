@@ -21,7 +21,13 @@ pub trait Pair<const D: usize, const G: usize, const M: usize> {
     const T_GENERAL: usize;
 
     /// `Â` and `b̂` (one per field of the source) when `G_m = ratios[m] G_0` for every neighbour.
-    fn assemble_proportional<I: Isa, S: Source<D, G>>(src: &S, ratios: &[f64; G], a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
+    fn assemble_proportional<I: Isa, S: Source<D, G>>(
+        src: &S,
+        ratios: &[f64; G],
+        a: &mut [[f64; M]; M],
+        b: &mut [[f64; M]],
+        t: &mut [V],
+    );
 
     /// `Â` and `b̂` for any radial functions.
     fn assemble_general<I: Isa, S: Source<D, G>>(src: &S, a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);

@@ -18,13 +18,3 @@ pub(super) fn mass(dim: usize) -> f64 {
         _ => pi.powf(1.5) * ERF_3 - 6.0 * pi * e9,
     }
 }
-
-/// `F_m(q) = (−2)^m exp(−q²)` for every `m = 0..out.len()`.
-#[inline]
-pub(super) fn radial(q: f64, out: &mut [f64]) {
-    let mut v = (-q * q).exp();
-    for o in out.iter_mut() {
-        *o = v;
-        v *= -2.0;
-    }
-}

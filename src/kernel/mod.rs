@@ -157,10 +157,14 @@ impl Kernel {
         if !(1..=3).contains(&dim) {
             return Err(Error::Dimension { dim });
         }
-        if let Some(smoothness) = kind.smoothness() {
-            if order > smoothness {
-                return Err(Error::OrderAboveSmoothness { kernel: kind, order, smoothness });
-            }
+        if let Some(smoothness) = kind.smoothness()
+            && order > smoothness
+        {
+            return Err(Error::OrderAboveSmoothness {
+                kernel: kind,
+                order,
+                smoothness,
+            });
         }
         let (sigma, pieces) = match kind.pieces() {
             None => (1.0 / gaussian::mass(dim), Vec::new()),
@@ -181,13 +185,23 @@ impl Kernel {
                     } else {
                         Vec::new()
                     };
-                    out.push(Piece { end, f: f.iter().map(Factored::to_f64).collect(), near_origin });
+                    out.push(Piece {
+                        end,
+                        f: f.iter().map(Factored::to_f64).collect(),
+                        near_origin,
+                    });
                     start = end;
                 }
                 (1.0 / (sphere_area(dim) * mass), out)
             }
         };
-        Ok(Kernel { kind, dim, order, sigma, pieces })
+        Ok(Kernel {
+            kind,
+            dim,
+            order,
+            sigma,
+            pieces,
+        })
     }
 
     pub fn kind(&self) -> KernelKind {
@@ -218,27 +232,12 @@ impl Kernel {
     #[inline]
     pub fn radial(&self, q: f64, out: &mut [f64]) {
         debug_assert!(out.len() <= self.order as usize + 1);
-        if !(q < self.kind.support_radius()) {
-            out.fill(0.0);
-            return;
-        }
-        if self.pieces.is_empty() {
-            gaussian::radial(q, out);
-            return;
-        }
-        let piece = self
-            .pieces
-            .iter()
-            .find(|p| q < p.end)
-            .unwrap_or(&self.pieces[self.pieces.len() - 1]);
-        if q < NEAR_ORIGIN && !piece.near_origin.is_empty() {
-            for (o, f) in out.iter_mut().zip(&piece.near_origin) {
-                *o = f.eval(q);
-            }
-        } else {
-            for (o, f) in out.iter_mut().zip(&piece.f) {
-                *o = f.eval(q);
-            }
+        // One lane of the vectorised evaluation, so that every path sees the same values.
+        let mut lanes = [V::ZERO; 16];
+        let lanes = &mut lanes[..out.len()];
+        self.radial_lanes(V::splat(q * q), lanes);
+        for (o, l) in out.iter_mut().zip(lanes.iter()) {
+            *o = l.0[0];
         }
     }
 
@@ -294,9 +293,16 @@ impl Kernel {
     /// radial recurrence. `|r|` must not exceed [`Kernel::order`].
     pub fn derivative(&self, r: MultiIndex, y: &[f64; 3]) -> f64 {
         let n = r.degree();
-        assert!(n <= self.order, "derivative order {n} above the kernel's order {}", self.order);
+        assert!(
+            n <= self.order,
+            "derivative order {n} above the kernel's order {}",
+            self.order
+        );
         let table = derivatives::table(self.dim, n);
-        let entry = table.iter().find(|e| e.r == r).expect("r is in the table of its own degree");
+        let entry = table
+            .iter()
+            .find(|e| e.r == r)
+            .expect("r is in the table of its own degree");
         let mut f = vec![0.0; n as usize + 1];
         self.radial(norm(y, self.dim), &mut f);
         self.sigma * entry.eval(y, &f)
@@ -346,12 +352,41 @@ mod tests {
         }
     }
 
+    /// The scalar formulas: the pieces' `f64` polynomials and `std`'s `exp`.
+    fn radial_by_formula(k: &Kernel, q: f64, out: &mut [f64]) {
+        if q >= k.kind.support_radius() {
+            out.fill(0.0);
+        } else if k.pieces.is_empty() {
+            let mut v = (-q * q).exp();
+            for o in out.iter_mut() {
+                *o = v;
+                v *= -2.0;
+            }
+        } else {
+            let piece = k
+                .pieces
+                .iter()
+                .find(|p| q < p.end)
+                .unwrap_or(&k.pieces[k.pieces.len() - 1]);
+            for (m, o) in out.iter_mut().enumerate() {
+                *o = if q < NEAR_ORIGIN && !piece.near_origin.is_empty() {
+                    piece.near_origin[m].eval(q)
+                } else {
+                    piece.f[m].eval(q)
+                };
+            }
+        }
+    }
+
     #[test]
     fn lane_evaluation_matches_the_scalar_one() {
         for kind in KernelKind::ALL {
             let order = kind.smoothness().unwrap_or(6);
             let kernel = Kernel::new(kind, 2, order).unwrap();
-            let qs: Vec<f64> = (0..400).map(|i| i as f64 * 0.0081).chain([0.0, 1e-31, 1e-20, 0.4999, 0.5, 1.0, 2.0, 3.0]).collect();
+            let qs: Vec<f64> = (0..400)
+                .map(|i| i as f64 * 0.0081)
+                .chain([0.0, 1e-31, 1e-20, 0.4999, 0.5, 1.0, 2.0, 3.0])
+                .collect();
             for chunk in qs.chunks(crate::lanes::LANES) {
                 let mut q2 = [0.0; crate::lanes::LANES];
                 for (d, q) in q2.iter_mut().zip(chunk) {
@@ -361,10 +396,13 @@ mod tests {
                 kernel.radial_lanes(V(q2), &mut lanes);
                 for (i, &q) in chunk.iter().enumerate() {
                     let mut scalar = vec![0.0; order as usize + 1];
-                    kernel.radial(q2[i].sqrt(), &mut scalar);
+                    radial_by_formula(&kernel, q2[i].sqrt(), &mut scalar);
                     for m in 0..=order as usize {
                         let (a, b) = (lanes[m].0[i], scalar[m]);
-                        assert!((a - b).abs() <= 1e-13 * b.abs().max(1.0), "{kind} F_{m}({q}): lanes {a} vs scalar {b}");
+                        assert!(
+                            (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                            "{kind} F_{m}({q}): lanes {a} vs scalar {b}"
+                        );
                     }
                 }
             }
@@ -374,7 +412,14 @@ mod tests {
     #[test]
     fn order_above_smoothness_names_both() {
         let e = Kernel::new(KernelKind::CubicSpline, 2, 3).unwrap_err();
-        assert_eq!(e, Error::OrderAboveSmoothness { kernel: KernelKind::CubicSpline, order: 3, smoothness: 2 });
+        assert_eq!(
+            e,
+            Error::OrderAboveSmoothness {
+                kernel: KernelKind::CubicSpline,
+                order: 3,
+                smoothness: 2
+            }
+        );
         assert!(e.to_string().contains("cubic-spline") && e.to_string().contains("order 3"));
     }
 }

@@ -33,7 +33,11 @@ pub struct Laurent {
 impl Laurent {
     /// An ordinary polynomial with coefficients of `q^0, q^1, …`.
     pub fn poly(coeffs: &[Rational]) -> Laurent {
-        Laurent { low: 0, coeffs: coeffs.to_vec() }.trimmed()
+        Laurent {
+            low: 0,
+            coeffs: coeffs.to_vec(),
+        }
+        .trimmed()
     }
 
     /// `a + b q`.
@@ -67,7 +71,11 @@ impl Laurent {
             .enumerate()
             .map(|(i, c)| c * Rational::from(i128::from(self.low + i as i32)))
             .collect();
-        Laurent { low: self.low - 1, coeffs }.trimmed()
+        Laurent {
+            low: self.low - 1,
+            coeffs,
+        }
+        .trimmed()
     }
 
     /// `F / q`.
@@ -89,7 +97,10 @@ impl Laurent {
 
     /// The `f64` version for evaluation.
     pub fn to_f64(&self) -> LaurentF64 {
-        LaurentF64 { low: self.low, coeffs: self.coeffs.iter().map(to_f64).collect() }
+        LaurentF64 {
+            low: self.low,
+            coeffs: self.coeffs.iter().map(to_f64).collect(),
+        }
     }
 }
 
@@ -105,7 +116,11 @@ impl Mul for &Laurent {
                 coeffs[i + j] += a * b;
             }
         }
-        Laurent { low: self.low + o.low, coeffs }.trimmed()
+        Laurent {
+            low: self.low + o.low,
+            coeffs,
+        }
+        .trimmed()
     }
 }
 
@@ -206,7 +221,11 @@ pub struct Factored {
 impl Factored {
     /// A piece with no edge factor.
     pub fn plain(l: Laurent) -> Factored {
-        Factored { a: rat(0, 1), p: 0, cofactor: l }
+        Factored {
+            a: rat(0, 1),
+            p: 0,
+            cofactor: l,
+        }
     }
 
     /// `(a − q)^p · l`.
@@ -222,7 +241,11 @@ impl Factored {
         let l = &self.cofactor;
         let bracket = &(&Laurent::linear(self.a, rat(-1, 1)) * &l.derivative())
             + &l.clone().scaled(Rational::from(-i128::from(self.p)));
-        Factored { a: self.a, p: self.p - 1, cofactor: bracket.over_q().trimmed() }
+        Factored {
+            a: self.a,
+            p: self.p - 1,
+            cofactor: bracket.over_q().trimmed(),
+        }
     }
 
     /// The product multiplied out.
@@ -231,7 +254,11 @@ impl Factored {
     }
 
     pub fn to_f64(&self) -> FactoredF64 {
-        FactoredF64 { a: to_f64(&self.a), p: self.p as i32, cofactor: self.cofactor.to_f64() }
+        FactoredF64 {
+            a: to_f64(&self.a),
+            p: self.p as i32,
+            cofactor: self.cofactor.to_f64(),
+        }
     }
 }
 
@@ -291,9 +318,21 @@ mod tests {
         // w = q^3: F_1 = 3 q, F_2 = 3/q.
         let w = Laurent::poly(&[rat(0, 1), rat(0, 1), rat(0, 1), rat(1, 1)]);
         let f1 = w.derivative_over_q();
-        assert_eq!(f1, Laurent { low: 1, coeffs: vec![rat(3, 1)] });
+        assert_eq!(
+            f1,
+            Laurent {
+                low: 1,
+                coeffs: vec![rat(3, 1)]
+            }
+        );
         let f2 = f1.derivative_over_q().to_f64();
-        assert_eq!(f2, LaurentF64 { low: -1, coeffs: vec![3.0] });
+        assert_eq!(
+            f2,
+            LaurentF64 {
+                low: -1,
+                coeffs: vec![3.0]
+            }
+        );
         assert_eq!(f2.eval(0.5), 6.0);
         assert_eq!(f2.eval(0.0), 0.0);
     }

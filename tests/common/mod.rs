@@ -12,7 +12,10 @@ pub const EPS: f64 = f64::EPSILON;
 
 /// The kernels smooth enough for order `k`.
 pub fn kernels_for(k: u32) -> Vec<KernelKind> {
-    KernelKind::ALL.into_iter().filter(|kind| kind.smoothness().is_none_or(|s| s >= k)).collect()
+    KernelKind::ALL
+        .into_iter()
+        .filter(|kind| kind.smoothness().is_none_or(|s| s >= k))
+        .collect()
 }
 
 /// `κ₁(Â)` of the neighbourhood's scaled system, from the reference assembly and an exact
