@@ -19,9 +19,16 @@ fn main() {
             .unwrap()
             .with_volumes(vec![vol; pts.len()])
             .unwrap();
+        let t1 = std::time::Instant::now();
         let approx = Approximator::new(&particles, Config::new(kind, k, Smoothing::Fixed(hdx * dx))).unwrap();
         let eval = approx.evaluate(&coords, &[&f]).unwrap();
         let dt = t0.elapsed().as_secs_f64();
+        let per = |s: f64| s / pts.len() as f64 * 1e6;
+        eprintln!(
+            "  particle set {:.3} µs/target, evaluate {:.3} µs/target",
+            per((t1 - t0).as_secs_f64()),
+            per(t1.elapsed().as_secs_f64())
+        );
         let mut e = [0.0f64; 2];
         let mut ok = 0;
         for (i, p) in pts.iter().enumerate() {

@@ -127,7 +127,20 @@ impl SortedParticles {
         })
     }
 
-    /// The contiguous runs of sorted positions in the `5^d` cells around cell `c`.
+    /// `max |f_j|` over the particles of every cell, for one field in sorted order.
+    pub fn cell_max(&self, field: &[f64]) -> Vec<f64> {
+        self.start
+            .windows(2)
+            .map(|w| {
+                field[w[0] as usize..w[1] as usize]
+                    .iter()
+                    .fold(0.0, |m: f64, v| m.max(v.abs()))
+            })
+            .collect()
+    }
+
+    /// The contiguous runs of cells (linear indices `lo..=hi`) in the `5^d` cells around cell
+    /// `c`; their particles are `start[lo]..start[hi + 1]`.
     pub fn runs(&self, c: [usize; 3], out: &mut Vec<(usize, usize)>) {
         out.clear();
         let g = &self.grid;
@@ -143,10 +156,9 @@ impl SortedParticles {
         let (z0, z1) = span(2);
         for z in z0..=z1 {
             for y in y0..=y1 {
-                let a = self.start[g.linear([x0, y, z])] as usize;
-                let b = self.start[g.linear([x1, y, z]) + 1] as usize;
-                if b > a {
-                    out.push((a, b));
+                let (lo, hi) = (g.linear([x0, y, z]), g.linear([x1, y, z]));
+                if self.start[hi + 1] > self.start[lo] {
+                    out.push((lo, hi));
                 }
             }
         }

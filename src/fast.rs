@@ -8,7 +8,7 @@
 use crate::batch::Batch;
 use crate::generated::{self, Pair};
 use crate::kernel::{Kernel, KernelKind};
-use crate::lanes::{Isa, LANES, V};
+use crate::lanes::{Isa, LANES, Lanes};
 use crate::neighbourhood::Neighbourhood;
 use crate::status::Status;
 use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
@@ -18,7 +18,12 @@ use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale,
 /// (METHOD.md §4). Neighbours outside their kernel's support get `G = 0`. Returns how many are
 /// inside it, and whether every `h_j = H` (then the Gaussian's `G_m` are proportional).
 #[inline(always)]
-pub(crate) fn fill_batch(nb: &Neighbourhood, kernel: &Kernel, order: u32, batch: &mut Batch) -> (usize, bool) {
+pub(crate) fn fill_batch<L: Lanes>(
+    nb: &Neighbourhood,
+    kernel: &Kernel,
+    order: u32,
+    batch: &mut Batch,
+) -> (usize, bool) {
     let g = order as usize + 1;
     let n = nb.len();
     batch.reset(order as usize);
@@ -52,28 +57,28 @@ pub(crate) fn fill_batch(nb: &Neighbourhood, kernel: &Kernel, order: u32, batch:
     }
     let inv_h = 1.0 / scale;
     let mut inside = 0;
-    let mut radial = [V::ZERO; 16];
+    let mut radial = [L::ZERO; 16];
     let radial = &mut radial[..g];
     let mut c = 0;
     while c < batch.padded() {
-        let mut r2 = V::ZERO;
+        let mut r2 = L::ZERO;
         for i in 0..dim {
-            let y = V::load(&batch.y[i][c..]) * inv_h;
+            let y = L::load(&batch.y[i][c..]) * inv_h;
             y.store(&mut batch.y[i][c..]);
             r2 = r2 + y * y;
         }
-        let t2 = V::load(&batch.t2[c..]);
+        let t2 = L::load(&batch.t2[c..]);
         // q² = |x_j − x|²/h_j² = |y|² (H/h_j)².
         let q2 = if uniform_h { r2 } else { r2 * t2 };
         kernel.radial_lanes(q2, radial);
-        let base = V::load(&batch.base[c..]);
+        let base = L::load(&batch.base[c..]);
         let mut factor = base;
         for (m, f) in radial.iter().enumerate() {
             (*f * factor).store(&mut batch.g[m][c..]);
             factor = factor * t2;
         }
         let real = (batch.len() - c).min(LANES);
-        inside += q2.0[..real].iter().filter(|&&v| v < support2).count();
+        inside += q2.to_array()[..real].iter().filter(|&&v| v < support2).count();
         c += LANES;
     }
     (inside, uniform_h)
@@ -176,15 +181,15 @@ fn degrees<const M: usize>(indices: &[[u8; 3]; M]) -> [u32; M] {
 /// Gathers the fields into the batch, each scaled by a power of two near `1 / max |f_j|`
 /// (the maximum taken lane-wise, with no serial dependence), and records the scales.
 #[inline(always)]
-fn gather_fields(batch: &mut Batch, fields: &[&[f64]], scales: &mut Vec<FieldScale>) {
+fn gather_fields<L: Lanes>(batch: &mut Batch, fields: &[&[f64]], scales: &mut Vec<FieldScale>) {
     batch.gather_fields(fields);
     scales.clear();
     for f in &mut batch.f {
-        let mut m = V::ZERO;
+        let mut m = L::ZERO;
         for c in (0..f.len()).step_by(LANES) {
-            m = m.max_abs(V::load(&f[c..]));
+            m = m.max_abs(L::load(&f[c..]));
         }
-        let s = FieldScale::for_max(m.0.iter().fold(0.0, |a: f64, &b| if b > a { b } else { a }));
+        let s = FieldScale::for_max(m.to_array().iter().fold(0.0, |a: f64, &b| if b > a { b } else { a }));
         if s.down != 1.0 {
             for v in f.iter_mut() {
                 *v *= s.down;
@@ -213,8 +218,8 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
         ws,
         out,
     } = job;
-    let (inside, uniform_h) = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch);
-    gather_fields(&mut ws.batch, fields, &mut ws.scales);
+    let (inside, uniform_h) = fill_batch::<I::V>(nb, &spec.kernel, spec.order, &mut ws.batch);
+    gather_fields::<I::V>(&mut ws.batch, fields, &mut ws.scales);
     let batch = &ws.batch;
     let h = nb.scale;
     let degrees = degrees(&P::MULTI_INDICES);
@@ -225,14 +230,14 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
         }
         let stride = batch.padded();
         ws.w.resize(M * stride, 0.0);
-        P::weights(batch, &mut ws.w);
+        P::weights::<I>(batch, &mut ws.w);
         for (f, scale) in ws.scales.iter().enumerate() {
             let fv = &batch.f[f];
             for (i, &r) in spec.rows.iter().enumerate() {
                 let row = &ws.w[r * stride..(r + 1) * stride];
-                let mut acc = V::ZERO;
+                let mut acc = I::V::ZERO;
                 for c in (0..stride).step_by(LANES) {
-                    acc = I::fma(V::load(&row[c..]), V::load(&fv[c..]), acc);
+                    acc = I::fma(I::V::load(&row[c..]), I::V::load(&fv[c..]), acc);
                 }
                 let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
                 out[f * nrows + i] = sign * rescale(acc.sum(), scale.up, h, degrees[r]);
@@ -247,10 +252,10 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
     ws.b.resize(fields.len() * M, 0.0);
     let b: &mut [[f64; M]] = as_rows(&mut ws.b);
     if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
-        ws.t.resize(fields.len() * P::T_PROPORTIONAL, V::ZERO);
+        ws.t.resize(fields.len() * P::T_PROPORTIONAL, [0.0; LANES]);
         P::assemble_proportional::<I, Batch>(batch, &gaussian_ratios::<G>(), &mut a, b, &mut ws.t);
     } else {
-        ws.t.resize(fields.len() * P::T_GENERAL, V::ZERO);
+        ws.t.resize(fields.len() * P::T_GENERAL, [0.0; LANES]);
         P::assemble_general::<I, Batch>(batch, &mut a, b, &mut ws.t);
     }
     finish::<D, G, M, P>(&a, b, &ws.scales, spec, h, out)
@@ -301,7 +306,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
     job: StencilJob<'_>,
 ) -> Outcome {
     let StencilJob { nb, spec, ws, weights } = job;
-    let (inside, uniform_h) = fill_batch(nb, &spec.kernel, spec.order, &mut ws.batch);
+    let (inside, uniform_h) = fill_batch::<I::V>(nb, &spec.kernel, spec.order, &mut ws.batch);
     ws.batch.gather_fields(&[]);
     let batch = &ws.batch;
     let (n, stride) = (batch.len(), batch.padded());
@@ -312,7 +317,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
         if inside == 0 {
             return Outcome::failed(Status::TooFewNeighbors, 0.0);
         }
-        P::weights(batch, &mut ws.w);
+        P::weights::<I>(batch, &mut ws.w);
         for (i, &r) in spec.rows.iter().enumerate() {
             let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
             for j in 0..n {
@@ -334,7 +339,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
         Ok(f) => f,
         Err(o) => return o,
     };
-    P::weights(batch, &mut ws.w);
+    P::weights::<I>(batch, &mut ws.w);
     // φ_{α j} = Σ_r (Â⁻¹)_{α r} W_{r j} / H^{|α|} (METHOD.md §5), only for the kept rows.
     for (i, &alpha) in spec.rows.iter().enumerate() {
         let row = &mut weights[i * n..(i + 1) * n];
@@ -398,21 +403,17 @@ macro_rules! per_level {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
         fn $avx512<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::lanes::Fused>(job)
+            $run::<D, G, M, P, crate::lanes::Avx512>(job)
         }
 
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         fn $avx2<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::lanes::Fused>(job)
+            $run::<D, G, M, P, crate::lanes::Avx2>(job)
         }
 
         fn $baseline<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            // aarch64 always has fused multiply-add; x86-64's baseline does not.
-            #[cfg(target_arch = "aarch64")]
-            return $run::<D, G, M, P, crate::lanes::Fused>(job);
-            #[cfg(not(target_arch = "aarch64"))]
-            return $run::<D, G, M, P, crate::lanes::Separate>(job);
+            $run::<D, G, M, P, crate::lanes::Baseline>(job)
         }
 
         impl $crate::generated::PairVisitor for $job<'_> {

@@ -1,9 +1,13 @@
-//! A fixed-width bundle of `f64` lanes for the generated kernels.
+//! Eight `f64` lanes per operation for the generated kernels, in the processor's own vector
+//! registers.
 //!
-//! The generated assembly processes [`LANES`] neighbours at a time with plain element-wise
-//! arithmetic on [`V`]; the compiler maps it onto whatever vector width the target has. Sums over
-//! neighbours stay lane-wise until [`V::sum`], which is why the loop vectorises at all (a scalar
-//! floating-point reduction cannot be reordered by the compiler).
+//! The generated loops process [`LANES`] neighbours at a time through the [`Lanes`] trait. Each
+//! instruction-set level ([`Isa`]) has its own type: one AVX-512 register, two AVX2 registers,
+//! or a plain array for any other target. Explicit vector types matter: with plain `[f64; 8]`
+//! arrays the compiler splits the accumulators into scalars and reassembles them badly (measured
+//! 7× slower for the moment loop). Sums over neighbours stay lane-wise until [`Lanes::sum`],
+//! which is why the loop vectorises at all (a scalar floating-point reduction cannot be
+//! reordered by the compiler).
 
 // Lane loops index several arrays in step on purpose: that is the shape the vectoriser maps onto
 // one instruction per operation.
@@ -14,202 +18,70 @@ use std::ops::{Add, Mul, Neg, Sub};
 /// Neighbours processed per step of the generated loops.
 pub const LANES: usize = 8;
 
-/// [`LANES`] values, one per neighbour.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
-pub struct V(pub [f64; LANES]);
-
-impl V {
-    pub const ZERO: V = V([0.0; LANES]);
-
-    #[inline(always)]
-    pub fn splat(v: f64) -> V {
-        V([v; LANES])
-    }
-
-    /// The first [`LANES`] values of `s` (the batch is padded, so they exist).
-    #[inline(always)]
-    pub fn load(s: &[f64]) -> V {
-        let mut out = [0.0; LANES];
-        out.copy_from_slice(&s[..LANES]);
-        V(out)
-    }
-
-    #[inline(always)]
-    pub fn store(self, s: &mut [f64]) {
-        s[..LANES].copy_from_slice(&self.0);
-    }
-
-    /// Sum of the lanes, pairwise (as accurate as a sequential sum, and shorter).
-    #[inline(always)]
-    pub fn sum(self) -> f64 {
-        let v = self.0;
-        ((v[0] + v[4]) + (v[2] + v[6])) + ((v[1] + v[5]) + (v[3] + v[7]))
-    }
-}
-
-macro_rules! lanewise {
-    ($trait:ident, $method:ident, $op:tt) => {
-        impl $trait for V {
-            type Output = V;
-            #[inline(always)]
-            fn $method(self, o: V) -> V {
-                let mut out = [0.0; LANES];
-                for i in 0..LANES {
-                    out[i] = self.0[i] $op o.0[i];
-                }
-                V(out)
-            }
-        }
-        impl $trait<f64> for V {
-            type Output = V;
-            #[inline(always)]
-            fn $method(self, o: f64) -> V {
-                let mut out = [0.0; LANES];
-                for i in 0..LANES {
-                    out[i] = self.0[i] $op o;
-                }
-                V(out)
-            }
-        }
-    };
-}
-
-lanewise!(Add, add, +);
-lanewise!(Sub, sub, -);
-lanewise!(Mul, mul, *);
-
-impl Neg for V {
-    type Output = V;
-    #[inline(always)]
-    fn neg(self) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = -self.0[i];
-        }
-        V(out)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn arithmetic_is_lanewise() {
-        let a = V(std::array::from_fn(|i| i as f64));
-        let b = V::splat(2.0);
-        assert_eq!((a * b + a - b).0[3], 3.0 * 2.0 + 3.0 - 2.0);
-        assert_eq!((a * 0.5).0[4], 2.0);
-        assert_eq!(a.sum(), 28.0);
-        assert_eq!((-a).0[1], -1.0);
-    }
-}
-
-/// How `a · b + c` is computed: two roundings on targets without FMA, one with it.
-pub trait Isa {
-    fn fma(a: V, b: V, c: V) -> V;
-}
-
-/// `a · b + c` with a multiplication and an addition (any target).
-pub struct Separate;
-
-/// `a · b + c` fused (only inside code compiled with the `fma` target feature, where
-/// `f64::mul_add` is one instruction rather than a library call).
-pub struct Fused;
-
-impl Isa for Separate {
-    #[inline(always)]
-    fn fma(a: V, b: V, c: V) -> V {
-        a * b + c
-    }
-}
-
-impl Isa for Fused {
-    #[inline(always)]
-    fn fma(a: V, b: V, c: V) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = a.0[i].mul_add(b.0[i], c.0[i]);
-        }
-        V(out)
-    }
-}
-
-impl V {
+/// [`LANES`] values, one per neighbour, with the operations the kernels need.
+pub trait Lanes:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Mul<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Neg<Output = Self>
+{
+    const ZERO: Self;
+    fn splat(v: f64) -> Self;
+    /// The first [`LANES`] values of `s`.
+    fn load(s: &[f64]) -> Self;
+    fn store(self, s: &mut [f64]);
+    fn from_array(a: [f64; LANES]) -> Self;
+    fn to_array(self) -> [f64; LANES];
+    /// Sum of the lanes.
+    fn sum(self) -> f64;
+    /// `a · b + c`, fused where the instruction set has it.
+    fn fma(a: Self, b: Self, c: Self) -> Self;
     /// `a` in the lanes where `self < bound`, `b` elsewhere.
-    #[inline(always)]
-    pub fn select_lt(self, bound: V, a: V, b: V) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = if self.0[i] < bound.0[i] { a.0[i] } else { b.0[i] };
-        }
-        V(out)
-    }
+    fn select_lt(self, bound: Self, a: Self, b: Self) -> Self;
+    fn min(self, o: Self) -> Self;
+    fn max(self, o: Self) -> Self;
+    fn abs(self) -> Self;
+    fn sqrt(self) -> Self;
+    fn div(self, o: Self) -> Self;
+    /// `2^{n−1}` from `t = x log₂e + 1.5·2^52`, whose low mantissa bits hold `n` (see
+    /// [`Lanes::exp`]).
+    fn pow2_of_shifted(t: Self) -> Self;
 
     /// `a` in the lanes where `lo ≤ self < hi`, `b` elsewhere.
     #[inline(always)]
-    pub fn select_in(self, lo: f64, hi: f64, a: V, b: V) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = if self.0[i] >= lo && self.0[i] < hi {
-                a.0[i]
-            } else {
-                b.0[i]
-            };
-        }
-        V(out)
-    }
-
-    /// `max(self, |o|)` lane by lane (for finite values; no NaN handling, no serial chain).
-    #[inline(always)]
-    pub fn max_abs(self, o: V) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            let a = o.0[i].abs();
-            out[i] = if a > self.0[i] { a } else { self.0[i] };
-        }
-        V(out)
-    }
-
-    #[inline(always)]
-    pub fn sqrt(self) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = self.0[i].sqrt();
-        }
-        V(out)
+    fn select_in(self, lo: f64, hi: f64, a: Self, b: Self) -> Self {
+        let below = self.select_lt(Self::splat(lo), Self::splat(1.0), Self::ZERO);
+        // Lanes under `hi` and not under `lo` keep `a`.
+        let inside = self.select_lt(Self::splat(hi), Self::splat(1.0) - below, Self::ZERO);
+        inside.select_lt(Self::splat(0.5), b, a)
     }
 
     /// `1 / max(self, floor)`.
     #[inline(always)]
-    pub fn recip_at_least(self, floor: f64) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = 1.0 / self.0[i].max(floor);
-        }
-        V(out)
+    fn recip_at_least(self, floor: f64) -> Self {
+        Self::splat(1.0).div(self.max(Self::splat(floor)))
     }
 
-    /// `exp(x)` lane by lane, accurate to about 1 ulp, with [`Separate`] arithmetic; see
-    /// [`V::exp_with`].
+    /// `max(self, |o|)` lane by lane (for finite values).
     #[inline(always)]
-    pub fn exp(self) -> V {
-        self.exp_with::<Separate>()
+    fn max_abs(self, o: Self) -> Self {
+        self.max(o.abs())
     }
 
-    /// `exp(x)` lane by lane, accurate to about 1 ulp, in plain arithmetic that vectorises:
-    /// `x = n ln 2 + r` with `|r| ≤ ln 2 / 2` (Cody–Waite split of `ln 2`), `exp(r)` by its Taylor
-    /// series to degree 13 (truncation `< r^14/14! < 2e-17`) evaluated by Estrin's scheme (four
-    /// dependent steps instead of thirteen), times `2^n` built from its bits (as `2 · 2^{n−1}`,
-    /// so that `n = 1024` near the top of the range still has a factor). Arguments are clamped
-    /// to `[−708, 709]` (the kernels only need `[−9, 0]`): no branch, so the lanes vectorise.
+    /// `exp(x)` lane by lane, accurate to about 1 ulp, without branches: `x = n ln 2 + r` with
+    /// `|r| ≤ ln 2 / 2` (Cody–Waite split of `ln 2`), `exp(r)` by its Taylor series to degree 13
+    /// (truncation `< r^14/14! < 2e-17`) evaluated by Estrin's scheme (four dependent steps
+    /// instead of thirteen), times `2^n` built from its bits (as `2 · 2^{n−1}`, so that `n = 1024`
+    /// near the top of the range still has a factor). Arguments are clamped to `[−708, 709]`
+    /// (the kernels only need `[−9, 0]`).
     #[inline(always)]
-    pub fn exp_with<I: Isa>(self) -> V {
+    fn exp(self) -> Self {
         const LOG2E: f64 = std::f64::consts::LOG2_E;
         const LN2_HI: f64 = 6.931_471_803_691_238e-1;
         const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-        // 1.5 · 2^52: adding and subtracting it rounds to the nearest integer.
         const SHIFTER: f64 = 6_755_399_441_055_744.0;
         // 1/i! for i = 0..=13.
         const C: [f64; 14] = [
@@ -228,45 +100,588 @@ impl V {
             1.0 / 479_001_600.0,
             1.0 / 6_227_020_800.0,
         ];
-        let mut x = V::ZERO;
-        for i in 0..LANES {
-            x.0[i] = self.0[i].clamp(-708.0, 709.0);
-        }
-        let t = I::fma(x, V::splat(LOG2E), V::splat(SHIFTER));
+        let x = self.max(Self::splat(-708.0)).min(Self::splat(709.0));
+        let t = Self::fma(x, Self::splat(LOG2E), Self::splat(SHIFTER));
         let n = t - SHIFTER;
-        let r = I::fma(n, V::splat(-LN2_LO), I::fma(n, V::splat(-LN2_HI), x));
-        let c = |i: usize| V::splat(C[i]);
+        let r = Self::fma(n, Self::splat(-LN2_LO), Self::fma(n, Self::splat(-LN2_HI), x));
+        let c = |i: usize| Self::splat(C[i]);
         let r2 = r * r;
         let r4 = r2 * r2;
         let r8 = r4 * r4;
-        let q: [V; 7] = [
-            I::fma(c(1), r, c(0)),
-            I::fma(c(3), r, c(2)),
-            I::fma(c(5), r, c(4)),
-            I::fma(c(7), r, c(6)),
-            I::fma(c(9), r, c(8)),
-            I::fma(c(11), r, c(10)),
-            I::fma(c(13), r, c(12)),
-        ];
-        let s0 = I::fma(q[1], r2, q[0]);
-        let s1 = I::fma(q[3], r2, q[2]);
-        let s2 = I::fma(q[5], r2, q[4]);
-        let t0 = I::fma(s1, r4, s0);
-        let t1 = I::fma(q[6], r4, s2);
-        let p = I::fma(t1, r8, t0);
+        let q0 = Self::fma(c(1), r, c(0));
+        let q1 = Self::fma(c(3), r, c(2));
+        let q2 = Self::fma(c(5), r, c(4));
+        let q3 = Self::fma(c(7), r, c(6));
+        let q4 = Self::fma(c(9), r, c(8));
+        let q5 = Self::fma(c(11), r, c(10));
+        let q6 = Self::fma(c(13), r, c(12));
+        let s0 = Self::fma(q1, r2, q0);
+        let s1 = Self::fma(q3, r2, q2);
+        let s2 = Self::fma(q5, r2, q4);
+        let t0 = Self::fma(s1, r4, s0);
+        let t1 = Self::fma(q6, r4, s2);
+        let p = Self::fma(t1, r8, t0);
+        p * Self::pow2_of_shifted(t) * 2.0
+    }
+}
+
+/// The bit pattern of `2^{n−1}` from `t = n + 1.5·2^52` (exponent field `n − 1 + 1023`).
+#[inline(always)]
+fn pow2_bits(t: f64) -> u64 {
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    t.to_bits().wrapping_sub(SHIFTER.to_bits()).wrapping_add(1022) << 52
+}
+
+/// An instruction-set level: which lane type the generated code runs on.
+pub trait Isa {
+    type V: Lanes;
+
+    /// `a · b + c` (for the generated code's brevity).
+    #[inline(always)]
+    fn fma(a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+        Self::V::fma(a, b, c)
+    }
+}
+
+/// Any target: plain arrays, two roundings for `a · b + c`.
+pub struct Baseline;
+
+impl Isa for Baseline {
+    type V = V;
+}
+
+/// Eight lanes as a plain array, for any target (and for scalar uses of the lane code).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct V(pub [f64; LANES]);
+
+macro_rules! portable_op {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for V {
+            type Output = V;
+            #[inline(always)]
+            fn $method(self, o: V) -> V {
+                let mut out = [0.0; LANES];
+                for i in 0..LANES {
+                    out[i] = self.0[i] $op o.0[i];
+                }
+                V(out)
+            }
+        }
+    };
+}
+
+portable_op!(Add, add, +);
+portable_op!(Sub, sub, -);
+portable_op!(Mul, mul, *);
+
+impl Mul<f64> for V {
+    type Output = V;
+    #[inline(always)]
+    fn mul(self, o: f64) -> V {
+        self * V::splat(o)
+    }
+}
+
+impl Sub<f64> for V {
+    type Output = V;
+    #[inline(always)]
+    fn sub(self, o: f64) -> V {
+        self - V::splat(o)
+    }
+}
+
+impl Neg for V {
+    type Output = V;
+    #[inline(always)]
+    fn neg(self) -> V {
         let mut out = [0.0; LANES];
         for i in 0..LANES {
-            // n − 1 + 1023 in the exponent field: 2^{n−1}.
-            let bits = t.0[i].to_bits().wrapping_sub(SHIFTER.to_bits()).wrapping_add(1022) << 52;
-            out[i] = p.0[i] * f64::from_bits(bits) * 2.0;
+            out[i] = -self.0[i];
         }
         V(out)
     }
 }
 
+impl V {
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> V {
+        let mut out = [0.0; LANES];
+        for i in 0..LANES {
+            out[i] = f(self.0[i]);
+        }
+        V(out)
+    }
+
+    #[inline(always)]
+    fn zip(self, o: V, f: impl Fn(f64, f64) -> f64) -> V {
+        let mut out = [0.0; LANES];
+        for i in 0..LANES {
+            out[i] = f(self.0[i], o.0[i]);
+        }
+        V(out)
+    }
+}
+
+impl Lanes for V {
+    const ZERO: V = V([0.0; LANES]);
+
+    #[inline(always)]
+    fn splat(v: f64) -> V {
+        V([v; LANES])
+    }
+
+    #[inline(always)]
+    fn load(s: &[f64]) -> V {
+        let mut out = [0.0; LANES];
+        out.copy_from_slice(&s[..LANES]);
+        V(out)
+    }
+
+    #[inline(always)]
+    fn store(self, s: &mut [f64]) {
+        s[..LANES].copy_from_slice(&self.0);
+    }
+
+    #[inline(always)]
+    fn from_array(a: [f64; LANES]) -> V {
+        V(a)
+    }
+
+    #[inline(always)]
+    fn to_array(self) -> [f64; LANES] {
+        self.0
+    }
+
+    /// Pairwise, as accurate as a sequential sum and shorter.
+    #[inline(always)]
+    fn sum(self) -> f64 {
+        let v = self.0;
+        ((v[0] + v[4]) + (v[2] + v[6])) + ((v[1] + v[5]) + (v[3] + v[7]))
+    }
+
+    #[inline(always)]
+    fn fma(a: V, b: V, c: V) -> V {
+        a * b + c
+    }
+
+    #[inline(always)]
+    fn select_lt(self, bound: V, a: V, b: V) -> V {
+        let mut out = [0.0; LANES];
+        for i in 0..LANES {
+            out[i] = if self.0[i] < bound.0[i] { a.0[i] } else { b.0[i] };
+        }
+        V(out)
+    }
+
+    #[inline(always)]
+    fn min(self, o: V) -> V {
+        self.zip(o, |a, b| if a < b { a } else { b })
+    }
+
+    #[inline(always)]
+    fn max(self, o: V) -> V {
+        self.zip(o, |a, b| if a > b { a } else { b })
+    }
+
+    #[inline(always)]
+    fn abs(self) -> V {
+        self.map(f64::abs)
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> V {
+        self.map(f64::sqrt)
+    }
+
+    #[inline(always)]
+    fn div(self, o: V) -> V {
+        self.zip(o, |a, b| a / b)
+    }
+
+    #[inline(always)]
+    fn pow2_of_shifted(t: V) -> V {
+        t.map(|v| f64::from_bits(pow2_bits(v)))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub use x86::{Avx2, Avx512, V2x256, V512};
+
+/// The x86-64 vector types. Their methods call intrinsics that need AVX2/FMA or AVX-512; they
+/// are only ever used by code compiled for those features and reached after the processor was
+/// checked to have them (`fast::level`).
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{Isa, LANES, Lanes};
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Mul, Neg, Sub};
+
+    /// AVX2 with fused multiply-add: eight lanes in two 256-bit registers.
+    pub struct Avx2;
+
+    /// AVX-512: eight lanes in one 512-bit register.
+    pub struct Avx512;
+
+    impl Isa for Avx2 {
+        type V = V2x256;
+    }
+
+    impl Isa for Avx512 {
+        type V = V512;
+    }
+
+    /// Eight lanes in two AVX registers.
+    #[derive(Clone, Copy, Debug)]
+    #[repr(C, align(64))]
+    pub struct V2x256([__m256d; 2]);
+
+    /// Eight lanes in one AVX-512 register.
+    #[derive(Clone, Copy, Debug)]
+    #[repr(transparent)]
+    pub struct V512(__m512d);
+
+    // SAFETY (every `unsafe` block below): the intrinsics need AVX2 + FMA (`V2x256`) or AVX-512F/DQ
+    // (`V512`); these types are only constructed inside functions compiled with those target
+    // features, which run only after `fast::level` detected them. Loads and stores check the
+    // slice length first.
+
+    macro_rules! binary_256 {
+        ($trait:ident, $method:ident, $f:ident) => {
+            impl $trait for V2x256 {
+                type Output = V2x256;
+                #[inline(always)]
+                fn $method(self, o: V2x256) -> V2x256 {
+                    unsafe { V2x256([$f(self.0[0], o.0[0]), $f(self.0[1], o.0[1])]) }
+                }
+            }
+        };
+    }
+
+    macro_rules! binary_512 {
+        ($trait:ident, $method:ident, $f:ident) => {
+            impl $trait for V512 {
+                type Output = V512;
+                #[inline(always)]
+                fn $method(self, o: V512) -> V512 {
+                    unsafe { V512($f(self.0, o.0)) }
+                }
+            }
+        };
+    }
+
+    binary_256!(Add, add, _mm256_add_pd);
+    binary_256!(Sub, sub, _mm256_sub_pd);
+    binary_256!(Mul, mul, _mm256_mul_pd);
+    binary_512!(Add, add, _mm512_add_pd);
+    binary_512!(Sub, sub, _mm512_sub_pd);
+    binary_512!(Mul, mul, _mm512_mul_pd);
+
+    macro_rules! scalar_ops {
+        ($t:ty) => {
+            impl Mul<f64> for $t {
+                type Output = $t;
+                #[inline(always)]
+                fn mul(self, o: f64) -> $t {
+                    self * <$t>::splat(o)
+                }
+            }
+            impl Sub<f64> for $t {
+                type Output = $t;
+                #[inline(always)]
+                fn sub(self, o: f64) -> $t {
+                    self - <$t>::splat(o)
+                }
+            }
+            impl Neg for $t {
+                type Output = $t;
+                #[inline(always)]
+                fn neg(self) -> $t {
+                    <$t>::ZERO - self
+                }
+            }
+        };
+    }
+
+    scalar_ops!(V2x256);
+    scalar_ops!(V512);
+
+    impl Lanes for V2x256 {
+        // SAFETY: an all-zero bit pattern is 0.0 in every lane.
+        const ZERO: V2x256 = unsafe { std::mem::transmute::<[f64; LANES], V2x256>([0.0; LANES]) };
+
+        #[inline(always)]
+        fn splat(v: f64) -> V2x256 {
+            unsafe { V2x256([_mm256_set1_pd(v), _mm256_set1_pd(v)]) }
+        }
+
+        #[inline(always)]
+        fn load(s: &[f64]) -> V2x256 {
+            let s = &s[..LANES];
+            unsafe { V2x256([_mm256_loadu_pd(s.as_ptr()), _mm256_loadu_pd(s.as_ptr().add(4))]) }
+        }
+
+        #[inline(always)]
+        fn store(self, s: &mut [f64]) {
+            let s = &mut s[..LANES];
+            unsafe {
+                _mm256_storeu_pd(s.as_mut_ptr(), self.0[0]);
+                _mm256_storeu_pd(s.as_mut_ptr().add(4), self.0[1]);
+            }
+        }
+
+        #[inline(always)]
+        fn from_array(a: [f64; LANES]) -> V2x256 {
+            V2x256::load(&a)
+        }
+
+        #[inline(always)]
+        fn to_array(self) -> [f64; LANES] {
+            let mut a = [0.0; LANES];
+            self.store(&mut a);
+            a
+        }
+
+        #[inline(always)]
+        fn sum(self) -> f64 {
+            unsafe {
+                let s = _mm256_add_pd(self.0[0], self.0[1]);
+                let lo = _mm256_castpd256_pd128(s);
+                let hi = _mm256_extractf128_pd::<1>(s);
+                let p = _mm_add_pd(lo, hi);
+                _mm_cvtsd_f64(_mm_add_sd(p, _mm_unpackhi_pd(p, p)))
+            }
+        }
+
+        #[inline(always)]
+        fn fma(a: V2x256, b: V2x256, c: V2x256) -> V2x256 {
+            unsafe {
+                V2x256([
+                    _mm256_fmadd_pd(a.0[0], b.0[0], c.0[0]),
+                    _mm256_fmadd_pd(a.0[1], b.0[1], c.0[1]),
+                ])
+            }
+        }
+
+        #[inline(always)]
+        fn select_lt(self, bound: V2x256, a: V2x256, b: V2x256) -> V2x256 {
+            unsafe {
+                let m0 = _mm256_cmp_pd::<_CMP_LT_OQ>(self.0[0], bound.0[0]);
+                let m1 = _mm256_cmp_pd::<_CMP_LT_OQ>(self.0[1], bound.0[1]);
+                V2x256([
+                    _mm256_blendv_pd(b.0[0], a.0[0], m0),
+                    _mm256_blendv_pd(b.0[1], a.0[1], m1),
+                ])
+            }
+        }
+
+        #[inline(always)]
+        fn min(self, o: V2x256) -> V2x256 {
+            unsafe { V2x256([_mm256_min_pd(self.0[0], o.0[0]), _mm256_min_pd(self.0[1], o.0[1])]) }
+        }
+
+        #[inline(always)]
+        fn max(self, o: V2x256) -> V2x256 {
+            unsafe { V2x256([_mm256_max_pd(self.0[0], o.0[0]), _mm256_max_pd(self.0[1], o.0[1])]) }
+        }
+
+        #[inline(always)]
+        fn abs(self) -> V2x256 {
+            unsafe {
+                let m = _mm256_set1_pd(-0.0);
+                V2x256([_mm256_andnot_pd(m, self.0[0]), _mm256_andnot_pd(m, self.0[1])])
+            }
+        }
+
+        #[inline(always)]
+        fn sqrt(self) -> V2x256 {
+            unsafe { V2x256([_mm256_sqrt_pd(self.0[0]), _mm256_sqrt_pd(self.0[1])]) }
+        }
+
+        #[inline(always)]
+        fn div(self, o: V2x256) -> V2x256 {
+            unsafe { V2x256([_mm256_div_pd(self.0[0], o.0[0]), _mm256_div_pd(self.0[1], o.0[1])]) }
+        }
+
+        #[inline(always)]
+        fn pow2_of_shifted(t: V2x256) -> V2x256 {
+            unsafe {
+                let shifter = _mm256_set1_epi64x(6_755_399_441_055_744.0f64.to_bits() as i64);
+                let bias = _mm256_set1_epi64x(1022);
+                let f = |v: __m256d| {
+                    let n = _mm256_sub_epi64(_mm256_castpd_si256(v), shifter);
+                    _mm256_castsi256_pd(_mm256_slli_epi64::<52>(_mm256_add_epi64(n, bias)))
+                };
+                V2x256([f(t.0[0]), f(t.0[1])])
+            }
+        }
+    }
+
+    impl Lanes for V512 {
+        // SAFETY: an all-zero bit pattern is 0.0 in every lane.
+        const ZERO: V512 = unsafe { std::mem::transmute::<[f64; LANES], V512>([0.0; LANES]) };
+
+        #[inline(always)]
+        fn splat(v: f64) -> V512 {
+            unsafe { V512(_mm512_set1_pd(v)) }
+        }
+
+        #[inline(always)]
+        fn load(s: &[f64]) -> V512 {
+            let s = &s[..LANES];
+            unsafe { V512(_mm512_loadu_pd(s.as_ptr())) }
+        }
+
+        #[inline(always)]
+        fn store(self, s: &mut [f64]) {
+            let s = &mut s[..LANES];
+            unsafe { _mm512_storeu_pd(s.as_mut_ptr(), self.0) }
+        }
+
+        #[inline(always)]
+        fn from_array(a: [f64; LANES]) -> V512 {
+            V512::load(&a)
+        }
+
+        #[inline(always)]
+        fn to_array(self) -> [f64; LANES] {
+            let mut a = [0.0; LANES];
+            self.store(&mut a);
+            a
+        }
+
+        #[inline(always)]
+        fn sum(self) -> f64 {
+            unsafe { _mm512_reduce_add_pd(self.0) }
+        }
+
+        #[inline(always)]
+        fn fma(a: V512, b: V512, c: V512) -> V512 {
+            unsafe { V512(_mm512_fmadd_pd(a.0, b.0, c.0)) }
+        }
+
+        #[inline(always)]
+        fn select_lt(self, bound: V512, a: V512, b: V512) -> V512 {
+            unsafe {
+                let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, bound.0);
+                V512(_mm512_mask_blend_pd(m, b.0, a.0))
+            }
+        }
+
+        #[inline(always)]
+        fn min(self, o: V512) -> V512 {
+            unsafe { V512(_mm512_min_pd(self.0, o.0)) }
+        }
+
+        #[inline(always)]
+        fn max(self, o: V512) -> V512 {
+            unsafe { V512(_mm512_max_pd(self.0, o.0)) }
+        }
+
+        #[inline(always)]
+        fn abs(self) -> V512 {
+            unsafe { V512(_mm512_abs_pd(self.0)) }
+        }
+
+        #[inline(always)]
+        fn sqrt(self) -> V512 {
+            unsafe { V512(_mm512_sqrt_pd(self.0)) }
+        }
+
+        #[inline(always)]
+        fn div(self, o: V512) -> V512 {
+            unsafe { V512(_mm512_div_pd(self.0, o.0)) }
+        }
+
+        #[inline(always)]
+        fn pow2_of_shifted(t: V512) -> V512 {
+            unsafe {
+                let shifter = _mm512_set1_epi64(6_755_399_441_055_744.0f64.to_bits() as i64);
+                let n = _mm512_sub_epi64(_mm512_castpd_si512(t.0), shifter);
+                let e = _mm512_add_epi64(n, _mm512_set1_epi64(1022));
+                V512(_mm512_castsi512_pd(_mm512_slli_epi64::<52>(e)))
+            }
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        #[test]
+        fn vector_types_agree_with_the_portable_one() {
+            let a: [f64; LANES] = [-8.9, -3.2, -0.7, 0.0, 0.3, 1.9, 4.2, 12.5];
+            let b: [f64; LANES] = [0.5, -1.5, 2.0, -0.25, 3.0, 1.0, -4.0, 0.125];
+            let p = super::super::V(a);
+            let q = super::super::V(b);
+            let want = [
+                (p * q + p).to_array(),
+                p.select_lt(q, p, q).to_array(),
+                p.abs().sqrt().to_array(),
+                (p - 1.0).exp().to_array(),
+                [p.sum(); LANES],
+            ];
+            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+                // SAFETY: features checked just above.
+                let got = unsafe { avx2_ops(a, b) };
+                compare(&got, &want);
+            }
+            if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq") {
+                // SAFETY: features checked just above.
+                let got = unsafe { avx512_ops(a, b) };
+                compare(&got, &want);
+            }
+        }
+
+        fn compare(got: &[[f64; LANES]; 5], want: &[[f64; LANES]; 5]) {
+            for (g, w) in got.iter().zip(want) {
+                for (x, y) in g.iter().zip(w) {
+                    assert!((x - y).abs() <= 4.0 * f64::EPSILON * y.abs().max(1.0), "{g:?} vs {w:?}");
+                }
+            }
+        }
+
+        #[target_feature(enable = "avx2,fma")]
+        fn avx2_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 5] {
+            ops::<V2x256>(a, b)
+        }
+
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+        fn avx512_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 5] {
+            ops::<V512>(a, b)
+        }
+
+        #[inline(always)]
+        fn ops<L: Lanes>(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 5] {
+            let (p, q) = (L::from_array(a), L::from_array(b));
+            [
+                L::fma(p, q, p).to_array(),
+                p.select_lt(q, p, q).to_array(),
+                p.abs().sqrt().to_array(),
+                (p - 1.0).exp().to_array(),
+                [p.sum(); LANES],
+            ]
+        }
+    }
+}
+
 #[cfg(test)]
-mod exp_tests {
+mod tests {
     use super::*;
+
+    #[test]
+    fn arithmetic_is_lanewise() {
+        let a = V(std::array::from_fn(|i| i as f64));
+        let b = V::splat(2.0);
+        assert_eq!((a * b + a - b).0[3], 3.0 * 2.0 + 3.0 - 2.0);
+        assert_eq!((a * 0.5).0[4], 2.0);
+        assert_eq!(a.sum(), 28.0);
+        assert_eq!((-a).0[1], -1.0);
+        assert_eq!(
+            a.select_in(2.0, 5.0, V::splat(1.0), V::ZERO).0,
+            [0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]
+        );
+    }
 
     #[test]
     fn exp_matches_the_standard_library_to_two_ulps() {
@@ -274,8 +689,6 @@ mod exp_tests {
         for i in 0..=200_000 {
             let x = -708.0 + 1417.0 * (i as f64 / 200_000.0);
             let got = V::splat(x).exp().0[0];
-            let fused = V::splat(x).exp_with::<Fused>().0[0];
-            worst = worst.max(((fused - x.exp()) / x.exp()).abs() / f64::EPSILON);
             let want = x.exp();
             worst = worst.max(((got - want) / want).abs() / f64::EPSILON);
         }

@@ -10,7 +10,7 @@ use crate::evaluation::Evaluation;
 use crate::fast::{as_rows, finish, gaussian_ratios, per_level};
 use crate::generated::{self, Pair, Source};
 use crate::kernel::{Kernel, KernelKind};
-use crate::lanes::{Isa, LANES, V};
+use crate::lanes::{Isa, LANES, Lanes};
 use crate::status::Status;
 use crate::system::{FieldScale, Outcome, SystemSpec};
 use rayon::prelude::*;
@@ -29,30 +29,37 @@ struct Candidates {
 }
 
 impl Candidates {
-    fn fill(&mut self, sorted: &SortedParticles, weight: &[f64], fields: &[Vec<f64>], dim: usize) {
-        let n: usize = self.runs.iter().map(|(a, b)| b - a).sum();
+    fn fill(&mut self, ctx: &Context<'_>, dim: usize) {
+        let sorted = ctx.sorted;
+        let span = |&(lo, hi): &(usize, usize)| (sorted.start[lo] as usize, sorted.start[hi + 1] as usize);
+        let n: usize = self.runs.iter().map(span).map(|(a, b)| b - a).sum();
         self.padded = n.div_ceil(LANES) * LANES;
         for i in 0..dim {
             self.pos[i].clear();
-            for &(a, b) in &self.runs {
+            for (a, b) in self.runs.iter().map(span) {
                 self.pos[i].extend_from_slice(&sorted.pos[i][a..b]);
             }
             self.pos[i].resize(self.padded, 0.0);
         }
         self.weight.clear();
-        for &(a, b) in &self.runs {
-            self.weight.extend_from_slice(&weight[a..b]);
+        for (a, b) in self.runs.iter().map(span) {
+            self.weight.extend_from_slice(&ctx.weight[a..b]);
         }
         self.weight.resize(self.padded, 0.0);
-        self.fields.resize_with(fields.len(), Vec::new);
+        self.fields.resize_with(ctx.fields.len(), Vec::new);
         self.scales.clear();
-        for (dst, src) in self.fields.iter_mut().zip(fields) {
+        for ((dst, src), cell_max) in self.fields.iter_mut().zip(&ctx.fields).zip(&ctx.cell_max) {
             dst.clear();
-            for &(a, b) in &self.runs {
+            for (a, b) in self.runs.iter().map(span) {
                 dst.extend_from_slice(&src[a..b]);
             }
             dst.resize(self.padded, 0.0);
-            let max = dst.iter().fold(0.0f64, |m, v| if v.abs() > m { v.abs() } else { m });
+            // The group's largest value, from the per-cell maxima (no serial pass over values).
+            let max = self
+                .runs
+                .iter()
+                .flat_map(|&(lo, hi)| &cell_max[lo..=hi])
+                .fold(0.0f64, |m, &v| m.max(v));
             let s = FieldScale::for_max(max);
             if s.down != 1.0 {
                 dst.iter_mut().for_each(|v| *v *= s.down);
@@ -68,8 +75,11 @@ struct Around<'a> {
     x: [f64; 3],
     inv_h: f64,
     /// The support radius `R h`.
-    radius: V,
+    radius: f64,
     kernel: &'a Kernel,
+    /// Lane-wise count of the candidates inside the support, accumulated by `load` (so that no
+    /// separate pass is needed; the few targets with too few neighbours are found afterwards).
+    count: std::cell::Cell<[f64; LANES]>,
 }
 
 impl Around<'_> {
@@ -77,12 +87,12 @@ impl Around<'_> {
     /// units (the support test uses the same arithmetic as the k-d tree path's gather, so both
     /// paths see the same neighbours, even one exactly on the edge).
     #[inline(always)]
-    fn offsets<const D: usize>(&self, c: usize) -> ([V; D], V, V) {
-        let (mut r2, mut d2) = (V::ZERO, V::ZERO);
-        let mut y = [V::ZERO; D];
+    fn offsets<const D: usize, L: Lanes>(&self, c: usize) -> ([L; D], L, L) {
+        let (mut r2, mut d2) = (L::ZERO, L::ZERO);
+        let mut y = [L::ZERO; D];
         for (i, yi) in y.iter_mut().enumerate() {
             // x_j − x first, in full precision, then scaled (METHOD.md §4).
-            let d = V::load(&self.c.pos[i][c..]) - V::splat(self.x[i]);
+            let d = L::load(&self.c.pos[i][c..]) - self.x[i];
             let v = d * self.inv_h;
             d2 = d2 + d * d;
             r2 = r2 + v * v;
@@ -91,18 +101,9 @@ impl Around<'_> {
         (y, r2, d2.sqrt())
     }
 
-    /// How many candidates are strictly inside the support.
-    #[inline(always)]
-    fn inside<const D: usize>(&self) -> usize {
-        let mut count = V::ZERO;
-        for c in (0..self.c.padded).step_by(LANES) {
-            let (_, _, dist) = self.offsets::<D>(c);
-            let w = V::load(&self.c.weight[c..]);
-            // Padding lanes have weight 0 and do not count.
-            let real = w.select_lt(V::splat(f64::MIN_POSITIVE), V::ZERO, V::splat(1.0));
-            count = count + dist.select_lt(self.radius, real, V::ZERO);
-        }
-        count.sum() as usize
+    /// How many candidates `load` found strictly inside the support.
+    fn inside(&self) -> usize {
+        self.count.get().iter().sum::<f64>() as usize
     }
 }
 
@@ -113,11 +114,16 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
     }
 
     #[inline(always)]
-    fn load<I: Isa>(&self, c: usize) -> ([V; D], [V; G]) {
-        let (y, r2, dist) = self.offsets::<D>(c);
-        let mut f = [V::ZERO; G];
-        self.kernel.radial_lanes_with::<I>(r2, &mut f);
-        let w = dist.select_lt(self.radius, V::load(&self.c.weight[c..]), V::ZERO);
+    fn load<I: Isa>(&self, c: usize) -> ([I::V; D], [I::V; G]) {
+        let (y, r2, dist) = self.offsets::<D, I::V>(c);
+        let mut f = [I::V::ZERO; G];
+        self.kernel.radial_lanes(r2, &mut f);
+        let radius = I::V::splat(self.radius);
+        let w = dist.select_lt(radius, I::V::load(&self.c.weight[c..]), I::V::ZERO);
+        // Padding lanes have weight 0 and do not count.
+        let real = w.select_lt(I::V::splat(f64::MIN_POSITIVE), I::V::ZERO, I::V::splat(1.0));
+        let count = I::V::from_array(self.count.get()) + dist.select_lt(radius, real, I::V::ZERO);
+        self.count.set(count.to_array());
         for v in f.iter_mut() {
             *v = *v * w;
         }
@@ -125,8 +131,8 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
     }
 
     #[inline(always)]
-    fn field(&self, f: usize, c: usize) -> V {
-        V::load(&self.c.fields[f][c..])
+    fn field<I: Isa>(&self, f: usize, c: usize) -> I::V {
+        I::V::load(&self.c.fields[f][c..])
     }
 }
 
@@ -135,9 +141,13 @@ struct Context<'a> {
     spec: &'a SystemSpec,
     sorted: &'a SortedParticles,
     h: f64,
-    targets: &'a [[f64; 3]],
+    /// The targets in group order (`grouped[i]` is the original index of target `i`).
+    targets: Vec<[f64; 3]>,
+    grouped: Vec<u32>,
     weight: Vec<f64>,
+    /// Field values in sorted particle order, and their maxima per cell.
     fields: Vec<Vec<f64>>,
+    cell_max: Vec<Vec<f64>>,
 }
 
 /// Per-worker scratch.
@@ -145,7 +155,7 @@ struct Context<'a> {
 struct Scratch {
     candidates: Candidates,
     b: Vec<f64>,
-    t: Vec<V>,
+    t: Vec<[f64; LANES]>,
 }
 
 /// What one target produced.
@@ -158,6 +168,8 @@ struct Row {
 struct GroupJob<'a> {
     ctx: &'a Context<'a>,
     cell: [usize; 3],
+    /// The group's targets: positions `range.0..range.1` of the grouped order.
+    range: (usize, usize),
     members: &'a [u32],
     scratch: &'a mut Scratch,
     rows: &'a mut Vec<Row>,
@@ -169,6 +181,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     let GroupJob {
         ctx,
         cell,
+        range,
         members,
         scratch,
         rows,
@@ -179,34 +192,35 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     let width = nf * spec.rows.len();
     let cand = &mut scratch.candidates;
     ctx.sorted.runs(cell, &mut cand.runs);
-    cand.fill(ctx.sorted, &ctx.weight, &ctx.fields, D);
+    cand.fill(ctx, D);
     scratch.b.resize(nf * M, 0.0);
     let proportional = spec.kernel.kind() == KernelKind::Gaussian;
     scratch.t.resize(
         nf * if proportional { P::T_PROPORTIONAL } else { P::T_GENERAL },
-        V::ZERO,
+        [0.0; LANES],
     );
-    for &t in members {
+    for (&t, x) in members.iter().zip(&ctx.targets[range.0..range.1]) {
         let around = Around {
             c: cand,
-            x: ctx.targets[t as usize],
+            x: *x,
             inv_h: 1.0 / ctx.h,
-            radius: V::splat(spec.kernel.support_radius() * ctx.h),
+            radius: spec.kernel.support_radius() * ctx.h,
             kernel: &spec.kernel,
+            count: std::cell::Cell::new([0.0; LANES]),
         };
-        let inside = around.inside::<D>();
         let start = values.len();
         values.resize(start + width, 0.0);
+        let mut a = [[0.0; M]; M];
+        let b: &mut [[f64; M]] = as_rows(&mut scratch.b);
+        if proportional {
+            P::assemble_proportional::<I, Around<'_>>(&around, &gaussian_ratios::<G>(), &mut a, b, &mut scratch.t);
+        } else {
+            P::assemble_general::<I, Around<'_>>(&around, &mut a, b, &mut scratch.t);
+        }
+        let inside = around.inside();
         let outcome = if inside < M {
             Outcome::failed(Status::TooFewNeighbors, 0.0)
         } else {
-            let mut a = [[0.0; M]; M];
-            let b: &mut [[f64; M]] = as_rows(&mut scratch.b);
-            if proportional {
-                P::assemble_proportional::<I, Around<'_>>(&around, &gaussian_ratios::<G>(), &mut a, b, &mut scratch.t);
-            } else {
-                P::assemble_general::<I, Around<'_>>(&around, &mut a, b, &mut scratch.t);
-            }
             finish::<D, G, M, P>(&a, b, &cand.scales, spec, ctx.h, &mut values[start..])
         };
         if !outcome.status.is_ok() {
@@ -239,17 +253,6 @@ pub(crate) fn evaluate(
     }
     let sorted = SortedParticles::build(particles, spec.kernel.support_radius() * h)?;
     let sigma_over_hd = spec.kernel.normalisation() / h.powi(dim as i32);
-    let ctx = Context {
-        spec,
-        h,
-        targets,
-        weight: sorted.volume.iter().map(|v| v * sigma_over_hd).collect(),
-        fields: fields
-            .iter()
-            .map(|f| sorted.order.iter().map(|&j| f[j as usize]).collect())
-            .collect(),
-        sorted: &sorted,
-    };
     // Group the targets by cell (counting sort).
     let grid = &sorted.grid;
     let cell_of: Vec<usize> = targets.iter().map(|x| grid.linear(grid.cell_of(x))).collect();
@@ -270,6 +273,20 @@ pub(crate) fn evaluate(
         .filter(|&c| start[c + 1] > start[c])
         .map(|c| (start[c], start[c + 1]))
         .collect();
+    let sorted_fields: Vec<Vec<f64>> = fields
+        .iter()
+        .map(|f| sorted.order.iter().map(|&j| f[j as usize]).collect())
+        .collect();
+    let ctx = Context {
+        spec,
+        h,
+        targets: grouped.iter().map(|&t| targets[t as usize]).collect(),
+        weight: sorted.volume.iter().map(|v| v * sigma_over_hd).collect(),
+        cell_max: sorted_fields.iter().map(|f| sorted.cell_max(f)).collect(),
+        fields: sorted_fields,
+        grouped,
+        sorted: &sorted,
+    };
     let counts = grid.counts;
     let unlinear = |mut c: usize| {
         let x = c % counts[0];
@@ -283,11 +300,12 @@ pub(crate) fn evaluate(
         .map_init(Scratch::default, |scratch, chunk| {
             let (mut rows, mut values) = (Vec::new(), Vec::new());
             for &(a, b) in chunk {
-                let members = &grouped[a..b];
+                let members = &ctx.grouped[a..b];
                 let cell = unlinear(cell_of[members[0] as usize]);
                 let job = GroupJob {
                     ctx: &ctx,
                     cell,
+                    range: (a, b),
                     members,
                     scratch,
                     rows: &mut rows,

@@ -107,7 +107,7 @@ pub struct Workspace {
     /// Right-hand sides, `M` per field.
     pub(crate) b: Vec<f64>,
     /// Lane accumulators of the right-hand-side moments.
-    pub(crate) t: Vec<crate::lanes::V>,
+    pub(crate) t: Vec<[f64; crate::lanes::LANES]>,
     pub(crate) scales: Vec<FieldScale>,
 }
 

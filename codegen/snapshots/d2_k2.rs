@@ -6,7 +6,7 @@
 
 use crate::batch::Batch;
 use crate::generated::{Pair, Source};
-use crate::lanes::{Isa, LANES, V};
+use crate::lanes::{Isa, LANES, Lanes};
 
 /// Marks a comment of the generator's; compiled away.
 #[inline(always)]
@@ -30,34 +30,34 @@ pub const NAMES: [&str; 6] = ["", "x", "y", "xx", "xy", "yy"];
 
 /// `Â` (6×6) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments
 /// `S_γ = Σ_j G_0 y^γ` (|γ| ≤ 2k) and `T_β = Σ_j G_0 f_j y^β` (|β| ≤ k); valid when every `G_m = ratios[m] G_0` (the Gaussian with one `h` per target).
-/// `t` is scratch for `6` lane accumulators per field. Padding lanes carry `G = 0`.
+/// `t` holds `6` lane accumulators per field between chunks. Padding lanes carry `G = 0`.
 #[inline(always)]
 pub fn assemble_proportional<I: Isa, S: Source<2, 3>>(
     src: &S,
     ratios: &[f64; 3],
     a: &mut [[f64; 6]; 6],
     b: &mut [[f64; 6]],
-    t: &mut [V],
+    t: &mut [[f64; LANES]],
 ) {
     let stride = src.padded();
     let nf = b.len();
     let t = &mut t[..nf * 6];
-    t.fill(V::ZERO);
-    let mut s_0 = V::ZERO;
-    let mut s_x = V::ZERO;
-    let mut s_y = V::ZERO;
-    let mut s_xx = V::ZERO;
-    let mut s_xy = V::ZERO;
-    let mut s_yy = V::ZERO;
-    let mut s_xxx = V::ZERO;
-    let mut s_xxy = V::ZERO;
-    let mut s_xyy = V::ZERO;
-    let mut s_yyy = V::ZERO;
-    let mut s_xxxx = V::ZERO;
-    let mut s_xxxy = V::ZERO;
-    let mut s_xxyy = V::ZERO;
-    let mut s_xyyy = V::ZERO;
-    let mut s_yyyy = V::ZERO;
+    t.fill([0.0; LANES]);
+    let mut s_0 = I::V::ZERO;
+    let mut s_x = I::V::ZERO;
+    let mut s_y = I::V::ZERO;
+    let mut s_xx = I::V::ZERO;
+    let mut s_xy = I::V::ZERO;
+    let mut s_yy = I::V::ZERO;
+    let mut s_xxx = I::V::ZERO;
+    let mut s_xxy = I::V::ZERO;
+    let mut s_xyy = I::V::ZERO;
+    let mut s_yyy = I::V::ZERO;
+    let mut s_xxxx = I::V::ZERO;
+    let mut s_xxxy = I::V::ZERO;
+    let mut s_xxyy = I::V::ZERO;
+    let mut s_xyyy = I::V::ZERO;
+    let mut s_yyyy = I::V::ZERO;
     let mut c = 0;
     while c < stride {
         let ([p_x, p_y], [g_0, g_1, g_2]) = src.load::<I>(c);
@@ -91,14 +91,26 @@ pub fn assemble_proportional<I: Isa, S: Source<2, 3>>(
         s_xyyy = I::fma(g_0, p_xyyy, s_xyyy);
         s_yyyy = I::fma(g_0, p_yyyy, s_yyyy);
         for (fi, tf) in t.chunks_exact_mut(6).enumerate() {
-            let f = src.field(fi, c);
+            let f = src.field::<I>(fi, c);
+            let mut t0_0 = I::V::from_array(tf[0]);
+            let mut t0_x = I::V::from_array(tf[1]);
+            let mut t0_y = I::V::from_array(tf[2]);
+            let mut t0_xx = I::V::from_array(tf[3]);
+            let mut t0_xy = I::V::from_array(tf[4]);
+            let mut t0_yy = I::V::from_array(tf[5]);
             let v_0 = g_0 * f;
-            tf[0] = tf[0] + v_0;
-            tf[1] = I::fma(v_0, p_x, tf[1]);
-            tf[2] = I::fma(v_0, p_y, tf[2]);
-            tf[3] = I::fma(v_0, p_xx, tf[3]);
-            tf[4] = I::fma(v_0, p_xy, tf[4]);
-            tf[5] = I::fma(v_0, p_yy, tf[5]);
+            t0_0 = t0_0 + v_0;
+            t0_x = I::fma(v_0, p_x, t0_x);
+            t0_y = I::fma(v_0, p_y, t0_y);
+            t0_xx = I::fma(v_0, p_xx, t0_xx);
+            t0_xy = I::fma(v_0, p_xy, t0_xy);
+            t0_yy = I::fma(v_0, p_yy, t0_yy);
+            tf[0] = t0_0.to_array();
+            tf[1] = t0_x.to_array();
+            tf[2] = t0_y.to_array();
+            tf[3] = t0_xx.to_array();
+            tf[4] = t0_xy.to_array();
+            tf[5] = t0_yy.to_array();
         }
         c += LANES;
     }
@@ -155,12 +167,12 @@ pub fn assemble_proportional<I: Isa, S: Source<2, 3>>(
     a[5][4] = ratios[1] * s_xy + ratios[2] * s_xyyy;
     a[5][5] = (ratios[1] * s_yy + ratios[2] * s_yyyy) / 2.0;
     for (bf, tf) in b.iter_mut().zip(t.chunks_exact(6)) {
-        let t0_0 = tf[0].sum();
-        let t0_x = tf[1].sum();
-        let t0_y = tf[2].sum();
-        let t0_xx = tf[3].sum();
-        let t0_xy = tf[4].sum();
-        let t0_yy = tf[5].sum();
+        let t0_0 = I::V::from_array(tf[0]).sum();
+        let t0_x = I::V::from_array(tf[1]).sum();
+        let t0_y = I::V::from_array(tf[2]).sum();
+        let t0_xx = I::V::from_array(tf[3]).sum();
+        let t0_xy = I::V::from_array(tf[4]).sum();
+        let t0_yy = I::V::from_array(tf[5]).sum();
         bf[0] = ratios[0] * t0_0;
         bf[1] = ratios[1] * t0_x;
         bf[2] = ratios[1] * t0_y;
@@ -172,46 +184,46 @@ pub fn assemble_proportional<I: Isa, S: Source<2, 3>>(
 
 /// `Â` (6×6) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments
 /// `S_{m,γ} = Σ_j G_m y^γ` and `T_{m,β} = Σ_j G_m f_j y^β`, for any radial functions.
-/// `t` is scratch for `7` lane accumulators per field. Padding lanes carry `G = 0`.
+/// `t` holds `7` lane accumulators per field between chunks. Padding lanes carry `G = 0`.
 #[inline(always)]
 pub fn assemble_general<I: Isa, S: Source<2, 3>>(
     src: &S,
     a: &mut [[f64; 6]; 6],
     b: &mut [[f64; 6]],
-    t: &mut [V],
+    t: &mut [[f64; LANES]],
 ) {
     let stride = src.padded();
     let nf = b.len();
     let t = &mut t[..nf * 7];
-    t.fill(V::ZERO);
-    let mut s0_0 = V::ZERO;
-    let mut s0_x = V::ZERO;
-    let mut s0_y = V::ZERO;
-    let mut s0_xx = V::ZERO;
-    let mut s0_xy = V::ZERO;
-    let mut s0_yy = V::ZERO;
-    let mut s1_0 = V::ZERO;
-    let mut s1_x = V::ZERO;
-    let mut s1_y = V::ZERO;
-    let mut s1_xx = V::ZERO;
-    let mut s1_xy = V::ZERO;
-    let mut s1_yy = V::ZERO;
-    let mut s1_xxx = V::ZERO;
-    let mut s1_xxy = V::ZERO;
-    let mut s1_xyy = V::ZERO;
-    let mut s1_yyy = V::ZERO;
-    let mut s2_xx = V::ZERO;
-    let mut s2_xy = V::ZERO;
-    let mut s2_yy = V::ZERO;
-    let mut s2_xxx = V::ZERO;
-    let mut s2_xxy = V::ZERO;
-    let mut s2_xyy = V::ZERO;
-    let mut s2_yyy = V::ZERO;
-    let mut s2_xxxx = V::ZERO;
-    let mut s2_xxxy = V::ZERO;
-    let mut s2_xxyy = V::ZERO;
-    let mut s2_xyyy = V::ZERO;
-    let mut s2_yyyy = V::ZERO;
+    t.fill([0.0; LANES]);
+    let mut s0_0 = I::V::ZERO;
+    let mut s0_x = I::V::ZERO;
+    let mut s0_y = I::V::ZERO;
+    let mut s0_xx = I::V::ZERO;
+    let mut s0_xy = I::V::ZERO;
+    let mut s0_yy = I::V::ZERO;
+    let mut s1_0 = I::V::ZERO;
+    let mut s1_x = I::V::ZERO;
+    let mut s1_y = I::V::ZERO;
+    let mut s1_xx = I::V::ZERO;
+    let mut s1_xy = I::V::ZERO;
+    let mut s1_yy = I::V::ZERO;
+    let mut s1_xxx = I::V::ZERO;
+    let mut s1_xxy = I::V::ZERO;
+    let mut s1_xyy = I::V::ZERO;
+    let mut s1_yyy = I::V::ZERO;
+    let mut s2_xx = I::V::ZERO;
+    let mut s2_xy = I::V::ZERO;
+    let mut s2_yy = I::V::ZERO;
+    let mut s2_xxx = I::V::ZERO;
+    let mut s2_xxy = I::V::ZERO;
+    let mut s2_xyy = I::V::ZERO;
+    let mut s2_yyy = I::V::ZERO;
+    let mut s2_xxxx = I::V::ZERO;
+    let mut s2_xxxy = I::V::ZERO;
+    let mut s2_xxyy = I::V::ZERO;
+    let mut s2_xyyy = I::V::ZERO;
+    let mut s2_yyyy = I::V::ZERO;
     let mut c = 0;
     while c < stride {
         let ([p_x, p_y], [g_0, g_1, g_2]) = src.load::<I>(c);
@@ -258,17 +270,31 @@ pub fn assemble_general<I: Isa, S: Source<2, 3>>(
         s2_xyyy = I::fma(g_2, p_xyyy, s2_xyyy);
         s2_yyyy = I::fma(g_2, p_yyyy, s2_yyyy);
         for (fi, tf) in t.chunks_exact_mut(7).enumerate() {
-            let f = src.field(fi, c);
+            let f = src.field::<I>(fi, c);
+            let mut t0_0 = I::V::from_array(tf[0]);
+            let mut t1_0 = I::V::from_array(tf[1]);
+            let mut t1_x = I::V::from_array(tf[2]);
+            let mut t1_y = I::V::from_array(tf[3]);
+            let mut t2_xx = I::V::from_array(tf[4]);
+            let mut t2_xy = I::V::from_array(tf[5]);
+            let mut t2_yy = I::V::from_array(tf[6]);
             let v_0 = g_0 * f;
             let v_1 = g_1 * f;
             let v_2 = g_2 * f;
-            tf[0] = tf[0] + v_0;
-            tf[1] = tf[1] + v_1;
-            tf[2] = I::fma(v_1, p_x, tf[2]);
-            tf[3] = I::fma(v_1, p_y, tf[3]);
-            tf[4] = I::fma(v_2, p_xx, tf[4]);
-            tf[5] = I::fma(v_2, p_xy, tf[5]);
-            tf[6] = I::fma(v_2, p_yy, tf[6]);
+            t0_0 = t0_0 + v_0;
+            t1_0 = t1_0 + v_1;
+            t1_x = I::fma(v_1, p_x, t1_x);
+            t1_y = I::fma(v_1, p_y, t1_y);
+            t2_xx = I::fma(v_2, p_xx, t2_xx);
+            t2_xy = I::fma(v_2, p_xy, t2_xy);
+            t2_yy = I::fma(v_2, p_yy, t2_yy);
+            tf[0] = t0_0.to_array();
+            tf[1] = t1_0.to_array();
+            tf[2] = t1_x.to_array();
+            tf[3] = t1_y.to_array();
+            tf[4] = t2_xx.to_array();
+            tf[5] = t2_xy.to_array();
+            tf[6] = t2_yy.to_array();
         }
         c += LANES;
     }
@@ -338,13 +364,13 @@ pub fn assemble_general<I: Isa, S: Source<2, 3>>(
     a[5][4] = s1_xy + s2_xyyy;
     a[5][5] = (s1_yy + s2_yyyy) / 2.0;
     for (bf, tf) in b.iter_mut().zip(t.chunks_exact(7)) {
-        let t0_0 = tf[0].sum();
-        let t1_0 = tf[1].sum();
-        let t1_x = tf[2].sum();
-        let t1_y = tf[3].sum();
-        let t2_xx = tf[4].sum();
-        let t2_xy = tf[5].sum();
-        let t2_yy = tf[6].sum();
+        let t0_0 = I::V::from_array(tf[0]).sum();
+        let t1_0 = I::V::from_array(tf[1]).sum();
+        let t1_x = I::V::from_array(tf[2]).sum();
+        let t1_y = I::V::from_array(tf[3]).sum();
+        let t2_xx = I::V::from_array(tf[4]).sum();
+        let t2_xy = I::V::from_array(tf[5]).sum();
+        let t2_yy = I::V::from_array(tf[6]).sum();
         bf[0] = t0_0;
         bf[1] = t1_x;
         bf[2] = t1_y;
@@ -357,21 +383,21 @@ pub fn assemble_general<I: Isa, S: Source<2, 3>>(
 /// Writes the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` of every neighbour (row `r` at
 /// `w[r * stride..]`), for stencils and plain SPH.
 #[inline(always)]
-pub fn weights(batch: &Batch, w: &mut [f64]) {
+pub fn weights<I: Isa>(batch: &Batch, w: &mut [f64]) {
     let stride = batch.padded();
     debug_assert!(w.len() >= 6 * stride);
     let mut c = 0;
     while c < stride {
-        let p_x = V::load(&batch.y[0][c..]);
-        let p_y = V::load(&batch.y[1][c..]);
+        let p_x = I::V::load(&batch.y[0][c..]);
+        let p_y = I::V::load(&batch.y[1][c..]);
         // Monomials y^beta, each the product of a lower one and one coordinate.
         let p_xx = p_x * p_x;
         let p_xy = p_x * p_y;
         let p_yy = p_y * p_y;
         // Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (METHOD.md section 7).
-        let g_0 = V::load(&batch.g[0][c..]);
-        let g_1 = V::load(&batch.g[1][c..]);
-        let g_2 = V::load(&batch.g[2][c..]);
+        let g_0 = I::V::load(&batch.g[0][c..]);
+        let g_1 = I::V::load(&batch.g[1][c..]);
+        let g_2 = I::V::load(&batch.g[2][c..]);
         let w_0 = g_0;
         let w_x = p_x * g_1;
         let w_y = p_y * g_1;
@@ -639,7 +665,7 @@ impl Pair<2, 3, 6> for Generated {
         ratios: &[f64; 3],
         a: &mut [[f64; 6]; 6],
         b: &mut [[f64; 6]],
-        t: &mut [V],
+        t: &mut [[f64; LANES]],
     ) {
         assemble_proportional::<I, S>(src, ratios, a, b, t)
     }
@@ -648,13 +674,13 @@ impl Pair<2, 3, 6> for Generated {
         src: &S,
         a: &mut [[f64; 6]; 6],
         b: &mut [[f64; 6]],
-        t: &mut [V],
+        t: &mut [[f64; LANES]],
     ) {
         assemble_general::<I, S>(src, a, b, t)
     }
     #[inline(always)]
-    fn weights(batch: &Batch, w: &mut [f64]) {
-        weights(batch, w)
+    fn weights<I: Isa>(batch: &Batch, w: &mut [f64]) {
+        weights::<I>(batch, w)
     }
     #[inline(always)]
     fn lu_factor(a: &mut [[f64; 6]; 6], piv: &mut [usize; 6]) -> bool {

@@ -130,7 +130,7 @@ fn emit_rows(d: usize, k: u32, ops: &mut OpCount) -> TokenStream {
     for m in 0..=k as usize {
         let g = format_ident!("g_{}", m);
         let m = int(m);
-        out.extend(quote! { let #g = V::load(&batch.g[#m][c..]); });
+        out.extend(quote! { let #g = I::V::load(&batch.g[#m][c..]); });
     }
     for entry in radial::table(d, k) {
         let mut sum: Option<TokenStream> = None;
@@ -196,7 +196,7 @@ fn emit_weights(d: usize, k: u32, m: usize) -> TokenStream {
     quote! {
         #doc
         #[inline(always)]
-        pub fn weights(batch: &Batch, w: &mut [f64]) {
+        pub fn weights<I: Isa>(batch: &Batch, w: &mut [f64]) {
             let stride = batch.padded();
             debug_assert!(w.len() >= #m * stride);
             let mut c = 0;
@@ -350,7 +350,7 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
     let code = quote! {
         use crate::batch::Batch;
         use crate::generated::{Pair, Source};
-        use crate::lanes::{Isa, LANES, V};
+        use crate::lanes::{Isa, LANES, Lanes};
 
         /// Marks a comment of the generator's; compiled away.
         #[inline(always)]
@@ -382,19 +382,19 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
                 ratios: &[f64; #gl],
                 a: &mut [[f64; #ml]; #ml],
                 b: &mut [[f64; #ml]],
-                t: &mut [V],
+                t: &mut [[f64; LANES]],
             ) {
                 assemble_proportional::<I, S>(src, ratios, a, b, t)
             }
 
             #[inline(always)]
-            fn assemble_general<I: Isa, S: Source<#dl, #gl>>(src: &S, a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [V]) {
+            fn assemble_general<I: Isa, S: Source<#dl, #gl>>(src: &S, a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [[f64; LANES]]) {
                 assemble_general::<I, S>(src, a, b, t)
             }
 
             #[inline(always)]
-            fn weights(batch: &Batch, w: &mut [f64]) {
-                weights(batch, w)
+            fn weights<I: Isa>(batch: &Batch, w: &mut [f64]) {
+                weights::<I>(batch, w)
             }
 
             #[inline(always)]

@@ -97,7 +97,7 @@ pub fn emit_monomials(d: usize, max: u32, ops: &mut OpCount, load_from_batch: bo
         }
         let name = format_ident!("p_{}", axis);
         let i = int(i);
-        out.extend(quote! { let #name = V::load(&batch.y[#i][c..]); });
+        out.extend(quote! { let #name = I::V::load(&batch.y[#i][c..]); });
     }
     if max >= 2 {
         out.extend(comment(
@@ -208,7 +208,7 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
     for (m, gamma) in &plan.s {
         let s = plan.s_ident(*m, gamma);
         let g = format_ident!("g_{}", m);
-        init.extend(quote! { let mut #s = V::ZERO; });
+        init.extend(quote! { let mut #s = I::V::ZERO; });
         body.extend(accumulate(quote! { #s }, &quote! { #g }, gamma, &mut per_neighbour));
         finish.extend(quote! { let #s = #s.sum(); });
     }
@@ -221,16 +221,22 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
         per_neighbour.mul += 1;
         field_body.extend(quote! { let #v = #g * f; });
     }
+    // The field's accumulators live in `t` between chunks; in registers within one.
+    let mut t_in = TokenStream::new();
+    let mut t_out = TokenStream::new();
     for (i, (m, beta)) in plan.t.iter().enumerate() {
         let v = format_ident!("v_{}", m);
+        let acc = format_ident!("t{}_{}", m, multi_index::ident(beta));
         let i = int(i);
-        field_body.extend(accumulate(quote! { tf[#i] }, &quote! { #v }, beta, &mut per_neighbour));
+        t_in.extend(quote! { let mut #acc = I::V::from_array(tf[#i]); });
+        field_body.extend(accumulate(quote! { #acc }, &quote! { #v }, beta, &mut per_neighbour));
+        t_out.extend(quote! { tf[#i] = #acc.to_array(); });
     }
     let mut t_loads = TokenStream::new();
     for (i, (m, beta)) in plan.t.iter().enumerate() {
         let name = format_ident!("t{}_{}", m, multi_index::ident(beta));
         let i = int(i);
-        t_loads.extend(quote! { let #name = tf[#i].sum(); });
+        t_loads.extend(quote! { let #name = I::V::from_array(tf[#i]).sum(); });
     }
 
     // Entries of Â and b̂ from the moments.
@@ -295,7 +301,7 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
     let docs = doc(&format!(
         "`Â` ({m_unknowns}×{m_unknowns}) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments\n\
          {what}.\n\
-         `t` is scratch for `{nt}` lane accumulators per field. Padding lanes carry `G = 0`."
+         `t` holds `{nt}` lane accumulators per field between chunks. Padding lanes carry `G = 0`."
     ));
     let ml = int(m_unknowns);
     let gl = int(g_count);
@@ -309,11 +315,11 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
     let code = quote! {
         #docs
         #[inline(always)]
-        pub fn #name<I: Isa, S: Source<#dl, #gl>>(src: &S, #ratios_param a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [V]) {
+        pub fn #name<I: Isa, S: Source<#dl, #gl>>(src: &S, #ratios_param a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [[f64; LANES]]) {
             let stride = src.padded();
             let nf = b.len();
             let t = &mut t[..nf * #ntl];
-            t.fill(V::ZERO);
+            t.fill([0.0; LANES]);
             #init
             let mut c = 0;
             while c < stride {
@@ -321,8 +327,10 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
                 #monomials
                 #body
                 for (fi, tf) in t.chunks_exact_mut(#ntl).enumerate() {
-                    let f = src.field(fi, c);
+                    let f = src.field::<I>(fi, c);
+                    #t_in
                     #field_body
+                    #t_out
                 }
                 c += LANES;
             }

@@ -8,7 +8,7 @@
 //! `cargo run -p ksph-codegen -- --print d2k2` shows one module.
 
 use crate::batch::Batch;
-use crate::lanes::{Isa, V};
+use crate::lanes::{Isa, LANES, Lanes};
 
 /// What a generated module provides for dimension `D`, `G = k + 1` radial functions and `M`
 /// unknowns.
@@ -26,14 +26,19 @@ pub trait Pair<const D: usize, const G: usize, const M: usize> {
         ratios: &[f64; G],
         a: &mut [[f64; M]; M],
         b: &mut [[f64; M]],
-        t: &mut [V],
+        t: &mut [[f64; LANES]],
     );
 
     /// `Â` and `b̂` for any radial functions.
-    fn assemble_general<I: Isa, S: Source<D, G>>(src: &S, a: &mut [[f64; M]; M], b: &mut [[f64; M]], t: &mut [V]);
+    fn assemble_general<I: Isa, S: Source<D, G>>(
+        src: &S,
+        a: &mut [[f64; M]; M],
+        b: &mut [[f64; M]],
+        t: &mut [[f64; LANES]],
+    );
 
     /// The rows `W` (row-major, stride `batch.padded()`), for stencils and plain SPH.
-    fn weights(batch: &Batch, w: &mut [f64]);
+    fn weights<I: Isa>(batch: &Batch, w: &mut [f64]);
 
     /// In-place LU factorisation with partial pivoting; `false` on a zero or NaN pivot.
     fn lu_factor(a: &mut [[f64; M]; M], piv: &mut [usize; M]) -> bool;
@@ -42,7 +47,7 @@ pub trait Pair<const D: usize, const G: usize, const M: usize> {
     fn lu_solve(lu: &[[f64; M]; M], piv: &[usize; M], x: &mut [f64; M]);
 }
 
-/// Where the generated loops read their neighbours from, [`LANES`](crate::lanes::LANES) at a
+/// Where the generated loops read their neighbours from, [`LANES`] at a
 /// time: a [`Batch`] filled beforehand, or a source that computes offsets and kernel values on
 /// the fly (fused with the accumulation). Padding lanes must carry `G = 0`.
 pub trait Source<const D: usize, const G: usize> {
@@ -50,9 +55,9 @@ pub trait Source<const D: usize, const G: usize> {
     fn padded(&self) -> usize;
     /// Scaled offsets `y` and radial values `G_0..G_{G-1}` of lanes `c..c + LANES`, computed
     /// with the arithmetic of `I`.
-    fn load<I: Isa>(&self, c: usize) -> ([V; D], [V; G]);
+    fn load<I: Isa>(&self, c: usize) -> ([I::V; D], [I::V; G]);
     /// Values of field `f` at lanes `c..c + LANES`.
-    fn field(&self, f: usize, c: usize) -> V;
+    fn field<I: Isa>(&self, f: usize, c: usize) -> I::V;
 }
 
 impl<const D: usize, const G: usize> Source<D, G> for Batch {
@@ -62,21 +67,21 @@ impl<const D: usize, const G: usize> Source<D, G> for Batch {
     }
 
     #[inline(always)]
-    fn load<I: Isa>(&self, c: usize) -> ([V; D], [V; G]) {
-        let mut y = [V::ZERO; D];
+    fn load<I: Isa>(&self, c: usize) -> ([I::V; D], [I::V; G]) {
+        let mut y = [I::V::ZERO; D];
         for (i, v) in y.iter_mut().enumerate() {
-            *v = V::load(&self.y[i][c..]);
+            *v = I::V::load(&self.y[i][c..]);
         }
-        let mut g = [V::ZERO; G];
+        let mut g = [I::V::ZERO; G];
         for (m, v) in g.iter_mut().enumerate() {
-            *v = V::load(&self.g[m][c..]);
+            *v = I::V::load(&self.g[m][c..]);
         }
         (y, g)
     }
 
     #[inline(always)]
-    fn field(&self, f: usize, c: usize) -> V {
-        V::load(&self.f[f][c..])
+    fn field<I: Isa>(&self, f: usize, c: usize) -> I::V {
+        I::V::load(&self.f[f][c..])
     }
 }
 

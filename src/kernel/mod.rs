@@ -14,7 +14,7 @@ mod wendland_c4;
 mod wendland_c6;
 
 use crate::error::Error;
-use crate::lanes::V;
+use crate::lanes::{Lanes, V};
 use crate::multi_index::MultiIndex;
 use poly::{Factored, FactoredF64, LaurentF64};
 use std::fmt;
@@ -244,18 +244,12 @@ impl Kernel {
     /// [`Kernel::radial`] for [`LANES`](crate::lanes::LANES) neighbours at once, from their
     /// squared radii `q2`: `out[m]` receives `F_m` (without `σ_d`), zero outside the support.
     #[inline(always)]
-    pub fn radial_lanes(&self, q2: V, out: &mut [V]) {
-        self.radial_lanes_with::<crate::lanes::Separate>(q2, out)
-    }
-
-    /// [`Kernel::radial_lanes`] with the arithmetic of `I` (fused multiply-adds where available).
-    #[inline(always)]
-    pub fn radial_lanes_with<I: crate::lanes::Isa>(&self, q2: V, out: &mut [V]) {
+    pub fn radial_lanes<L: Lanes>(&self, q2: L, out: &mut [L]) {
         let r = self.kind.support_radius();
-        let r2 = V::splat(r * r);
+        let r2 = L::splat(r * r);
         if self.pieces.is_empty() {
             // Gaussian: F_m = (−2)^m exp(−q²), no square root needed.
-            let mut v = q2.select_lt(r2, (-q2).exp_with::<I>(), V::ZERO);
+            let mut v = q2.select_lt(r2, (-q2).exp(), L::ZERO);
             for o in out.iter_mut() {
                 *o = v;
                 v = v * -2.0;
@@ -266,14 +260,14 @@ impl Kernel {
         let q = q2.sqrt();
         let inv_q = q.recip_at_least(TINY);
         for o in out.iter_mut() {
-            *o = V::ZERO;
+            *o = L::ZERO;
         }
         let mut start = 0.0;
         for piece in &self.pieces {
             for (m, o) in out.iter_mut().enumerate() {
                 let far = piece.f[m].eval_lanes(q, inv_q);
                 let v = match piece.near_origin.get(m) {
-                    Some(near) => q.select_lt(V::splat(NEAR_ORIGIN), near.eval_lanes(q, inv_q), far),
+                    Some(near) => q.select_lt(L::splat(NEAR_ORIGIN), near.eval_lanes(q, inv_q), far),
                     None => far,
                 };
                 *o = q.select_in(start, piece.end.min(r), v, *o);

@@ -6,7 +6,7 @@
 //! becomes, after the recurrence `F_{m+1} = F_m'/q` divides by `q` twice, a spurious pole that
 //! ruins the values near `q = 0`.
 
-use crate::lanes::V;
+use crate::lanes::Lanes;
 use num_rational::Ratio;
 use std::ops::{Add, Mul};
 
@@ -174,15 +174,17 @@ fn horner(coeffs: &[f64], q: f64) -> f64 {
 }
 
 #[inline(always)]
-fn horner_lanes(coeffs: &[f64], q: V) -> V {
-    coeffs.iter().rev().fold(V::ZERO, |acc, &c| acc * q + c)
+fn horner_lanes<L: Lanes>(coeffs: &[f64], q: L) -> L {
+    // Unfused on purpose: the same kernel values on every instruction set (and in the scalar
+    // `Kernel::radial`), so that the generated and reference paths weigh neighbours alike.
+    coeffs.iter().rev().fold(L::ZERO, |acc, &c| acc * q + L::splat(c))
 }
 
 impl LaurentF64 {
     /// [`LaurentF64::eval`] on [`LANES`](crate::lanes::LANES) radii at once;
     /// `inv_q = 1/max(q, 1e-30)`.
     #[inline(always)]
-    pub fn eval_lanes(&self, q: V, inv_q: V) -> V {
+    pub fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {
         let full = horner_lanes(&self.coeffs, q);
         if self.low >= 0 {
             return (0..self.low).fold(full, |acc, _| acc * q);
@@ -190,7 +192,7 @@ impl LaurentF64 {
         let scaled = (0..-self.low).fold(full, |acc, _| acc * inv_q);
         let skip = (-self.low) as usize;
         let regular = horner_lanes(self.coeffs.get(skip..).unwrap_or(&[]), q);
-        q.select_lt(V::splat(1e-30), regular, scaled)
+        q.select_lt(L::splat(1e-30), regular, scaled)
     }
 }
 
@@ -198,12 +200,12 @@ impl FactoredF64 {
     /// [`FactoredF64::eval`] on [`LANES`](crate::lanes::LANES) radii at once (see
     /// [`LaurentF64::eval_lanes`]).
     #[inline(always)]
-    pub fn eval_lanes(&self, q: V, inv_q: V) -> V {
+    pub fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {
         let c = self.cofactor.eval_lanes(q, inv_q);
         if self.p == 0 {
             return c;
         }
-        let e = V::splat(self.a) - q;
+        let e = L::splat(self.a) - q;
         (0..self.p).fold(c, |acc, _| acc * e)
     }
 }
