@@ -303,7 +303,7 @@ impl<'p> Approximator<'p> {
                     scratch,
                 );
                 let out = &mut vals[i * width..(i + 1) * width];
-                *outcome = system::solve(nb, &self.spec, fields, ws, out);
+                *outcome = system::solve_checked(nb, &self.spec, fields, ws, out);
                 scs[i] = nb.scale;
                 cnts[i] = nb.len() as u32;
             }

@@ -115,8 +115,39 @@ struct Factored<const M: usize> {
     rcond: f64,
 }
 
+/// The columns `c0..c0 + LANES` of `Â⁻¹` (lane `l` holds column `c0 + l`; lanes past `M` stay
+/// zero), by forward and backward substitution with the factors of [`Pair::lu_factor`] on all
+/// those columns at once: one vector operation per step instead of one solve per column.
 #[inline(always)]
-fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
+fn inverse_columns<I: Isa, const M: usize>(lu: &[[f64; M]; M], piv: &[usize; M], c0: usize) -> [I::V; M] {
+    let mut x = [I::V::ZERO; M];
+    for (r, row) in x.iter_mut().enumerate() {
+        if (c0..c0 + LANES).contains(&r) {
+            let mut e = [0.0; LANES];
+            e[r - c0] = 1.0;
+            *row = I::V::from_array(e);
+        }
+    }
+    // The same row swaps, in the same order, as `lu_solve`.
+    for i in 0..M.saturating_sub(1) {
+        x.swap(i, piv[i]);
+    }
+    for i in 1..M {
+        for j in 0..i {
+            x[i] = I::fma(I::V::splat(-lu[i][j]), x[j], x[i]);
+        }
+    }
+    for i in (0..M).rev() {
+        for j in i + 1..M {
+            x[i] = I::fma(I::V::splat(-lu[i][j]), x[j], x[i]);
+        }
+        x[i] = x[i].div(I::V::splat(lu[i][i]));
+    }
+    x
+}
+
+#[inline(always)]
+fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(
     a: &[[f64; M]; M],
     rcond_min: f64,
 ) -> Result<Factored<M>, Outcome> {
@@ -132,20 +163,23 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
     // Column c of the inverse solves Â x = e_c; ‖Â⁻¹‖₁ is the largest column sum.
     let mut inverse = [[0.0; M]; M];
     let mut inv_norm = 0.0f64;
-    for c in 0..M {
-        let mut x = [0.0; M];
-        x[c] = 1.0;
-        P::lu_solve(&lu, &piv, &mut x);
-        let mut s = 0.0;
+    for c0 in (0..M).step_by(LANES) {
+        let x = inverse_columns::<I, M>(&lu, &piv, c0);
+        let mut sums = I::V::ZERO;
         for (r, v) in x.iter().enumerate() {
-            s += v.abs();
-            inverse[r][c] = *v;
+            sums = sums + v.abs();
+            let lanes = v.to_array();
+            for l in 0..LANES.min(M - c0) {
+                inverse[r][c0 + l] = lanes[l];
+            }
         }
-        // A NaN column (an inverse that overflowed) must not vanish into a `max`.
-        if !s.is_finite() {
-            return Err(Outcome::failed(Status::IllConditioned, 0.0));
+        for &s in &sums.to_array()[..LANES.min(M - c0)] {
+            // A NaN column (an inverse that overflowed) must not vanish into a `max`.
+            if !s.is_finite() {
+                return Err(Outcome::failed(Status::IllConditioned, 0.0));
+            }
+            inv_norm = inv_norm.max(s);
         }
-        inv_norm = inv_norm.max(s);
     }
     let rcond = 1.0 / (anorm * inv_norm);
     // A NaN from an overflowed inverse is rejected too.
@@ -258,13 +292,13 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
         ws.t.resize(fields.len() * P::T_GENERAL, [0.0; LANES]);
         P::assemble_general::<I, Batch>(batch, &mut a, b, &mut ws.t);
     }
-    finish::<D, G, M, P>(&a, b, &ws.scales, spec, h, out)
+    finish::<D, G, M, P, I>(&a, b, &ws.scales, spec, h, out)
 }
 
 /// Factors `Â`, checks its condition, solves for every right-hand side in `b` and writes the kept
 /// derivatives, unscaled (METHOD.md §4), into `out` (`rows` per field).
 #[inline(always)]
-pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
+pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(
     a: &[[f64; M]; M],
     b: &mut [[f64; M]],
     scales: &[FieldScale],
@@ -274,7 +308,7 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
 ) -> Outcome {
     let degrees = degrees(&P::MULTI_INDICES);
     let nrows = spec.rows.len();
-    let fac = match factor::<D, G, M, P>(a, spec.rcond_min) {
+    let fac = match factor::<D, G, M, P, I>(a, spec.rcond_min) {
         Ok(f) => f,
         Err(o) => return o,
     };
@@ -335,7 +369,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
     } else {
         P::assemble_general::<I, Batch>(batch, &mut a, &mut [], &mut []);
     }
-    let fac = match factor::<D, G, M, P>(&a, spec.rcond_min) {
+    let fac = match factor::<D, G, M, P, I>(&a, spec.rcond_min) {
         Ok(f) => f,
         Err(o) => return o,
     };

@@ -221,7 +221,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         let outcome = if inside < M {
             Outcome::failed(Status::TooFewNeighbors, 0.0)
         } else {
-            finish::<D, G, M, P>(&a, b, &cand.scales, spec, ctx.h, &mut values[start..])
+            finish::<D, G, M, P, I>(&a, b, &cand.scales, spec, ctx.h, &mut values[start..])
         };
         if !outcome.status.is_ok() {
             values[start..].fill(0.0);

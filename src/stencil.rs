@@ -58,7 +58,7 @@ impl Stencils {
                     };
                     for x in chunk {
                         neighbourhood::gather(particles, support, smoothing, x, nb, scratch);
-                        let outcome = system::stencil(nb, spec, ws, w);
+                        let outcome = system::stencil_checked(nb, spec, ws, w);
                         part.counts.push(nb.len());
                         part.neighbours.extend_from_slice(&nb.index);
                         part.weights.extend_from_slice(w);

@@ -203,6 +203,18 @@ pub fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ws: &mut 
         out.fill(0.0);
         return Outcome::failed(Status::BadInput, 0.0);
     }
+    solve_checked(nb, spec, fields, ws, out)
+}
+
+/// [`solve`] for a neighbourhood known to be consistent (built by `neighbourhood::gather` from
+/// a validated particle set).
+pub(crate) fn solve_checked(
+    nb: &Neighbourhood,
+    spec: &SystemSpec,
+    fields: &[&[f64]],
+    ws: &mut Workspace,
+    out: &mut [f64],
+) -> Outcome {
     let outcome = if spec.uses_generated_code() {
         fast::solve(nb, spec, fields, ws, out)
     } else {
@@ -218,11 +230,23 @@ pub fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ws: &mut 
 /// neighbour `j` (particle `nb.index[j]`) in kept derivative `i`, `n = nb.len()`. On failure the
 /// weights are zeroed and the outcome says why.
 pub fn stencil(nb: &Neighbourhood, spec: &SystemSpec, ws: &mut Workspace, weights: &mut Vec<f64>) -> Outcome {
-    weights.clear();
-    weights.resize(spec.rows.len() * nb.len(), 0.0);
     if !consistent(nb, spec, &[]) {
+        weights.clear();
+        weights.resize(spec.rows.len() * nb.len(), 0.0);
         return Outcome::failed(Status::BadInput, 0.0);
     }
+    stencil_checked(nb, spec, ws, weights)
+}
+
+/// [`stencil`] for a neighbourhood known to be consistent.
+pub(crate) fn stencil_checked(
+    nb: &Neighbourhood,
+    spec: &SystemSpec,
+    ws: &mut Workspace,
+    weights: &mut Vec<f64>,
+) -> Outcome {
+    weights.clear();
+    weights.resize(spec.rows.len() * nb.len(), 0.0);
     let outcome = if spec.uses_generated_code() {
         fast::stencil(nb, spec, ws, weights)
     } else {
