@@ -129,8 +129,8 @@ fn inverse_columns<I: Isa, const M: usize>(lu: &[[f64; M]; M], piv: &[usize; M],
         }
     }
     // The same row swaps, in the same order, as `lu_solve`.
-    for i in 0..M.saturating_sub(1) {
-        x.swap(i, piv[i]);
+    for (i, &p) in piv.iter().enumerate().take(M.saturating_sub(1)) {
+        x.swap(i, p);
     }
     for i in 1..M {
         for j in 0..i {
@@ -168,10 +168,8 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: I
         let mut sums = I::V::ZERO;
         for (r, v) in x.iter().enumerate() {
             sums = sums + v.abs();
-            let lanes = v.to_array();
-            for l in 0..LANES.min(M - c0) {
-                inverse[r][c0 + l] = lanes[l];
-            }
+            let width = LANES.min(M - c0);
+            inverse[r][c0..c0 + width].copy_from_slice(&v.to_array()[..width]);
         }
         for &s in &sums.to_array()[..LANES.min(M - c0)] {
             // A NaN column (an inverse that overflowed) must not vanish into a `max`.
