@@ -182,17 +182,26 @@ pub(crate) fn rescale(c: f64, up: f64, h: f64, n: u32) -> f64 {
 /// neighbourhoods; callers of this layer may not).
 fn consistent(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]]) -> bool {
     let n = nb.len();
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    nb.dim == spec.dim()
+    let shape = nb.dim == spec.dim()
         && nb.offset.len() == n
         && nb.h.len() == n
         && nb.volume.len() == n
-        && positive(nb.scale)
-        && nb.h.iter().all(|&h| positive(h))
-        && nb.volume.iter().all(|&v| v.is_finite() && v >= 0.0)
-        && nb.offset.iter().all(|o| o.iter().all(|v| v.is_finite()))
-        && spec.rows.iter().all(|&r| r < spec.unknowns())
-        && fields.iter().all(|f| nb.index.iter().all(|&j| (j as usize) < f.len()))
+        && nb.scale.is_finite()
+        && nb.scale > 0.0
+        && spec.rows.iter().all(|&r| r < spec.unknowns());
+    if !shape {
+        return false;
+    }
+    // One pass with `&` rather than `&&`: no early exit to predict, and it vectorises.
+    let shortest = fields.iter().map(|f| f.len()).min().unwrap_or(usize::MAX);
+    let mut ok = true;
+    for j in 0..n {
+        let (h, v, o) = (nb.h[j], nb.volume[j], nb.offset[j]);
+        ok &= (h > 0.0) & (h < f64::INFINITY) & (v >= 0.0) & (v < f64::INFINITY);
+        ok &= o[0].is_finite() & o[1].is_finite() & o[2].is_finite();
+        ok &= (nb.index[j] as usize) < shortest;
+    }
+    ok
 }
 
 /// Derivatives of several fields at one target: `out[f * rows + i]` is kept derivative `i` of
