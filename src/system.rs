@@ -197,7 +197,7 @@ fn consistent(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]]) -> bool 
     let mut ok = true;
     for j in 0..n {
         let (h, v, o) = (nb.h[j], nb.volume[j], nb.offset[j]);
-        ok &= (h > 0.0) & (h < f64::INFINITY) & (v >= 0.0) & (v < f64::INFINITY);
+        ok &= (h > 0.0) & (h < f64::INFINITY) & (0.0..f64::INFINITY).contains(&v);
         ok &= o[0].is_finite() & o[1].is_finite() & o[2].is_finite();
         ok &= (nb.index[j] as usize) < shortest;
     }
