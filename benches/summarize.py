@@ -32,3 +32,24 @@ for pair in sorted({p for p, _ in medians}, key=key):
         continue
     from math import comb
     print(f"| ({d}, {k}) | {comb(d + k, k)} | {n} | {g / 1e3:.3f} | {r / 1e3:.3f} | {r / g:.1f}× |")
+
+# `cargo bench --bench pipeline`: the solve comparison and the per-target phases, if they ran.
+crit = root.parent
+solves = {}
+for est in crit.glob("solve_*/*/new/estimates.json"):
+    solves[(est.parts[-3], est.parts[-4].removeprefix("solve_"))] = json.loads(est.read_text())["median"]["point_estimate"]
+if solves:
+    print("\n| system | generated LU + solve ns | nalgebra static LU ns | nalgebra dynamic LU ns | static / generated |")
+    print("|---|---|---|---|---|")
+    for name in sorted({n for n, _ in solves}):
+        g, s, d = (solves.get((name, b)) for b in ("generated", "nalgebra-static", "nalgebra-dynamic"))
+        fmt = lambda v: "—" if v is None else f"{v:.0f}"
+        ratio = f"{s / g:.1f}×" if g and s else "—"
+        print(f"| {name} | {fmt(g)} | {fmt(s)} | {fmt(d)} | {ratio} |")
+for scene in sorted(crit.glob("scene_n*")):
+    n = int(scene.name.removeprefix("scene_n"))
+    print(f"\n| phase ({n} targets, 2-D Halton, order 2, Gaussian h = 1.3 Δx) | µs per target |")
+    print("|---|---|")
+    for est in sorted(scene.glob("**/new/estimates.json")):
+        phase = "/".join(est.relative_to(scene).parts[:-2])
+        print(f"| {phase} | {json.loads(est.read_text())['median']['point_estimate'] / 1e3 / n:.3f} |")

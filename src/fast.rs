@@ -47,6 +47,8 @@ pub(crate) fn fill_batch<L: Lanes>(
         for (dst, &v) in batch.base.iter_mut().zip(&nb.volume) {
             *dst = w * v;
         }
+        // `t = H/h_j = 1`; the workspace may hold another target's ratios.
+        batch.t2[..n].fill(1.0);
     } else {
         for j in 0..n {
             let hj = nb.h[j];

@@ -47,3 +47,8 @@ pub use particles::ParticleSet;
 pub use status::Status;
 pub use stencil::Stencils;
 pub use system::{Backend, Method};
+
+/// The README's Rust examples run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

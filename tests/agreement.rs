@@ -171,3 +171,51 @@ fn stencils_agree_with_direct_solves() {
             .unwrap();
     }
 }
+
+/// A workspace carries nothing from one target to the next: a sequence of neighbourhoods
+/// (variable and uniform `h`, growing and shrinking counts, every kernel) solved through one
+/// reused workspace gives bit for bit what a fresh workspace gives. Caught a stale `(H/h_j)²`
+/// left by a variable-`h` target and read by the next target whose neighbours all had one `h`.
+#[test]
+fn a_reused_workspace_remembers_nothing() {
+    for (d, k) in generated_pairs() {
+        let m = unknowns(d, k);
+        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+            cases: 8,
+            ..Default::default()
+        });
+        let strategy = proptest::collection::vec(
+            (
+                neighbourhood(d, m + 2..4 * m + 12, -3.0..3.0),
+                proptest::collection::vec(-1.0..1.0f64, 4 * m + 12),
+                0..kernels_for(k).len(),
+            ),
+            2..6,
+        );
+        runner
+            .run(&strategy, |cases| {
+                let mut reused = Workspace::default();
+                for (nspec, values, ki) in &cases {
+                    let kind = kernels_for(k)[*ki];
+                    let kernel = Kernel::new(kind, d, k).unwrap();
+                    let nb = nspec.build(kind.support_radius());
+                    let f = &values[..nb.len()];
+                    for backend in [Backend::Auto, Backend::Reference] {
+                        let s = spec(&kernel, k, backend, Method::Corrected);
+                        let (mut again, mut fresh) = (vec![0.0; m], vec![0.0; m]);
+                        let o1 = system::solve(&nb, &s, &[f], &mut reused, &mut again);
+                        let o2 = system::solve(&nb, &s, &[f], &mut Workspace::default(), &mut fresh);
+                        prop_assert_eq!(o1, o2);
+                        prop_assert_eq!(&again, &fresh, "{:?} {} variable h {}", backend, kind, nspec.variable_h);
+                        let (mut w1, mut w2) = (Vec::new(), Vec::new());
+                        let o1 = system::stencil(&nb, &s, &mut reused, &mut w1);
+                        let o2 = system::stencil(&nb, &s, &mut Workspace::default(), &mut w2);
+                        prop_assert_eq!(o1, o2);
+                        prop_assert_eq!(&w1, &w2, "stencil, {:?} {}", backend, kind);
+                    }
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
+}

@@ -125,12 +125,17 @@ fn parse_cell(cell: &str) -> Result<f64, String> {
 fn read_table(file: &Path, wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failure> {
     // Read whole, so that line numbers can be counted from the bytes (see `Lines`).
     let data = std::fs::read(file).map_err(|e| Failure(format!("cannot read {}: {e}", file.display())))?;
-    let mut lines_of = Lines::new(&data);
+    parse_table(file, &data, wanted)
+}
+
+/// [`read_table`] on bytes already read; `file` only names them in messages.
+fn parse_table(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failure> {
+    let mut lines_of = Lines::new(data);
     let mut reader = ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(Trim::All)
-        .from_reader(&data[..]);
+        .from_reader(data);
     let mut record = StringRecord::new();
     let header_found = reader
         .read_record(&mut record)
@@ -212,7 +217,13 @@ fn coordinate_columns(file: &Path, table: &Table) -> Result<Vec<usize>, Failure>
             None,
             format_args!(
                 "no coordinate column \"x\" (the header has {}; coordinates are x, x,y or x,y,z)",
-                table.names.join(", ")
+                // Quoted, so that odd bytes in a name show as escapes.
+                table
+                    .names
+                    .iter()
+                    .map(|n| format!("{n:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         ));
     };
@@ -261,7 +272,16 @@ pub struct ParticleFile<'a> {
 impl<'a> ParticleFile<'a> {
     /// Reads coordinates, `vol`, `h` and every other column as a field, in file order.
     pub fn read(file: &'a Path) -> Result<ParticleFile<'a>, Failure> {
-        let mut table = read_table(file, &|_| true)?;
+        Self::from_table(file, read_table(file, &|_| true)?)
+    }
+
+    /// [`ParticleFile::read`] on the bytes of a file; `file` only names them in messages.
+    #[cfg(test)]
+    pub fn parse(file: &'a Path, data: &[u8]) -> Result<ParticleFile<'a>, Failure> {
+        Self::from_table(file, parse_table(file, data, &|_| true)?)
+    }
+
+    fn from_table(file: &'a Path, mut table: Table) -> Result<ParticleFile<'a>, Failure> {
         let axes = coordinate_columns(file, &table)?;
         let coords = interleave(&mut table, &axes);
         let volumes = table.column("vol").map(|i| (i, table.take(i)));
@@ -332,7 +352,10 @@ impl<'a> ParticleFile<'a> {
 /// The coordinates (row-major `n × dim`) of a target file of dimension `dim`; other columns
 /// are ignored (but every row must still have the header's number of cells).
 pub fn read_targets(file: &Path, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
-    let mut table = read_table(file, &|name| AXES.contains(&name))?;
+    targets_from_table(file, read_table(file, &|name| AXES.contains(&name))?, dim, particles)
+}
+
+fn targets_from_table(file: &Path, mut table: Table, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
     let axes = coordinate_columns(file, &table)?;
     if axes.len() != dim {
         let e = Error::TargetDimension {
@@ -348,6 +371,10 @@ pub fn read_targets(file: &Path, dim: usize, particles: &Path) -> Result<Vec<f64
     }
     Ok(interleave(&mut table, &axes))
 }
+
+/// Fuzzing of this reader (proptest, in `cargo test`).
+#[cfg(test)]
+mod fuzz;
 
 #[cfg(test)]
 mod tests {
