@@ -47,6 +47,9 @@ pub(crate) fn fill_batch<L: Lanes>(
         for (dst, &v) in batch.base.iter_mut().zip(&nb.volume) {
             *dst = w * v;
         }
+        // The radial loop below multiplies by t2 for m ≥ 1 either way: a previous target with
+        // per-particle h must not leave its (H/h_j)² behind.
+        batch.t2[..n].fill(1.0);
     } else {
         for j in 0..n {
             let hj = nb.h[j];

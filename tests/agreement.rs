@@ -171,3 +171,40 @@ fn stencils_agree_with_direct_solves() {
             .unwrap();
     }
 }
+
+/// One workspace reused from a per-particle-h target to a uniform-h one gives the same numbers
+/// as a fresh workspace. (The batch once kept the previous target's `(H/h_j)²` for uniform h,
+/// which silently changed the kernel weights: polynomials were still reproduced, so only the
+/// forward-error study saw it.)
+#[test]
+fn a_reused_workspace_forgets_the_previous_smoothing_lengths() {
+    use ksph::kernel::KernelKind;
+    use ksph::testing::{NeighbourhoodSpec, Region};
+    for kind in [KernelKind::Gaussian, KernelKind::WendlandC4] {
+        let kernel = Kernel::new(kind, 2, 2).unwrap();
+        let s = spec(&kernel, 2, Backend::Auto, Method::Corrected);
+        let build = |variable_h: bool, seed: u64| {
+            let mut rng = ksph::scene::SplitMix64::new(seed);
+            let mut u = || 2.0 * rng.uniform() - 1.0;
+            NeighbourhoodSpec {
+                dim: 2,
+                region: Region::Interior,
+                h: 1.0,
+                variable_h,
+                cube_points: (0..20).map(|_| [u(), u(), 0.0]).collect(),
+                volumes: (0..20).map(|_| 1.0 + 0.5 * u()).collect(),
+                h_factors: (0..20).map(|_| 1.0 + 0.2 * u()).collect(),
+            }
+            .build(kind.support_radius())
+        };
+        let (first, second) = (build(true, 1), build(false, 2));
+        let f: Vec<f64> = (0..second.len()).map(|j| (j as f64 * 0.37).sin()).collect();
+        let (mut reused, mut fresh) = (vec![0.0; 6], vec![0.0; 6]);
+        let mut ws = Workspace::default();
+        let g = vec![1.0; first.len()];
+        system::solve(&first, &s, &[&g], &mut ws, &mut reused);
+        system::solve(&second, &s, &[&f], &mut ws, &mut reused);
+        system::solve(&second, &s, &[&f], &mut Workspace::default(), &mut fresh);
+        assert_eq!(reused, fresh, "{kind}");
+    }
+}
