@@ -14,7 +14,16 @@
 //!    `C = max_α |c_α − D^α p| h^{|α|} / (ε κ₁ max|f|)`, as the reproduction tests check with
 //!    the bound `C ≤ n + 4M`.
 //!
-//! Run with `cargo run --release --example forward_error` (`-- --samples N` per row).
+//! 3. **Refinement** (`-- --refine`): the same systems solved again with one step of iterative
+//!    refinement (`SystemSpec::refine`, residual in `f64` with FMA or compensated), on both
+//!    paths: the same `C` of 1. and 2., plus, on the reference path (whose `f64` system can be
+//!    rebuilt here bit for bit: `Â` from `reference::assemble`, `b̂ = fl(W f)`), the error against
+//!    the exact solution of *that* system and the backward errors
+//!    `η = ‖b̂ − Âĉ‖∞ / (‖Â‖∞ ‖ĉ‖∞ + ‖b̂‖∞)` (normwise) and
+//!    `ω = max_i |b̂ − Âĉ|_i / (|Â| |ĉ| + |b̂|)_i` (componentwise), residuals computed exactly.
+//!
+//! Run with `cargo run --release --example forward_error` (`-- --samples N` per row,
+//! `-- --refine` for part 3).
 
 #[path = "../tests/common/highprec.rs"]
 mod highprec;
@@ -26,13 +35,16 @@ use ksph::multi_index::{self, MultiIndex};
 use ksph::scene::SplitMix64;
 use ksph::system::{self, Backend, SystemSpec, Workspace};
 use ksph::testing::Polynomial;
-use ksph::{KernelKind, reference};
+use ksph::{KernelKind, Refinement, reference};
+use nalgebra::{DMatrix, DVector};
+use std::collections::BTreeMap;
 use support::*;
 
 const EPS: f64 = f64::EPSILON;
 
 fn main() {
     let samples: usize = arg("--samples", 200);
+    let refine = std::env::args().any(|a| a == "--refine");
     println!("# Forward error, in units of ε κ₁(Â)\n");
     println!(
         "`cargo run --release --example forward_error -- --samples {samples}`; {}; generated pairs {:?}.\n",
@@ -65,9 +77,13 @@ fn main() {
             reference: Vec::new(),
             pipeline: Vec::new(),
             bound: usize::MAX,
+            refined: BTreeMap::new(),
         };
         for kind in kernels_for(k) {
-            let row = measure(d, k, kind, samples);
+            let row = measure(d, k, kind, samples, refine);
+            for (key, v) in &row.refined {
+                pair.refined.entry(key.clone()).or_default().extend_from_slice(v);
+            }
             overall.extend_from_slice(&row.solve);
             overall_pipe.extend_from_slice(&row.pipeline);
             pair.kappa.extend_from_slice(&row.kappa);
@@ -81,6 +97,7 @@ fn main() {
                 mut reference,
                 mut pipeline,
                 bound,
+                ..
             } = row;
             println!(
                 "| {d} | {k} | {kind} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -98,6 +115,9 @@ fn main() {
         }
         pooled.push((d, k, pair));
     }
+    if refine {
+        print_refinement(&mut pooled);
+    }
     println!("\n## Per (d, k), every kernel smooth enough pooled\n");
     println!("`median / 95th percentile / max`.\n");
     println!(
@@ -105,14 +125,6 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     for (d, k, mut r) in pooled {
-        let three = |v: &mut Vec<f64>| {
-            format!(
-                "{} / {} / {}",
-                cell(quantile(v, 0.5)),
-                cell(quantile(v, 0.95)),
-                cell(quantile(v, 1.0))
-            )
-        };
         println!(
             "| {d} | {k} | {} | {} | {} | {} | {} | {} | {} |",
             r.solve.len(),
@@ -138,19 +150,105 @@ fn main() {
     );
 }
 
+/// `median / 95th percentile / max`.
+fn three(v: &mut [f64]) -> String {
+    format!(
+        "{} / {} / {}",
+        cell(quantile(v, 0.5)),
+        cell(quantile(v, 0.95)),
+        cell(quantile(v, 1.0))
+    )
+}
+
+/// The refinement tables: for each measure, without refinement, with the FMA residual and with
+/// the compensated one, on the same systems.
+fn print_refinement(pooled: &mut [(usize, u32, Row)]) {
+    let tables: [(&str, &str, &str); 5] = [
+        (
+            "Solve C, generated path (against the exact solution of the reference f64 system, b̂ = W f exact)",
+            "gen",
+            "C",
+        ),
+        ("Solve C, reference path (same yardstick)", "ref", "C"),
+        (
+            "Reference path against the exact solution of the f64 system it formed (Â, fl(W f))",
+            "formed",
+            "C",
+        ),
+        ("Reference path, normwise backward error η / ε", "eta", "η/ε"),
+        ("Reference path, componentwise backward error ω / ε", "omega", "ω/ε"),
+    ];
+    for (title, key, unit) in tables {
+        println!("\n## Refinement: {title}\n");
+        println!("`median / 95th percentile / max` of {unit}, the same systems in each column.\n");
+        println!("| d | k | systems | none | FMA residual | compensated residual |");
+        println!("|---|---|---|---|---|---|");
+        for (d, k, r) in pooled.iter_mut() {
+            let mut col = |how: &str| three(r.refined.entry(format!("{key} {how}")).or_default());
+            let (a, b, c) = (col("none"), col("fma"), col("comp"));
+            let n = r.refined[&format!("{key} none")].len();
+            println!("| {d} | {k} | {n} | {a} | {b} | {c} |");
+        }
+    }
+    println!(
+        "\n## Refinement: pipeline C (polynomials of degree k, generated path, against their exact derivatives)\n"
+    );
+    println!("| d | k | systems | none | FMA residual | compensated residual |");
+    println!("|---|---|---|---|---|---|");
+    for (d, k, r) in pooled.iter_mut() {
+        let n = r.pipeline.len();
+        let a = three(&mut r.pipeline.clone());
+        let mut col = |how: &str| three(r.refined.entry(format!("pipe {how}")).or_default());
+        let (b, c) = (col("fma"), col("comp"));
+        println!("| {d} | {k} | {n} | {a} | {b} | {c} |");
+    }
+}
+
 struct Row {
     kappa: Vec<f64>,
     solve: Vec<f64>,
     reference: Vec<f64>,
     pipeline: Vec<f64>,
     bound: usize,
+    /// Part 3, keyed `"<measure> <none|fma|comp>"`.
+    refined: BTreeMap<String, Vec<f64>>,
+}
+
+impl Row {
+    fn push(&mut self, key: &str, how: &str, v: f64) {
+        self.refined.entry(format!("{key} {how}")).or_default().push(v);
+    }
+}
+
+const HOWS: [(Refinement, &str); 3] = [
+    (Refinement::None, "none"),
+    (Refinement::Fma, "fma"),
+    (Refinement::Compensated, "comp"),
+];
+
+/// `‖b − A c‖∞`-based backward errors of `c` for `A c = b`, the residual exact:
+/// normwise `η` and componentwise `ω`, both in units of ε.
+fn backward_errors(a: &DMatrix<f64>, b: &DVector<f64>, c: &[f64]) -> (f64, f64) {
+    let ac = highprec::mat_vec(a, c);
+    let m = a.nrows();
+    let r: Vec<f64> = (0..m).map(|i| highprec::abs_diff(b[i], &ac[i])).collect();
+    let cnorm = c.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let anorm = (0..m)
+        .map(|i| (0..m).map(|j| a[(i, j)].abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let bnorm = b.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let eta = r.iter().fold(0.0f64, |s, v| s.max(*v)) / (anorm * cnorm + bnorm);
+    let omega = (0..m)
+        .map(|i| r[i] / ((0..m).map(|j| a[(i, j)].abs() * c[j].abs()).sum::<f64>() + b[i].abs()))
+        .fold(0.0, f64::max);
+    (eta / EPS, omega / EPS)
 }
 
 /// Systems whose exact κ₁ exceeds this are skipped: their exact solution is not what `f64` can
 /// be asked for (ksph flags them `ill_conditioned` at its default threshold anyway).
 const KAPPA_MAX: f64 = 1e13;
 
-fn measure(d: usize, k: u32, kind: KernelKind, samples: usize) -> Row {
+fn measure(d: usize, k: u32, kind: KernelKind, samples: usize, refine: bool) -> Row {
     let kernel = Kernel::new(kind, d, k).unwrap();
     let m = multi_index::count(d, k);
     let alphas = multi_index::up_to(d, k);
@@ -161,6 +259,7 @@ fn measure(d: usize, k: u32, kind: KernelKind, samples: usize) -> Row {
         reference: Vec::new(),
         pipeline: Vec::new(),
         bound: usize::MAX,
+        refined: BTreeMap::new(),
     };
     let mut ws = Workspace::default();
     let mut spec = SystemSpec::new(kernel.clone(), k);
@@ -203,6 +302,45 @@ fn measure(d: usize, k: u32, kind: KernelKind, samples: usize) -> Row {
         assert!(o.status.is_ok(), "{o:?}");
         row.reference.push(c_of(&out));
         row.kappa.push(kappa);
+        if refine {
+            // The reference path's own f64 system: Â as assembled, b̂ = fl(W f) (the field's
+            // power-of-two scaling commutes with the rounding).
+            let b = &w * DVector::from_column_slice(&f);
+            let formed: Vec<Big> = b.iter().map(|&v| big(v, PREC)).collect();
+            let exact_formed = highprec::solve(&a, &formed).expect("κ is finite");
+            let cmax_formed = exact_formed
+                .iter()
+                .map(|v| highprec::to_f64(v).abs())
+                .fold(fmax, f64::max);
+            let scaled = |out: &[f64]| -> Vec<f64> {
+                alphas
+                    .iter()
+                    .enumerate()
+                    .map(|(i, al)| out[i] * scale.powi(al.degree() as i32))
+                    .collect()
+            };
+            for (how, name) in HOWS {
+                let mut s = spec.clone();
+                s.refine = how;
+                let o = system::solve(&nb, &s, &[&f], &mut ws, &mut out);
+                assert!(o.status.is_ok(), "{o:?}");
+                row.push("gen", name, c_of(&out));
+                s.backend = Backend::Reference;
+                let o = system::solve(&nb, &s, &[&f], &mut ws, &mut out);
+                assert!(o.status.is_ok(), "{o:?}");
+                row.push("ref", name, c_of(&out));
+                let c = scaled(&out);
+                let err = c
+                    .iter()
+                    .zip(&exact_formed)
+                    .map(|(&v, e)| highprec::abs_diff(v, e))
+                    .fold(0.0, f64::max);
+                row.push("formed", name, err / (EPS * kappa * cmax_formed));
+                let (eta, omega) = backward_errors(&a, &b, &c);
+                row.push("eta", name, eta);
+                row.push("omega", name, omega);
+            }
+        }
 
         // 2. The pipeline on a polynomial, h = 10^e.
         let h = 10f64.powf(uniform(&mut rng, -6.0, 6.0));
@@ -226,6 +364,23 @@ fn measure(d: usize, k: u32, kind: KernelKind, samples: usize) -> Row {
             worst = worst.max(highprec::abs_diff(got, &scaled_derivative(&poly, al)));
         }
         row.pipeline.push(worst / (EPS * kappa * fmax));
+        if refine {
+            for (how, name) in &HOWS[1..] {
+                let mut s = spec.clone();
+                s.refine = *how;
+                let o = system::solve(&nb, &s, &[&f], &mut ws, &mut out);
+                assert!(o.status.is_ok(), "{o:?}");
+                let mut worst = 0.0f64;
+                for (i, &al) in alphas.iter().enumerate() {
+                    let mut got = out[i];
+                    for _ in 0..al.degree() {
+                        got *= nb.scale;
+                    }
+                    worst = worst.max(highprec::abs_diff(got, &scaled_derivative(&poly, al)));
+                }
+                row.push("pipe", name, worst / (EPS * kappa * fmax));
+            }
+        }
         row.bound = row.bound.min(nb.len() + 4 * m);
     }
     row

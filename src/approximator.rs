@@ -7,6 +7,8 @@ use crate::kernel::{Kernel, KernelKind};
 use crate::multi_index::{self, MultiIndex};
 use crate::neighbourhood::{self, GatherScratch, Neighbourhood, Smoothing};
 use crate::particles::{self, ParticleSet};
+use crate::refine::Refinement;
+use crate::status::Status;
 use crate::stencil::Stencils;
 use crate::system::{self, Backend, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, Workspace};
 use rayon::prelude::*;
@@ -39,6 +41,28 @@ pub struct Config {
     pub rcond_min: f64,
     /// The derivatives to keep (`None`: all up to `order`).
     pub derivatives: Option<Vec<MultiIndex>>,
+    /// One step of iterative refinement per solve, the residual accumulated in twice the working
+    /// precision ([`Refinement::Compensated`]); off by default. Applies to
+    /// [`Approximator::evaluate`], not to stencils; plain SPH has no system to refine.
+    pub refine: bool,
+    /// What to do with targets that fail at `order` ([`Fallback::None`] by default).
+    pub fallback: Fallback,
+}
+
+/// What to do with a target whose system fails at the configured order.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Fallback {
+    /// Report the failure (the default, strict).
+    #[default]
+    None,
+    /// Retry targets that are `ill_conditioned` or `too_few_neighbors` at order `k` at orders
+    /// `k − 1, …, 0` (never below the lowest kept derivative), on the same neighbourhood, and keep
+    /// the first that is `ok`: its status, rcond and derivatives, with the kept derivatives above
+    /// it absent ([`Evaluation::order_used`], [`Evaluation::get`]). A target that fails at every
+    /// order keeps its status at `k`. `non_finite` targets are not retried (a lower order would
+    /// hide an overflow, not cure it). Applies to [`Approximator::evaluate`], not to stencils,
+    /// and not to plain SPH, whose only failure (no neighbour at all) no order cures.
+    LowerOrder,
 }
 
 impl Config {
@@ -52,6 +76,8 @@ impl Config {
             backend: Backend::Auto,
             rcond_min: DEFAULT_RCOND_MIN,
             derivatives: None,
+            refine: false,
+            fallback: Fallback::None,
         }
     }
 
@@ -72,6 +98,17 @@ impl Config {
 
     pub fn derivatives(mut self, derivatives: Vec<MultiIndex>) -> Config {
         self.derivatives = Some(derivatives);
+        self
+    }
+
+    /// See [`Config::refine`](struct.Config.html#structfield.refine).
+    pub fn refine(mut self, refine: bool) -> Config {
+        self.refine = refine;
+        self
+    }
+
+    pub fn fallback(mut self, fallback: Fallback) -> Config {
+        self.fallback = fallback;
         self
     }
 }
@@ -165,6 +202,9 @@ impl<'p> Approximator<'p> {
         spec.backend = config.backend;
         spec.rcond_min = config.rcond_min;
         spec.rows = rows;
+        if config.refine {
+            spec.refine = Refinement::Compensated;
+        }
         Ok(Approximator {
             particles,
             config,
@@ -269,11 +309,24 @@ impl<'p> Approximator<'p> {
     ) -> Result<Evaluation, Error> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
-        if let (Smoothing::Fixed(h), Method::Corrected) = (self.config.smoothing, self.config.method)
-            && let Some(eval) = crate::pipeline::evaluate(self, h, &targets, fields, progress)
-        {
-            return Ok(eval);
+        let mut eval = match (self.config.smoothing, self.config.method) {
+            (Smoothing::Fixed(h), Method::Corrected) => crate::pipeline::evaluate(self, h, &targets, fields, progress),
+            _ => None,
         }
+        .unwrap_or_else(|| self.evaluate_per_target(&targets, fields, progress));
+        if self.config.fallback == Fallback::LowerOrder && self.config.method == Method::Corrected {
+            self.lower_order(&mut eval, &targets, fields);
+        }
+        Ok(eval)
+    }
+
+    /// The general path: one gathered neighbourhood and one `system::solve` per target.
+    fn evaluate_per_target(
+        &self,
+        targets: &[[f64; 3]],
+        fields: &[&[f64]],
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Evaluation {
         let n = targets.len();
         let width = fields.len() * self.spec.rows.len();
         let mut values = vec![0.0; n * width];
@@ -323,14 +376,97 @@ impl<'p> Approximator<'p> {
             .zip(counts.par_chunks_mut(CHUNK))
             .enumerate()
             .for_each_init(init, |state, item| run_chunk(item, state));
-        Ok(Evaluation {
+        Evaluation {
             derivatives: self.spec.kept(),
             n_fields: fields.len(),
             values,
             outcomes,
             scales,
             neighbours: counts,
-        })
+            order: self.config.order,
+            order_used: None,
+        }
+    }
+
+    /// [`Fallback::LowerOrder`]: re-solves the targets that failed for lack of neighbours or of
+    /// conditioning at lower orders, one `system::solve` per target and order (they are few; the
+    /// targets that were ok are not touched).
+    fn lower_order(&self, eval: &mut Evaluation, targets: &[[f64; 3]], fields: &[&[f64]]) {
+        let failed: Vec<usize> = (0..eval.len())
+            .filter(|&t| matches!(eval.status(t), Status::IllConditioned | Status::TooFewNeighbors))
+            .collect();
+        if failed.is_empty() {
+            return;
+        }
+        let dim = self.particles.dim();
+        let kept = self.spec.kept();
+        // Per lower order: its spec (keeping the kept derivatives that exist at that order) and
+        // where each of its rows goes among the kept derivatives.
+        let lower: Vec<(u32, SystemSpec, Vec<usize>)> = (0..self.config.order)
+            .rev()
+            .filter_map(|k| {
+                let all = multi_index::up_to(dim, k);
+                let (rows, positions): (Vec<usize>, Vec<usize>) = kept
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, alpha)| all.iter().position(|a| a == alpha).map(|r| (r, i)))
+                    .unzip();
+                if rows.is_empty() {
+                    return None;
+                }
+                let mut spec = SystemSpec::new(Kernel::new(self.config.kernel, dim, k).ok()?, k);
+                spec.method = self.spec.method;
+                spec.backend = self.spec.backend;
+                spec.rcond_min = self.spec.rcond_min;
+                spec.refine = self.spec.refine;
+                spec.rows = rows;
+                Some((k, spec, positions))
+            })
+            .collect();
+        let (nf, width) = (fields.len(), kept.len());
+        let init = || {
+            (
+                Workspace::default(),
+                Neighbourhood::default(),
+                GatherScratch::default(),
+                Vec::new(),
+            )
+        };
+        let rescued: Vec<(usize, u32, Outcome, Vec<f64>)> = failed
+            .par_iter()
+            .map_init(init, |(ws, nb, scratch, out), &t| {
+                let support = self.spec.kernel.support_radius();
+                neighbourhood::gather(self.particles, support, self.config.smoothing, &targets[t], nb, scratch);
+                for (k, spec, positions) in &lower {
+                    out.clear();
+                    out.resize(nf * spec.rows.len(), 0.0);
+                    let outcome = system::solve_checked(nb, spec, fields, ws, out);
+                    if outcome.status.is_ok() {
+                        // Derivatives above order k stay 0 and are never shown (`Evaluation::get`).
+                        let mut row = vec![0.0; nf * width];
+                        for f in 0..nf {
+                            for (i, &p) in positions.iter().enumerate() {
+                                row[f * width + p] = out[f * spec.rows.len() + i];
+                            }
+                        }
+                        return Some((t, *k, outcome, row));
+                    }
+                }
+                None
+            })
+            .flatten()
+            .collect();
+        if rescued.is_empty() {
+            return;
+        }
+        let order_used = eval
+            .order_used
+            .get_or_insert_with(|| vec![self.config.order; targets.len()]);
+        for (t, k, outcome, row) in rescued {
+            order_used[t] = k;
+            eval.outcomes[t] = outcome;
+            eval.values[t * nf * width..(t + 1) * nf * width].copy_from_slice(&row);
+        }
     }
 
     /// Stencil weights (METHOD.md §5) at each target, for the kept derivatives.

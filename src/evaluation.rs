@@ -17,6 +17,11 @@ pub struct Evaluation {
     /// The scaling length `H` of each target (its smoothing length for fixed or adaptive `h`).
     pub(crate) scales: Vec<f64>,
     pub(crate) neighbours: Vec<u32>,
+    /// The configured order `k`.
+    pub(crate) order: u32,
+    /// The order each target was solved at, when [`crate::Fallback::LowerOrder`] lowered any
+    /// (`None`: every target at `order`).
+    pub(crate) order_used: Option<Vec<u32>>,
 }
 
 impl Evaluation {
@@ -57,20 +62,54 @@ impl Evaluation {
         self.neighbours[target] as usize
     }
 
-    /// All kept derivatives of `field` at `target`, or `None` if the target failed.
+    /// The order whose system gave the target its status, rcond and numbers: the configured
+    /// order, or the lower order at which [`crate::Fallback::LowerOrder`] solved it. A target
+    /// that failed at every order reports the configured order (and its status there).
+    pub fn order_used(&self, target: usize) -> u32 {
+        self.order_used.as_ref().map_or(self.order, |o| o[target])
+    }
+
+    /// How many targets were solved at an order below the configured one (by the fallback).
+    pub fn lower_order_count(&self) -> usize {
+        self.order_used
+            .as_ref()
+            .map_or(0, |o| o.iter().filter(|&&k| k < self.order).count())
+    }
+
+    /// All kept derivatives of `field` at `target`, or `None` if the target failed or (after a
+    /// fallback to a lower order) some kept derivative is above the order used; then
+    /// [`Evaluation::get`] and [`Evaluation::derivative`] give the ones that exist.
     pub fn row(&self, target: usize, field: usize) -> Option<&[f64]> {
         if !self.status(target).is_ok() {
             return None;
         }
-        let w = self.derivatives.len();
-        let start = (target * self.n_fields + field) * w;
-        Some(&self.values[start..start + w])
+        let used = self.order_used(target);
+        if used < self.order && self.derivatives.iter().any(|a| a.degree() > used) {
+            return None;
+        }
+        Some(self.raw_row(target, field))
     }
 
-    /// `D^α f` of `field` at `target`, or `None` if the target failed or `α` was not kept.
+    fn raw_row(&self, target: usize, field: usize) -> &[f64] {
+        let w = self.derivatives.len();
+        let start = (target * self.n_fields + field) * w;
+        &self.values[start..start + w]
+    }
+
+    /// Kept derivative `i` (in [`Evaluation::derivatives`] order) of `field` at `target`, or
+    /// `None` if the target failed or the derivative is above [`Evaluation::order_used`].
+    pub fn get(&self, target: usize, field: usize, i: usize) -> Option<f64> {
+        if !self.status(target).is_ok() || self.derivatives[i].degree() > self.order_used(target) {
+            return None;
+        }
+        Some(self.raw_row(target, field)[i])
+    }
+
+    /// `D^α f` of `field` at `target`, or `None` if the target failed, `α` was not kept or
+    /// `|α|` is above [`Evaluation::order_used`].
     pub fn derivative(&self, target: usize, field: usize, alpha: MultiIndex) -> Option<f64> {
         let i = self.derivatives.iter().position(|&a| a == alpha)?;
-        self.row(target, field).map(|r| r[i])
+        self.get(target, field, i)
     }
 
     /// The value `f` of `field` at `target`.

@@ -10,6 +10,7 @@ use crate::generated::{self, Pair};
 use crate::kernel::{Kernel, KernelKind};
 use crate::lanes::{Isa, LANES, Lanes};
 use crate::neighbourhood::Neighbourhood;
+use crate::refine::{self, Refinement};
 use crate::status::Status;
 use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
 
@@ -314,7 +315,18 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
         Err(o) => return o,
     };
     for (f, (rhs, scale)) in b.iter_mut().zip(scales).enumerate() {
-        P::lu_solve(&fac.lu, &fac.piv, rhs);
+        if spec.refine == Refinement::None {
+            P::lu_solve(&fac.lu, &fac.piv, rhs);
+        } else {
+            // `a` is still the unfactored Â (`factor` works on a copy): nothing to save but b̂.
+            let original = *rhs;
+            P::lu_solve(&fac.lu, &fac.piv, rhs);
+            let mut r = refine::residual(spec.refine, a, &original, rhs);
+            P::lu_solve(&fac.lu, &fac.piv, &mut r);
+            for (x, d) in rhs.iter_mut().zip(r) {
+                *x += d;
+            }
+        }
         for (i, &r) in spec.rows.iter().enumerate() {
             out[f * nrows + i] = rescale(rhs[r], scale.up, h, degrees[r]);
         }

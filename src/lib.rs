@@ -30,6 +30,7 @@ pub mod neighbours;
 pub mod particles;
 mod pipeline;
 pub mod reference;
+pub mod refine;
 pub mod scene;
 pub mod status;
 pub mod stencil;
@@ -37,13 +38,14 @@ pub mod system;
 #[cfg(feature = "proptest")]
 pub mod testing;
 
-pub use approximator::{Approximator, Config};
+pub use approximator::{Approximator, Config, Fallback};
 pub use error::Error;
 pub use evaluation::Evaluation;
 pub use kernel::{Kernel, KernelKind};
 pub use multi_index::MultiIndex;
 pub use neighbourhood::{Neighbourhood, Smoothing};
 pub use particles::ParticleSet;
+pub use refine::Refinement;
 pub use status::Status;
 pub use stencil::Stencils;
 pub use system::{Backend, Method};

@@ -332,6 +332,8 @@ pub(crate) fn evaluate(
         ],
         scales: vec![h; n],
         neighbours: vec![0; n],
+        order: spec.order,
+        order_used: None,
     };
     for (rows, values) in parts {
         for (i, row) in rows.iter().enumerate() {

@@ -5,6 +5,7 @@
 use crate::kernel::{self, Kernel, derivatives};
 use crate::multi_index::{self, MultiIndex};
 use crate::neighbourhood::Neighbourhood;
+use crate::refine::{self, Refinement};
 use crate::status::Status;
 use crate::system::{FieldScale, Method, Outcome, SystemSpec, rescale, unscale};
 use nalgebra::{DMatrix, DVector};
@@ -125,12 +126,23 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
         Ok(r) => r,
         Err(o) => return o,
     };
-    let lu = a.lu();
+    let m = a.nrows();
+    let lu = a.clone().lu();
     for (f, field) in fields.iter().enumerate() {
         let (fv, scale) = field_vector(nb, field);
-        let Some(c) = lu.solve(&(&w * fv)) else {
+        let b = &w * fv;
+        let Some(mut c) = lu.solve(&b) else {
             return Outcome::failed(Status::IllConditioned, 0.0);
         };
+        if spec.refine != Refinement::None {
+            let r = DVector::from_iterator(
+                m,
+                (0..m).map(|i| refine::residual_row(spec.refine, b[i], (0..m).map(|j| (a[(i, j)], c[j])))),
+            );
+            if let Some(d) = lu.solve(&r) {
+                c += d;
+            }
+        }
         for (i, &r) in spec.rows.iter().enumerate() {
             out[f * nrows + i] = rescale(c[r], scale.up, nb.scale, deg[r]);
         }

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 #[derive(Clone, Debug)]
 pub struct Stencils {
     derivatives: Vec<MultiIndex>,
+    order: u32,
     n_particles: usize,
     /// `offsets[t]..offsets[t + 1]` indexes target `t`'s neighbours.
     offsets: Vec<usize>,
@@ -71,6 +72,7 @@ impl Stencils {
             .collect();
         let mut s = Stencils {
             derivatives: spec.kept(),
+            order: spec.order,
             n_particles: particles.len(),
             offsets: vec![0],
             neighbours: Vec::new(),
@@ -180,6 +182,8 @@ impl Stencils {
             outcomes,
             scales: self.scales.clone(),
             neighbours: self.offsets.windows(2).map(|w| (w[1] - w[0]) as u32).collect(),
+            order: self.order,
+            order_used: None,
         })
     }
 }

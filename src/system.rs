@@ -8,6 +8,7 @@ use crate::batch::Batch;
 use crate::kernel::Kernel;
 use crate::multi_index::{self, MultiIndex};
 use crate::neighbourhood::Neighbourhood;
+use crate::refine::Refinement;
 use crate::status::Status;
 use crate::{fast, reference};
 
@@ -44,6 +45,9 @@ pub struct SystemSpec {
     pub rcond_min: f64,
     /// Positions, in the full list [`multi_index::up_to`]`(dim, order)`, of the derivatives to keep.
     pub rows: Vec<usize>,
+    /// One step of iterative refinement after each solve ([`Refinement`]; off by default).
+    /// Applies to [`solve`]; [`stencil`] ignores it.
+    pub refine: Refinement,
 }
 
 impl SystemSpec {
@@ -57,6 +61,7 @@ impl SystemSpec {
             backend: Backend::Auto,
             rcond_min: DEFAULT_RCOND_MIN,
             rows: (0..m).collect(),
+            refine: Refinement::None,
         }
     }
 

@@ -1,6 +1,7 @@
 //! ksph's integration tests, one binary with a module per concern (nalgebra's habit: one test
 //! binary keeps builds fast).
 
+mod accuracy_helpers;
 mod agreement;
 mod audit;
 mod cli;

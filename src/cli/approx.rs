@@ -7,7 +7,7 @@ use super::csv_output;
 use super::progress::Progress;
 use super::{ApproxArgs, Failure};
 use ksph::approximator::MAX_ORDER;
-use ksph::{Approximator, Config, Error, Evaluation, Kernel, KernelKind, Method, Smoothing};
+use ksph::{Approximator, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Smoothing};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
@@ -74,13 +74,17 @@ pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
     }
 }
 
-/// `ksph: 10000 targets: 9987 ok, 13 ill_conditioned` (ok always, other statuses when present).
-fn summary(evaluation: &Evaluation) -> String {
+/// `ksph: 10000 targets: 9987 ok, 13 ill_conditioned` (ok always, other statuses when present;
+/// with the fallback, `9987 ok (12 at a lower order)`).
+fn summary(evaluation: &Evaluation, fallback: bool) -> String {
     let parts: Vec<String> = evaluation
         .status_counts()
         .into_iter()
         .filter(|&(s, n)| s.is_ok() || n > 0)
-        .map(|(s, n)| format!("{n} {}", s.name()))
+        .map(|(s, n)| match (s.is_ok(), fallback) {
+            (true, true) => format!("{n} ok ({} at a lower order)", evaluation.lower_order_count()),
+            _ => format!("{n} {}", s.name()),
+        })
         .collect();
     format!("ksph: {} targets: {}", evaluation.len(), parts.join(", "))
 }
@@ -99,13 +103,21 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
-    let approximator = Approximator::new(&particles, config).map_err(|e| config_failure(args, e))?;
+    let fallback = args.fallback.as_deref() == Some("lower-order");
+    if fallback {
+        config = config.fallback(Fallback::LowerOrder);
+    }
+    let approximator =
+        Approximator::new(&particles, config.refine(args.refine)).map_err(|e| config_failure(args, e))?;
 
-    let header = csv_output::header(file.dim, &file.field_names, &approximator.derivatives());
+    let mut header = csv_output::header(file.dim, &file.field_names, &approximator.derivatives());
+    if fallback {
+        header.insert(header.len() - 1, "order_used".into());
+    }
     if let Some(name) = csv_output::repeated_name(&header) {
         return Err(Failure(format!(
             "{}, line {}: the output would have two columns named {name:?} (a field is named like a \
-             coordinate, rcond, status or another field's derivative); rename the field",
+             coordinate, rcond, order_used, status or another field's derivative); rename the field",
             args.particles.display(),
             file.header_line
         )));
@@ -137,13 +149,13 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         .map_err(|e| Failure(e.to_string()))?;
     progress.finish();
 
-    match csv_output::write(&mut out, &header, file.dim, targets, &evaluation).and_then(|()| out.flush()) {
+    match csv_output::write(&mut out, &header, file.dim, targets, &evaluation, fallback).and_then(|()| out.flush()) {
         Ok(()) => {}
         // The reader went away (`ksph approx … | head`): not an error of ours.
         Err(e) if e.kind() == io::ErrorKind::BrokenPipe => {}
         Err(e) => return Err(Failure(format!("cannot write {out_name}: {e}"))),
     }
-    eprintln!("{}", summary(&evaluation));
+    eprintln!("{}", summary(&evaluation, fallback));
     let all_ok = evaluation.status_counts().iter().all(|&(s, n)| s.is_ok() || n == 0);
     Ok(if args.strict && !all_ok {
         ExitCode::FAILURE

@@ -108,6 +108,8 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         plain: false,
         rcond_min: args.rcond_min,
         strict: false,
+        refine: false,
+        fallback: None,
     }
 }
 

@@ -35,13 +35,15 @@ fn number<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: f64) 
     }
 }
 
-/// Writes the header and one row per target.
+/// Writes the header and one row per target (with an `order_used` cell before `status` when
+/// `order_used`, the header having that column).
 pub fn write<W: Write>(
     out: W,
     header: &[String],
     dim: usize,
     targets: &[f64],
     evaluation: &Evaluation,
+    order_used: bool,
 ) -> io::Result<()> {
     let mut out = csv::WriterBuilder::new().from_writer(out);
     let mut buffer = ryu::Buffer::new();
@@ -52,22 +54,20 @@ pub fn write<W: Write>(
             number(&mut out, &mut buffer, c)?;
         }
         for field in 0..evaluation.n_fields() {
-            match evaluation.row(t, field) {
-                Some(row) => {
-                    for &v in row {
-                        number(&mut out, &mut buffer, v)?;
-                    }
-                }
-                None => {
-                    for _ in 0..width {
-                        out.write_field("")?;
-                    }
+            // Empty where the target failed or the derivative is above the order used.
+            for i in 0..width {
+                match evaluation.get(t, field, i) {
+                    Some(v) => number(&mut out, &mut buffer, v)?,
+                    None => out.write_field("")?,
                 }
             }
         }
         match evaluation.rcond(t) {
             Some(r) => number(&mut out, &mut buffer, r)?,
             None => out.write_field("")?,
+        }
+        if order_used {
+            out.write_field(evaluation.order_used(t).to_string())?;
         }
         out.write_field(evaluation.status(t).name())?;
         out.write_record(None::<&[u8]>)?;

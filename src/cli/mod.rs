@@ -31,7 +31,8 @@ enum Command {
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
     /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (METHOD.md §6), then `rcond` and `status`.
+    /// F_xx, F_xy, … (METHOD.md §6), then `rcond`, `order_used` (only with --fallback lower-order)
+    /// and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
@@ -58,8 +59,13 @@ A target that is not ok (too_few_neighbors, ill_conditioned, non_finite) has emp
 cells; its rcond is still given (0 where no system was formed). Numbers are written in shortest
 round-trip form; nan and inf are never written. A one-line summary of the statuses goes to stderr.
 
+With --fallback lower-order, a column order_used (between rcond and status) gives the order each
+target was solved at; a target rescued at a lower order is ok, with its rcond at that order and
+empty cells for the derivatives above it, and the summary says how many were. A target that
+fails at every order keeps its status, rcond and order_used at --order.
+
 Exit status: 0 when the run completed (even if some targets are not ok), 1 with --strict when
-any target is not ok, 2 for bad input or usage (one message on stderr, nothing on stdout).";
+any target is not ok (targets rescued by --fallback count as ok), 2 for bad input or usage (one message on stderr, nothing on stdout).";
 
 fn rcond_min_help() -> String {
     format!(
@@ -109,6 +115,14 @@ pub struct ApproxArgs {
     /// Exit with status 1 when any target is not ok.
     #[arg(long)]
     pub strict: bool,
+    /// One step of iterative refinement per target: the residual b̂ − Âĉ in twice the working
+    /// precision, solved with the same LU factors, added to the solution.
+    #[arg(long, conflicts_with = "plain")]
+    pub refine: bool,
+    /// none (default): report failed targets. lower-order: retry ill_conditioned and
+    /// too_few_neighbors targets at orders K−1, …, 0; adds an order_used column.
+    #[arg(long, value_name = "MODE", conflicts_with = "plain", value_parser = ["none", "lower-order"])]
+    pub fallback: Option<String>,
 }
 
 /// A request that cannot be carried out: bad input, a bad flag, an unwritable output. The
