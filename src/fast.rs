@@ -10,6 +10,7 @@ use crate::generated::{self, Pair};
 use crate::kernel::{Kernel, KernelKind};
 use crate::lanes::{Isa, LANES, Lanes};
 use crate::neighbourhood::Neighbourhood;
+use crate::refine::{self, Refinement};
 use crate::status::Status;
 use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
 
@@ -47,7 +48,8 @@ pub(crate) fn fill_batch<L: Lanes>(
         for (dst, &v) in batch.base.iter_mut().zip(&nb.volume) {
             *dst = w * v;
         }
-        // `t = H/h_j = 1`; the workspace may hold another target's ratios.
+        // The radial loop below multiplies by t2 for m ≥ 1 either way: a previous target with
+        // per-particle h must not leave its (H/h_j)² behind.
         batch.t2[..n].fill(1.0);
     } else {
         for j in 0..n {
@@ -313,7 +315,18 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
         Err(o) => return o,
     };
     for (f, (rhs, scale)) in b.iter_mut().zip(scales).enumerate() {
-        P::lu_solve(&fac.lu, &fac.piv, rhs);
+        if spec.refine == Refinement::None {
+            P::lu_solve(&fac.lu, &fac.piv, rhs);
+        } else {
+            // `a` is still the unfactored Â (`factor` works on a copy): nothing to save but b̂.
+            let original = *rhs;
+            P::lu_solve(&fac.lu, &fac.piv, rhs);
+            let mut r = refine::residual(spec.refine, a, &original, rhs);
+            P::lu_solve(&fac.lu, &fac.piv, &mut r);
+            for (x, d) in rhs.iter_mut().zip(r) {
+                *x += d;
+            }
+        }
         for (i, &r) in spec.rows.iter().enumerate() {
             out[f * nrows + i] = rescale(rhs[r], scale.up, h, degrees[r]);
         }
