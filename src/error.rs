@@ -51,6 +51,13 @@ pub enum Error {
     MissingSmoothingLengths,
     #[error("unknown derivative {name:?} in {dim}-D (use letters among {})", &"xyz"[..(*dim).min(3)])]
     BadDerivative { name: String, dim: usize },
+    #[error(
+        "unknown derivative name {name:?}; the valid names are {}",
+        crate::request::VALID_NAMES
+    )]
+    UnknownQuantity { name: String },
+    #[error("order {order} is below the order {needed} that {name} needs")]
+    OrderBelowRequest { order: u32, needed: u32, name: String },
     #[error("the rcond threshold {value} must be in [0, 1)")]
     BadThreshold { value: f64 },
 }

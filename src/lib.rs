@@ -9,7 +9,8 @@
 //! serves every other pair and is the oracle in the tests.
 //!
 //! Start with [`ParticleSet`], [`Config`] and [`Approximator`]; [`Stencils`] reuse one
-//! factorisation for many fields; [`system`] exposes the per-target layer.
+//! factorisation for many fields; [`Request`] names the derivatives wanted (`gradient`, `xy`, …)
+//! and keeps only those; [`system`] exposes the per-target layer.
 //!
 //! Every target reports a [`Status`]: a target with too few neighbours, an ill-conditioned system
 //! or a non-representable result has no numbers, never NaN (METHOD.md §9).
@@ -30,6 +31,7 @@ pub mod neighbours;
 pub mod particles;
 mod pipeline;
 pub mod reference;
+pub mod request;
 pub mod scene;
 pub mod status;
 pub mod stencil;
@@ -44,6 +46,7 @@ pub use kernel::{Kernel, KernelKind};
 pub use multi_index::MultiIndex;
 pub use neighbourhood::{Neighbourhood, Smoothing};
 pub use particles::ParticleSet;
+pub use request::{Column, Quantity, Request};
 pub use status::Status;
 pub use stencil::Stencils;
 pub use system::{Backend, Method};

@@ -1554,3 +1554,206 @@ fn demo_and_no_arguments_print_the_same_table() {
     };
     assert_eq!(strip(&bare.stdout), strip(&demo.stdout));
 }
+
+// ---------------------------------------------------------------------------------------------
+// --derivs: only the requested columns, the same numbers as a full run (issue 5)
+
+/// `approx` on `p` with the Gaussian and `flags`, which must succeed.
+fn approx_gaussian(p: &str, flags: &[&str]) -> Table {
+    let mut args = vec!["--particles", p, "--kernel", "gaussian"];
+    args.extend_from_slice(flags);
+    approx_ok(&args).0
+}
+
+/// [`approx_gaussian`] with `h = 1.5 Δx`.
+fn approx_derivs(p: &str, dx: f64, flags: &[&str]) -> Table {
+    let h = fmt(1.5 * dx);
+    let mut args = vec!["--h", &h];
+    args.extend_from_slice(flags);
+    approx_gaussian(p, &args)
+}
+
+/// Every column of `part` is the same text, cell for cell, as in `full`.
+#[track_caller]
+fn assert_same_cells(part: &Table, full: &Table) {
+    assert_eq!(part.rows.len(), full.rows.len());
+    for name in &part.header {
+        for r in 0..part.rows.len() {
+            assert_eq!(part.cell(r, name), full.cell(r, name), "row {r} column {name}");
+        }
+    }
+}
+
+#[test]
+fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
+    let dir = Dir::new("derivs");
+    let (p, _, dx) = particles_2d(&dir);
+    // The fused pipeline (--h), the per-target path (--neighbors), plain SPH, and the
+    // reference path (order 5 is not generated in 2-D), each against its own full run: the
+    // same systems with fewer rows of the solution kept, so the same bits.
+    let h = fmt(1.5 * dx);
+    for flags in [
+        vec!["--order", "2", "--h", &h],
+        vec!["--order", "2", "--neighbors", "20"],
+        vec!["--order", "2", "--h", &h, "--plain"],
+        vec!["--order", "5", "--h", &h],
+    ] {
+        let run = |extra: &[&str]| {
+            let mut all = flags.clone();
+            all.extend_from_slice(extra);
+            approx_gaussian(&p, &all)
+        };
+        let full = run(&[]);
+        let grad = run(&["--derivs", "gradient"]);
+        assert_eq!(
+            grad.header,
+            ["x", "y", "f_x", "f_y", "g_x", "g_y", "rcond", "status"],
+            "{flags:?}"
+        );
+        assert_same_cells(&grad, &full);
+        // Names in any order, repeated, with or without the f_ prefix: §6 order, each once.
+        let some = run(&["--derivs", " yy,f,f_xy ,yx,value"]);
+        assert_eq!(
+            some.header,
+            ["x", "y", "f", "f_xy", "f_yy", "g", "g_xy", "g_yy", "rcond", "status"],
+            "{flags:?}"
+        );
+        assert_same_cells(&some, &full);
+        // The Laplacian is one column, the sum of the pure second derivatives.
+        let lap = run(&["--derivs", "laplacian,xx"]);
+        assert_eq!(
+            lap.header,
+            [
+                "x",
+                "y",
+                "f_xx",
+                "f_laplacian",
+                "g_xx",
+                "g_laplacian",
+                "rcond",
+                "status"
+            ]
+        );
+        assert_same_cells(
+            &Table {
+                header: ["x", "y", "f_xx", "g_xx", "rcond", "status"].map(String::from).to_vec(),
+                rows: lap
+                    .rows
+                    .iter()
+                    .map(|r| [0, 1, 2, 4, 6, 7].map(|i| r[i].clone()).to_vec())
+                    .collect(),
+            },
+            &full,
+        );
+        for r in 0..full.rows.len() {
+            for field in ["f", "g"] {
+                let want = if full.status(r) == "ok" {
+                    fmt(full.num(r, &format!("{field}_xx")) + full.num(r, &format!("{field}_yy")))
+                } else {
+                    String::new()
+                };
+                assert_eq!(lap.cell(r, &format!("{field}_laplacian")), want, "row {r} {flags:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn derivs_without_order_runs_at_the_least_order_that_covers_them() {
+    let dir = Dir::new("derivs-order");
+    let (p, _, dx) = particles_2d(&dir);
+    for (list, order, header) in [
+        ("gradient", "1", vec!["f_x", "f_y", "g_x", "g_y"]),
+        ("value", "0", vec!["f", "g"]),
+        ("xxy,x", "3", vec!["f_x", "f_xxy", "g_x", "g_xxy"]),
+        ("hessian", "2", vec!["f_xx", "f_xy", "f_yy", "g_xx", "g_xy", "g_yy"]),
+    ] {
+        let part = approx_derivs(&p, dx, &["--derivs", list]);
+        let mut want = vec!["x", "y"];
+        want.extend(header);
+        want.extend(["rcond", "status"]);
+        assert_eq!(part.header, want, "{list}");
+        assert_same_cells(&part, &approx_derivs(&p, dx, &["--order", order]));
+    }
+    // A higher --order is taken (and changes the numbers: order 2's gradient is not order 1's).
+    let k2 = approx_derivs(&p, dx, &["--derivs", "gradient", "--order", "2"]);
+    let k1 = approx_derivs(&p, dx, &["--derivs", "gradient"]);
+    assert_ne!(k2.cell(40, "f_x"), k1.cell(40, "f_x"));
+    // Neither --order nor --derivs: a usage error.
+    let run = ksph(&["approx", "--particles", &p, "--kernel", "gaussian", "--h", "0.1"]);
+    assert_eq!(run.code, Some(2));
+    assert!(run.stderr.contains("--order"), "{}", run.stderr);
+}
+
+#[test]
+fn rejects_unknown_derivative_names_listing_the_valid_ones() {
+    let dir = Dir::new("derivs-bad");
+    let (p, _, _) = particles_2d(&dir);
+    for (list, name) in [
+        ("x,grad", "\"grad\""),
+        ("F_x", "\"F_x\""),
+        ("x,,y", "\"\""),
+        ("xw", "\"xw\""),
+    ] {
+        let run = ksph(&[
+            "approx",
+            "--particles",
+            &p,
+            "--kernel",
+            "gaussian",
+            "--h",
+            "0.1",
+            "--derivs",
+            list,
+        ]);
+        assert_rejected(
+            &run,
+            &[
+                &format!("--derivs {list}"),
+                name,
+                "value (or f), gradient, hessian, laplacian",
+                "xy",
+            ],
+        );
+    }
+    // An axis the particles do not have.
+    let run = ksph(&[
+        "approx",
+        "--particles",
+        &p,
+        "--kernel",
+        "gaussian",
+        "--h",
+        "0.1",
+        "--derivs",
+        "x,yz",
+    ]);
+    assert_rejected(&run, &["--derivs x,yz", "\"yz\"", "2-D"]);
+}
+
+#[test]
+fn rejects_an_order_below_the_requested_derivatives_naming_both() {
+    let dir = Dir::new("derivs-low");
+    let (p, _, _) = particles_2d(&dir);
+    let base = ["approx", "--particles", &p, "--kernel", "gaussian", "--h", "0.1"];
+    for (order, list, needed, name) in [
+        ("1", "x,hessian", "order 2", "hessian"),
+        ("0", "gradient", "order 1", "gradient"),
+        ("2", "laplacian,xyy", "order 3", "xyy"),
+    ] {
+        let mut args = base.to_vec();
+        args.extend(["--order", order, "--derivs", list]);
+        assert_rejected(
+            &ksph(&args),
+            &[&format!("--order {order}"), &format!("--derivs {list}"), needed, name],
+        );
+    }
+    // The derived order is checked against the kernel's smoothness like a given one.
+    let mut args = base.to_vec();
+    args[4] = "cubic-spline";
+    args.extend(["--derivs", "xxx"]);
+    assert_rejected(
+        &ksph(&args),
+        &["--derivs xxx", "cubic-spline", "order 3", "smooth to order 2"],
+    );
+}

@@ -9,5 +9,6 @@ mod extremes;
 mod fuzz;
 mod kernels;
 mod reproduction;
+mod request;
 mod sympy_values;
 mod tradeoff;

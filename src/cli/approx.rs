@@ -7,27 +7,57 @@ use super::csv_output;
 use super::progress::Progress;
 use super::{ApproxArgs, Failure};
 use ksph::approximator::MAX_ORDER;
-use ksph::{Approximator, Config, Error, Evaluation, Kernel, KernelKind, Method, Smoothing};
+use ksph::{Approximator, Column, Config, Error, Evaluation, Kernel, KernelKind, Method, Request, Smoothing};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
+/// What the flags ask for, checked before any file is read.
+pub(super) struct Flags {
+    pub kernel: KernelKind,
+    /// `--order`, or the least order that covers `--derivs`.
+    pub order: u32,
+    pub request: Option<Request>,
+}
+
+/// How the order was given, for messages: `--order 2` or `--derivs gradient`.
+fn order_flag(args: &ApproxArgs) -> String {
+    match (args.order, &args.derivs) {
+        (Some(k), _) => format!("--order {k}"),
+        (None, Some(list)) => format!("--derivs {list}"),
+        // clap requires one of the two.
+        (None, None) => "--order".into(),
+    }
+}
+
 /// The checks that need no file, done first so that a typo costs no reading.
-pub(super) fn check_flags(args: &ApproxArgs) -> Result<KernelKind, Failure> {
+pub(super) fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
     let kernel: KernelKind = args
         .kernel
         .parse()
         .map_err(|e: Error| Failure(format!("--kernel: {e}")))?;
-    if args.order > MAX_ORDER {
-        let e = Error::OrderTooHigh {
-            order: args.order,
-            max: MAX_ORDER,
-        };
-        return Err(Failure(format!("--order {}: {e}", args.order)));
+    let request = match &args.derivs {
+        Some(list) => Some(
+            list.parse::<Request>()
+                .map_err(|e| Failure(format!("--derivs {list}: {e}")))?,
+        ),
+        None => None,
+    };
+    let order = match (&request, args.order) {
+        (Some(r), given) => r.order_with(given).map_err(|e| {
+            let list = args.derivs.as_deref().unwrap_or_default();
+            Failure(format!("{} --derivs {list}: {e}", order_flag(args)))
+        })?,
+        (None, Some(k)) => k,
+        (None, None) => return Err(Failure("give --order K or --derivs LIST".into())),
+    };
+    if order > MAX_ORDER {
+        let e = Error::OrderTooHigh { order, max: MAX_ORDER };
+        return Err(Failure(format!("{}: {e}", order_flag(args))));
     }
     // Smoothness does not depend on the dimension: 1-D stands for any.
-    Kernel::new(kernel, 1, args.order)
-        .map_err(|e| Failure(format!("--order {} --kernel {}: {e}", args.order, args.kernel)))?;
+    Kernel::new(kernel, 1, order)
+        .map_err(|e| Failure(format!("{} --kernel {}: {e}", order_flag(args), args.kernel)))?;
     if let Some(h) = args.h
         && !(h.is_finite() && h > 0.0)
     {
@@ -41,7 +71,7 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<KernelKind, Failure> {
             Error::BadThreshold { value: x }
         )));
     }
-    Ok(kernel)
+    Ok(Flags { kernel, order, request })
 }
 
 /// The smoothing length from the flags and the file, and the note to print if a flag overrides
@@ -67,8 +97,9 @@ pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
         Error::TooFewNeighborsRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
         Error::BadThreshold { value } => Failure(format!("--rcond-min {value}: {e}")),
         Error::BadSmoothingLength { value } => Failure(format!("--h {value}: {e}")),
+        Error::BadDerivative { .. } => Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default())),
         Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => {
-            Failure(format!("--order {} --kernel {}: {e}", args.order, args.kernel))
+            Failure(format!("{} --kernel {}: {e}", order_flag(args), args.kernel))
         }
         _ => Failure(e.to_string()),
     }
@@ -86,7 +117,7 @@ fn summary(evaluation: &Evaluation) -> String {
 }
 
 pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
-    let kernel = check_flags(args)?;
+    let flags = check_flags(args)?;
     let file = ParticleFile::read(&args.particles)?;
     let particles = file.particle_set()?;
     let (smoothing, note) = smoothing(args, file.has_smoothing_lengths())?;
@@ -95,13 +126,24 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     } else {
         Method::Corrected
     };
-    let mut config = Config::new(kernel, args.order, smoothing).method(method);
+    let mut config = Config::new(flags.kernel, flags.order, smoothing).method(method);
+    // Only the requested rows are kept; `columns` says what is written per field.
+    let columns = match &flags.request {
+        Some(request) => {
+            let failure = |e| Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()));
+            let derivatives = request.derivatives(file.dim).map_err(failure)?;
+            config = config.derivatives(derivatives);
+            Some(request.columns(file.dim).map_err(failure)?)
+        }
+        None => None,
+    };
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
     let approximator = Approximator::new(&particles, config).map_err(|e| config_failure(args, e))?;
 
-    let header = csv_output::header(file.dim, &file.field_names, &approximator.derivatives());
+    let columns = columns.unwrap_or_else(|| approximator.derivatives().into_iter().map(Column::Derivative).collect());
+    let header = csv_output::header(file.dim, &file.field_names, &columns);
     if let Some(name) = csv_output::repeated_name(&header) {
         return Err(Failure(format!(
             "{}, line {}: the output would have two columns named {name:?} (a field is named like a \
@@ -137,7 +179,7 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         .map_err(|e| Failure(e.to_string()))?;
     progress.finish();
 
-    match csv_output::write(&mut out, &header, file.dim, targets, &evaluation).and_then(|()| out.flush()) {
+    match csv_output::write(&mut out, &header, file.dim, &columns, targets, &evaluation).and_then(|()| out.flush()) {
         Ok(()) => {}
         // The reader went away (`ksph approx … | head`): not an error of ours.
         Err(e) if e.kind() == io::ErrorKind::BrokenPipe => {}

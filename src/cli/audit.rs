@@ -100,7 +100,8 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
     ApproxArgs {
         particles: args.particles.clone(),
         targets: args.targets.clone(),
-        order: args.order,
+        order: Some(args.order),
+        derivs: None,
         kernel: args.kernel.clone(),
         h: args.h,
         neighbors: args.neighbors,
@@ -434,7 +435,7 @@ fn extension_is(path: &Path, ext: &str) -> bool {
 
 pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     let shared = as_approx_args(args);
-    let kernel = approx::check_flags(&shared)?;
+    let kernel = approx::check_flags(&shared)?.kernel;
     if let Some(d) = args.degree
         && d > MAX_ORDER
     {

@@ -4,14 +4,14 @@
 //! writes `nan` or `inf` (METHOD.md §9).
 
 use super::csv_input::AXES;
-use ksph::{Evaluation, MultiIndex};
+use ksph::{Column, Evaluation, MultiIndex};
 use std::io::{self, Write};
 
-/// The output header: coordinates, each field's derivatives, `rcond`, `status`.
-pub fn header(dim: usize, field_names: &[String], derivatives: &[MultiIndex]) -> Vec<String> {
+/// The output header: coordinates, each field's columns, `rcond`, `status`.
+pub fn header(dim: usize, field_names: &[String], columns: &[Column]) -> Vec<String> {
     let mut names: Vec<String> = AXES[..dim].iter().map(|a| a.to_string()).collect();
     for field in field_names {
-        names.extend(derivatives.iter().map(|alpha| alpha.column_name(field)));
+        names.extend(columns.iter().map(|c| c.name(field)));
     }
     names.push("rcond".into());
     names.push("status".into());
@@ -35,17 +35,35 @@ fn number<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: f64) 
     }
 }
 
-/// Writes the header and one row per target.
+/// Where each column's parts are in an evaluation's rows (every part is kept: the request
+/// asked for them).
+fn positions(dim: usize, columns: &[Column], kept: &[MultiIndex]) -> Vec<Vec<usize>> {
+    columns
+        .iter()
+        .map(|c| {
+            c.parts(dim)
+                .iter()
+                .map(|a| kept.iter().position(|k| k == a).expect("the column's parts are kept"))
+                .collect()
+        })
+        .collect()
+}
+
+/// Writes the header and one row per target: for each field, `columns` (a derivative as
+/// computed; the Laplacian as the sum of its parts in [`Column::parts`] order, as
+/// [`Column::value`] sums them).
 pub fn write<W: Write>(
     out: W,
     header: &[String],
     dim: usize,
+    columns: &[Column],
     targets: &[f64],
     evaluation: &Evaluation,
 ) -> io::Result<()> {
     let mut out = csv::WriterBuilder::new().from_writer(out);
     let mut buffer = ryu::Buffer::new();
-    let width = evaluation.derivatives().len();
+    let width = columns.len();
+    let positions = positions(dim, columns, evaluation.derivatives());
     out.write_record(header)?;
     for (t, x) in targets.chunks_exact(dim).enumerate() {
         for &c in x {
@@ -54,7 +72,8 @@ pub fn write<W: Write>(
         for field in 0..evaluation.n_fields() {
             match evaluation.row(t, field) {
                 Some(row) => {
-                    for &v in row {
+                    for parts in &positions {
+                        let v = parts[1..].iter().fold(row[parts[0]], |s, &i| s + row[i]);
                         number(&mut out, &mut buffer, v)?;
                     }
                 }

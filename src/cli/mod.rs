@@ -31,7 +31,7 @@ enum Command {
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
     /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (METHOD.md §6), then `rcond` and `status`.
+    /// F_xx, F_xy, … (METHOD.md §6), or only those --derivs names, then `rcond` and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
@@ -54,6 +54,11 @@ enum Command {
 }
 
 const APPROX_AFTER_HELP: &str = "\
+--derivs keeps only the rows of each system that the listed derivatives need (METHOD.md §5):
+`--derivs gradient --order 2` writes F_x, F_y equal to those of a full order-2 run; without
+--order the order is the highest one listed (1 for the gradient), which solves smaller systems
+but is less accurate (error O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
+
 A target that is not ok (too_few_neighbors, ill_conditioned, non_finite) has empty derivative
 cells; its rcond is still given (0 where no system was formed). Numbers are written in shortest
 round-trip form; nan and inf are never written. A one-line summary of the statuses goes to stderr.
@@ -77,9 +82,16 @@ pub struct ApproxArgs {
     /// Target CSV: its coordinate columns are read, other columns ignored (default: the particles).
     #[arg(long, value_name = "T.csv")]
     pub targets: Option<PathBuf>,
-    /// Highest derivative order k.
-    #[arg(long, value_name = "K")]
-    pub order: u32,
+    /// Highest derivative order k (optional with --derivs, which sets the least order that
+    /// covers the requested derivatives; a higher K buys accuracy, a lower one is an error).
+    #[arg(long, value_name = "K", required_unless_present = "derivs")]
+    pub order: Option<u32>,
+    /// Compute and write only these derivatives of every field, comma-separated: value (or f),
+    /// gradient, hessian, laplacian, or a derivative's letters without the field name (x, y,
+    /// xy, xxz; f_x, f_xy are accepted too). Columns in METHOD.md §6 order, each once, then
+    /// F_laplacian (F_xx + F_yy + F_zz) if asked for.
+    #[arg(long, value_name = "LIST")]
+    pub derivs: Option<String>,
     /// Kernel: gaussian, cubic-spline, quintic-spline, wendland-c2, wendland-c4, wendland-c6.
     // A string, not a clap enum, so that an unknown name gets the library's own message.
     #[arg(long, value_name = "NAME")]
