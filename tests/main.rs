@@ -10,5 +10,6 @@ mod extremes;
 mod fuzz;
 mod kernels;
 mod reproduction;
+mod request;
 mod sympy_values;
 mod tradeoff;

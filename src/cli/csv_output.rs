@@ -4,14 +4,14 @@
 //! writes `nan` or `inf` (METHOD.md §9).
 
 use super::csv_input::AXES;
-use ksph::{Evaluation, MultiIndex};
+use ksph::{Column, Evaluation, MultiIndex};
 use std::io::{self, Write};
 
-/// The output header: coordinates, each field's derivatives, `rcond`, `status`.
-pub fn header(dim: usize, field_names: &[String], derivatives: &[MultiIndex]) -> Vec<String> {
+/// The output header: coordinates, each field's columns, `rcond`, `status`.
+pub fn header(dim: usize, field_names: &[String], columns: &[Column]) -> Vec<String> {
     let mut names: Vec<String> = AXES[..dim].iter().map(|a| a.to_string()).collect();
     for field in field_names {
-        names.extend(derivatives.iter().map(|alpha| alpha.column_name(field)));
+        names.extend(columns.iter().map(|c| c.name(field)));
     }
     names.push("rcond".into());
     names.push("status".into());
@@ -35,28 +35,49 @@ fn number<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: f64) 
     }
 }
 
-/// Writes the header and one row per target (with an `order_used` cell before `status` when
-/// `order_used`, the header having that column).
+/// Where each column's parts are in an evaluation's rows (every part is kept: the request
+/// asked for them).
+fn positions(dim: usize, columns: &[Column], kept: &[MultiIndex]) -> Vec<Vec<usize>> {
+    columns
+        .iter()
+        .map(|c| {
+            c.parts(dim)
+                .iter()
+                .map(|a| kept.iter().position(|k| k == a).expect("the column's parts are kept"))
+                .collect()
+        })
+        .collect()
+}
+
+/// Writes the header and one row per target: for each field, `columns` (a derivative as
+/// computed; the Laplacian as the sum of its parts in [`Column::parts`] order, as
+/// [`Column::value`] sums them), then `rcond`, an `order_used` cell when `order_used` (the
+/// header having that column) and `status`.
 pub fn write<W: Write>(
     out: W,
     header: &[String],
     dim: usize,
+    columns: &[Column],
     targets: &[f64],
     evaluation: &Evaluation,
     order_used: bool,
 ) -> io::Result<()> {
     let mut out = csv::WriterBuilder::new().from_writer(out);
     let mut buffer = ryu::Buffer::new();
-    let width = evaluation.derivatives().len();
+    let positions = positions(dim, columns, evaluation.derivatives());
     out.write_record(header)?;
     for (t, x) in targets.chunks_exact(dim).enumerate() {
         for &c in x {
             number(&mut out, &mut buffer, c)?;
         }
         for field in 0..evaluation.n_fields() {
-            // Empty where the target failed or the derivative is above the order used.
-            for i in 0..width {
-                match evaluation.get(t, field, i) {
+            // Empty where the target failed or a part is above the order used (`--fallback`).
+            for parts in &positions {
+                let mut v = evaluation.get(t, field, parts[0]);
+                for &i in &parts[1..] {
+                    v = v.zip(evaluation.get(t, field, i)).map(|(a, b)| a + b);
+                }
+                match v {
                     Some(v) => number(&mut out, &mut buffer, v)?,
                     None => out.write_field("")?,
                 }
