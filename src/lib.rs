@@ -11,6 +11,10 @@
 //! Start with [`ParticleSet`], [`Config`] and [`Approximator`]; [`Stencils`] reuse one
 //! factorisation for many fields; [`system`] exposes the per-target layer.
 //!
+//! Cargo features choose which (d, k) pairs are generated (`default`: d = 1, 2 with k ≤ 4 and
+//! d = 3 with k ≤ 3; `full`; one feature per pair such as `d2k2`): see [`generated`]. The others
+//! run on the reference path; [`is_generated`] says which.
+//!
 //! Every target reports a [`Status`]: a target with too few neighbours, an ill-conditioned system
 //! or a non-representable result has no numbers, never NaN (METHOD.md §9).
 
@@ -40,6 +44,7 @@ pub mod testing;
 pub use approximator::{Approximator, Config};
 pub use error::Error;
 pub use evaluation::Evaluation;
+pub use generated::is_generated;
 pub use kernel::{Kernel, KernelKind};
 pub use multi_index::MultiIndex;
 pub use neighbourhood::{Neighbourhood, Smoothing};

@@ -66,6 +66,33 @@ fn ksph(args: &[&str]) -> Run {
         "ksph panicked on {args:?}:\n{}",
         run.stderr
     );
+    without_reference_note(run)
+}
+
+/// The note `ksph approx` prints when a pair is not generated in this build: `(d, k)` and the
+/// line, if `stderr` has one.
+fn reference_note(stderr: &str) -> Option<((usize, u32), &str)> {
+    let line = stderr.lines().find(|l| l.starts_with("note: (d="))?;
+    let rest = line.strip_prefix("note: (d=")?;
+    let (d, rest) = rest.split_once(", k=")?;
+    let (k, rest) = rest.split_once(')')?;
+    assert_eq!(
+        rest, " is not generated in this build; using the reference path (slower)",
+        "{line}"
+    );
+    Some(((d.parse().ok()?, k.parse().ok()?), line))
+}
+
+/// Removes the reference-path note, after checking that its pair is indeed not generated, so
+/// that the tests' expectations about stderr hold whichever pairs the build generates (with the
+/// default features no test here meets the note but `reference_path_note_once`).
+fn without_reference_note(mut run: Run) -> Run {
+    if let Some(((d, k), line)) = reference_note(&run.stderr) {
+        assert!(!ksph::is_generated(d, k), "note for a generated pair: {line}");
+        let line = format!("{line}\n");
+        assert_eq!(run.stderr.matches(&line).count(), 1, "the note once:\n{}", run.stderr);
+        run.stderr = run.stderr.replacen(&line, "", 1);
+    }
     run
 }
 
@@ -652,6 +679,50 @@ fn out_file_has_exactly_what_stdout_has() {
     assert_eq!(std::fs::read_to_string(&o).unwrap(), to_stdout.stdout);
     assert_eq!(to_file.stderr, to_stdout.stderr, "the same summary");
     assert!(to_stdout.stdout.lines().count() == 145);
+}
+
+/// A pair that is not generated (order 5 never is) runs on the reference path and says so once,
+/// on stderr, before the summary; a generated pair prints no note.
+#[test]
+fn reference_path_note_once() {
+    let dir = Dir::new("note");
+    let (p, _, dx) = particles_2d(&dir);
+    let run = |order: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
+            .args([
+                "approx",
+                "--particles",
+                &p,
+                "--order",
+                order,
+                "--kernel",
+                "gaussian",
+                "--h",
+            ])
+            .arg(fmt(3.0 * dx))
+            .stdin(std::process::Stdio::null())
+            .output()
+            .expect("the ksph binary runs");
+        assert_eq!(out.status.code(), Some(0));
+        String::from_utf8(out.stderr).unwrap()
+    };
+    let stderr = run("5");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 2, "{stderr}");
+    assert_eq!(
+        lines[0],
+        "note: (d=2, k=5) is not generated in this build; using the reference path (slower)"
+    );
+    assert!(lines[1].starts_with("ksph: 144 targets: "), "{stderr}");
+    assert_eq!(reference_note(&stderr).map(|n| n.0), Some((2, 5)));
+    for k in 0..=4u32 {
+        let stderr = run(&k.to_string());
+        assert_eq!(
+            stderr.contains("note: (d=2"),
+            !ksph::is_generated(2, k),
+            "k = {k}: a note exactly when not generated:\n{stderr}"
+        );
+    }
 }
 
 #[test]

@@ -129,6 +129,12 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if let Some(note) = note {
         eprintln!("{note}");
     }
+    if !approximator.uses_generated_code() {
+        eprintln!(
+            "note: (d={}, k={}) is not generated in this build; using the reference path (slower)",
+            file.dim, args.order
+        );
+    }
 
     let fields: Vec<&[f64]> = file.fields.iter().map(Vec::as_slice).collect();
     let progress = Progress::new(targets.len() / file.dim);

@@ -6,6 +6,25 @@
 //! general ones), the kernel-derivative rows `W` for stencils and plain SPH, and an unrolled LU
 //! factorisation with partial pivoting and its solve.
 //! `cargo run -p ksph-codegen -- --print d2k2` shows one module.
+//!
+//! # Choosing the pairs: cargo features
+//!
+//! Each pair has a feature `d{d}k{k}` (d = 1, 2, 3; k = 0..=4); only the enabled ones are
+//! generated and compiled, so a build can model only what its scenes require:
+//!
+//! | feature | pairs |
+//! |---|---|
+//! | `default` = `d1`, `d2`, `d3` | d = 1, 2 with k ≤ 4 and d = 3 with k ≤ 3 |
+//! | `d1`, `d2` / `d3` | one dimension, k ≤ 4 / k ≤ 3 |
+//! | `full` | all of the above and `d3k4` |
+//! | `d2k2`, … | one pair |
+//!
+//! e.g. `cargo build --no-default-features --features d2k2` generates only 2-D, order 2 (add
+//! `proptest` if wanted, as the default does not include it). Every other pair, and every
+//! order above 4, runs on the reference path ([`crate::reference`]): the same results within
+//! rounding, only slower. [`is_generated`] (also `ksph::is_generated`) and
+//! [`crate::Approximator::uses_generated_code`] say which path a pair takes; `ksph approx`
+//! prints a note on stderr when it falls back.
 
 use crate::batch::Batch;
 use crate::lanes::{Isa, LANES, Lanes};
@@ -93,7 +112,73 @@ pub trait PairVisitor {
 
 include!(concat!(env!("OUT_DIR"), "/pairs.rs"));
 
-/// Whether `(d, k)` has generated code.
+/// Whether `(d, k)` has generated code in this build (chosen by the `d{d}k{k}` features);
+/// otherwise it runs on the reference path.
 pub fn is_generated(d: usize, k: u32) -> bool {
     GENERATED_PAIRS.contains(&(d, k))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every pair feature and whether it is enabled. A misspelt feature name here is an
+    /// `unexpected_cfgs` warning (cargo declares the features to rustc).
+    const FEATURES: [((usize, u32), bool); 15] = [
+        ((1, 0), cfg!(feature = "d1k0")),
+        ((1, 1), cfg!(feature = "d1k1")),
+        ((1, 2), cfg!(feature = "d1k2")),
+        ((1, 3), cfg!(feature = "d1k3")),
+        ((1, 4), cfg!(feature = "d1k4")),
+        ((2, 0), cfg!(feature = "d2k0")),
+        ((2, 1), cfg!(feature = "d2k1")),
+        ((2, 2), cfg!(feature = "d2k2")),
+        ((2, 3), cfg!(feature = "d2k3")),
+        ((2, 4), cfg!(feature = "d2k4")),
+        ((3, 0), cfg!(feature = "d3k0")),
+        ((3, 1), cfg!(feature = "d3k1")),
+        ((3, 2), cfg!(feature = "d3k2")),
+        ((3, 3), cfg!(feature = "d3k3")),
+        ((3, 4), cfg!(feature = "d3k4")),
+    ];
+
+    #[test]
+    fn generated_pairs_are_the_enabled_features() {
+        for ((d, k), on) in FEATURES {
+            assert_eq!(is_generated(d, k), on, "d{d}k{k}: generated vs feature");
+        }
+        for &(d, k) in GENERATED_PAIRS {
+            assert!(
+                FEATURES.contains(&((d, k), true)),
+                "d{d}k{k} generated without a feature"
+            );
+        }
+        // Orders without a feature never are.
+        for d in 1..=3 {
+            for k in 5..=10 {
+                assert!(!is_generated(d, k), "d{d}k{k}");
+            }
+        }
+        assert!(!is_generated(0, 0) && !is_generated(4, 1));
+    }
+
+    /// The default build generates what it always did (d = 1, 2: k ≤ 4; d = 3: k ≤ 3), so that
+    /// nothing regresses to the reference path; `full` adds d3k4.
+    #[test]
+    fn default_and_full_select_what_they_promise() {
+        let default: Vec<(usize, u32)> = (1..=3)
+            .flat_map(|d| (0..=if d == 3 { 3 } else { 4 }).map(move |k| (d, k)))
+            .collect();
+        if cfg!(feature = "default") {
+            for &(d, k) in &default {
+                assert!(is_generated(d, k), "default lacks d{d}k{k}");
+            }
+        }
+        if cfg!(feature = "full") {
+            assert_eq!(GENERATED_PAIRS.len(), FEATURES.len());
+        }
+        if cfg!(feature = "default") && !cfg!(feature = "full") && !cfg!(feature = "d3k4") {
+            assert_eq!(GENERATED_PAIRS, &default[..]);
+        }
+    }
 }
