@@ -9,7 +9,8 @@
 //! `cargo bench --bench pipeline`; `python3 benches/summarize.py` prints every group as µs per
 //! target.
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main};
 use ksph::generated::{Pair, PairVisitor, dispatch};
 use ksph::scene::{Layout, TestFunction, layout};
 use ksph::{Approximator, Config, Kernel, KernelKind, Neighbourhood, ParticleSet, Smoothing};
@@ -47,10 +48,10 @@ fn scene() -> Scene {
 }
 
 /// Times the generated LU + solve of one system given row-major.
-struct GeneratedSolve<'a, 'c, 'b> {
+struct GeneratedSolve<'a, 'g, 'c> {
     a: &'a [f64],
-    b: &'b [f64],
-    c: &'c mut Criterion,
+    b: &'a [f64],
+    group: &'g mut BenchmarkGroup<'c, WallTime>,
     name: String,
 }
 
@@ -59,8 +60,8 @@ impl PairVisitor for GeneratedSolve<'_, '_, '_> {
     fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) {
         let a: [[f64; M]; M] = std::array::from_fn(|i| std::array::from_fn(|j| self.a[i * M + j]));
         let b: [f64; M] = std::array::from_fn(|i| self.b[i]);
-        self.c
-            .bench_function(BenchmarkId::new("solve/generated", &self.name), |bench| {
+        self.group
+            .bench_function(BenchmarkId::new("generated", &self.name), |bench| {
                 bench.iter(|| {
                     let (mut lu, mut x, mut piv) = (black_box(a), black_box(b), [0usize; M]);
                     let ok = P::lu_factor(&mut lu, &mut piv);
@@ -75,7 +76,7 @@ macro_rules! static_lu {
     ($c:expr, $name:expr, $m:literal, $a:expr, $b:expr) => {{
         let a = SMatrix::<f64, $m, $m>::from_row_slice($a);
         let b = SVector::<f64, $m>::from_column_slice($b);
-        $c.bench_function(BenchmarkId::new("solve/nalgebra-static", $name), |bench| {
+        $c.bench_function(BenchmarkId::new("nalgebra-static", $name), |bench| {
             bench.iter(|| black_box(black_box(a).lu().solve(&black_box(b))))
         });
     }};
@@ -83,6 +84,7 @@ macro_rules! static_lu {
 
 fn solve(c: &mut Criterion) {
     let s = scene();
+    let mut group = c.benchmark_group("solve");
     for k in [2u32, 3, 4] {
         let kernel = Kernel::new(KernelKind::Gaussian, 2, k).unwrap();
         let approx = Approximator::new(
@@ -101,23 +103,24 @@ fn solve(c: &mut Criterion) {
         let visitor = GeneratedSolve {
             a: &row_major,
             b: b.as_slice(),
-            c: &mut *c,
+            group: &mut group,
             name: name.clone(),
         };
         if dispatch(2, k, visitor).is_none() {
             eprintln!("(2, {k}) is not generated in this build: no generated solve to time");
         }
         match m {
-            6 => static_lu!(c, &name, 6, &row_major, b.as_slice()),
-            10 => static_lu!(c, &name, 10, &row_major, b.as_slice()),
-            15 => static_lu!(c, &name, 15, &row_major, b.as_slice()),
+            6 => static_lu!(group, &name, 6, &row_major, b.as_slice()),
+            10 => static_lu!(group, &name, 10, &row_major, b.as_slice()),
+            15 => static_lu!(group, &name, 15, &row_major, b.as_slice()),
             _ => unreachable!("2-D orders 2..4 have 6, 10 or 15 unknowns"),
         }
         let dynamic = DMatrix::from_row_slice(m, m, &row_major);
-        c.bench_function(BenchmarkId::new("solve/nalgebra-dynamic", &name), |bench| {
+        group.bench_function(BenchmarkId::new("nalgebra-dynamic", &name), |bench| {
             bench.iter(|| black_box(black_box(dynamic.clone()).lu().solve(&black_box(b.clone()))))
         });
     }
+    group.finish();
 }
 
 /// The phases over the whole scene; criterion's time per iteration divided by `N` is the time

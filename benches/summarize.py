@@ -36,8 +36,8 @@ for pair in sorted({p for p, _ in medians}, key=key):
 # `cargo bench --bench pipeline`: the solve comparison and the per-target phases, if they ran.
 crit = root.parent
 solves = {}
-for est in crit.glob("solve_*/*/new/estimates.json"):
-    solves[(est.parts[-3], est.parts[-4].removeprefix("solve_"))] = json.loads(est.read_text())["median"]["point_estimate"]
+for est in crit.glob("solve/*/*/new/estimates.json"):
+    solves[(est.parts[-3], est.parts[-4])] = json.loads(est.read_text())["median"]["point_estimate"]
 if solves:
     print("\n| system | generated LU + solve ns | nalgebra static LU ns | nalgebra dynamic LU ns | static / generated |")
     print("|---|---|---|---|---|")

@@ -186,7 +186,8 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if !approximator.uses_generated_code() {
         eprintln!(
             "note: (d={}, k={}) is not generated in this build; using the reference path (slower)",
-            file.dim, args.order
+            file.dim,
+            approximator.config().order
         );
     }
 
