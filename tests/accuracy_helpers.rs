@@ -3,6 +3,7 @@
 //! lower orders (`Config::fallback(Fallback::LowerOrder)`, `ksph approx --fallback lower-order`),
 //! through the library and the command line.
 
+use crate::cli::ksph;
 use crate::common::highprec::{self, Big, PREC, big};
 use crate::common::*;
 use crate::reproduction::c_reproduction;
@@ -15,7 +16,6 @@ use ksph::testing::{neighbourhood, polynomial};
 use ksph::{Approximator, Config, Fallback, ParticleSet, Refinement, Smoothing, Status, reference};
 use nalgebra::DVector;
 use proptest::prelude::*;
-use std::process::Command;
 
 // ---------------------------------------------------------------------------------------------
 // Refinement
@@ -324,24 +324,6 @@ fn fallback_retries_ill_conditioned_targets_and_keeps_hopeless_ones() {
 
 // ---------------------------------------------------------------------------------------------
 // The command line
-
-struct Cli {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-fn ksph(args: &[&str]) -> Cli {
-    let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
-        .args(args)
-        .output()
-        .expect("the ksph binary runs");
-    Cli {
-        code: out.status.code(),
-        stdout: String::from_utf8(out.stdout).unwrap(),
-        stderr: String::from_utf8(out.stderr).unwrap(),
-    }
-}
 
 /// Particles and targets of [`lattice`] / [`TARGETS`] as CSV files in a fresh folder.
 fn files(name: &str) -> (std::path::PathBuf, String, String) {

@@ -44,13 +44,15 @@ impl Drop for Dir {
     }
 }
 
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
+/// What a `ksph` process returned.
+pub(crate) struct Run {
+    pub(crate) code: Option<i32>,
+    pub(crate) stdout: String,
+    pub(crate) stderr: String,
 }
 
-fn ksph(args: &[&str]) -> Run {
+/// Runs the `ksph` binary; fails the test if it panicked.
+pub(crate) fn ksph(args: &[&str]) -> Run {
     let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
         .args(args)
         .stdin(std::process::Stdio::null())
