@@ -353,32 +353,28 @@ fn measure(d: usize, k: u32, kind: KernelKind, samples: usize, refine: bool) -> 
         let poly = random_polynomial(&mut rng, d, k);
         let f: Vec<f64> = nb.offset.iter().map(|o| poly.at_offset(o, nb.scale)).collect();
         let fmax = f.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        // METHOD.md §3's C of a solution: the worst scaled error against the exact derivatives.
+        let pipeline_c = |out: &[f64]| -> f64 {
+            let mut worst = 0.0f64;
+            for (i, &al) in alphas.iter().enumerate() {
+                let mut got = out[i];
+                for _ in 0..al.degree() {
+                    got *= nb.scale;
+                }
+                worst = worst.max(highprec::abs_diff(got, &scaled_derivative(&poly, al)));
+            }
+            worst / (EPS * kappa * fmax)
+        };
         let o = system::solve(&nb, &spec, &[&f], &mut ws, &mut out);
         assert!(o.status.is_ok(), "{o:?}");
-        let mut worst = 0.0f64;
-        for (i, &al) in alphas.iter().enumerate() {
-            let mut got = out[i];
-            for _ in 0..al.degree() {
-                got *= nb.scale;
-            }
-            worst = worst.max(highprec::abs_diff(got, &scaled_derivative(&poly, al)));
-        }
-        row.pipeline.push(worst / (EPS * kappa * fmax));
+        row.pipeline.push(pipeline_c(&out));
         if refine {
             for (how, name) in &HOWS[1..] {
                 let mut s = spec.clone();
                 s.refine = *how;
                 let o = system::solve(&nb, &s, &[&f], &mut ws, &mut out);
                 assert!(o.status.is_ok(), "{o:?}");
-                let mut worst = 0.0f64;
-                for (i, &al) in alphas.iter().enumerate() {
-                    let mut got = out[i];
-                    for _ in 0..al.degree() {
-                        got *= nb.scale;
-                    }
-                    worst = worst.max(highprec::abs_diff(got, &scaled_derivative(&poly, al)));
-                }
-                row.push("pipe", name, worst / (EPS * kappa * fmax));
+                row.push("pipe", name, pipeline_c(&out));
             }
         }
         row.bound = row.bound.min(nb.len() + 4 * m);
