@@ -33,8 +33,17 @@ pub trait Lanes:
     /// The first [`LANES`] values of `s`.
     fn load(s: &[f64]) -> Self;
     fn store(self, s: &mut [f64]);
-    fn from_array(a: [f64; LANES]) -> Self;
-    fn to_array(self) -> [f64; LANES];
+    /// Through [`Lanes::load`] unless a type holds its lanes as an array anyway.
+    #[inline(always)]
+    fn from_array(a: [f64; LANES]) -> Self {
+        Self::load(&a)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; LANES] {
+        let mut a = [0.0; LANES];
+        self.store(&mut a);
+        a
+    }
     /// Sum of the lanes.
     fn sum(self) -> f64;
     /// `a · b + c`, fused where the instruction set has it.
@@ -431,18 +440,6 @@ mod x86 {
         }
 
         #[inline(always)]
-        fn from_array(a: [f64; LANES]) -> V2x256 {
-            V2x256::load(&a)
-        }
-
-        #[inline(always)]
-        fn to_array(self) -> [f64; LANES] {
-            let mut a = [0.0; LANES];
-            self.store(&mut a);
-            a
-        }
-
-        #[inline(always)]
         fn sum(self) -> f64 {
             unsafe {
                 let s = _mm256_add_pd(self.0[0], self.0[1]);
@@ -536,18 +533,6 @@ mod x86 {
         fn store(self, s: &mut [f64]) {
             let s = &mut s[..LANES];
             unsafe { _mm512_storeu_pd(s.as_mut_ptr(), self.0) }
-        }
-
-        #[inline(always)]
-        fn from_array(a: [f64; LANES]) -> V512 {
-            V512::load(&a)
-        }
-
-        #[inline(always)]
-        fn to_array(self) -> [f64; LANES] {
-            let mut a = [0.0; LANES];
-            self.store(&mut a);
-            a
         }
 
         #[inline(always)]
