@@ -80,6 +80,27 @@ pub trait Lanes:
         self.max(o.abs())
     }
 
+    /// Bit `l` set where lane `l` of `self` is below lane `l` of `bound` (false for NaN).
+    #[inline(always)]
+    fn lt_mask(self, bound: Self) -> u8 {
+        let (a, b) = (self.to_array(), bound.to_array());
+        (0..LANES).fold(0, |m, l| m | (u8::from(a[l] < b[l]) << l))
+    }
+
+    /// Writes the lanes whose bit is set in `mask`, in lane order, to `dst[0..]` and returns
+    /// how many; `dst[..LANES]` may be overwritten beyond them (so it must hold [`LANES`]).
+    #[inline(always)]
+    fn compress_store(self, mask: u8, dst: &mut [f64]) -> usize {
+        let dst = &mut dst[..LANES];
+        let a = self.to_array();
+        let mut k = 0;
+        for (l, &v) in a.iter().enumerate() {
+            dst[k] = v;
+            k += usize::from(mask >> l & 1 == 1);
+        }
+        k
+    }
+
     /// `exp(x)` lane by lane, accurate to about 1 ulp, without branches: `x = n ln 2 + r` with
     /// `|r| ≤ ln 2 / 2` (Cody–Waite split of `ln 2`), `exp(r)` by its Taylor series to degree 13
     /// (truncation `< r^14/14! < 2e-17`) evaluated by Estrin's scheme (four dependent steps
@@ -579,6 +600,19 @@ mod x86 {
         }
 
         #[inline(always)]
+        fn lt_mask(self, bound: V512) -> u8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, bound.0) }
+        }
+
+        #[inline(always)]
+        fn compress_store(self, mask: u8, dst: &mut [f64]) -> usize {
+            let dst = &mut dst[..LANES];
+            // The register form of compress and a full store: the memory form is microcoded.
+            unsafe { _mm512_storeu_pd(dst.as_mut_ptr(), _mm512_maskz_compress_pd(mask, self.0)) };
+            mask.count_ones() as usize
+        }
+
+        #[inline(always)]
         fn pow2_of_shifted(t: V512) -> V512 {
             unsafe {
                 let shifter = _mm512_set1_epi64(6_755_399_441_055_744.0f64.to_bits() as i64);
@@ -605,6 +639,7 @@ mod x86 {
                 p.abs().sqrt().to_array(),
                 (p - 1.0).exp().to_array(),
                 [p.sum(); LANES],
+                compressed(p, q),
             ];
             if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
                 // SAFETY: features checked just above.
@@ -618,7 +653,7 @@ mod x86 {
             }
         }
 
-        fn compare(got: &[[f64; LANES]; 5], want: &[[f64; LANES]; 5]) {
+        fn compare(got: &[[f64; LANES]; 6], want: &[[f64; LANES]; 6]) {
             for (g, w) in got.iter().zip(want) {
                 for (x, y) in g.iter().zip(w) {
                     assert!((x - y).abs() <= 4.0 * f64::EPSILON * y.abs().max(1.0), "{g:?} vs {w:?}");
@@ -627,17 +662,17 @@ mod x86 {
         }
 
         #[target_feature(enable = "avx2,fma")]
-        fn avx2_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 5] {
+        fn avx2_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 6] {
             ops::<V2x256>(a, b)
         }
 
         #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-        fn avx512_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 5] {
+        fn avx512_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 6] {
             ops::<V512>(a, b)
         }
 
         #[inline(always)]
-        fn ops<L: Lanes>(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 5] {
+        fn ops<L: Lanes>(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 6] {
             let (p, q) = (L::from_array(a), L::from_array(b));
             [
                 L::fma(p, q, p).to_array(),
@@ -645,7 +680,17 @@ mod x86 {
                 p.abs().sqrt().to_array(),
                 (p - 1.0).exp().to_array(),
                 [p.sum(); LANES],
+                compressed(p, q),
             ]
+        }
+
+        /// The lanes of `p` below `q`, compressed, then their count in every remaining lane.
+        #[inline(always)]
+        fn compressed<L: Lanes>(p: L, q: L) -> [f64; LANES] {
+            let mut d = [0.0; LANES];
+            let k = p.compress_store(p.lt_mask(q), &mut d);
+            d[k..].fill(k as f64);
+            d
         }
     }
 }
@@ -653,6 +698,21 @@ mod x86 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn compress_keeps_the_marked_lanes_in_order() {
+        let a = V(std::array::from_fn(|i| 10.0 + i as f64));
+        let bound = V([11.0, 0.0, 13.0, f64::NAN, 100.0, 0.0, 0.0, 18.0]);
+        let mask = a.lt_mask(bound);
+        assert_eq!(mask, 0b1001_0101, "10 < 11, 12 < 13, 14 < 100, 17 < 18; NaN compares false");
+        let mut dst = [-1.0; LANES + 2];
+        assert_eq!(a.compress_store(mask, &mut dst), 4);
+        assert_eq!(&dst[..4], &[10.0, 12.0, 14.0, 17.0]);
+        assert_eq!(dst[LANES..], [-1.0, -1.0], "nothing written past LANES");
+        assert_eq!(a.compress_store(0, &mut dst), 0);
+        assert_eq!(a.compress_store(u8::MAX, &mut dst), LANES);
+        assert_eq!(&dst[..LANES], &a.0);
+    }
 
     #[test]
     fn arithmetic_is_lanewise() {

@@ -69,61 +69,117 @@ impl Candidates {
     }
 }
 
-/// One target's view of its group's candidates: offsets and radial values computed on the fly.
-struct Around<'a> {
-    c: &'a Candidates,
-    x: [f64; 3],
-    inv_h: f64,
-    /// The support radius `R h`.
-    radius: f64,
-    kernel: &'a Kernel,
-    /// Lane-wise count of the candidates inside the support, accumulated by `load` (so that no
-    /// separate pass is needed; the few targets with too few neighbours are found afterwards).
-    count: std::cell::Cell<[f64; LANES]>,
+/// The smallest `t` with `√t ≥ radius`. Square roots are correctly rounded and monotonic, so
+/// `d² < t` exactly when `√(d²) < radius`: the same support test as the k-d tree path's gather
+/// (so both paths see the same neighbours, even one exactly on the edge), without a square root.
+fn squared_limit(radius: f64) -> f64 {
+    let mut t = radius * radius;
+    while t > 0.0 && t.next_down().sqrt() >= radius {
+        t = t.next_down();
+    }
+    while t.sqrt() < radius {
+        t = t.next_up();
+    }
+    t
 }
 
-impl Around<'_> {
-    /// The scaled offsets `y` of lanes `c..c + LANES`, `|y|²`, and `|x_j − x|` in the user's
-    /// units (the support test uses the same arithmetic as the k-d tree path's gather, so both
-    /// paths see the same neighbours, even one exactly on the edge).
-    #[inline(always)]
-    fn offsets<const D: usize, L: Lanes>(&self, c: usize) -> ([L; D], L, L) {
-        let (mut r2, mut d2) = (L::ZERO, L::ZERO);
-        let mut y = [L::ZERO; D];
-        for (i, yi) in y.iter_mut().enumerate() {
-            // x_j − x first, in full precision, then scaled (METHOD.md §4).
-            let d = L::load(&self.c.pos[i][c..]) - self.x[i];
-            let v = d * self.inv_h;
-            d2 = d2 + d * d;
-            r2 = r2 + v * v;
-            *yi = v;
-        }
-        (y, r2, d2.sqrt())
-    }
+/// One target's neighbours: the candidates of its group strictly inside its support (and of
+/// positive weight), compacted in candidate order and padded with zero-weight lanes at the
+/// target itself. Compacting first (a few operations per candidate) spares the accumulation
+/// loop the candidates outside the support, two in three in 2-D and five in six in 3-D.
+#[derive(Default)]
+struct Inside {
+    pos: [Vec<f64>; 3],
+    weight: Vec<f64>,
+    fields: Vec<Vec<f64>>,
+    len: usize,
+    padded: usize,
+}
 
-    /// How many candidates `load` found strictly inside the support.
-    fn inside(&self) -> usize {
-        self.count.get().iter().sum::<f64>() as usize
+/// Grows `v` to at least `n` entries (never shrinks, so a reused buffer is not rewritten).
+fn at_least(v: &mut Vec<f64>, n: usize) {
+    if v.len() < n {
+        v.resize(n, 0.0);
     }
+}
+
+impl Inside {
+    /// Keeps the candidates with `|x_j − x|² < limit` ([`squared_limit`]) and weight at
+    /// least `f64::MIN_POSITIVE` (padding has weight 0).
+    #[inline(always)]
+    fn gather<const D: usize, L: Lanes>(&mut self, c: &Candidates, x: &[f64; 3], limit: f64) {
+        let room = c.padded + LANES;
+        for p in &mut self.pos[..D] {
+            at_least(p, room);
+        }
+        at_least(&mut self.weight, room);
+        self.fields.resize_with(c.fields.len(), Vec::new);
+        for f in &mut self.fields {
+            at_least(f, room);
+        }
+        let (limit, tiny) = (L::splat(limit), L::splat(f64::MIN_POSITIVE));
+        let mut k = 0;
+        for at in (0..c.padded).step_by(LANES) {
+            let mut d2 = L::ZERO;
+            let mut p = [L::ZERO; D];
+            for (i, pi) in p.iter_mut().enumerate() {
+                *pi = L::load(&c.pos[i][at..]);
+                // x_j − x in full precision, as the k-d tree path computes it.
+                let d = *pi - x[i];
+                d2 = d2 + d * d;
+            }
+            let w = L::load(&c.weight[at..]);
+            // No test for an empty mask: it would be mispredicted often (runs end out of reach),
+            // and compressing nothing writes nothing that counts.
+            let keep = d2.lt_mask(limit) & !w.lt_mask(tiny);
+            for (i, pi) in p.iter().enumerate() {
+                pi.compress_store(keep, &mut self.pos[i][k..]);
+            }
+            w.compress_store(keep, &mut self.weight[k..]);
+            for (dst, src) in self.fields.iter_mut().zip(&c.fields) {
+                L::load(&src[at..]).compress_store(keep, &mut dst[k..]);
+            }
+            k += keep.count_ones() as usize;
+        }
+        self.len = k;
+        self.padded = k.div_ceil(LANES) * LANES;
+        for (p, &xi) in self.pos[..D].iter_mut().zip(x) {
+            p[k..self.padded].fill(xi);
+        }
+        self.weight[k..self.padded].fill(0.0);
+        for f in &mut self.fields {
+            f[k..self.padded].fill(0.0);
+        }
+    }
+}
+
+/// One target's view of its neighbours: offsets and radial values computed on the fly.
+struct Around<'a> {
+    near: &'a Inside,
+    x: [f64; 3],
+    inv_h: f64,
+    kernel: &'a Kernel,
 }
 
 impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
     #[inline(always)]
     fn padded(&self) -> usize {
-        self.c.padded
+        self.near.padded
     }
 
     #[inline(always)]
     fn load<I: Isa>(&self, c: usize) -> ([I::V; D], [I::V; G]) {
-        let (y, r2, dist) = self.offsets::<D, I::V>(c);
+        let mut r2 = I::V::ZERO;
+        let mut y = [I::V::ZERO; D];
+        for (i, yi) in y.iter_mut().enumerate() {
+            // x_j − x first, in full precision, then scaled (METHOD.md §4).
+            let v = (I::V::load(&self.near.pos[i][c..]) - self.x[i]) * self.inv_h;
+            r2 = r2 + v * v;
+            *yi = v;
+        }
         let mut f = [I::V::ZERO; G];
         self.kernel.radial_lanes(r2, &mut f);
-        let radius = I::V::splat(self.radius);
-        let w = dist.select_lt(radius, I::V::load(&self.c.weight[c..]), I::V::ZERO);
-        // Padding lanes have weight 0 and do not count.
-        let real = w.select_lt(I::V::splat(f64::MIN_POSITIVE), I::V::ZERO, I::V::splat(1.0));
-        let count = I::V::from_array(self.count.get()) + dist.select_lt(radius, real, I::V::ZERO);
-        self.count.set(count.to_array());
+        let w = I::V::load(&self.near.weight[c..]);
         for v in f.iter_mut() {
             *v = *v * w;
         }
@@ -132,7 +188,7 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
 
     #[inline(always)]
     fn field<I: Isa>(&self, f: usize, c: usize) -> I::V {
-        I::V::load(&self.c.fields[f][c..])
+        I::V::load(&self.near.fields[f][c..])
     }
 }
 
@@ -141,8 +197,8 @@ struct Context<'a> {
     spec: &'a SystemSpec,
     sorted: &'a SortedParticles,
     h: f64,
-    /// The targets in group order (`grouped[i]` is the original index of target `i`).
-    targets: Vec<[f64; 3]>,
+    /// The targets, in the caller's order (`grouped` lists them group by group).
+    targets: &'a [[f64; 3]],
     grouped: Vec<u32>,
     weight: Vec<f64>,
     /// Field values in sorted particle order, and their maxima per cell.
@@ -154,26 +210,25 @@ struct Context<'a> {
 #[derive(Default)]
 struct Scratch {
     candidates: Candidates,
+    inside: Inside,
     b: Vec<f64>,
     t: Vec<[f64; LANES]>,
 }
 
-/// What one target produced.
-struct Row {
-    target: u32,
-    outcome: Outcome,
-    inside: u32,
+/// Where one group's results go: its targets' entries, in group order.
+struct GroupOut<'a> {
+    values: &'a mut [f64],
+    outcomes: &'a mut [Outcome],
+    neighbours: &'a mut [u32],
 }
 
 struct GroupJob<'a> {
     ctx: &'a Context<'a>,
     cell: [usize; 3],
-    /// The group's targets: positions `range.0..range.1` of the grouped order.
-    range: (usize, usize),
+    /// The group's targets (original indices).
     members: &'a [u32],
     scratch: &'a mut Scratch,
-    rows: &'a mut Vec<Row>,
-    values: &'a mut Vec<f64>,
+    out: GroupOut<'a>,
 }
 
 #[inline(always)]
@@ -181,11 +236,9 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     let GroupJob {
         ctx,
         cell,
-        range,
         members,
         scratch,
-        rows,
-        values,
+        out,
     } = job;
     let spec = ctx.spec;
     let nf = ctx.fields.len();
@@ -199,17 +252,17 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         nf * if proportional { P::T_PROPORTIONAL } else { P::T_GENERAL },
         [0.0; LANES],
     );
-    for (&t, x) in members.iter().zip(&ctx.targets[range.0..range.1]) {
+    let limit = squared_limit(spec.kernel.support_radius() * ctx.h);
+    for (i, &t) in members.iter().enumerate() {
+        let x = &ctx.targets[t as usize];
+        scratch.inside.gather::<D, I::V>(cand, x, limit);
         let around = Around {
-            c: cand,
+            near: &scratch.inside,
             x: *x,
             inv_h: 1.0 / ctx.h,
-            radius: spec.kernel.support_radius() * ctx.h,
             kernel: &spec.kernel,
-            count: std::cell::Cell::new([0.0; LANES]),
         };
-        let start = values.len();
-        values.resize(start + width, 0.0);
+        let values = &mut out.values[i * width..(i + 1) * width];
         let mut a = [[0.0; M]; M];
         let b: &mut [[f64; M]] = as_rows(&mut scratch.b);
         if proportional {
@@ -217,20 +270,17 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         } else {
             P::assemble_general::<I, Around<'_>>(&around, &mut a, b, &mut scratch.t);
         }
-        let inside = around.inside();
+        let inside = scratch.inside.len;
         let outcome = if inside < M {
             Outcome::failed(Status::TooFewNeighbors, 0.0)
         } else {
-            finish::<D, G, M, P, I>(&a, b, &cand.scales, spec, ctx.h, &mut values[start..])
+            finish::<D, G, M, P, I>(&a, b, &cand.scales, spec, ctx.h, values)
         };
         if !outcome.status.is_ok() {
-            values[start..].fill(0.0);
+            values.fill(0.0);
         }
-        rows.push(Row {
-            target: t,
-            outcome,
-            inside: inside as u32,
-        });
+        out.outcomes[i] = outcome;
+        out.neighbours[i] = inside as u32;
     }
 }
 
@@ -255,10 +305,11 @@ pub(crate) fn evaluate(
     let sigma_over_hd = spec.kernel.normalisation() / h.powi(dim as i32);
     // Group the targets by cell (counting sort).
     let grid = &sorted.grid;
-    let cell_of: Vec<usize> = targets.iter().map(|x| grid.linear(grid.cell_of(x))).collect();
+    // u32 is plenty: `SortedParticles::build` keeps the grid under 8N + 1024 cells.
+    let cell_of: Vec<u32> = targets.iter().map(|x| grid.linear(grid.cell_of(x)) as u32).collect();
     let mut start = vec![0usize; grid.cells() + 1];
     for &c in &cell_of {
-        start[c + 1] += 1;
+        start[c as usize + 1] += 1;
     }
     for c in 0..grid.cells() {
         start[c + 1] += start[c];
@@ -266,8 +317,8 @@ pub(crate) fn evaluate(
     let mut next = start.clone();
     let mut grouped = vec![0u32; targets.len()];
     for (t, &c) in cell_of.iter().enumerate() {
-        grouped[next[c]] = t as u32;
-        next[c] += 1;
+        grouped[next[c as usize]] = t as u32;
+        next[c as usize] += 1;
     }
     let groups: Vec<(usize, usize)> = (0..grid.cells())
         .filter(|&c| start[c + 1] > start[c])
@@ -280,7 +331,7 @@ pub(crate) fn evaluate(
     let ctx = Context {
         spec,
         h,
-        targets: grouped.iter().map(|&t| targets[t as usize]).collect(),
+        targets,
         weight: sorted.volume.iter().map(|v| v * sigma_over_hd).collect(),
         cell_max: sorted_fields.iter().map(|f| sorted.cell_max(f)).collect(),
         fields: sorted_fields,
@@ -294,54 +345,114 @@ pub(crate) fn evaluate(
         [x, c % counts[1], c / counts[1]]
     };
     let width = fields.len() * spec.rows.len();
+    let n = targets.len();
+    // The results are written in group order, each chunk of groups into its own slices (no
+    // per-chunk buffers to merge: the output is the only copy), then permuted into target order.
+    let mut values = vec![0.0; n * width];
+    let mut outcomes = vec![
+        Outcome {
+            status: Status::Ok,
+            rcond: None
+        };
+        n
+    ];
+    let mut neighbours = vec![0u32; n];
+    let mut pieces = Vec::new();
+    {
+        let (mut v, mut o, mut c) = (&mut values[..], &mut outcomes[..], &mut neighbours[..]);
+        for chunk in groups.chunks(64) {
+            let len = chunk[chunk.len() - 1].1 - chunk[0].0;
+            let (v0, v1) = std::mem::take(&mut v).split_at_mut(len * width);
+            let (o0, o1) = std::mem::take(&mut o).split_at_mut(len);
+            let (c0, c1) = std::mem::take(&mut c).split_at_mut(len);
+            pieces.push((
+                chunk,
+                GroupOut {
+                    values: v0,
+                    outcomes: o0,
+                    neighbours: c0,
+                },
+            ));
+            (v, o, c) = (v1, o1, c1);
+        }
+    }
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let parts: Vec<(Vec<Row>, Vec<f64>)> = groups
-        .par_chunks(64)
-        .map_init(Scratch::default, |scratch, chunk| {
-            let (mut rows, mut values) = (Vec::new(), Vec::new());
+    pieces
+        .into_par_iter()
+        .for_each_init(Scratch::default, |scratch, (chunk, out)| {
+            let GroupOut {
+                mut values,
+                mut outcomes,
+                mut neighbours,
+            } = out;
             for &(a, b) in chunk {
                 let members = &ctx.grouped[a..b];
-                let cell = unlinear(cell_of[members[0] as usize]);
+                let (v0, v1) = std::mem::take(&mut values).split_at_mut((b - a) * width);
+                let (o0, o1) = std::mem::take(&mut outcomes).split_at_mut(b - a);
+                let (c0, c1) = std::mem::take(&mut neighbours).split_at_mut(b - a);
+                (values, outcomes, neighbours) = (v1, o1, c1);
                 let job = GroupJob {
                     ctx: &ctx,
-                    cell,
-                    range: (a, b),
+                    cell: unlinear(cell_of[members[0] as usize] as usize),
                     members,
                     scratch,
-                    rows: &mut rows,
-                    values: &mut values,
+                    out: GroupOut {
+                        values: v0,
+                        outcomes: o0,
+                        neighbours: c0,
+                    },
                 };
                 generated::dispatch(dim, spec.order, job).expect("generated pair");
             }
-            let n = rows.len();
-            progress(done.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n);
-            (rows, values)
-        })
-        .collect();
-    let n = targets.len();
-    let mut eval = Evaluation {
+            let m = chunk[chunk.len() - 1].1 - chunk[0].0;
+            progress(done.fetch_add(m, std::sync::atomic::Ordering::Relaxed) + m);
+        });
+    let mut grouped = ctx.grouped;
+    permute_into_target_order(&mut grouped, width, &mut values, &mut outcomes, &mut neighbours);
+    Some(Evaluation {
         derivatives: spec.kept(),
         n_fields: fields.len(),
-        values: vec![0.0; n * width],
-        outcomes: vec![
-            Outcome {
-                status: Status::Ok,
-                rcond: None
-            };
-            n
-        ],
+        values,
+        outcomes,
         scales: vec![h; n],
-        neighbours: vec![0; n],
+        neighbours,
         order: spec.order,
         order_used: None,
-    };
-    for (rows, values) in parts {
-        for (i, row) in rows.iter().enumerate() {
-            let t = row.target as usize;
-            eval.outcomes[t] = row.outcome;
-            eval.neighbours[t] = row.inside;
-            eval.values[t * width..(t + 1) * width].copy_from_slice(&values[i * width..(i + 1) * width]);
+    })
+}
+
+/// Moves entry `i` of each array (rows of `width` values for `values`) to position `to[i]`, in
+/// place, by following the permutation's cycles; `to` is used up as the record of what moved.
+fn permute_into_target_order(
+    to: &mut [u32],
+    width: usize,
+    values: &mut [f64],
+    outcomes: &mut [Outcome],
+    neighbours: &mut [u32],
+) {
+    const MOVED: u32 = u32::MAX;
+    let mut carry = vec![0.0; width];
+    for s in 0..to.len() {
+        if to[s] == MOVED {
+            continue;
+        }
+        // Lift entry s out; each step drops the carried entry at its place and picks up the one
+        // that was there, until the cycle comes back to s.
+        carry.copy_from_slice(&values[s * width..(s + 1) * width]);
+        let (mut outcome, mut count) = (outcomes[s], neighbours[s]);
+        let mut i = s;
+        loop {
+            let dst = to[i] as usize;
+            to[i] = MOVED;
+            if dst == s {
+                values[s * width..(s + 1) * width].copy_from_slice(&carry);
+                (outcomes[s], neighbours[s]) = (outcome, count);
+                break;
+            }
+            carry.swap_with_slice(&mut values[dst * width..(dst + 1) * width]);
+            std::mem::swap(&mut outcome, &mut outcomes[dst]);
+            std::mem::swap(&mut count, &mut neighbours[dst]);
+            i = dst;
         }
     }
-    Some(eval)
 }
