@@ -12,7 +12,8 @@ use crate::lanes::LANES;
 pub struct Batch {
     len: usize,
     padded: usize,
-    /// `y[i][j]`: component `i` of the scaled offset of neighbour `j` (raw offsets until scaled).
+    /// `y[i][j]`: component `i < dim` of the scaled offset of neighbour `j` (raw offsets until
+    /// scaled; the components past the dimension are not written).
     pub y: [Vec<f64>; 3],
     /// `g[m][j]`: scaled radial function `m` of neighbour `j`.
     pub g: Vec<Vec<f64>>,

@@ -38,10 +38,10 @@ pub(crate) fn fill_batch<L: Lanes>(
     };
     let uniform_h = nb.h.iter().all(|&hj| hj == scale);
     batch.index.copy_from_slice(&nb.index);
-    for (j, off) in nb.offset.iter().enumerate() {
-        batch.y[0][j] = off[0];
-        batch.y[1][j] = off[1];
-        batch.y[2][j] = off[2];
+    for (i, y) in batch.y[..dim].iter_mut().enumerate() {
+        for (dst, off) in y.iter_mut().zip(&nb.offset) {
+            *dst = off[i];
+        }
     }
     if uniform_h {
         let w = sigma / power(scale);
@@ -61,6 +61,7 @@ pub(crate) fn fill_batch<L: Lanes>(
     }
     let inv_h = 1.0 / scale;
     let mut inside = 0;
+    let support2 = L::splat(support2);
     let mut radial = [L::ZERO; 16];
     let radial = &mut radial[..g];
     let mut c = 0;
@@ -81,8 +82,10 @@ pub(crate) fn fill_batch<L: Lanes>(
             (*f * factor).store(&mut batch.g[m][c..]);
             factor = factor * t2;
         }
+        // Padding lanes (past the real neighbours) do not count.
         let real = (batch.len() - c).min(LANES);
-        inside += q2.to_array()[..real].iter().filter(|&&v| v < support2).count();
+        let real_lanes = if real == LANES { u8::MAX } else { (1u8 << real) - 1 };
+        inside += (q2.lt_mask(support2) & real_lanes).count_ones() as usize;
         c += LANES;
     }
     (inside, uniform_h)
@@ -141,11 +144,14 @@ fn inverse_columns<I: Isa, const M: usize>(lu: &[[f64; M]; M], piv: &[usize; M],
             x[i] = I::fma(I::V::splat(-lu[i][j]), x[j], x[i]);
         }
     }
+    // The reciprocals of the pivots are independent of each other and of the columns, so their
+    // divisions overlap; the back substitution's dependent chain then only multiplies.
+    let recip: [f64; M] = std::array::from_fn(|i| 1.0 / lu[i][i]);
     for i in (0..M).rev() {
         for j in i + 1..M {
             x[i] = I::fma(I::V::splat(-lu[i][j]), x[j], x[i]);
         }
-        x[i] = x[i].div(I::V::splat(lu[i][i]));
+        x[i] = x[i] * recip[i];
     }
     x
 }

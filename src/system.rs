@@ -187,26 +187,42 @@ pub(crate) fn rescale(c: f64, up: f64, h: f64, n: u32) -> f64 {
 /// neighbourhoods; callers of this layer may not).
 fn consistent(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]]) -> bool {
     let n = nb.len();
+    let unknowns = spec.unknowns();
     let shape = nb.dim == spec.dim()
         && nb.offset.len() == n
         && nb.h.len() == n
         && nb.volume.len() == n
         && nb.scale.is_finite()
         && nb.scale > 0.0
-        && spec.rows.iter().all(|&r| r < spec.unknowns());
+        && spec.rows.iter().all(|&r| r < unknowns);
     if !shape {
         return false;
     }
-    // One pass with `&` rather than `&&`: no early exit to predict, and it vectorises.
     let shortest = fields.iter().map(|f| f.len()).min().unwrap_or(usize::MAX);
-    let mut ok = true;
-    for j in 0..n {
-        let (h, v, o) = (nb.h[j], nb.volume[j], nb.offset[j]);
-        ok &= (h > 0.0) & (h < f64::INFINITY) & (0.0..f64::INFINITY).contains(&v);
-        ok &= o[0].is_finite() & o[1].is_finite() & o[2].is_finite();
-        ok &= (nb.index[j] as usize) < shortest;
+    match crate::fast::level() {
+        // SAFETY: `level()` returned this level only after detecting the features.
+        #[cfg(target_arch = "x86_64")]
+        crate::fast::Level::Avx512 => unsafe { neighbours_valid_avx512(nb, shortest) },
+        _ => neighbours_valid(nb, shortest),
     }
-    ok
+}
+
+/// The per-neighbour half of [`consistent`]: one pass per array with `&` rather than `&&`, so
+/// that there is no early exit to predict and each pass vectorises (compiled for AVX-512 where
+/// the processor has it, this check costs a few per cent of a solve).
+#[inline(always)]
+fn neighbours_valid(nb: &Neighbourhood, shortest: usize) -> bool {
+    let all = |v: &[f64], ok: fn(f64) -> bool| v.iter().fold(true, |acc, &x| acc & ok(x));
+    all(&nb.h, |h| (h > 0.0) & (h < f64::INFINITY))
+        & all(&nb.volume, |v| (0.0..f64::INFINITY).contains(&v))
+        & all(nb.offset.as_flattened(), |o| o.abs() < f64::INFINITY)
+        & nb.index.iter().fold(true, |acc, &j| acc & ((j as usize) < shortest))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+fn neighbours_valid_avx512(nb: &Neighbourhood, shortest: usize) -> bool {
+    neighbours_valid(nb, shortest)
 }
 
 /// Derivatives of several fields at one target: `out[f * rows + i]` is kept derivative `i` of
