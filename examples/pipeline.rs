@@ -3,9 +3,9 @@
 //! `cargo run --release --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv]`.
 //!
 //! Each repetition prints a human-readable line on stderr and one machine-readable line on
-//! stdout, `RESULT {json}`, with the phase times in seconds (`particle_set`: the particle set and
-//! its spatial index; `evaluate`: `Approximator::new` and `evaluate`, i.e. search, assembly and
-//! solve), the RMS errors of f, f_x and the Laplacian (null where the order is too low), the
+//! stdout, `RESULT {json}`, with the phase times in seconds (`particle_set`: the particle set,
+//! validated (its k-d tree is built on first use, which one fixed `h` never needs); `evaluate`:
+//! `Approximator::new` and `evaluate`, i.e. cell list, search, assembly and solve), the RMS errors of f, f_x and the Laplacian (null where the order is too low), the
 //! number of ok targets and the mean and largest neighbour counts. `--points P.csv` writes the
 //! particles (`x,y[,z],vol,f`, shortest round-trip numbers) for peers to read the same scene.
 use ksph::scene::{Layout, TestFunction, layout};

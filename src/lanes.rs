@@ -704,7 +704,10 @@ mod tests {
         let a = V(std::array::from_fn(|i| 10.0 + i as f64));
         let bound = V([11.0, 0.0, 13.0, f64::NAN, 100.0, 0.0, 0.0, 18.0]);
         let mask = a.lt_mask(bound);
-        assert_eq!(mask, 0b1001_0101, "10 < 11, 12 < 13, 14 < 100, 17 < 18; NaN compares false");
+        assert_eq!(
+            mask, 0b1001_0101,
+            "10 < 11, 12 < 13, 14 < 100, 17 < 18; NaN compares false"
+        );
         let mut dst = [-1.0; LANES + 2];
         assert_eq!(a.compress_store(mask, &mut dst), 4);
         assert_eq!(&dst[..4], &[10.0, 12.0, 14.0, 17.0]);

@@ -1,5 +1,7 @@
 //! The particle set: positions, volumes, optional smoothing lengths, and the spatial index built
-//! once over them. Everything is validated here, so later stages never see bad input.
+//! over them on first use (the fused pipeline for one fixed `h` never needs it: it sorts the
+//! particles into a cell list of its own). Everything is validated here, so later stages never
+//! see bad input.
 
 use crate::error::Error;
 use crate::neighbours::SpatialIndex;
@@ -12,7 +14,7 @@ pub struct ParticleSet {
     volumes: Vec<f64>,
     smoothing_lengths: Option<Vec<f64>>,
     max_smoothing_length: f64,
-    index: SpatialIndex,
+    index: std::sync::OnceLock<SpatialIndex>,
 }
 
 /// Checks a flat row-major `n × dim` coordinate array and returns padded points.
@@ -67,14 +69,13 @@ impl ParticleSet {
                 found: positions.len(),
             });
         }
-        let index = SpatialIndex::build(dim, &positions);
         Ok(ParticleSet {
             dim,
             volumes: vec![1.0; positions.len()],
             positions,
             smoothing_lengths: None,
             max_smoothing_length: 0.0,
-            index,
+            index: std::sync::OnceLock::new(),
         })
     }
 
@@ -165,7 +166,9 @@ impl ParticleSet {
         self.max_smoothing_length
     }
 
+    /// The k-d tree over the positions, built by the first caller (any thread).
     pub(crate) fn index(&self) -> &SpatialIndex {
-        &self.index
+        self.index
+            .get_or_init(|| SpatialIndex::build(self.dim, &self.positions))
     }
 }

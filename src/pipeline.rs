@@ -153,33 +153,79 @@ impl Inside {
     }
 }
 
-/// One target's view of its neighbours: offsets and radial values computed on the fly.
+/// One target's view of its neighbours, offsets and radial values computed on the fly: either
+/// its compacted [`Inside`] set, or its group's [`Candidates`] screened lane by lane.
 struct Around<'a> {
-    near: &'a Inside,
+    pos: [&'a [f64]; 3],
+    weight: &'a [f64],
+    fields: &'a [Vec<f64>],
+    padded: usize,
     x: [f64; 3],
     inv_h: f64,
     kernel: &'a Kernel,
+    /// For unscreened candidates, the [`squared_limit`] of the support: lanes at or beyond it
+    /// get weight 0, and the others of positive weight are counted into `count`.
+    screen: Option<f64>,
+    count: std::cell::Cell<usize>,
+}
+
+impl<'a> Around<'a> {
+    fn compacted(near: &'a Inside, x: [f64; 3], inv_h: f64, kernel: &'a Kernel) -> Around<'a> {
+        Around {
+            pos: [&near.pos[0], &near.pos[1], &near.pos[2]],
+            weight: &near.weight,
+            fields: &near.fields,
+            padded: near.padded,
+            x,
+            inv_h,
+            kernel,
+            screen: None,
+            count: std::cell::Cell::new(near.len),
+        }
+    }
+
+    fn screened(c: &'a Candidates, x: [f64; 3], inv_h: f64, kernel: &'a Kernel, limit: f64) -> Around<'a> {
+        Around {
+            pos: [&c.pos[0], &c.pos[1], &c.pos[2]],
+            weight: &c.weight,
+            fields: &c.fields,
+            padded: c.padded,
+            x,
+            inv_h,
+            kernel,
+            screen: Some(limit),
+            count: std::cell::Cell::new(0),
+        }
+    }
 }
 
 impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
     #[inline(always)]
     fn padded(&self) -> usize {
-        self.near.padded
+        self.padded
     }
 
     #[inline(always)]
     fn load<I: Isa>(&self, c: usize) -> ([I::V; D], [I::V; G]) {
-        let mut r2 = I::V::ZERO;
+        let (mut r2, mut d2) = (I::V::ZERO, I::V::ZERO);
         let mut y = [I::V::ZERO; D];
         for (i, yi) in y.iter_mut().enumerate() {
             // x_j − x first, in full precision, then scaled (METHOD.md §4).
-            let v = (I::V::load(&self.near.pos[i][c..]) - self.x[i]) * self.inv_h;
+            let d = I::V::load(&self.pos[i][c..]) - self.x[i];
+            let v = d * self.inv_h;
+            d2 = d2 + d * d;
             r2 = r2 + v * v;
             *yi = v;
         }
         let mut f = [I::V::ZERO; G];
         self.kernel.radial_lanes(r2, &mut f);
-        let w = I::V::load(&self.near.weight[c..]);
+        let mut w = I::V::load(&self.weight[c..]);
+        if let Some(limit) = self.screen {
+            let limit = I::V::splat(limit);
+            let keep = d2.lt_mask(limit) & !w.lt_mask(I::V::splat(f64::MIN_POSITIVE));
+            self.count.set(self.count.get() + keep.count_ones() as usize);
+            w = d2.select_lt(limit, w, I::V::ZERO);
+        }
         for v in f.iter_mut() {
             *v = *v * w;
         }
@@ -188,7 +234,7 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
 
     #[inline(always)]
     fn field<I: Isa>(&self, f: usize, c: usize) -> I::V {
-        I::V::load(&self.near.fields[f][c..])
+        I::V::load(&self.fields[f][c..])
     }
 }
 
@@ -255,12 +301,15 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     let limit = squared_limit(spec.kernel.support_radius() * ctx.h);
     for (i, &t) in members.iter().enumerate() {
         let x = &ctx.targets[t as usize];
-        scratch.inside.gather::<D, I::V>(cand, x, limit);
-        let around = Around {
-            near: &scratch.inside,
-            x: *x,
-            inv_h: 1.0 / ctx.h,
-            kernel: &spec.kernel,
+        let inv_h = 1.0 / ctx.h;
+        // Compacting pays where most candidates are out of reach and each neighbour costs many
+        // accumulators: in 3-D (about 3.7 candidates per neighbour); in 2-D (about 2) screening
+        // in the accumulation loop is as fast (measured, README "the whole pipeline").
+        let around = if D == 3 {
+            scratch.inside.gather::<D, I::V>(cand, x, limit);
+            Around::compacted(&scratch.inside, *x, inv_h, &spec.kernel)
+        } else {
+            Around::screened(cand, *x, inv_h, &spec.kernel, limit)
         };
         let values = &mut out.values[i * width..(i + 1) * width];
         let mut a = [[0.0; M]; M];
@@ -270,7 +319,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         } else {
             P::assemble_general::<I, Around<'_>>(&around, &mut a, b, &mut scratch.t);
         }
-        let inside = scratch.inside.len;
+        let inside = around.count.get();
         let outcome = if inside < M {
             Outcome::failed(Status::TooFewNeighbors, 0.0)
         } else {

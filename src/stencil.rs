@@ -155,18 +155,19 @@ impl Stencils {
         let width = nf * rows;
         let mut values = vec![0.0; self.len() * width];
         if width > 0 {
-            values.par_chunks_mut(width).enumerate().for_each(|(t, out)| {
-                let Some((nbrs, w)) = self.weights(t) else { return };
-                let n = nbrs.len();
-                for (i, row) in w.chunks_exact(n.max(1)).take(rows).enumerate() {
-                    for (&j, &wj) in nbrs.iter().zip(row) {
-                        let vals = &interleaved[j as usize * nf..(j as usize + 1) * nf];
-                        for (f, &v) in vals.iter().enumerate() {
-                            out[f * rows + i] += wj * v;
+            values
+                .par_chunks_mut(width)
+                .enumerate()
+                .for_each_init(Vec::new, |acc, (t, out)| {
+                    let Some((nbrs, w)) = self.weights(t) else { return };
+                    apply_one(nbrs, w, rows, &interleaved, nf, acc);
+                    // acc is (row, field); the evaluation is (field, row).
+                    for i in 0..rows {
+                        for f in 0..nf {
+                            out[f * rows + i] = acc[i * nf + f];
                         }
                     }
-                }
-            });
+                });
         }
         let mut outcomes = self.outcomes.clone();
         for (t, o) in outcomes.iter_mut().enumerate() {
@@ -185,5 +186,33 @@ impl Stencils {
             order: self.order,
             order_used: None,
         })
+    }
+}
+
+/// `acc[i · nf + f] = Σ_j w[i · n + j] · values[nbrs[j] · nf + f]` for one target's stencil
+/// (`rows × n` weights): neighbour by neighbour, so that each neighbour's field values (adjacent
+/// in `values`) are loaded once for all rows and the innermost loop runs along the fields,
+/// contiguous on both sides. Every sum runs over the neighbours in order, as a dot product would.
+fn apply_one(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
+    let n = nbrs.len();
+    acc.clear();
+    acc.resize(rows * nf, 0.0);
+    if nf == 1 {
+        for (a, row) in acc.iter_mut().zip(w.chunks_exact(n.max(1))) {
+            *a = nbrs
+                .iter()
+                .zip(row)
+                .fold(0.0, |s, (&j, &wj)| s + wj * values[j as usize]);
+        }
+        return;
+    }
+    for (jj, &j) in nbrs.iter().enumerate() {
+        let vals = &values[j as usize * nf..(j as usize + 1) * nf];
+        for (i, a) in acc.chunks_exact_mut(nf).enumerate() {
+            let wij = w[i * n + jj];
+            for (a, &v) in a.iter_mut().zip(vals) {
+                *a += wij * v;
+            }
+        }
     }
 }

@@ -370,8 +370,8 @@ def table(cases, reps):
     lines += [
         "",
         "What is timed. ksph in memory (examples/pipeline.rs): *particle set* is `ParticleSet::new` "
-        "with volumes (the spatial index is built there); *evaluate* is `Approximator::new` + "
-        "`evaluate` (neighbour search, assembly, solve and applying to the field, all derivatives up "
+        "with volumes (validation; its k-d tree is built on first use, which one fixed h never "
+        "needs); *evaluate* is `Approximator::new` + `evaluate` (cell list, neighbour search, assembly, solve and applying to the field, all derivatives up "
         "to order k). Compadre in memory: *kd-tree* is GMLS + ParticleHelper + `generateKDTree`; "
         "*search* is `generateNeighborListsFromKNNSearchAndSet`; *weights* is `addTargets` + "
         "`generateAlphas` for value, gradient and Laplacian; *apply* is `applyStencil` per operator. "
