@@ -227,3 +227,49 @@ fn a_reused_workspace_remembers_nothing() {
             .unwrap();
     }
 }
+
+/// Applying stencils to several fields at once gives, bit for bit, what applying them to each
+/// field alone gives: every sum runs over the same neighbours in the same order, whatever the
+/// number of fields (the multi-field loop only reorders which sums advance together).
+#[test]
+fn stencils_apply_to_many_fields_as_to_each_alone() {
+    use ksph::scene::{Layout, TestFunction, layout};
+    for (d, k, n) in [(2, 2, 400), (3, 2, 512), (1, 3, 60)] {
+        let (pts, dx) = layout(Layout::Halton, d, n, 3);
+        let coords: Vec<f64> = pts.iter().flat_map(|p| p[..d].to_vec()).collect();
+        let particles = ksph::ParticleSet::new(d, &coords).unwrap();
+        let config = ksph::Config::new(ksph::KernelKind::Gaussian, k, ksph::Smoothing::Fixed(1.3 * dx));
+        let approx = ksph::Approximator::new(&particles, config).unwrap();
+        let st = approx.stencils(&coords).unwrap();
+        let fields: Vec<Vec<f64>> = [
+            TestFunction::Franke,
+            TestFunction::SineProduct,
+            TestFunction::Exponential,
+        ]
+        .iter()
+        .map(|t| pts.iter().map(|p| t.value(p, d)).collect())
+        .collect();
+        let refs: Vec<&[f64]> = fields.iter().map(|f| f.as_slice()).collect();
+        let all = st.apply(&refs).unwrap();
+        let mut compared = 0;
+        for (fi, field) in refs.iter().enumerate() {
+            let one = st.apply(&[field]).unwrap();
+            for t in 0..st.len() {
+                for (i, &alpha) in st.derivatives().iter().enumerate() {
+                    let (a, b) = (all.get(t, fi, i), one.get(t, 0, i));
+                    compared += usize::from(a.is_some());
+                    assert_eq!(
+                        a.map(f64::to_bits),
+                        b.map(f64::to_bits),
+                        "d={d} k={k} target {t} field {fi} {alpha}: {a:?} vs {b:?}"
+                    );
+                }
+            }
+        }
+        // Not vacuous: most targets have numbers to compare.
+        assert!(
+            compared > refs.len() * st.len() * st.derivatives().len() / 2,
+            "d={d}: {compared}"
+        );
+    }
+}
