@@ -26,6 +26,9 @@ struct Scene {
 }
 
 fn scene() -> Scene {
+    // One thread, as the per-target benches and the README's tables: the phases then read as
+    // single-core cost per target (`build_global` fails harmlessly when called again).
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
     let (pts, dx) = layout(Layout::Halton, 2, N, 0);
     let coords: Vec<f64> = pts.iter().flat_map(|p| p[..2].to_vec()).collect();
     let particles = ParticleSet::new(2, &coords)

@@ -149,9 +149,12 @@ impl Stencils {
         }
         let nf = fields.len();
         let rows = self.derivatives.len();
-        let interleaved: Vec<f64> = (0..self.n_particles)
-            .flat_map(|j| fields.iter().map(move |f| f[j]))
-            .collect();
+        let mut interleaved = vec![0.0; self.n_particles * nf];
+        for (f, field) in fields.iter().enumerate() {
+            for (dst, &v) in interleaved[f..].iter_mut().step_by(nf.max(1)).zip(field.iter()) {
+                *dst = v;
+            }
+        }
         let width = nf * rows;
         let mut values = vec![0.0; self.len() * width];
         if width > 0 {
@@ -193,7 +196,26 @@ impl Stencils {
 /// (`rows × n` weights): neighbour by neighbour, so that each neighbour's field values (adjacent
 /// in `values`) are loaded once for all rows and the innermost loop runs along the fields,
 /// contiguous on both sides. Every sum runs over the neighbours in order, as a dot product would.
+///
+/// Compiled for AVX-512 too, where the processor has it: the loop along the fields then runs
+/// eight at a time (mul and add stay separate, so every level rounds alike).
 fn apply_one(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
+    match crate::fast::level() {
+        // SAFETY: `level()` returned this level only after detecting the features.
+        #[cfg(target_arch = "x86_64")]
+        crate::fast::Level::Avx512 => unsafe { apply_one_avx512(nbrs, w, rows, values, nf, acc) },
+        _ => apply_one_in(nbrs, w, rows, values, nf, acc),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+fn apply_one_avx512(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
+    apply_one_in(nbrs, w, rows, values, nf, acc)
+}
+
+#[inline(always)]
+fn apply_one_in(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
     let n = nbrs.len();
     acc.clear();
     acc.resize(rows * nf, 0.0);
@@ -206,6 +228,39 @@ fn apply_one(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, ac
         }
         return;
     }
+    // A fixed field count unrolls the innermost loop into a few vector operations; the common
+    // counts get their own copy, any other runs the same loop with a run-time length.
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match nf {
+                $($k => fields_innermost::<$k>(nbrs, w, values, acc),)*
+                _ => fields_innermost_dyn(nbrs, w, values, nf, acc),
+            }
+        };
+    }
+    fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+}
+
+/// The loop of [`apply_one`] for `NF` fields: row by row, the `NF` sums held in registers.
+#[inline(always)]
+fn fields_innermost<const NF: usize>(nbrs: &[u32], w: &[f64], values: &[f64], acc: &mut [f64]) {
+    let n = nbrs.len();
+    for (out, row) in acc.chunks_exact_mut(NF).zip(w.chunks_exact(n.max(1))) {
+        let mut a = [0.0; NF];
+        for (&j, &wij) in nbrs.iter().zip(row) {
+            let vals: &[f64; NF] = values[j as usize * NF..][..NF].try_into().expect("NF values");
+            for (a, &v) in a.iter_mut().zip(vals) {
+                *a += wij * v;
+            }
+        }
+        out.copy_from_slice(&a);
+    }
+}
+
+/// [`fields_innermost`] for a field count known only at run time.
+#[inline(always)]
+fn fields_innermost_dyn(nbrs: &[u32], w: &[f64], values: &[f64], nf: usize, acc: &mut [f64]) {
+    let n = nbrs.len();
     for (jj, &j) in nbrs.iter().enumerate() {
         let vals = &values[j as usize * nf..(j as usize + 1) * nf];
         for (i, a) in acc.chunks_exact_mut(nf).enumerate() {
