@@ -7,6 +7,7 @@
 //! contiguous runs. The k-d tree (`neighbours.rs`) serves every other smoothing mode.
 
 use crate::particles::ParticleSet;
+use rayon::prelude::*;
 
 /// Cells per axis around a target's own cell on each side.
 pub(crate) const REACH: usize = 2;
@@ -55,6 +56,7 @@ pub(crate) struct SortedParticles {
     pub start: Vec<u32>,
     /// Sorted position → particle index.
     pub order: Vec<u32>,
+    /// Sorted positions, one array per axis of the dimension (the others are empty).
     pub pos: [Vec<f64>; 3],
     pub volume: Vec<f64>,
 }
@@ -96,9 +98,10 @@ impl SortedParticles {
             inv_size: 1.0 / size,
             counts,
         };
+        // The maps over all particles run on every worker; the counting sort is serial.
         let cells: Vec<usize> = particles
             .positions()
-            .iter()
+            .par_iter()
             .map(|p| grid.linear(grid.cell_of(p)))
             .collect();
         // Counting sort by cell.
@@ -116,8 +119,14 @@ impl SortedParticles {
             next[c] += 1;
         }
         let p = particles.positions();
-        let pos = std::array::from_fn(|i| order.iter().map(|&j| p[j as usize][i]).collect());
-        let volume = order.iter().map(|&j| particles.volumes()[j as usize]).collect();
+        let pos = std::array::from_fn(|i| {
+            if i < dim {
+                order.par_iter().map(|&j| p[j as usize][i]).collect()
+            } else {
+                Vec::new()
+            }
+        });
+        let volume = order.par_iter().map(|&j| particles.volumes()[j as usize]).collect();
         Some(SortedParticles {
             grid,
             start,

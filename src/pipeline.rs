@@ -86,7 +86,7 @@ fn squared_limit(radius: f64) -> f64 {
 /// One target's neighbours: the candidates of its group strictly inside its support (and of
 /// positive weight), compacted in candidate order and padded with zero-weight lanes at the
 /// target itself. Compacting first (a few operations per candidate) spares the accumulation
-/// loop the candidates outside the support, two in three in 2-D and five in six in 3-D.
+/// loop the candidates outside the support: about three in four in 3-D (used there only).
 #[derive(Default)]
 struct Inside {
     pos: [Vec<f64>; 3],
@@ -259,13 +259,53 @@ struct Scratch {
     inside: Inside,
     b: Vec<f64>,
     t: Vec<[f64; LANES]>,
+    /// One target's results before they are written out.
+    row: Vec<f64>,
 }
 
-/// Where one group's results go: its targets' entries, in group order.
-struct GroupOut<'a> {
-    values: &'a mut [f64],
-    outcomes: &'a mut [Outcome],
-    neighbours: &'a mut [u32],
+/// The output arrays, shared by the workers, each of which writes the entries of its own
+/// groups' targets only (through [`Output::write`]).
+struct Output<'a> {
+    values: *mut f64,
+    outcomes: *mut Outcome,
+    neighbours: *mut u32,
+    width: usize,
+    len: usize,
+    _arrays: std::marker::PhantomData<&'a mut [f64]>,
+}
+
+// SAFETY: the pointers come from exclusive borrows held for `'a`, and the workers write disjoint
+// entries (the contract of `write`), so sharing them between threads is sound.
+unsafe impl Sync for Output<'_> {}
+
+impl<'a> Output<'a> {
+    fn new(values: &'a mut [f64], outcomes: &'a mut [Outcome], neighbours: &'a mut [u32], width: usize) -> Output<'a> {
+        let len = outcomes.len();
+        assert!(neighbours.len() == len && values.len() == len * width);
+        Output {
+            values: values.as_mut_ptr(),
+            outcomes: outcomes.as_mut_ptr(),
+            neighbours: neighbours.as_mut_ptr(),
+            width,
+            len,
+            _arrays: std::marker::PhantomData,
+        }
+    }
+
+    /// Writes target `t`'s results.
+    ///
+    /// # Safety
+    /// No two calls, from any threads, may pass the same `t`: every target belongs to exactly
+    /// one group (`grouped` is a permutation of the targets), and each group is run once.
+    unsafe fn write(&self, t: usize, values: &[f64], outcome: Outcome, neighbours: u32) {
+        assert!(t < self.len && values.len() == self.width, "target {t} of {}", self.len);
+        // SAFETY: in bounds (checked above), and entry `t` is written by this call alone.
+        unsafe {
+            std::ptr::copy_nonoverlapping(values.as_ptr(), self.values.add(t * self.width), self.width);
+            self.outcomes.add(t).write(outcome);
+            self.neighbours.add(t).write(neighbours);
+        }
+    }
 }
 
 struct GroupJob<'a> {
@@ -274,7 +314,7 @@ struct GroupJob<'a> {
     /// The group's targets (original indices).
     members: &'a [u32],
     scratch: &'a mut Scratch,
-    out: GroupOut<'a>,
+    out: &'a Output<'a>,
 }
 
 #[inline(always)]
@@ -299,7 +339,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         [0.0; LANES],
     );
     let limit = squared_limit(spec.kernel.support_radius() * ctx.h);
-    for (i, &t) in members.iter().enumerate() {
+    for &t in members {
         let x = &ctx.targets[t as usize];
         let inv_h = 1.0 / ctx.h;
         // Compacting pays where most candidates are out of reach and each neighbour costs many
@@ -311,7 +351,8 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         } else {
             Around::screened(cand, *x, inv_h, &spec.kernel, limit)
         };
-        let values = &mut out.values[i * width..(i + 1) * width];
+        scratch.row.resize(width, 0.0);
+        let values = &mut scratch.row[..];
         let mut a = [[0.0; M]; M];
         let b: &mut [[f64; M]] = as_rows(&mut scratch.b);
         if proportional {
@@ -328,8 +369,8 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         if !outcome.status.is_ok() {
             values.fill(0.0);
         }
-        out.outcomes[i] = outcome;
-        out.neighbours[i] = inside as u32;
+        // SAFETY: `t` is one of this group's members, and no other group has it.
+        unsafe { out.write(t as usize, values, outcome, inside as u32) };
     }
 }
 
@@ -355,7 +396,10 @@ pub(crate) fn evaluate(
     // Group the targets by cell (counting sort).
     let grid = &sorted.grid;
     // u32 is plenty: `SortedParticles::build` keeps the grid under 8N + 1024 cells.
-    let cell_of: Vec<u32> = targets.iter().map(|x| grid.linear(grid.cell_of(x)) as u32).collect();
+    let cell_of: Vec<u32> = targets
+        .par_iter()
+        .map(|x| grid.linear(grid.cell_of(x)) as u32)
+        .collect();
     let mut start = vec![0usize; grid.cells() + 1];
     for &c in &cell_of {
         start[c as usize + 1] += 1;
@@ -375,13 +419,13 @@ pub(crate) fn evaluate(
         .collect();
     let sorted_fields: Vec<Vec<f64>> = fields
         .iter()
-        .map(|f| sorted.order.iter().map(|&j| f[j as usize]).collect())
+        .map(|f| sorted.order.par_iter().map(|&j| f[j as usize]).collect())
         .collect();
     let ctx = Context {
         spec,
         h,
         targets,
-        weight: sorted.volume.iter().map(|v| v * sigma_over_hd).collect(),
+        weight: sorted.volume.par_iter().map(|v| v * sigma_over_hd).collect(),
         cell_max: sorted_fields.iter().map(|f| sorted.cell_max(f)).collect(),
         fields: sorted_fields,
         grouped,
@@ -395,8 +439,7 @@ pub(crate) fn evaluate(
     };
     let width = fields.len() * spec.rows.len();
     let n = targets.len();
-    // The results are written in group order, each chunk of groups into its own slices (no
-    // per-chunk buffers to merge: the output is the only copy), then permuted into target order.
+    // Each group writes its targets' entries in place: the output is the only copy.
     let mut values = vec![0.0; n * width];
     let mut outcomes = vec![
         Outcome {
@@ -406,58 +449,23 @@ pub(crate) fn evaluate(
         n
     ];
     let mut neighbours = vec![0u32; n];
-    let mut pieces = Vec::new();
-    {
-        let (mut v, mut o, mut c) = (&mut values[..], &mut outcomes[..], &mut neighbours[..]);
-        for chunk in groups.chunks(64) {
-            let len = chunk[chunk.len() - 1].1 - chunk[0].0;
-            let (v0, v1) = std::mem::take(&mut v).split_at_mut(len * width);
-            let (o0, o1) = std::mem::take(&mut o).split_at_mut(len);
-            let (c0, c1) = std::mem::take(&mut c).split_at_mut(len);
-            pieces.push((
-                chunk,
-                GroupOut {
-                    values: v0,
-                    outcomes: o0,
-                    neighbours: c0,
-                },
-            ));
-            (v, o, c) = (v1, o1, c1);
-        }
-    }
+    let out = Output::new(&mut values, &mut outcomes, &mut neighbours, width);
     let done = std::sync::atomic::AtomicUsize::new(0);
-    pieces
-        .into_par_iter()
-        .for_each_init(Scratch::default, |scratch, (chunk, out)| {
-            let GroupOut {
-                mut values,
-                mut outcomes,
-                mut neighbours,
-            } = out;
-            for &(a, b) in chunk {
-                let members = &ctx.grouped[a..b];
-                let (v0, v1) = std::mem::take(&mut values).split_at_mut((b - a) * width);
-                let (o0, o1) = std::mem::take(&mut outcomes).split_at_mut(b - a);
-                let (c0, c1) = std::mem::take(&mut neighbours).split_at_mut(b - a);
-                (values, outcomes, neighbours) = (v1, o1, c1);
-                let job = GroupJob {
-                    ctx: &ctx,
-                    cell: unlinear(cell_of[members[0] as usize] as usize),
-                    members,
-                    scratch,
-                    out: GroupOut {
-                        values: v0,
-                        outcomes: o0,
-                        neighbours: c0,
-                    },
-                };
-                generated::dispatch(dim, spec.order, job).expect("generated pair");
-            }
-            let m = chunk[chunk.len() - 1].1 - chunk[0].0;
-            progress(done.fetch_add(m, std::sync::atomic::Ordering::Relaxed) + m);
-        });
-    let mut grouped = ctx.grouped;
-    permute_into_target_order(&mut grouped, width, &mut values, &mut outcomes, &mut neighbours);
+    groups.par_chunks(64).for_each_init(Scratch::default, |scratch, chunk| {
+        for &(a, b) in chunk {
+            let members = &ctx.grouped[a..b];
+            let job = GroupJob {
+                ctx: &ctx,
+                cell: unlinear(cell_of[members[0] as usize] as usize),
+                members,
+                scratch,
+                out: &out,
+            };
+            generated::dispatch(dim, spec.order, job).expect("generated pair");
+        }
+        let m = chunk[chunk.len() - 1].1 - chunk[0].0;
+        progress(done.fetch_add(m, std::sync::atomic::Ordering::Relaxed) + m);
+    });
     Some(Evaluation {
         derivatives: spec.kept(),
         n_fields: fields.len(),
@@ -470,38 +478,29 @@ pub(crate) fn evaluate(
     })
 }
 
-/// Moves entry `i` of each array (rows of `width` values for `values`) to position `to[i]`, in
-/// place, by following the permutation's cycles; `to` is used up as the record of what moved.
-fn permute_into_target_order(
-    to: &mut [u32],
-    width: usize,
-    values: &mut [f64],
-    outcomes: &mut [Outcome],
-    neighbours: &mut [u32],
-) {
-    const MOVED: u32 = u32::MAX;
-    let mut carry = vec![0.0; width];
-    for s in 0..to.len() {
-        if to[s] == MOVED {
-            continue;
+#[cfg(test)]
+mod tests {
+    use super::squared_limit;
+
+    /// `d² < squared_limit(r)` must agree with `√(d²) < r` for every `d²`, in particular the
+    /// few doubles around `r²` where rounding decides.
+    #[test]
+    fn the_squared_limit_is_the_square_root_test() {
+        let mut radii = vec![1.0, 3.0, 0.1, 3.9 * 0.0039, 1e-150, 1e150, f64::MIN_POSITIVE * 1e3];
+        let mut x = 0.123_456_789f64;
+        for _ in 0..2000 {
+            x = (x * 9_301.0 + 0.492_17).fract();
+            radii.push(1e-3 + 10.0 * x);
         }
-        // Lift entry s out; each step drops the carried entry at its place and picks up the one
-        // that was there, until the cycle comes back to s.
-        carry.copy_from_slice(&values[s * width..(s + 1) * width]);
-        let (mut outcome, mut count) = (outcomes[s], neighbours[s]);
-        let mut i = s;
-        loop {
-            let dst = to[i] as usize;
-            to[i] = MOVED;
-            if dst == s {
-                values[s * width..(s + 1) * width].copy_from_slice(&carry);
-                (outcomes[s], neighbours[s]) = (outcome, count);
-                break;
+        for r in radii {
+            let t = squared_limit(r);
+            // Squared distances are never negative (r² may underflow to 0 for the tiniest radius).
+            let mut d2 = (r * r).next_down().next_down().next_down().max(0.0);
+            for _ in 0..7 {
+                assert_eq!(d2 < t, d2.sqrt() < r, "r = {r:e}, d² = {d2:e}");
+                d2 = d2.next_up();
             }
-            carry.swap_with_slice(&mut values[dst * width..(dst + 1) * width]);
-            std::mem::swap(&mut outcome, &mut outcomes[dst]);
-            std::mem::swap(&mut count, &mut neighbours[dst]);
-            i = dst;
+            assert!(t.sqrt() >= r && t.next_down().sqrt() < r, "r = {r:e}");
         }
     }
 }
