@@ -193,9 +193,10 @@ impl Stencils {
 }
 
 /// `acc[i · nf + f] = Σ_j w[i · n + j] · values[nbrs[j] · nf + f]` for one target's stencil
-/// (`rows × n` weights): neighbour by neighbour, so that each neighbour's field values (adjacent
-/// in `values`) are loaded once for all rows and the innermost loop runs along the fields,
-/// contiguous on both sides. Every sum runs over the neighbours in order, as a dot product would.
+/// (`rows × n` weights). The innermost loop runs along the fields, whose values are adjacent in
+/// `values`: row by row with the sums in registers for up to 16 fields, neighbour by neighbour
+/// beyond. Every sum runs over the neighbours in order, as a dot product would, so the result
+/// does not depend on the number of fields.
 ///
 /// Compiled for AVX-512 too, where the processor has it: the loop along the fields then runs
 /// eight at a time (mul and add stay separate, so every level rounds alike).

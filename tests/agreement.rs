@@ -249,27 +249,32 @@ fn stencils_apply_to_many_fields_as_to_each_alone() {
         .iter()
         .map(|t| pts.iter().map(|p| t.value(p, d)).collect())
         .collect();
-        let refs: Vec<&[f64]> = fields.iter().map(|f| f.as_slice()).collect();
-        let all = st.apply(&refs).unwrap();
-        let mut compared = 0;
-        for (fi, field) in refs.iter().enumerate() {
-            let one = st.apply(&[field]).unwrap();
-            for t in 0..st.len() {
-                for (i, &alpha) in st.derivatives().iter().enumerate() {
-                    let (a, b) = (all.get(t, fi, i), one.get(t, 0, i));
-                    compared += usize::from(a.is_some());
-                    assert_eq!(
-                        a.map(f64::to_bits),
-                        b.map(f64::to_bits),
-                        "d={d} k={k} target {t} field {fi} {alpha}: {a:?} vs {b:?}"
-                    );
+        // Three fields take the unrolled loop; seventeen (the three repeated) the general one.
+        let three: Vec<&[f64]> = fields.iter().map(|f| f.as_slice()).collect();
+        let seventeen: Vec<&[f64]> = (0..17).map(|i| three[i % 3]).collect();
+        for refs in [three, seventeen] {
+            let all = st.apply(&refs).unwrap();
+            let mut compared = 0;
+            for (fi, field) in refs.iter().enumerate() {
+                let one = st.apply(&[field]).unwrap();
+                for t in 0..st.len() {
+                    for (i, &alpha) in st.derivatives().iter().enumerate() {
+                        let (a, b) = (all.get(t, fi, i), one.get(t, 0, i));
+                        compared += usize::from(a.is_some());
+                        assert_eq!(
+                            a.map(f64::to_bits),
+                            b.map(f64::to_bits),
+                            "d={d} k={k} {} fields: target {t} field {fi} {alpha}: {a:?} vs {b:?}",
+                            refs.len()
+                        );
+                    }
                 }
             }
+            // Not vacuous: most targets have numbers to compare.
+            assert!(
+                compared > refs.len() * st.len() * st.derivatives().len() / 2,
+                "d={d}: {compared}"
+            );
         }
-        // Not vacuous: most targets have numbers to compare.
-        assert!(
-            compared > refs.len() * st.len() * st.derivatives().len() / 2,
-            "d={d}: {compared}"
-        );
     }
 }
