@@ -29,7 +29,7 @@ pub const VALID_NAMES: &str = "value (or f), gradient, hessian, laplacian, or a 
      such as x, y, xy, xxz (also written f_x, f_xy, …)";
 
 /// One item of a request.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Quantity {
     /// One derivative `D^α f` (the value for `α = 0`).
     Derivative(MultiIndex),

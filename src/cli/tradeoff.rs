@@ -21,6 +21,7 @@ use super::table::{Table, fixed, sci};
 use clap::Args;
 use ksph::approximator::MAX_ORDER;
 use ksph::multi_index;
+use ksph::request::Quantity;
 use ksph::scene::{self, Layout, TestFunction};
 use ksph::{
     Approximator, Config, Error, Evaluation, Kernel, KernelKind, Method, MultiIndex, Neighbourhood, ParticleSet,
@@ -116,19 +117,17 @@ const DEFAULT_SUPPORT_OVER_DX: f64 = 4.0;
 // ---------------------------------------------------------------------------------------------
 // Quantities, regions, statistics
 
-/// What an error is measured on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Quantity {
-    Derivative(MultiIndex),
-    Gradient,
-    Hessian,
-    Laplacian,
+/// What an error is measured on: the quantities of `--derivs` ([`ksph::request::Quantity`]),
+/// named here as the tables' columns (`f`, `f_xy`) and symbols (`∇f`).
+trait Measured {
+    /// The name of the JSON and CSV output and of `--want`: `f`, `f_x`, `gradient`, …
+    fn label(self) -> String;
+    /// The short name of the tables.
+    fn symbol(self) -> String;
 }
 
-impl Quantity {
-    pub const VALUE: Quantity = Quantity::Derivative(MultiIndex::ZERO);
-
-    pub fn name(self) -> String {
+impl Measured for Quantity {
+    fn label(self) -> String {
         match self {
             Quantity::Derivative(a) => a.column_name("f"),
             Quantity::Gradient => "gradient".into(),
@@ -137,7 +136,6 @@ impl Quantity {
         }
     }
 
-    /// The short name of the tables.
     fn symbol(self) -> String {
         match self {
             Quantity::Derivative(a) => a.column_name("f"),
@@ -146,28 +144,17 @@ impl Quantity {
             Quantity::Laplacian => "Δf".into(),
         }
     }
+}
 
-    /// The highest derivative order it needs.
-    fn degree(self) -> u32 {
-        match self {
-            Quantity::Derivative(a) => a.degree(),
-            Quantity::Gradient => 1,
-            Quantity::Hessian | Quantity::Laplacian => 2,
-        }
-    }
+const VALUE: Quantity = Quantity::Derivative(MultiIndex::ZERO);
 
-    /// Parses `f`, `f_xy`, `gradient`, `laplacian`, `hessian`.
-    fn parse(name: &str, dim: usize) -> Option<Quantity> {
-        match name {
-            "gradient" => Some(Quantity::Gradient),
-            "hessian" => Some(Quantity::Hessian),
-            "laplacian" => Some(Quantity::Laplacian),
-            "f" => Some(Quantity::VALUE),
-            _ => {
-                let letters = name.strip_prefix("f_").filter(|l| !l.is_empty())?;
-                MultiIndex::from_letters(letters, dim).ok().map(Quantity::Derivative)
-            }
-        }
+/// `--want`'s quantity: `f`, `f_xy`, `gradient`, `laplacian` or `hessian` (the spellings of the
+/// output, so not `--derivs`' `value` or bare letters), with axes within the dimension.
+fn parse_quantity(name: &str, dim: usize) -> Option<Quantity> {
+    let spelled = matches!(name, "f" | "gradient" | "hessian" | "laplacian") || name.starts_with("f_");
+    match name.parse::<Quantity>().ok().filter(|_| spelled)? {
+        Quantity::Derivative(a) if a.0[dim..].iter().any(|&e| e > 0) => None,
+        q => Some(q),
     }
 }
 
@@ -353,7 +340,7 @@ fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
         let (name, tol) = text
             .split_once('=')
             .ok_or_else(|| bad("expected NAME=TOL, e.g. f_x=1e-4"))?;
-        let quantity = Quantity::parse(name.trim(), dim).ok_or_else(|| {
+        let quantity = parse_quantity(name.trim(), dim).ok_or_else(|| {
             bad(&format!(
                 "unknown quantity {:?} in {dim}-D (use f, f_x, f_xy, … with letters among {}, or gradient, \
                  laplacian, hessian)",
@@ -716,14 +703,9 @@ pub fn fit_slope(points: &[(f64, f64)]) -> Option<f64> {
 fn headline(dim: usize) -> Vec<Quantity> {
     if dim == 1 {
         // In 1-D the gradient is f_x and the Hessian and the Laplacian are f_xx.
-        vec![Quantity::VALUE, Quantity::Gradient, Quantity::Hessian]
+        vec![VALUE, Quantity::Gradient, Quantity::Hessian]
     } else {
-        vec![
-            Quantity::VALUE,
-            Quantity::Gradient,
-            Quantity::Hessian,
-            Quantity::Laplacian,
-        ]
+        vec![VALUE, Quantity::Gradient, Quantity::Hessian, Quantity::Laplacian]
     }
 }
 
@@ -801,7 +783,7 @@ fn answer<'m>(all: &'m [Measurement], want: &Want) -> Answer<'m> {
     } else if !all.iter().any(|m| m.variant.has(q)) {
         format!(
             "no configuration computes {} (orders up to {})",
-            q.name(),
+            q.label(),
             all.iter().map(|m| m.variant.order).max().unwrap_or(0)
         )
     } else {
@@ -964,12 +946,12 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
                 let per: Map<String, Value> = quantities
                     .iter()
                     .filter(|&&q| m.variant.has(q))
-                    .map(|&q| (q.name(), stat_json(m.stat(region, q))))
+                    .map(|&q| (q.label(), stat_json(m.stat(region, q))))
                     .collect();
                 errors.insert(region.name().into(), Value::Object(per));
             }
             let on_front: Vec<String> =
-                front.iter().filter(|(_, idx)| idx.contains(&i)).map(|(q, _)| q.name()).collect();
+                front.iter().filter(|(_, idx)| idx.contains(&i)).map(|(q, _)| q.label()).collect();
             json!({
                 "label": m.variant.label(),
                 "kernel": m.variant.kernel.name(),
@@ -996,7 +978,7 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
                 rates.push(json!({
                     "label": v.label(), "kernel": v.kernel.name(), "order": v.order,
                     "method": if v.method == Method::PlainSph { "plain" } else { "corrected" },
-                    "region": region.name(), "quantity": q.name(), "rate": rate(&s, region, q),
+                    "region": region.name(), "quantity": q.label(), "rate": rate(&s, region, q),
                 }));
             }
         }
@@ -1007,12 +989,12 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
             let want = &req.wants[*w];
             match a.best {
                 Some(m) => json!({
-                    "want": want.text, "quantity": want.quantity.name(), "tolerance": want.tolerance, "met": true,
+                    "want": want.text, "quantity": want.quantity.label(), "tolerance": want.tolerance, "met": true,
                     "label": m.variant.label(), "n": m.n, "max_error": m.stat(Region::All, want.quantity).map(|s| s.max),
                     "total_us_per_target": m.total(),
                 }),
                 None => json!({
-                    "want": want.text, "quantity": want.quantity.name(), "tolerance": want.tolerance, "met": false, "why": a.why,
+                    "want": want.text, "quantity": want.quantity.label(), "tolerance": want.tolerance, "met": false, "why": a.why,
                 }),
             }
         })
@@ -1058,8 +1040,8 @@ fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), 
     .collect();
     for q in &quantities {
         for region in Region::ALL {
-            header.push(format!("{}_{}_rms", q.name(), region.name()));
-            header.push(format!("{}_{}_max", q.name(), region.name()));
+            header.push(format!("{}_{}_rms", q.label(), region.name()));
+            header.push(format!("{}_{}_max", q.label(), region.name()));
         }
     }
     w.write_record(&header)?;
@@ -1355,7 +1337,7 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
             Some(m) => writeln!(
                 so,
                 "want {} ≤ {}: cheapest {} at N = {} (max error {}, {} µs/target, {} ms for the scene)",
-                w.quantity.name(),
+                w.quantity.label(),
                 w.tolerance_text(),
                 m.variant.label(),
                 m.n,
@@ -1366,7 +1348,7 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
             None => writeln!(
                 so,
                 "want {} ≤ {}: no measured configuration met it; {}",
-                w.quantity.name(),
+                w.quantity.label(),
                 w.tolerance_text(),
                 a.why
             ),
