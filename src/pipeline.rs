@@ -250,6 +250,8 @@ struct Context<'a> {
     /// Field values in sorted particle order, and their maxima per cell.
     fields: Vec<Vec<f64>>,
     cell_max: Vec<Vec<f64>>,
+    /// [`squared_limit`] of the support radius `R h`, the same for every target.
+    limit: f64,
 }
 
 /// Per-worker scratch.
@@ -338,7 +340,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         nf * if proportional { P::T_PROPORTIONAL } else { P::T_GENERAL },
         [0.0; LANES],
     );
-    let limit = squared_limit(spec.kernel.support_radius() * ctx.h);
+    let limit = ctx.limit;
     for &t in members {
         let x = &ctx.targets[t as usize];
         let inv_h = 1.0 / ctx.h;
@@ -427,6 +429,7 @@ pub(crate) fn evaluate(
         targets,
         weight: sorted.volume.par_iter().map(|v| v * sigma_over_hd).collect(),
         cell_max: sorted_fields.iter().map(|f| sorted.cell_max(f)).collect(),
+        limit: squared_limit(spec.kernel.support_radius() * h),
         fields: sorted_fields,
         grouped,
         sorted: &sorted,
