@@ -388,7 +388,7 @@ fn survey_case(dim: usize, k: u32, kind: KernelKind, hdx: f64, layout: Layout) -
             let flat: Vec<f64> = t.iter().flat_map(|p| p[..dim].to_vec()).collect();
             let eval = approx.evaluate(&flat, &[&f]).unwrap();
             for (j, x) in t.iter().enumerate() {
-                if eval.status(j) == Status::TooFewNeighbors {
+                if eval.status(j) == Status::TooFewNeighbours {
                     out[i].1 += 1;
                     continue;
                 }

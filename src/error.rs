@@ -1,9 +1,12 @@
 //! Errors as typed values: each names the culprit (which particle, which component, which value).
-
-use crate::kernel::KernelKind;
+//!
+//! A leaf of the crate: it imports nothing from the layers above, so every layer can return it.
+//! Where a message lists the valid choices (kernels, derivative names), the layer that knows
+//! them fills the list in.
 
 /// Everything that can be wrong with a request. No user input makes ksph panic.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     #[error("the particle set is empty")]
     EmptyParticleSet,
@@ -28,18 +31,19 @@ pub enum Error {
     NonPositiveSmoothingLength { index: usize, value: f64 },
     #[error("the smoothing length {value} must be finite and > 0")]
     BadSmoothingLength { value: f64 },
-    #[error("unknown kernel {name:?}; the known kernels are {}", KernelKind::names().join(", "))]
-    UnknownKernel { name: String },
+    #[error("unknown kernel {name:?}; the known kernels are {known}")]
+    UnknownKernel { name: String, known: String },
     #[error("order {order} is above the smoothness of the {kernel} kernel, which is smooth to order {smoothness}")]
     OrderAboveSmoothness {
-        kernel: KernelKind,
+        /// The kernel's name (`wendland-c2`, …), as `KernelKind::name` spells it.
+        kernel: &'static str,
         order: u32,
         smoothness: u32,
     },
     #[error("order {order} is too high: ksph supports orders up to {max}")]
     OrderTooHigh { order: u32, max: u32 },
     #[error("{requested} neighbours per target are fewer than the {unknowns} needed at order {order} in {dim}-D")]
-    TooFewNeighborsRequested {
+    TooFewNeighboursRequested {
         requested: usize,
         unknowns: usize,
         order: u32,
@@ -51,11 +55,8 @@ pub enum Error {
     MissingSmoothingLengths,
     #[error("unknown derivative {name:?} in {dim}-D (use letters among {})", &"xyz"[..(*dim).min(3)])]
     BadDerivative { name: String, dim: usize },
-    #[error(
-        "unknown derivative name {name:?}; the valid names are {}",
-        crate::request::VALID_NAMES
-    )]
-    UnknownQuantity { name: String },
+    #[error("unknown derivative name {name:?}; the valid names are {valid}")]
+    UnknownQuantity { name: String, valid: &'static str },
     #[error("order {order} is below the order {needed} that {name} needs")]
     OrderBelowRequest { order: u32, needed: u32, name: String },
     #[error("the rcond threshold {value} must be in [0, 1)")]

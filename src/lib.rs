@@ -3,10 +3,10 @@
 //! From values `f_j` sampled on scattered particles `x_j` with volumes `ΔΩ_j`, ksph estimates at
 //! any point the value and every derivative `D^α f` with `|α| ≤ k`, exactly for polynomials of
 //! degree ≤ k whatever the particle layout. Per target it solves one small system
-//! `Â ĉ = b̂` built from the kernel, its derivatives and Taylor monomials (METHOD.md §3), scaled so
-//! that its entries are of order one (§4). The straight-line assembly and solve for each
-//! (dimension, order) pair are generated at build time by `ksph-codegen`; a general nalgebra path
-//! serves every other pair and is the oracle in the tests.
+//! `Â ĉ = b̂` built from the kernel, its derivatives and Taylor monomials (docs/method.md §3),
+//! scaled so that its entries are of order one (§4). The straight-line assembly and solve for
+//! each (dimension, order) pair are generated at build time by `ksph-codegen`; a general nalgebra
+//! path serves every other pair and is the oracle in the tests.
 //!
 //! Start with [`ParticleSet`], [`Config`] and [`Approximator`]; [`Stencils`] reuse one
 //! factorisation for many fields; [`Request`] names the derivatives wanted (`gradient`, `xy`, …)
@@ -17,32 +17,61 @@
 //! run on the reference path; [`is_generated`] says which.
 //!
 //! Every target reports a [`Status`]: a target with too few neighbours, an ill-conditioned system
-//! or a non-representable result has no numbers, never NaN (METHOD.md §9).
+//! or a non-representable result has no numbers, never NaN (docs/method.md §9).
+//!
+//! # Layers
+//!
+//! One folder per layer; each imports only the layers above it in this list (ARCHITECTURE.md):
+//!
+//! | layer | folder | what |
+//! |---|---|---|
+//! | foundation | `error.rs`, `status.rs`, `multi_index.rs` | typed errors (a leaf), statuses, multi-indices |
+//! | SIMD | `simd/` | lane types per instruction set (crate-private: see below) |
+//! | kernels | `kernel/` | radial kernels and their derivatives |
+//! | search | `search/` | particle set, k-d tree, cell list, neighbourhoods |
+//! | solve | `solve/` | per-target system: generated and reference paths, refinement |
+//! | evaluation | `eval/` | approximator, fused pipeline, stencils, requests |
+//! | audit | `audit/` | reproduction audit, test scenes, proptest strategies |
+//!
+//! The public paths of earlier releases (`ksph::approximator`, `ksph::system`, …) are
+//! re-exported below and keep working.
+//!
+//! # Safety of the vector code
+//!
+//! The lane types execute AVX2 or AVX-512 instructions. They, the neighbour batches and the
+//! generated modules are crate-private: the only way in is through [`system`], [`Approximator`]
+//! and [`Stencils`], which choose an instruction set by run-time detection (`is_x86_feature_detected!`)
+//! before calling any function compiled for it. No safe public function can execute an
+//! instruction the running processor lacks.
 
-pub mod approximator;
 pub mod audit;
-pub mod batch;
-mod cells;
 pub mod error;
-pub mod evaluation;
-mod fast;
-pub mod generated;
+pub mod eval;
 pub mod kernel;
-pub mod lanes;
 pub mod multi_index;
-pub mod neighbourhood;
-pub mod neighbours;
-pub mod particles;
-mod pipeline;
-pub mod reference;
-pub mod refine;
-pub mod request;
-pub mod scene;
+pub mod search;
+pub(crate) mod simd;
+pub mod solve;
 pub mod status;
-pub mod stencil;
-pub mod system;
+
+// The public paths users have today, one module each.
+pub use audit::scene;
 #[cfg(feature = "proptest")]
-pub mod testing;
+pub use audit::testing;
+pub use eval::{approximator, evaluation, request, stencil};
+pub use search::{neighbourhood, particles};
+pub use solve::{reference, refine, system};
+
+/// Which (d, k) pairs have generated code in this build (the `d{d}k{k}` cargo features); every
+/// other pair runs on the reference path. The generated modules themselves are crate-private.
+pub mod generated {
+    pub use crate::solve::generated::{GENERATED_PAIRS, is_generated};
+}
+
+/// Spatial indices over a particle set.
+pub mod neighbours {
+    pub use crate::search::index::SpatialIndex;
+}
 
 pub use approximator::{Approximator, Config, Fallback};
 pub use error::Error;

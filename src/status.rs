@@ -9,12 +9,12 @@ pub enum Status {
     /// Solved; every derivative is finite.
     Ok,
     /// Fewer neighbours inside the kernel support than the `M` unknowns.
-    TooFewNeighbors,
+    TooFewNeighbours,
     /// The reciprocal condition number of `Â` is below the threshold (or `Â` is singular).
     IllConditioned,
     /// The result is not representable in `f64` (overflow), or an intermediate was not finite.
     NonFinite,
-    /// A hand-built neighbourhood given to [`crate::system`] was inconsistent (lengths, indices,
+    /// A hand-built neighbourhood given to [`crate::solve::system`] was inconsistent (lengths, indices,
     /// dimension, non-finite or non-positive entries). Never produced by the `Approximator`,
     /// which validates its inputs.
     BadInput,
@@ -23,7 +23,7 @@ pub enum Status {
 impl Status {
     pub const ALL: [Status; 5] = [
         Status::Ok,
-        Status::TooFewNeighbors,
+        Status::TooFewNeighbours,
         Status::IllConditioned,
         Status::NonFinite,
         Status::BadInput,
@@ -33,7 +33,7 @@ impl Status {
     pub fn name(self) -> &'static str {
         match self {
             Status::Ok => "ok",
-            Status::TooFewNeighbors => "too_few_neighbors",
+            Status::TooFewNeighbours => "too_few_neighbors",
             Status::IllConditioned => "ill_conditioned",
             Status::NonFinite => "non_finite",
             Status::BadInput => "bad_input",

@@ -220,7 +220,7 @@ fn check_rescued_corner(backend: Backend) {
     assert_eq!(before.status(0), Status::Ok);
     assert_eq!(
         before.status(1),
-        Status::TooFewNeighbors,
+        Status::TooFewNeighbours,
         "the default still reports the failure"
     );
     assert_eq!((before.order_used(1), before.lower_order_count()), (2, 0));
@@ -283,7 +283,7 @@ fn fallback_respects_the_kept_derivatives() {
         .unwrap()
         .evaluate(&TARGETS, &[&f])
         .unwrap();
-    assert_eq!((eval.status(1), eval.order_used(1)), (Status::TooFewNeighbors, 2));
+    assert_eq!((eval.status(1), eval.order_used(1)), (Status::TooFewNeighbours, 2));
 }
 
 /// An `ill_conditioned` target (here by a demanding threshold at the box's vertex) falls back
@@ -318,7 +318,7 @@ fn fallback_retries_ill_conditioned_targets_and_keeps_hopeless_ones() {
         .unwrap()
         .evaluate(&[5.0, 5.0], &[&f])
         .unwrap();
-    assert_eq!((eval.status(0), eval.order_used(0)), (Status::TooFewNeighbors, 2));
+    assert_eq!((eval.status(0), eval.order_used(0)), (Status::TooFewNeighbours, 2));
     assert_eq!((eval.rcond(0), eval.lower_order_count()), (Some(0.0), 0));
 }
 

@@ -446,7 +446,7 @@ fn exactly_m_neighbours_solve_and_fewer_do_not() {
         assert_clean(&eval, &what);
         assert_eq!(
             (eval.status(0), eval.rcond(0)),
-            (Status::TooFewNeighbors, Some(0.0)),
+            (Status::TooFewNeighbours, Some(0.0)),
             "{what}"
         );
         // M, one of them exactly at distance R h (outside: the support is open).
@@ -460,7 +460,7 @@ fn exactly_m_neighbours_solve_and_fewer_do_not() {
         let eval = approx.evaluate(&x[..d], &[&f]).unwrap();
         assert_eq!(
             eval.status(0),
-            Status::TooFewNeighbors,
+            Status::TooFewNeighbours,
             "{what}: a particle on the support boundary counted"
         );
         // system::solve on both paths, M − 1 neighbours, and the stencil path.
@@ -472,11 +472,11 @@ fn exactly_m_neighbours_solve_and_fewer_do_not() {
             spec.backend = backend;
             let mut out = vec![1.0; m];
             let o = system::solve(&nb, &spec, &[&f], &mut Workspace::default(), &mut out);
-            assert_eq!(o.status, Status::TooFewNeighbors, "{what} {backend:?}");
+            assert_eq!(o.status, Status::TooFewNeighbours, "{what} {backend:?}");
             assert!(out.iter().all(|&v| v == 0.0), "{what}: {out:?}");
             let mut w = Vec::new();
             let o = system::stencil(&nb, &spec, &mut Workspace::default(), &mut w);
-            assert_eq!(o.status, Status::TooFewNeighbors, "{what} {backend:?}");
+            assert_eq!(o.status, Status::TooFewNeighbours, "{what} {backend:?}");
             assert!(w.iter().all(|&v| v == 0.0), "{what}");
         }
     }
@@ -929,7 +929,7 @@ fn targets_with_no_neighbours() {
                 for t in 0..far.len() {
                     assert_eq!(
                         eval.status(t),
-                        Status::TooFewNeighbors,
+                        Status::TooFewNeighbours,
                         "d={d} {method:?} k={k} target {t}"
                     );
                     assert_eq!(eval.rcond(t), Some(0.0));
@@ -946,7 +946,7 @@ fn targets_with_no_neighbours() {
         assert_clean(&eval, "stacked");
         assert_eq!(
             (eval.status(0), eval.neighbour_count(0)),
-            (Status::TooFewNeighbors, 0),
+            (Status::TooFewNeighbours, 0),
             "d={d}"
         );
     }

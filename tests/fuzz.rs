@@ -224,7 +224,7 @@ fn justified(e: &Error, config: &Config, particles: &ParticleSet) -> bool {
             order,
             smoothness,
         } => {
-            *kernel == config.kernel
+            *kernel == config.kernel.name()
                 && *order == config.order
                 && config.kernel.smoothness() == Some(*smoothness)
                 && *order > *smoothness
@@ -235,7 +235,7 @@ fn justified(e: &Error, config: &Config, particles: &ParticleSet) -> bool {
         Error::MissingSmoothingLengths => {
             config.smoothing == Smoothing::PerParticle && particles.smoothing_lengths().is_none()
         }
-        Error::TooFewNeighborsRequested {
+        Error::TooFewNeighboursRequested {
             requested, unknowns, ..
         } => {
             matches!(config.smoothing, Smoothing::Adaptive { neighbours } if neighbours == *requested)

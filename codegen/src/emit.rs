@@ -348,9 +348,9 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
     ));
     let (dl, gl, ml) = (int(d), int(g), int(m));
     let code = quote! {
-        use crate::batch::Batch;
-        use crate::generated::{Pair, Source};
-        use crate::lanes::{Isa, LANES, Lanes};
+        use crate::solve::batch::Batch;
+        use crate::solve::generated::{Pair, Source};
+        use crate::simd::{Isa, LANES, Lanes};
 
         /// Marks a comment of the generator's; compiled away.
         #[inline(always)]

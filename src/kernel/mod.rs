@@ -14,7 +14,7 @@ mod wendland_c4;
 mod wendland_c6;
 
 use crate::error::Error;
-use crate::lanes::{Lanes, V};
+use crate::simd::{Lanes, V};
 use crate::multi_index::MultiIndex;
 use poly::{Factored, FactoredF64, LaurentF64};
 use std::fmt;
@@ -112,7 +112,10 @@ impl FromStr for KernelKind {
         Self::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| Error::UnknownKernel { name: s.to_string() })
+            .ok_or_else(|| Error::UnknownKernel {
+                name: s.to_string(),
+                known: KernelKind::names().join(", "),
+            })
     }
 }
 
@@ -161,7 +164,7 @@ impl Kernel {
             && order > smoothness
         {
             return Err(Error::OrderAboveSmoothness {
-                kernel: kind,
+                kernel: kind.name(),
                 order,
                 smoothness,
             });
@@ -241,7 +244,7 @@ impl Kernel {
         }
     }
 
-    /// [`Kernel::radial`] for [`LANES`](crate::lanes::LANES) neighbours at once, from their
+    /// [`Kernel::radial`] for [`LANES`](crate::simd::LANES) neighbours at once, from their
     /// squared radii `q2`: `out[m]` receives `F_m` (without `σ_d`), zero outside the support.
     #[inline(always)]
     pub fn radial_lanes<L: Lanes>(&self, q2: L, out: &mut [L]) {
@@ -381,8 +384,8 @@ mod tests {
                 .map(|i| i as f64 * 0.0081)
                 .chain([0.0, 1e-31, 1e-20, 0.4999, 0.5, 1.0, 2.0, 3.0])
                 .collect();
-            for chunk in qs.chunks(crate::lanes::LANES) {
-                let mut q2 = [0.0; crate::lanes::LANES];
+            for chunk in qs.chunks(crate::simd::LANES) {
+                let mut q2 = [0.0; crate::simd::LANES];
                 for (d, q) in q2.iter_mut().zip(chunk) {
                     *d = q * q;
                 }
@@ -409,7 +412,7 @@ mod tests {
         assert_eq!(
             e,
             Error::OrderAboveSmoothness {
-                kernel: KernelKind::CubicSpline,
+                kernel: "cubic-spline",
                 order: 3,
                 smoothness: 2
             }

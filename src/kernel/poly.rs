@@ -6,7 +6,7 @@
 //! becomes, after the recurrence `F_{m+1} = F_m'/q` divides by `q` twice, a spurious pole that
 //! ruins the values near `q = 0`.
 
-use crate::lanes::Lanes;
+use crate::simd::Lanes;
 use num_rational::Ratio;
 use std::ops::{Add, Mul};
 
@@ -181,7 +181,7 @@ fn horner_lanes<L: Lanes>(coeffs: &[f64], q: L) -> L {
 }
 
 impl LaurentF64 {
-    /// [`LaurentF64::eval`] on [`LANES`](crate::lanes::LANES) radii at once;
+    /// [`LaurentF64::eval`] on [`LANES`](crate::simd::LANES) radii at once;
     /// `inv_q = 1/max(q, 1e-30)`.
     #[inline(always)]
     pub fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {
@@ -197,7 +197,7 @@ impl LaurentF64 {
 }
 
 impl FactoredF64 {
-    /// [`FactoredF64::eval`] on [`LANES`](crate::lanes::LANES) radii at once (see
+    /// [`FactoredF64::eval`] on [`LANES`](crate::simd::LANES) radii at once (see
     /// [`LaurentF64::eval_lanes`]).
     #[inline(always)]
     pub fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {

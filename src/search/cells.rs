@@ -6,7 +6,7 @@
 //! own, and along x those cells are adjacent in memory, so a target's candidates are `5^{d−1}`
 //! contiguous runs. The k-d tree (`neighbours.rs`) serves every other smoothing mode.
 
-use crate::particles::ParticleSet;
+use crate::search::particles::ParticleSet;
 use rayon::prelude::*;
 
 /// Cells per axis around a target's own cell on each side.

@@ -2,7 +2,7 @@
 //! smoothing lengths, and the length `H` the system is scaled by (METHOD.md §4). Both solve paths
 //! (generated and reference) start from a [`Neighbourhood`].
 
-use crate::particles::ParticleSet;
+use crate::search::particles::ParticleSet;
 
 /// How the smoothing length of the kernel is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -3,7 +3,7 @@
 
 use crate::multi_index::MultiIndex;
 use crate::status::Status;
-use crate::system::Outcome;
+use crate::solve::system::Outcome;
 
 /// Values and derivatives at many targets. A target that is not [`Status::Ok`] has no numbers:
 /// every accessor returns `None` for it.

@@ -6,12 +6,12 @@
 //! own layouts and kernels. Whole particle layouts ([`particle_layout`], [`consistency_case`])
 //! feed [`crate::audit::audit`] for end-to-end checks.
 
-use crate::approximator::Config;
+use crate::eval::approximator::Config;
 use crate::kernel::KernelKind;
 use crate::multi_index::{self, MultiIndex};
-use crate::neighbourhood::{Neighbourhood, Smoothing};
-use crate::particles::ParticleSet;
-use crate::scene::Layout;
+use crate::search::neighbourhood::{Neighbourhood, Smoothing};
+use crate::search::particles::ParticleSet;
+use crate::audit::scene::Layout;
 use proptest::prelude::*;
 
 /// Where the target sits relative to its neighbours.
@@ -176,7 +176,7 @@ pub fn polynomial(dim: usize, degree: u32) -> impl Strategy<Value = Polynomial> 
 // ---------------------------------------------------------------------------------------------
 // Whole particle layouts, for audits and end-to-end consistency tests.
 
-/// Any of the scene layouts of [`crate::scene::Layout`].
+/// Any of the scene layouts of [`crate::audit::scene::Layout`].
 pub fn layout_kind() -> impl Strategy<Value = Layout> {
     proptest::sample::select(Layout::ALL.to_vec())
 }
@@ -200,7 +200,7 @@ pub struct LayoutCase {
 impl LayoutCase {
     /// The particle positions (components beyond the dimension are 0).
     pub fn points(&self) -> Vec<[f64; 3]> {
-        let (pts, _) = crate::scene::layout(self.layout, self.dim, self.count, self.seed);
+        let (pts, _) = crate::audit::scene::layout(self.layout, self.dim, self.count, self.seed);
         pts.into_iter()
             .map(|p| {
                 let mut q = [0.0; 3];
@@ -226,7 +226,7 @@ impl LayoutCase {
     pub fn volumes(&self) -> Vec<f64> {
         let n = self.points().len();
         let base = self.scale.powi(self.dim as i32) / n as f64;
-        let mut rng = crate::scene::SplitMix64::new(self.seed ^ 0x5bd1_e995);
+        let mut rng = crate::audit::scene::SplitMix64::new(self.seed ^ 0x5bd1_e995);
         (0..n)
             .map(|_| {
                 if self.uneven_volumes {

@@ -4,10 +4,10 @@
 
 use crate::kernel::{self, Kernel, derivatives};
 use crate::multi_index::{self, MultiIndex};
-use crate::neighbourhood::Neighbourhood;
-use crate::refine::{self, Refinement};
+use crate::search::neighbourhood::Neighbourhood;
+use crate::solve::refine::{self, Refinement};
 use crate::status::Status;
-use crate::system::{FieldScale, Method, Outcome, SystemSpec, rescale, unscale};
+use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, rescale, unscale};
 use nalgebra::{DMatrix, DVector};
 
 /// The scaled system of one target: `Â` (`M × M`) and the kernel-derivative rows `W` (`M × n`),
@@ -81,7 +81,7 @@ fn field_vector(nb: &Neighbourhood, field: &[f64]) -> (DVector<f64>, FieldScale)
 /// Checks the system: enough neighbours, finite, well enough conditioned.
 fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outcome> {
     if inside < a.nrows() {
-        return Err(Outcome::failed(Status::TooFewNeighbors, 0.0));
+        return Err(Outcome::failed(Status::TooFewNeighbours, 0.0));
     }
     if a.iter().any(|v| !v.is_finite()) {
         return Err(Outcome::failed(Status::NonFinite, 0.0));
@@ -110,7 +110,7 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
     let nrows = spec.rows.len();
     if spec.method == Method::PlainSph {
         if inside == 0 {
-            return Outcome::failed(Status::TooFewNeighbors, 0.0);
+            return Outcome::failed(Status::TooFewNeighbours, 0.0);
         }
         for (f, field) in fields.iter().enumerate() {
             let (fv, scale) = field_vector(nb, field);
@@ -156,7 +156,7 @@ pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]
     let n = nb.len();
     if spec.method == Method::PlainSph {
         if inside == 0 {
-            return Outcome::failed(Status::TooFewNeighbors, 0.0);
+            return Outcome::failed(Status::TooFewNeighbours, 0.0);
         }
         for (i, &r) in spec.rows.iter().enumerate() {
             let sign = if deg[r].is_multiple_of(2) { 1.0 } else { -1.0 };

@@ -2,15 +2,15 @@
 //! at many targets in parallel.
 
 use crate::error::Error;
-use crate::evaluation::Evaluation;
+use crate::eval::evaluation::Evaluation;
 use crate::kernel::{Kernel, KernelKind};
 use crate::multi_index::{self, MultiIndex};
-use crate::neighbourhood::{self, GatherScratch, Neighbourhood, Smoothing};
-use crate::particles::{self, ParticleSet};
-use crate::refine::Refinement;
+use crate::search::neighbourhood::{self, GatherScratch, Neighbourhood, Smoothing};
+use crate::search::particles::{self, ParticleSet};
+use crate::solve::refine::Refinement;
 use crate::status::Status;
-use crate::stencil::Stencils;
-use crate::system::{self, Backend, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, Workspace};
+use crate::eval::stencil::Stencils;
+use crate::solve::system::{self, Backend, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, Workspace};
 use rayon::prelude::*;
 
 /// The highest order accepted (`M = 286` unknowns in 3-D); generated code covers the orders used
@@ -164,7 +164,7 @@ impl<'p> Approximator<'p> {
             Smoothing::Adaptive { neighbours } => {
                 let needed = if config.method == Method::PlainSph { 1 } else { unknowns };
                 if neighbours < needed {
-                    return Err(Error::TooFewNeighborsRequested {
+                    return Err(Error::TooFewNeighboursRequested {
                         requested: neighbours,
                         unknowns: needed,
                         order: config.order,
@@ -310,7 +310,7 @@ impl<'p> Approximator<'p> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
         let mut eval = match (self.config.smoothing, self.config.method) {
-            (Smoothing::Fixed(h), Method::Corrected) => crate::pipeline::evaluate(self, h, &targets, fields, progress),
+            (Smoothing::Fixed(h), Method::Corrected) => crate::eval::pipeline::evaluate(self, h, &targets, fields, progress),
             _ => None,
         }
         .unwrap_or_else(|| self.evaluate_per_target(&targets, fields, progress));
@@ -393,7 +393,7 @@ impl<'p> Approximator<'p> {
     /// targets that were ok are not touched).
     fn lower_order(&self, eval: &mut Evaluation, targets: &[[f64; 3]], fields: &[&[f64]]) {
         let failed: Vec<usize> = (0..eval.len())
-            .filter(|&t| matches!(eval.status(t), Status::IllConditioned | Status::TooFewNeighbors))
+            .filter(|&t| matches!(eval.status(t), Status::IllConditioned | Status::TooFewNeighbours))
             .collect();
         if failed.is_empty() {
             return;

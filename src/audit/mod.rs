@@ -29,13 +29,17 @@
 //! reproduced by design; their errors are the truncation constants of the method and are reported
 //! but never fail the audit.
 
-use crate::approximator::Approximator;
+pub mod scene;
+#[cfg(feature = "proptest")]
+pub mod testing;
+
+use crate::eval::approximator::Approximator;
 use crate::error::Error;
 use crate::kernel::{Kernel, KernelKind, poly};
 use crate::multi_index::{self, MultiIndex};
-use crate::neighbourhood::Neighbourhood;
+use crate::search::neighbourhood::Neighbourhood;
 use crate::status::Status;
-use crate::system::{self, Method, SystemSpec, Workspace};
+use crate::solve::system::{self, Method, SystemSpec, Workspace};
 use rayon::prelude::*;
 
 /// What to audit beyond the approximator's own configuration.

@@ -4,13 +4,13 @@
 //! This is the layer the [`crate::Approximator`] runs per target; it is public so that tests,
 //! benchmarks and other drivers (MPI ranks, bindings) can call it on neighbourhoods of their own.
 
-use crate::batch::Batch;
+use crate::solve::batch::Batch;
 use crate::kernel::Kernel;
 use crate::multi_index::{self, MultiIndex};
-use crate::neighbourhood::Neighbourhood;
-use crate::refine::Refinement;
+use crate::search::neighbourhood::Neighbourhood;
+use crate::solve::refine::Refinement;
 use crate::status::Status;
-use crate::{fast, reference};
+use crate::solve::{fast, reference};
 
 /// Corrected SPH (the default) or the uncorrected sums of METHOD.md §2.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -82,7 +82,7 @@ impl SystemSpec {
 
     /// Whether this spec runs on generated code.
     pub fn uses_generated_code(&self) -> bool {
-        self.backend == Backend::Auto && crate::generated::is_generated(self.dim(), self.order)
+        self.backend == Backend::Auto && crate::solve::generated::is_generated(self.dim(), self.order)
     }
 }
 
@@ -112,7 +112,7 @@ pub struct Workspace {
     /// Right-hand sides, `M` per field.
     pub(crate) b: Vec<f64>,
     /// Lane accumulators of the right-hand-side moments.
-    pub(crate) t: Vec<[f64; crate::lanes::LANES]>,
+    pub(crate) t: Vec<[f64; crate::simd::LANES]>,
     pub(crate) scales: Vec<FieldScale>,
 }
 
@@ -199,10 +199,10 @@ fn consistent(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]]) -> bool 
         return false;
     }
     let shortest = fields.iter().map(|f| f.len()).min().unwrap_or(usize::MAX);
-    match crate::fast::level() {
+    match crate::solve::fast::level() {
         // SAFETY: `level()` returned this level only after detecting the features.
         #[cfg(target_arch = "x86_64")]
-        crate::fast::Level::Avx512 => unsafe { neighbours_valid_avx512(nb, shortest) },
+        crate::solve::fast::Level::Avx512 => unsafe { neighbours_valid_avx512(nb, shortest) },
         _ => neighbours_valid(nb, shortest),
     }
 }

@@ -16,12 +16,12 @@
 //! # Ok::<(), ksph::Error>(())
 //! ```
 
-use crate::approximator::Config;
+use crate::eval::approximator::Config;
 use crate::error::Error;
-use crate::evaluation::Evaluation;
+use crate::eval::evaluation::Evaluation;
 use crate::kernel::KernelKind;
 use crate::multi_index::{self, MultiIndex};
-use crate::neighbourhood::Smoothing;
+use crate::search::neighbourhood::Smoothing;
 use std::str::FromStr;
 
 /// The valid names, for error messages and help texts.
@@ -93,7 +93,10 @@ impl FromStr for Quantity {
     /// (`xy`, `f_xy`; the letters may come in any order, `yx` is `xy`).
     fn from_str(s: &str) -> Result<Quantity, Error> {
         let name = s.trim();
-        let unknown = || Error::UnknownQuantity { name: name.to_string() };
+        let unknown = || Error::UnknownQuantity {
+            name: name.to_string(),
+            valid: VALID_NAMES,
+        };
         match name {
             "value" | "f" => return Ok(Quantity::Derivative(MultiIndex::ZERO)),
             "gradient" => return Ok(Quantity::Gradient),
@@ -172,7 +175,10 @@ impl FromStr for Request {
 impl Request {
     pub fn new(quantities: Vec<Quantity>) -> Result<Request, Error> {
         if quantities.is_empty() {
-            return Err(Error::UnknownQuantity { name: String::new() });
+            return Err(Error::UnknownQuantity {
+                name: String::new(),
+                valid: VALID_NAMES,
+            });
         }
         Ok(Request { quantities })
     }

@@ -94,7 +94,7 @@ pub(super) fn smoothing(args: &ApproxArgs, has_column: bool) -> Result<(Smoothin
 /// An `Approximator::new` error, with the flag it is about.
 pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
     match e {
-        Error::TooFewNeighborsRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
+        Error::TooFewNeighboursRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
         Error::BadThreshold { value } => Failure(format!("--rcond-min {value}: {e}")),
         Error::BadSmoothingLength { value } => Failure(format!("--h {value}: {e}")),
         Error::BadDerivative { .. } => Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default())),

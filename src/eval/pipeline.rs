@@ -4,15 +4,15 @@
 //! lane by lane inside the generated accumulation loop, with candidates outside the support
 //! weighted by zero, so no per-target neighbour list is ever built (METHOD.md §3–§4).
 
-use crate::approximator::Approximator;
-use crate::cells::SortedParticles;
-use crate::evaluation::Evaluation;
-use crate::fast::{as_rows, finish, gaussian_ratios, per_level};
-use crate::generated::{self, Pair, Source};
+use crate::eval::approximator::Approximator;
+use crate::search::cells::SortedParticles;
+use crate::eval::evaluation::Evaluation;
+use crate::solve::fast::{as_rows, finish, gaussian_ratios, per_level};
+use crate::solve::generated::{self, Pair, Source};
 use crate::kernel::{Kernel, KernelKind};
-use crate::lanes::{Isa, LANES, Lanes};
+use crate::simd::{Isa, LANES, Lanes};
 use crate::status::Status;
-use crate::system::{FieldScale, Outcome, SystemSpec};
+use crate::solve::system::{FieldScale, Outcome, SystemSpec};
 use rayon::prelude::*;
 
 /// The candidates of one group of targets: sorted positions, kernel weights `σ ΔΩ_j / h^d` and
@@ -364,7 +364,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         }
         let inside = around.count.get();
         let outcome = if inside < M {
-            Outcome::failed(Status::TooFewNeighbors, 0.0)
+            Outcome::failed(Status::TooFewNeighbours, 0.0)
         } else {
             finish::<D, G, M, P, I>(&a, b, &cand.scales, spec, ctx.h, values)
         };

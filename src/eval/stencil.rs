@@ -1,12 +1,12 @@
 //! Stencils (METHOD.md §5): factor each target's system once, keep the weights
 //! `φ_{α j}` with `D^α f(x) = Σ_j φ_{α j} f_j`, and apply them to any number of fields.
 
-use crate::approximator::Approximator;
+use crate::eval::approximator::Approximator;
 use crate::error::Error;
-use crate::evaluation::Evaluation;
+use crate::eval::evaluation::Evaluation;
 use crate::multi_index::MultiIndex;
-use crate::neighbourhood::{self, GatherScratch, Neighbourhood};
-use crate::system::{self, Outcome, Workspace};
+use crate::search::neighbourhood::{self, GatherScratch, Neighbourhood};
+use crate::solve::system::{self, Outcome, Workspace};
 use rayon::prelude::*;
 
 /// Weights of every target, stored target after target: for target `t` with `n_t` neighbours,
@@ -201,10 +201,10 @@ impl Stencils {
 /// Compiled for AVX-512 too, where the processor has it: the loop along the fields then runs
 /// eight at a time (mul and add stay separate, so every level rounds alike).
 fn apply_one(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
-    match crate::fast::level() {
+    match crate::solve::fast::level() {
         // SAFETY: `level()` returned this level only after detecting the features.
         #[cfg(target_arch = "x86_64")]
-        crate::fast::Level::Avx512 => unsafe { apply_one_avx512(nbrs, w, rows, values, nf, acc) },
+        crate::solve::fast::Level::Avx512 => unsafe { apply_one_avx512(nbrs, w, rows, values, nf, acc) },
         _ => apply_one_in(nbrs, w, rows, values, nf, acc),
     }
 }

@@ -21,13 +21,13 @@
 //!
 //! e.g. `cargo build --no-default-features --features d2k2` generates only 2-D, order 2 (add
 //! `proptest` if wanted, as the default does not include it). Every other pair, and every
-//! order above 4, runs on the reference path ([`crate::reference`]): the same results within
+//! order above 4, runs on the reference path ([`crate::solve::reference`]): the same results within
 //! rounding, only slower. [`is_generated`] (also `ksph::is_generated`) and
 //! [`crate::Approximator::uses_generated_code`] say which path a pair takes; `ksph approx`
 //! prints a note on stderr when it falls back.
 
-use crate::batch::Batch;
-use crate::lanes::{Isa, LANES, Lanes};
+use crate::solve::batch::Batch;
+use crate::simd::{Isa, LANES, Lanes};
 
 /// What a generated module provides for dimension `D`, `G = k + 1` radial functions and `M`
 /// unknowns.

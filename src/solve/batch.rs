@@ -1,6 +1,6 @@
 //! The neighbours of one target in structure-of-arrays form, as the generated kernels read them.
 
-use crate::lanes::LANES;
+use crate::simd::LANES;
 
 /// Scaled offsets `y_j = (x_j − x)/H`, scaled radial values `G_{m,j}` and field values of one
 /// target's neighbours, padded with zero-weight entries to a multiple of [`LANES`].

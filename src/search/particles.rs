@@ -4,7 +4,7 @@
 //! see bad input.
 
 use crate::error::Error;
-use crate::neighbours::SpatialIndex;
+use crate::search::index::SpatialIndex;
 
 /// Particles `x_j` with volumes `ΔΩ_j > 0` and, optionally, their own smoothing lengths `h_j`.
 #[derive(Debug)]

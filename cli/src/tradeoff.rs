@@ -502,7 +502,7 @@ fn smoothing_for(req: &Request, kernel: KernelKind, dx: f64) -> Smoothing {
 
 fn library_failure(flag: &str, e: Error) -> Failure {
     match e {
-        Error::TooFewNeighborsRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
+        Error::TooFewNeighboursRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
         _ => Failure(format!("{flag}{e}")),
     }
 }
@@ -1242,7 +1242,7 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
                 multi_index::count(req.dim, v.order)
             };
             if nb < needed {
-                let e = Error::TooFewNeighborsRequested {
+                let e = Error::TooFewNeighboursRequested {
                     requested: nb,
                     unknowns: needed,
                     order: v.order,

@@ -5,14 +5,14 @@
 //! level ([`isa`]), so the same generated code runs with AVX-512 or AVX2 and fused multiply-adds
 //! where the processor has them, and with baseline SSE2 elsewhere.
 
-use crate::batch::Batch;
-use crate::generated::{self, Pair};
+use crate::solve::batch::Batch;
+use crate::solve::generated::{self, Pair};
 use crate::kernel::{Kernel, KernelKind};
-use crate::lanes::{Isa, LANES, Lanes};
-use crate::neighbourhood::Neighbourhood;
-use crate::refine::{self, Refinement};
+use crate::simd::{Isa, LANES, Lanes};
+use crate::search::neighbourhood::Neighbourhood;
+use crate::solve::refine::{self, Refinement};
 use crate::status::Status;
-use crate::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
+use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
 
 /// Copies the neighbourhood into the batch and computes, lane by lane, the scaled offsets
 /// `y_j = (x_j − x)/H` and radial values `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)`
@@ -268,7 +268,7 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
     let nrows = spec.rows.len();
     if spec.method == Method::PlainSph {
         if inside == 0 {
-            return Outcome::failed(Status::TooFewNeighbors, 0.0);
+            return Outcome::failed(Status::TooFewNeighbours, 0.0);
         }
         let stride = batch.padded();
         ws.w.resize(M * stride, 0.0);
@@ -288,7 +288,7 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
         return finite_or_fail(out, None);
     }
     if inside < M {
-        return Outcome::failed(Status::TooFewNeighbors, 0.0);
+        return Outcome::failed(Status::TooFewNeighbours, 0.0);
     }
     let mut a = [[0.0; M]; M];
     ws.b.resize(fields.len() * M, 0.0);
@@ -368,7 +368,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
     let degrees = degrees(&P::MULTI_INDICES);
     if spec.method == Method::PlainSph {
         if inside == 0 {
-            return Outcome::failed(Status::TooFewNeighbors, 0.0);
+            return Outcome::failed(Status::TooFewNeighbours, 0.0);
         }
         P::weights::<I>(batch, &mut ws.w);
         for (i, &r) in spec.rows.iter().enumerate() {
@@ -380,7 +380,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
         return finite_or_fail(weights, None);
     }
     if inside < M {
-        return Outcome::failed(Status::TooFewNeighbors, 0.0);
+        return Outcome::failed(Status::TooFewNeighbours, 0.0);
     }
     let mut a = [[0.0; M]; M];
     if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
@@ -456,30 +456,30 @@ macro_rules! per_level {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
         fn $avx512<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::lanes::Avx512>(job)
+            $run::<D, G, M, P, crate::simd::Avx512>(job)
         }
 
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         fn $avx2<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::lanes::Avx2>(job)
+            $run::<D, G, M, P, crate::simd::Avx2>(job)
         }
 
         fn $baseline<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::lanes::Baseline>(job)
+            $run::<D, G, M, P, crate::simd::Baseline>(job)
         }
 
-        impl $crate::generated::PairVisitor for $job<'_> {
+        impl $crate::solve::generated::PairVisitor for $job<'_> {
             type Output = $out;
 
             fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) -> $out {
-                match $crate::fast::level() {
+                match $crate::solve::fast::level() {
                     // SAFETY: `level()` returned these levels only after detecting the features.
                     #[cfg(target_arch = "x86_64")]
-                    $crate::fast::Level::Avx512 => unsafe { $avx512::<D, G, M, P>(self) },
+                    $crate::solve::fast::Level::Avx512 => unsafe { $avx512::<D, G, M, P>(self) },
                     #[cfg(target_arch = "x86_64")]
-                    $crate::fast::Level::Avx2 => unsafe { $avx2::<D, G, M, P>(self) },
-                    $crate::fast::Level::Baseline => $baseline::<D, G, M, P>(self),
+                    $crate::solve::fast::Level::Avx2 => unsafe { $avx2::<D, G, M, P>(self) },
+                    $crate::solve::fast::Level::Baseline => $baseline::<D, G, M, P>(self),
                 }
             }
         }
