@@ -11,7 +11,7 @@
 
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main};
-use ksph::generated::{Pair, PairVisitor, dispatch};
+use ksph::generated::{Lu, LuVisitor, visit_lu};
 use ksph::scene::{Layout, TestFunction, layout};
 use ksph::{Approximator, Config, Kernel, KernelKind, Neighbourhood, ParticleSet, Smoothing};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
@@ -58,17 +58,17 @@ struct GeneratedSolve<'a, 'g, 'c> {
     name: String,
 }
 
-impl PairVisitor for GeneratedSolve<'_, '_, '_> {
+impl LuVisitor for GeneratedSolve<'_, '_, '_> {
     type Output = ();
-    fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) {
+    fn visit<const M: usize, L: Lu<M>>(self) {
         let a: [[f64; M]; M] = std::array::from_fn(|i| std::array::from_fn(|j| self.a[i * M + j]));
         let b: [f64; M] = std::array::from_fn(|i| self.b[i]);
         self.group
             .bench_function(BenchmarkId::new("generated", &self.name), |bench| {
                 bench.iter(|| {
                     let (mut lu, mut x, mut piv) = (black_box(a), black_box(b), [0usize; M]);
-                    let ok = P::lu_factor(&mut lu, &mut piv);
-                    P::lu_solve(&lu, &piv, &mut x);
+                    let ok = L::factor(&mut lu, &mut piv);
+                    L::solve(&lu, &piv, &mut x);
                     black_box((ok, x))
                 })
             });
@@ -109,7 +109,7 @@ fn solve(c: &mut Criterion) {
             group: &mut group,
             name: name.clone(),
         };
-        if dispatch(2, k, visitor).is_none() {
+        if visit_lu(2, k, visitor).is_none() {
             eprintln!("(2, {k}) is not generated in this build: no generated solve to time");
         }
         match m {

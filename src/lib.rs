@@ -65,7 +65,7 @@ pub use solve::{reference, refine, system};
 /// Which (d, k) pairs have generated code in this build (the `d{d}k{k}` cargo features); every
 /// other pair runs on the reference path. The generated modules themselves are crate-private.
 pub mod generated {
-    pub use crate::solve::generated::{GENERATED_PAIRS, is_generated};
+    pub use crate::solve::generated::{GENERATED_PAIRS, Lu, LuVisitor, is_generated, visit_lu};
 }
 
 /// Spatial indices over a particle set.

@@ -5,6 +5,7 @@ use std::fmt;
 
 /// Why a target has (or has no) result.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[non_exhaustive]
 pub enum Status {
     /// Solved; every derivative is finite.
     Ok,

@@ -1,12 +1,12 @@
 //! The generated path agrees with the reference path (and stencils with direct solves) within
 //! `2 (n + 4M) ε κ (max|f| + ‖ĉ‖∞)`. Perturbation theory for `Â ĉ = b̂` gives
 //! `‖δĉ‖ ≲ κ (‖δb̂‖/‖Â‖ + ‖δÂ‖/‖Â‖ ‖ĉ‖)`; the rounding errors of either path are bounded by
-//! `(n + 4M) ε` relative (see `reproduction::c_reproduction`), `b̂` scales with `max|f|`, and for
+//! `(n + 4M) ε` relative (see `common::c_reproduction`), `b̂` scales with `max|f|`, and for
 //! random data (unlike polynomials) `‖ĉ‖` can be far larger than `max|f|`, so it enters the
 //! scale. The difference of two paths is within twice one path's bound: a few hundred `ε κ`.
 
+use crate::common::c_reproduction;
 use crate::common::*;
-use crate::reproduction::c_reproduction;
 use ksph::kernel::Kernel;
 use ksph::multi_index;
 use ksph::system::{self, Backend, Method, SystemSpec, Workspace};

@@ -7,13 +7,13 @@
 //! `x_j − x` of the gather is exercised) and is judged by METHOD.md §3 with `κ₁(Â)` computed here,
 //! from `reference::assemble` and an inverse in `f64` or, beyond `κ₁ = 1e12`, in high precision:
 //! a target is either [`Status::Ok`] and within `C ε κ₁ max|f|` of the exact derivatives
-//! (`C = n + 4M`, see `reproduction::c_reproduction`), and within `C ε max|f| / rcond` of them
+//! (`C = n + 4M`, see `common::c_reproduction`), and within `C ε max|f| / rcond` of them
 //! for the `rcond` it reports, or it is flagged and has no numbers. Nothing is ever NaN or Inf.
 //! Seeds are fixed; each test prints what it measured.
 
+use crate::common::c_reproduction;
 use crate::common::highprec;
 use crate::common::*;
-use crate::reproduction::c_reproduction;
 use ksph::kernel::Kernel;
 use ksph::multi_index::{self, MultiIndex};
 use ksph::scene::{self, Layout, SplitMix64};

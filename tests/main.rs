@@ -1,10 +1,7 @@
 //! ksph's integration tests, one binary with a module per concern (nalgebra's habit: one test
-//! binary keeps builds fast).
+//! binary keeps builds fast). The command line's tests live with it, in `cli/tests/`.
 
-mod accuracy_helpers;
 mod agreement;
-mod audit;
-mod cli;
 mod common;
 mod extremes;
 mod fuzz;
@@ -12,4 +9,3 @@ mod kernels;
 mod reproduction;
 mod request;
 mod sympy_values;
-mod tradeoff;

@@ -9,15 +9,6 @@ use ksph::system::{self, Backend, SystemSpec, Workspace};
 use ksph::testing::{neighbourhood, polynomial};
 use proptest::prelude::*;
 
-/// METHOD.md §3: `|c_α − D^α p| h^{|α|} ≤ C ε κ(Â) max_j |f_j|` with `C = n + 4M` for `n`
-/// neighbours and `M` unknowns: the sums over neighbours carry a relative error up to `γ_n ≈ nε`,
-/// the LU factorisation and solve a backward error up to `γ_{3M}`, and the test's own evaluation
-/// of the polynomial one rounding per term (`≤ M`). The observed constants are far smaller (the
-/// test prints them), as rounding errors rarely add up in the worst way.
-pub fn c_reproduction(n: usize, m: usize) -> f64 {
-    (n + 4 * m) as f64
-}
-
 fn check_pair(d: usize, k: u32, backend: Backend) {
     let m = unknowns(d, k);
     let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {

@@ -214,7 +214,7 @@ def build_ksph():
 
 
 def ksph_in_memory(dim, n, order, reps, points_csv):
-    """examples/pipeline.rs: its RESULT lines (one per repetition); also writes the scene."""
+    """studies/pipeline.rs: its RESULT lines (one per repetition); also writes the scene."""
     out = subprocess.run([str(PIPELINE), str(dim), str(n), str(order), str(H_OVER_DX), "gaussian",
                           "--reps", str(reps), "--points", str(points_csv)],
                          check=True, capture_output=True, text=True).stdout
@@ -369,7 +369,7 @@ def table(cases, reps):
             f"| {k['nb'][0]:.1f} / {k['nb'][1]} | {p['nb'][0]:.1f} / {p['nb'][1]} |")
     lines += [
         "",
-        "What is timed. ksph in memory (examples/pipeline.rs): *particle set* is `ParticleSet::new` "
+        "What is timed. ksph in memory (studies/pipeline.rs): *particle set* is `ParticleSet::new` "
         "with volumes (validation; its k-d tree is built on first use, which one fixed h never "
         "needs); *evaluate* is `Approximator::new` + `evaluate` (cell list, neighbour search, assembly, solve and applying to the field, all derivatives up "
         "to order k). Compadre in memory: *kd-tree* is GMLS + ParticleHelper + `generateKDTree`; "

@@ -139,6 +139,8 @@ fn smoothing_json(s: Smoothing) -> Value {
         Smoothing::Fixed(h) => json!({ "kind": "fixed", "h": h }),
         Smoothing::PerParticle => json!({ "kind": "per_particle" }),
         Smoothing::Adaptive { neighbours } => json!({ "kind": "adaptive", "neighbors": neighbours }),
+        // `Smoothing` may grow (it is non-exhaustive): a new kind is named, never dropped.
+        other => json!({ "kind": format!("{other:?}") }),
     }
 }
 
@@ -147,6 +149,7 @@ fn describe_smoothing(s: Smoothing) -> String {
         Smoothing::Fixed(h) => format!("fixed h = {h}"),
         Smoothing::PerParticle => "per-particle h (the h column)".into(),
         Smoothing::Adaptive { neighbours } => format!("adaptive h, {neighbours} neighbours"),
+        other => format!("{other:?}"),
     }
 }
 

@@ -1,6 +1,11 @@
-//! The command line: clap definitions, dispatch to the subcommands, and the one way a bad
+//! The `ksph` command-line tool, so that the library can be used on CSV files without writing
+//! Rust: `ksph approx` evaluates fields and their derivatives, `ksph demo` (also `ksph` alone)
+//! shows the method on a built-in scene, `ksph tradeoff` measures what each order and kernel
+//! costs and buys, `ksph audit` checks a layout's polynomial reproduction.
+//!
+//! This file holds the clap definitions, the dispatch to the subcommands, and the one way a bad
 //! request is reported (`ksph: error: …` on stderr, exit status 2), so that every subcommand
-//! fails alike.
+//! fails alike. It is a crate of its own so that the library carries none of its dependencies.
 
 mod approx;
 mod audit;
@@ -146,7 +151,7 @@ pub struct Failure(pub String);
 const EXIT_BAD_INPUT: u8 = 2;
 
 /// Parses the command line and runs the subcommand.
-pub fn main() -> ExitCode {
+fn main() -> ExitCode {
     // `exit` prints clap's message and exits 2 for usage errors, 0 for --help and --version.
     let cli = Cli::try_parse().unwrap_or_else(|e| e.exit());
     let result = match cli.command {

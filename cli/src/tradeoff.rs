@@ -133,6 +133,8 @@ impl Measured for Quantity {
             Quantity::Gradient => "gradient".into(),
             Quantity::Hessian => "hessian".into(),
             Quantity::Laplacian => "laplacian".into(),
+            // `Quantity` may grow (it is non-exhaustive).
+            other => format!("{other:?}").to_lowercase(),
         }
     }
 
@@ -142,6 +144,7 @@ impl Measured for Quantity {
             Quantity::Gradient => "∇f".into(),
             Quantity::Hessian => "H".into(),
             Quantity::Laplacian => "Δf".into(),
+            other => format!("{other:?}").to_lowercase(),
         }
     }
 }
@@ -221,6 +224,7 @@ impl Variant {
         match self.method {
             Method::PlainSph => "plain".into(),
             Method::Corrected => format!("k={}", self.order),
+            other => format!("{other:?}"),
         }
     }
 
@@ -1093,6 +1097,7 @@ fn colour_index(v: &Variant) -> usize {
     match v.method {
         Method::PlainSph => 0,
         Method::Corrected => v.order as usize + 1,
+        _ => 0,
     }
 }
 

@@ -342,7 +342,6 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
         let [ex, ey, ez] = e.map(Literal::u8_unsuffixed);
         quote! { [#ex, #ey, #ez] }
     });
-    let names = alphas.iter().map(|a| multi_index::letters(a));
     let header_doc = doc(&format!(
         "Generated kernels for d = {d}, k = {k}: {m} unknowns, {g} radial functions per neighbour."
     ));
@@ -361,9 +360,6 @@ pub fn pair(d: usize, k: u32) -> PairInfo {
 
         /// Multi-indices of the unknowns, METHOD.md §6 order.
         pub const MULTI_INDICES: [[u8; 3]; #ml] = [#(#indices),*];
-
-        /// Derivative letters of the unknowns (`""` is the value).
-        pub const NAMES: [&str; #ml] = [#(#names),*];
 
         #assemble_proportional
         #assemble_general

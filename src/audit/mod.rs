@@ -33,13 +33,13 @@ pub mod scene;
 #[cfg(feature = "proptest")]
 pub mod testing;
 
-use crate::eval::approximator::Approximator;
 use crate::error::Error;
+use crate::eval::approximator::Approximator;
 use crate::kernel::{Kernel, KernelKind, poly};
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::Neighbourhood;
-use crate::status::Status;
 use crate::solve::system::{self, Method, SystemSpec, Workspace};
+use crate::status::Status;
 use rayon::prelude::*;
 
 /// What to audit beyond the approximator's own configuration.

@@ -50,6 +50,7 @@ pub fn radical_inverse(mut i: u64, base: u64) -> f64 {
 
 /// Particle layouts in the unit cube `[0, 1]^d`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Layout {
     /// A regular lattice with `n` points per side (cell-centred: spacing `1/n`, offset `1/2n`).
     Lattice,
@@ -174,6 +175,7 @@ fn exp_quadratic_derivatives(p: f64, q: f64, r: f64, x: f64, max: usize) -> Vec<
 /// Smooth test functions with exact derivatives of every order (none of them vanish at the
 /// boundary of the unit cube).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum TestFunction {
     /// Franke's function (Franke 1979), extended to 3-D with the `z` factor of each exponential
     /// built like its `y` factor.

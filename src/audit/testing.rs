@@ -6,16 +6,17 @@
 //! own layouts and kernels. Whole particle layouts ([`particle_layout`], [`consistency_case`])
 //! feed [`crate::audit::audit`] for end-to-end checks.
 
+use crate::audit::scene::Layout;
 use crate::eval::approximator::Config;
 use crate::kernel::KernelKind;
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::{Neighbourhood, Smoothing};
 use crate::search::particles::ParticleSet;
-use crate::audit::scene::Layout;
 use proptest::prelude::*;
 
 /// Where the target sits relative to its neighbours.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Region {
     /// Neighbours all around.
     Interior,

@@ -3,14 +3,14 @@
 
 use crate::error::Error;
 use crate::eval::evaluation::Evaluation;
+use crate::eval::stencil::Stencils;
 use crate::kernel::{Kernel, KernelKind};
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::{self, GatherScratch, Neighbourhood, Smoothing};
 use crate::search::particles::{self, ParticleSet};
 use crate::solve::refine::Refinement;
-use crate::status::Status;
-use crate::eval::stencil::Stencils;
 use crate::solve::system::{self, Backend, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, Workspace};
+use crate::status::Status;
 use rayon::prelude::*;
 
 /// The highest order accepted (`M = 286` unknowns in 3-D); generated code covers the orders used
@@ -31,6 +31,7 @@ type ChunkItem<'a> = (
 
 /// What to compute: kernel, order, smoothing length, method and thresholds.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Config {
     pub kernel: KernelKind,
     pub order: u32,
@@ -51,6 +52,7 @@ pub struct Config {
 
 /// What to do with a target whose system fails at the configured order.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Fallback {
     /// Report the failure (the default, strict).
     #[default]
@@ -310,7 +312,9 @@ impl<'p> Approximator<'p> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
         let mut eval = match (self.config.smoothing, self.config.method) {
-            (Smoothing::Fixed(h), Method::Corrected) => crate::eval::pipeline::evaluate(self, h, &targets, fields, progress),
+            (Smoothing::Fixed(h), Method::Corrected) => {
+                crate::eval::pipeline::evaluate(self, h, &targets, fields, progress)
+            }
             _ => None,
         }
         .unwrap_or_else(|| self.evaluate_per_target(&targets, fields, progress));

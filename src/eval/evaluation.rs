@@ -2,8 +2,8 @@
 //! status and a reciprocal condition number per target.
 
 use crate::multi_index::MultiIndex;
-use crate::status::Status;
 use crate::solve::system::Outcome;
+use crate::status::Status;
 
 /// Values and derivatives at many targets. A target that is not [`Status::Ok`] has no numbers:
 /// every accessor returns `None` for it.

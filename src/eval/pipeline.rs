@@ -5,14 +5,14 @@
 //! weighted by zero, so no per-target neighbour list is ever built (METHOD.md §3–§4).
 
 use crate::eval::approximator::Approximator;
-use crate::search::cells::SortedParticles;
 use crate::eval::evaluation::Evaluation;
+use crate::kernel::{Kernel, KernelKind};
+use crate::search::cells::SortedParticles;
+use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::fast::{as_rows, finish, gaussian_ratios, per_level};
 use crate::solve::generated::{self, Pair, Source};
-use crate::kernel::{Kernel, KernelKind};
-use crate::simd::{Isa, LANES, Lanes};
-use crate::status::Status;
 use crate::solve::system::{FieldScale, Outcome, SystemSpec};
+use crate::status::Status;
 use rayon::prelude::*;
 
 /// The candidates of one group of targets: sorted positions, kernel weights `σ ΔΩ_j / h^d` and

@@ -16,8 +16,8 @@
 //! # Ok::<(), ksph::Error>(())
 //! ```
 
-use crate::eval::approximator::Config;
 use crate::error::Error;
+use crate::eval::approximator::Config;
 use crate::eval::evaluation::Evaluation;
 use crate::kernel::KernelKind;
 use crate::multi_index::{self, MultiIndex};
@@ -30,6 +30,7 @@ pub const VALID_NAMES: &str = "value (or f), gradient, hessian, laplacian, or a 
 
 /// One item of a request.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[non_exhaustive]
 pub enum Quantity {
     /// One derivative `D^α f` (the value for `α = 0`).
     Derivative(MultiIndex),
@@ -116,6 +117,7 @@ impl FromStr for Quantity {
 
 /// An output column per field: one derivative, or the Laplacian.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Column {
     Derivative(MultiIndex),
     /// `Σ_i D^{2e_i} f`, summed in x, y, z order.

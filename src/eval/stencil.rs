@@ -1,8 +1,8 @@
 //! Stencils (METHOD.md §5): factor each target's system once, keep the weights
 //! `φ_{α j}` with `D^α f(x) = Σ_j φ_{α j} f_j`, and apply them to any number of fields.
 
-use crate::eval::approximator::Approximator;
 use crate::error::Error;
+use crate::eval::approximator::Approximator;
 use crate::eval::evaluation::Evaluation;
 use crate::multi_index::MultiIndex;
 use crate::search::neighbourhood::{self, GatherScratch, Neighbourhood};

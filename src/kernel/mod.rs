@@ -14,14 +14,15 @@ mod wendland_c4;
 mod wendland_c6;
 
 use crate::error::Error;
-use crate::simd::{Lanes, V};
 use crate::multi_index::MultiIndex;
+use crate::simd::{Lanes, V};
 use poly::{Factored, FactoredF64, LaurentF64};
 use std::fmt;
 use std::str::FromStr;
 
 /// The kernels of METHOD.md §7, by their command-line names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum KernelKind {
     /// `exp(−q²)`, cut at `q = 3`; smooth to any order.
     Gaussian,

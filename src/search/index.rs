@@ -5,6 +5,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use std::num::NonZero;
 
 /// A k-d tree over the particle positions, one variant per dimension.
+#[non_exhaustive]
 pub enum SpatialIndex {
     D1(ImmutableKdTree<f64, 1>),
     D2(ImmutableKdTree<f64, 2>),

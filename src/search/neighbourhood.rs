@@ -6,6 +6,7 @@ use crate::search::particles::ParticleSet;
 
 /// How the smoothing length of the kernel is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Smoothing {
     /// One `h` for every particle and target.
     Fixed(f64),

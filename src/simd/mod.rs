@@ -336,7 +336,7 @@ impl Lanes for V {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub use x86::{Avx2, Avx512, V2x256, V512};
+pub use x86::{Avx2, Avx512};
 
 /// The x86-64 vector types. Their methods call intrinsics that need AVX2/FMA or AVX-512; they
 /// are only ever used by code compiled for those features and reached after the processor was

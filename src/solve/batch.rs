@@ -66,10 +66,6 @@ impl Batch {
         self.len
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
     /// Number of entries including padding (the row stride of `W`).
     pub fn padded(&self) -> usize {
         self.padded

@@ -5,14 +5,14 @@
 //! level ([`isa`]), so the same generated code runs with AVX-512 or AVX2 and fused multiply-adds
 //! where the processor has them, and with baseline SSE2 elsewhere.
 
+use crate::kernel::{Kernel, KernelKind};
+use crate::search::neighbourhood::Neighbourhood;
+use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::batch::Batch;
 use crate::solve::generated::{self, Pair};
-use crate::kernel::{Kernel, KernelKind};
-use crate::simd::{Isa, LANES, Lanes};
-use crate::search::neighbourhood::Neighbourhood;
 use crate::solve::refine::{self, Refinement};
-use crate::status::Status;
 use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
+use crate::status::Status;
 
 /// Copies the neighbourhood into the batch and computes, lane by lane, the scaled offsets
 /// `y_j = (x_j − x)/H` and radial values `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)`

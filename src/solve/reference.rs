@@ -6,8 +6,8 @@ use crate::kernel::{self, Kernel, derivatives};
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::Neighbourhood;
 use crate::solve::refine::{self, Refinement};
-use crate::status::Status;
 use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, rescale, unscale};
+use crate::status::Status;
 use nalgebra::{DMatrix, DVector};
 
 /// The scaled system of one target: `Â` (`M × M`) and the kernel-derivative rows `W` (`M × n`),

@@ -17,6 +17,7 @@
 
 /// How the residual of the refinement step is accumulated, or no refinement.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Refinement {
     /// No refinement (the default): one LU solve.
     #[default]

@@ -4,16 +4,17 @@
 //! This is the layer the [`crate::Approximator`] runs per target; it is public so that tests,
 //! benchmarks and other drivers (MPI ranks, bindings) can call it on neighbourhoods of their own.
 
-use crate::solve::batch::Batch;
 use crate::kernel::Kernel;
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::Neighbourhood;
+use crate::solve::batch::Batch;
 use crate::solve::refine::Refinement;
-use crate::status::Status;
 use crate::solve::{fast, reference};
+use crate::status::Status;
 
 /// Corrected SPH (the default) or the uncorrected sums of METHOD.md §2.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Method {
     /// Solve the `M × M` system: exact for polynomials of degree ≤ k.
     Corrected,
@@ -23,6 +24,7 @@ pub enum Method {
 
 /// Which implementation solves the systems.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Backend {
     /// Generated code where the `(d, k)` pair was generated, else the reference path.
     Auto,

@@ -30,6 +30,15 @@ pub fn generated_pairs() -> Vec<(usize, u32)> {
     ksph::generated::GENERATED_PAIRS.to_vec()
 }
 
+/// METHOD.md §3: `|c_α − D^α p| h^{|α|} ≤ C ε κ(Â) max_j |f_j|` with `C = n + 4M` for `n`
+/// neighbours and `M` unknowns: the sums over neighbours carry a relative error up to `γ_n ≈ nε`,
+/// the LU factorisation and solve a backward error up to `γ_{3M}`, and the test's own evaluation
+/// of the polynomial one rounding per term (`≤ M`). The observed constants are far smaller (the
+/// test prints them), as rounding errors rarely add up in the worst way.
+pub fn c_reproduction(n: usize, m: usize) -> f64 {
+    (n + 4 * m) as f64
+}
+
 /// `M`.
 pub fn unknowns(d: usize, k: u32) -> usize {
     multi_index::count(d, k)

@@ -26,8 +26,8 @@
 //! [`crate::Approximator::uses_generated_code`] say which path a pair takes; `ksph approx`
 //! prints a note on stderr when it falls back.
 
-use crate::solve::batch::Batch;
 use crate::simd::{Isa, LANES, Lanes};
+use crate::solve::batch::Batch;
 
 /// What a generated module provides for dimension `D`, `G = k + 1` radial functions and `M`
 /// unknowns.
@@ -111,6 +111,49 @@ pub trait PairVisitor {
 }
 
 include!(concat!(env!("OUT_DIR"), "/pairs.rs"));
+
+/// One pair's generated LU factorisation and solve, for benchmarks (`benches/pipeline.rs`): plain
+/// scalar `f64` code, safe to call on every processor — unlike the assembly, whose lane types
+/// stay crate-private (see the crate's safety note).
+pub trait Lu<const M: usize> {
+    /// In-place LU factorisation with partial pivoting; `false` on a zero or NaN pivot.
+    fn factor(a: &mut [[f64; M]; M], piv: &mut [usize; M]) -> bool;
+    /// Solves with the factors of [`Lu::factor`], in place.
+    fn solve(lu: &[[f64; M]; M], piv: &[usize; M], x: &mut [f64; M]);
+}
+
+/// Code that runs generically over one pair's [`Lu`]; see [`visit_lu`].
+pub trait LuVisitor {
+    type Output;
+    fn visit<const M: usize, L: Lu<M>>(self) -> Self::Output;
+}
+
+/// [`Lu`] of a generated pair `P`.
+struct LuOf<const D: usize, const G: usize, P>(std::marker::PhantomData<P>);
+
+impl<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>> Lu<M> for LuOf<D, G, P> {
+    #[inline(always)]
+    fn factor(a: &mut [[f64; M]; M], piv: &mut [usize; M]) -> bool {
+        P::lu_factor(a, piv)
+    }
+
+    #[inline(always)]
+    fn solve(lu: &[[f64; M]; M], piv: &[usize; M], x: &mut [f64; M]) {
+        P::lu_solve(lu, piv, x)
+    }
+}
+
+/// Runs `visitor` on the generated LU of `(d, k)`; `None` when the pair is not generated.
+pub fn visit_lu<V: LuVisitor>(d: usize, k: u32, visitor: V) -> Option<V::Output> {
+    struct Adapter<V>(V);
+    impl<V: LuVisitor> PairVisitor for Adapter<V> {
+        type Output = V::Output;
+        fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) -> V::Output {
+            self.0.visit::<M, LuOf<D, G, P>>()
+        }
+    }
+    dispatch(d, k, Adapter(visitor))
+}
 
 /// Whether `(d, k)` has generated code in this build (chosen by the `d{d}k{k}` features);
 /// otherwise it runs on the reference path.

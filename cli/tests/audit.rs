@@ -7,7 +7,7 @@
 //! `.vtu` file parsed back with vtkio, the SVG map, bad input; and property tests on random
 //! layouts built from the exported strategies.
 
-use crate::tradeoff::{Dir, assert_rejected, ksph};
+use crate::util::{Dir, assert_rejected, ksph};
 use ksph::audit::{self, AuditOptions, TargetErrors};
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index;

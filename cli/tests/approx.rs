@@ -4,99 +4,13 @@
 //! through the CLI, every option, and every kind of bad input (exit 2, one message naming the
 //! file, line and column, nothing on stdout).
 
+use crate::util::*;
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::scene::{self, Layout, SplitMix64};
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
 
 // ---------------------------------------------------------------------------------------------
 // Helpers
-
-/// A fresh folder under the system's temporary directory, removed when dropped.
-struct Dir(PathBuf);
-
-impl Dir {
-    fn new(name: &str) -> Dir {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!("ksph-cli-{}-{n}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        Dir(path)
-    }
-
-    /// Writes `contents` to `name` and returns its path as a string (the form messages use).
-    fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> String {
-        let path = self.0.join(name);
-        std::fs::write(&path, contents).unwrap();
-        path.to_str().unwrap().to_string()
-    }
-
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).to_str().unwrap().to_string()
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// What a `ksph` process returned.
-pub(crate) struct Run {
-    pub(crate) code: Option<i32>,
-    pub(crate) stdout: String,
-    pub(crate) stderr: String,
-}
-
-/// Runs the `ksph` binary; fails the test if it panicked.
-pub(crate) fn ksph(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
-        .args(args)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("the ksph binary runs");
-    let run = Run {
-        code: out.status.code(),
-        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
-        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
-    };
-    assert!(
-        !run.stderr.contains("panicked"),
-        "ksph panicked on {args:?}:\n{}",
-        run.stderr
-    );
-    without_reference_note(run)
-}
-
-/// The note `ksph approx` prints when a pair is not generated in this build: `(d, k)` and the
-/// line, if `stderr` has one.
-fn reference_note(stderr: &str) -> Option<((usize, u32), &str)> {
-    let line = stderr.lines().find(|l| l.starts_with("note: (d="))?;
-    let rest = line.strip_prefix("note: (d=")?;
-    let (d, rest) = rest.split_once(", k=")?;
-    let (k, rest) = rest.split_once(')')?;
-    assert_eq!(
-        rest, " is not generated in this build; using the reference path (slower)",
-        "{line}"
-    );
-    Some(((d.parse().ok()?, k.parse().ok()?), line))
-}
-
-/// Removes the reference-path note, after checking that its pair is indeed not generated, so
-/// that the tests' expectations about stderr hold whichever pairs the build generates (with the
-/// default features no test here meets the note but `reference_path_note_once`).
-fn without_reference_note(mut run: Run) -> Run {
-    if let Some(((d, k), line)) = reference_note(&run.stderr) {
-        assert!(!ksph::is_generated(d, k), "note for a generated pair: {line}");
-        let line = format!("{line}\n");
-        assert_eq!(run.stderr.matches(&line).count(), 1, "the note once:\n{}", run.stderr);
-        run.stderr = run.stderr.replacen(&line, "", 1);
-    }
-    run
-}
 
 /// `ksph approx` with `args`, which must succeed (exit 0).
 fn approx_ok(args: &[&str]) -> (Table, String) {
@@ -690,7 +604,7 @@ fn reference_path_note_once() {
     let dir = Dir::new("note");
     let (p, _, dx) = particles_2d(&dir);
     let run = |order: &str| {
-        let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_ksph"))
             .args([
                 "approx",
                 "--particles",

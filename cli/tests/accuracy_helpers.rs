@@ -3,10 +3,10 @@
 //! lower orders (`Config::fallback(Fallback::LowerOrder)`, `ksph approx --fallback lower-order`),
 //! through the library and the command line.
 
-use crate::cli::ksph;
+use crate::common::c_reproduction;
 use crate::common::highprec::{self, Big, PREC, big};
 use crate::common::*;
-use crate::reproduction::c_reproduction;
+use crate::util::ksph;
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index::{self, MultiIndex};
 use ksph::neighbourhood::Neighbourhood;

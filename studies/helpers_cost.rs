@@ -1,5 +1,5 @@
 //! What the accuracy helpers cost: `Approximator::evaluate` on Franke's function at Halton
-//! points (as `examples/pipeline.rs`), with refinement and the lower-order fallback off and on,
+//! points (as `studies/pipeline.rs`), with refinement and the lower-order fallback off and on,
 //! interleaved in the same run so that machine noise hits both alike; medians of `--reps` runs.
 //!
 //! `cargo run --release --example helpers_cost -- [--dim 2] [--n 65536] [--order 2] [--hdx 1.3] [--kernel gaussian] [--reps 5]`

@@ -6,83 +6,13 @@
 //! the output contract: JSON and CSV agree, the SVG is written, bad input exits 2 with one line.
 //! Helpers for running the binary are shared with `audit.rs`.
 
+use crate::util::*;
 use ksph::scene::{self, Layout, TestFunction};
 use ksph::{Approximator, Config, KernelKind, Method, MultiIndex, ParticleSet, Smoothing};
 use serde_json::Value;
-use std::path::PathBuf;
-use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 // ---------------------------------------------------------------------------------------------
 // Helpers (also used by audit.rs)
-
-/// A fresh folder under the system's temporary directory, removed when dropped.
-pub struct Dir(PathBuf);
-
-impl Dir {
-    pub fn new(name: &str) -> Dir {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let path = std::env::temp_dir().join(format!("ksph-t4-{}-{n}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        Dir(path)
-    }
-
-    pub fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> String {
-        let path = self.0.join(name);
-        std::fs::write(&path, contents).unwrap();
-        path.to_str().unwrap().to_string()
-    }
-
-    pub fn path(&self, name: &str) -> String {
-        self.0.join(name).to_str().unwrap().to_string()
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-pub struct Run {
-    pub code: Option<i32>,
-    pub stdout: String,
-    pub stderr: String,
-}
-
-pub fn ksph(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
-        .args(args)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("the ksph binary runs");
-    let run = Run {
-        code: out.status.code(),
-        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
-        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
-    };
-    assert!(
-        !run.stderr.contains("panicked"),
-        "ksph panicked on {args:?}:\n{}",
-        run.stderr
-    );
-    run
-}
-
-/// Bad input: exit status 2, nothing on stdout, one line `ksph: error: …` containing every needle.
-#[track_caller]
-pub fn assert_rejected(run: &Run, needles: &[&str]) {
-    assert_eq!(run.code, Some(2), "exit status; stderr:\n{}", run.stderr);
-    assert!(run.stdout.is_empty(), "stdout should be empty:\n{}", run.stdout);
-    let lines: Vec<&str> = run.stderr.lines().collect();
-    assert_eq!(lines.len(), 1, "exactly one line on stderr:\n{}", run.stderr);
-    assert!(lines[0].starts_with("ksph: error: "), "{}", lines[0]);
-    for needle in needles {
-        assert!(lines[0].contains(needle), "{needle:?} missing from: {}", lines[0]);
-    }
-}
 
 /// `ksph tradeoff ARGS --out DIR/t.json`, which must exit with `code`; the parsed JSON.
 fn tradeoff_json(dir: &Dir, args: &[&str], code: i32) -> (Value, Run) {
