@@ -4,9 +4,9 @@
 // General moments: 28 S + 7 T per field; per neighbour 46 mul + 35 add, per target 24 flops.
 // LU: 70 mul + 55 add + 5 div; each solve: 30 mul + 30 add + 6 div.
 
-use crate::batch::Batch;
-use crate::generated::{Pair, Source};
-use crate::lanes::{Isa, LANES, Lanes};
+use crate::solve::batch::Batch;
+use crate::solve::generated::{Pair, Source};
+use crate::simd::{Isa, LANES, Lanes};
 
 /// Marks a comment of the generator's; compiled away.
 #[inline(always)]
@@ -24,9 +24,6 @@ pub const MULTI_INDICES: [[u8; 3]; 6] = [
     [1, 1, 0],
     [0, 2, 0],
 ];
-
-/// Derivative letters of the unknowns (`""` is the value).
-pub const NAMES: [&str; 6] = ["", "x", "y", "xx", "xy", "yy"];
 
 /// `Â` (6×6) and, for each field `f` of the source, `b̂` into `b[f]`, from the moments
 /// `S_γ = Σ_j G_0 y^γ` (|γ| ≤ 2k) and `T_β = Σ_j G_0 f_j y^β` (|β| ≤ k); valid when every `G_m = ratios[m] G_0` (the Gaussian with one `h` per target).

@@ -382,6 +382,7 @@ mod x86 {
                 type Output = V2x256;
                 #[inline(always)]
                 fn $method(self, o: V2x256) -> V2x256 {
+                    // SAFETY: reached only after `fast::level` detected the features (module note).
                     unsafe { V2x256([$f(self.0[0], o.0[0]), $f(self.0[1], o.0[1])]) }
                 }
             }
@@ -394,6 +395,7 @@ mod x86 {
                 type Output = V512;
                 #[inline(always)]
                 fn $method(self, o: V512) -> V512 {
+                    // SAFETY: reached only after `fast::level` detected the features (module note).
                     unsafe { V512($f(self.0, o.0)) }
                 }
             }
@@ -442,18 +444,23 @@ mod x86 {
 
         #[inline(always)]
         fn splat(v: f64) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V2x256([_mm256_set1_pd(v), _mm256_set1_pd(v)]) }
         }
 
         #[inline(always)]
         fn load(s: &[f64]) -> V2x256 {
             let s = &s[..LANES];
+            // SAFETY: reached only after `fast::level` detected the features (module note); the
+            // slice has `LANES` entries (cut above), so every access is in bounds.
             unsafe { V2x256([_mm256_loadu_pd(s.as_ptr()), _mm256_loadu_pd(s.as_ptr().add(4))]) }
         }
 
         #[inline(always)]
         fn store(self, s: &mut [f64]) {
             let s = &mut s[..LANES];
+            // SAFETY: reached only after `fast::level` detected the features (module note); the
+            // slice has `LANES` entries (cut above), so every access is in bounds.
             unsafe {
                 _mm256_storeu_pd(s.as_mut_ptr(), self.0[0]);
                 _mm256_storeu_pd(s.as_mut_ptr().add(4), self.0[1]);
@@ -462,6 +469,7 @@ mod x86 {
 
         #[inline(always)]
         fn sum(self) -> f64 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe {
                 let s = _mm256_add_pd(self.0[0], self.0[1]);
                 let lo = _mm256_castpd256_pd128(s);
@@ -473,6 +481,7 @@ mod x86 {
 
         #[inline(always)]
         fn fma(a: V2x256, b: V2x256, c: V2x256) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe {
                 V2x256([
                     _mm256_fmadd_pd(a.0[0], b.0[0], c.0[0]),
@@ -483,6 +492,7 @@ mod x86 {
 
         #[inline(always)]
         fn select_lt(self, bound: V2x256, a: V2x256, b: V2x256) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe {
                 let m0 = _mm256_cmp_pd::<_CMP_LT_OQ>(self.0[0], bound.0[0]);
                 let m1 = _mm256_cmp_pd::<_CMP_LT_OQ>(self.0[1], bound.0[1]);
@@ -495,16 +505,19 @@ mod x86 {
 
         #[inline(always)]
         fn min(self, o: V2x256) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V2x256([_mm256_min_pd(self.0[0], o.0[0]), _mm256_min_pd(self.0[1], o.0[1])]) }
         }
 
         #[inline(always)]
         fn max(self, o: V2x256) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V2x256([_mm256_max_pd(self.0[0], o.0[0]), _mm256_max_pd(self.0[1], o.0[1])]) }
         }
 
         #[inline(always)]
         fn abs(self) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe {
                 let m = _mm256_set1_pd(-0.0);
                 V2x256([_mm256_andnot_pd(m, self.0[0]), _mm256_andnot_pd(m, self.0[1])])
@@ -513,16 +526,19 @@ mod x86 {
 
         #[inline(always)]
         fn sqrt(self) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V2x256([_mm256_sqrt_pd(self.0[0]), _mm256_sqrt_pd(self.0[1])]) }
         }
 
         #[inline(always)]
         fn div(self, o: V2x256) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V2x256([_mm256_div_pd(self.0[0], o.0[0]), _mm256_div_pd(self.0[1], o.0[1])]) }
         }
 
         #[inline(always)]
         fn pow2_of_shifted(t: V2x256) -> V2x256 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe {
                 let shifter = _mm256_set1_epi64x(6_755_399_441_055_744.0f64.to_bits() as i64);
                 let bias = _mm256_set1_epi64x(1022);
@@ -541,33 +557,41 @@ mod x86 {
 
         #[inline(always)]
         fn splat(v: f64) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V512(_mm512_set1_pd(v)) }
         }
 
         #[inline(always)]
         fn load(s: &[f64]) -> V512 {
             let s = &s[..LANES];
+            // SAFETY: reached only after `fast::level` detected the features (module note); the
+            // slice has `LANES` entries (cut above), so every access is in bounds.
             unsafe { V512(_mm512_loadu_pd(s.as_ptr())) }
         }
 
         #[inline(always)]
         fn store(self, s: &mut [f64]) {
             let s = &mut s[..LANES];
+            // SAFETY: reached only after `fast::level` detected the features (module note); the
+            // slice has `LANES` entries (cut above), so every access is in bounds.
             unsafe { _mm512_storeu_pd(s.as_mut_ptr(), self.0) }
         }
 
         #[inline(always)]
         fn sum(self) -> f64 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { _mm512_reduce_add_pd(self.0) }
         }
 
         #[inline(always)]
         fn fma(a: V512, b: V512, c: V512) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V512(_mm512_fmadd_pd(a.0, b.0, c.0)) }
         }
 
         #[inline(always)]
         fn select_lt(self, bound: V512, a: V512, b: V512) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe {
                 let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, bound.0);
                 V512(_mm512_mask_blend_pd(m, b.0, a.0))
@@ -576,31 +600,37 @@ mod x86 {
 
         #[inline(always)]
         fn min(self, o: V512) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V512(_mm512_min_pd(self.0, o.0)) }
         }
 
         #[inline(always)]
         fn max(self, o: V512) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V512(_mm512_max_pd(self.0, o.0)) }
         }
 
         #[inline(always)]
         fn abs(self) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V512(_mm512_abs_pd(self.0)) }
         }
 
         #[inline(always)]
         fn sqrt(self) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V512(_mm512_sqrt_pd(self.0)) }
         }
 
         #[inline(always)]
         fn div(self, o: V512) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { V512(_mm512_div_pd(self.0, o.0)) }
         }
 
         #[inline(always)]
         fn lt_mask(self, bound: V512) -> u8 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, bound.0) }
         }
 
@@ -608,12 +638,15 @@ mod x86 {
         fn compress_store(self, mask: u8, dst: &mut [f64]) -> usize {
             let dst = &mut dst[..LANES];
             // The register form of compress and a full store: the memory form is microcoded.
+            // SAFETY: reached only after `fast::level` detected the features (module note); the
+            // slice has `LANES` entries (cut above), so every access is in bounds.
             unsafe { _mm512_storeu_pd(dst.as_mut_ptr(), _mm512_maskz_compress_pd(mask, self.0)) };
             mask.count_ones() as usize
         }
 
         #[inline(always)]
         fn pow2_of_shifted(t: V512) -> V512 {
+            // SAFETY: reached only after `fast::level` detected the features (module note).
             unsafe {
                 let shifter = _mm512_set1_epi64(6_755_399_441_055_744.0f64.to_bits() as i64);
                 let n = _mm512_sub_epi64(_mm512_castpd_si512(t.0), shifter);

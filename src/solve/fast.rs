@@ -477,6 +477,7 @@ macro_rules! per_level {
                     // SAFETY: `level()` returned these levels only after detecting the features.
                     #[cfg(target_arch = "x86_64")]
                     $crate::solve::fast::Level::Avx512 => unsafe { $avx512::<D, G, M, P>(self) },
+                    // SAFETY: as above, AVX2 and FMA were detected.
                     #[cfg(target_arch = "x86_64")]
                     $crate::solve::fast::Level::Avx2 => unsafe { $avx2::<D, G, M, P>(self) },
                     $crate::solve::fast::Level::Baseline => $baseline::<D, G, M, P>(self),
