@@ -79,7 +79,7 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
 pub(super) fn smoothing(args: &ApproxArgs, has_column: bool) -> Result<(Smoothing, Option<String>), Failure> {
     let file = args.particles.display();
     let note = |flag: &str| has_column.then(|| format!("ksph: note: {flag} overrides the h column of {file}"));
-    match (args.h, args.neighbors) {
+    match (args.h, args.neighbours) {
         (Some(h), None) => Ok((Smoothing::Fixed(h), note("--h"))),
         (None, Some(n)) => Ok((Smoothing::Adaptive { neighbours: n }, note("--neighbors"))),
         (None, None) if has_column => Ok((Smoothing::PerParticle, None)),

@@ -38,12 +38,12 @@ pub struct AuditArgs {
         long = "h",
         value_name = "H",
         allow_hyphen_values = true,
-        conflicts_with = "neighbors"
+        conflicts_with = "neighbours"
     )]
     pub h: Option<f64>,
     /// A per-target smoothing length that takes the N nearest particles.
-    #[arg(long, value_name = "N", visible_alias = "neighbours")]
-    pub neighbors: Option<usize>,
+    #[arg(long = "neighbors", value_name = "N", visible_alias = "neighbours")]
+    pub neighbours: Option<usize>,
     #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::rcond_min_help())]
     pub rcond_min: Option<f64>,
     /// Also run monomials up to this degree; those above the order are not reproduced by design
@@ -104,7 +104,7 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         derivs: None,
         kernel: args.kernel.clone(),
         h: args.h,
-        neighbors: args.neighbors,
+        neighbours: args.neighbours,
         out: None,
         plain: false,
         rcond_min: args.rcond_min,

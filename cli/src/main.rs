@@ -114,12 +114,12 @@ pub struct ApproxArgs {
         long = "h",
         value_name = "H",
         allow_hyphen_values = true,
-        conflicts_with = "neighbors"
+        conflicts_with = "neighbours"
     )]
     pub h: Option<f64>,
     /// A per-target smoothing length that takes the N nearest particles.
-    #[arg(long, value_name = "N", visible_alias = "neighbours")]
-    pub neighbors: Option<usize>,
+    #[arg(long = "neighbors", value_name = "N", visible_alias = "neighbours")]
+    pub neighbours: Option<usize>,
     /// Write the output here instead of stdout.
     #[arg(long, value_name = "O.csv")]
     pub out: Option<PathBuf>,

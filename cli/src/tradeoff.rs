@@ -63,14 +63,14 @@ pub struct TradeoffArgs {
     #[arg(long, value_name = "K", default_value_t = 3)]
     pub max_order: u32,
     /// Fixed h = X·Δx for every kernel.
-    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with_all = ["support_over_dx", "neighbors"])]
+    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with_all = ["support_over_dx", "neighbours"])]
     pub h_over_dx: Option<f64>,
     /// Fixed h with the support radius R·h = S·Δx for each kernel (default S = 4).
-    #[arg(long, value_name = "S", allow_hyphen_values = true, conflicts_with = "neighbors")]
+    #[arg(long, value_name = "S", allow_hyphen_values = true, conflicts_with = "neighbours")]
     pub support_over_dx: Option<f64>,
     /// Adaptive h: each target's support takes its N nearest particles.
-    #[arg(long, value_name = "N", visible_alias = "neighbours")]
-    pub neighbors: Option<usize>,
+    #[arg(long = "neighbors", value_name = "N", visible_alias = "neighbours")]
+    pub neighbours: Option<usize>,
     /// Seed of the jittered, random and clustered layouts.
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
@@ -325,7 +325,7 @@ fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
         };
         return Err(Failure(format!("--max-order {}: {e}", args.max_order)));
     }
-    let h = match (args.h_over_dx, args.support_over_dx, args.neighbors) {
+    let h = match (args.h_over_dx, args.support_over_dx, args.neighbours) {
         (Some(x), _, _) => HChoice::HOverDx(positive("--h-over-dx", x)?),
         (None, Some(s), _) => HChoice::SupportOverDx(positive("--support-over-dx", s)?),
         (None, None, Some(0)) => return Err(Failure("--neighbors 0: must be at least 1".into())),
