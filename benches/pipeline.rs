@@ -6,7 +6,7 @@
 //! - `stencils`: building the stencils, applying them to 1 and to 10 fields;
 //! - `evaluate`: the whole fused pipeline (cell list, assembly, solve, apply) for 1 and 10 fields.
 //!
-//! `cargo bench --bench pipeline`; `python3 benches/summarize.py` prints every group as µs per
+//! `cargo bench -p ksph --bench pipeline`; `python3 benches/summarize.py` prints every group as µs per
 //! target.
 
 use criterion::measurement::WallTime;

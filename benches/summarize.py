@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Prints the medians criterion measured for `cargo bench --bench assembly` as a Markdown table,
+"""Prints the medians criterion measured for `cargo bench -p ksph --bench assembly` as a Markdown table,
 with the reference/generated ratio of each (d, k) pair (both measured in the same run)."""
 import json
 import pathlib
@@ -9,7 +9,7 @@ import sys
 
 root = pathlib.Path(__file__).resolve().parent.parent / "target" / "criterion" / "assemble+solve"
 if not root.is_dir():
-    sys.exit(f"no criterion results under {root}: run `cargo bench --bench assembly` first")
+    sys.exit(f"no criterion results under {root}: run `cargo bench -p ksph --bench assembly` first")
 
 medians = {}
 for est in root.glob("*/*/new/estimates.json"):
@@ -33,7 +33,7 @@ for pair in sorted({p for p, _ in medians}, key=key):
     from math import comb
     print(f"| ({d}, {k}) | {comb(d + k, k)} | {n} | {g / 1e3:.3f} | {r / 1e3:.3f} | {r / g:.1f}× |")
 
-# `cargo bench --bench pipeline`: the solve comparison and the per-target phases, if they ran.
+# `cargo bench -p ksph --bench pipeline`: the solve comparison and the per-target phases, if they ran.
 crit = root.parent
 solves = {}
 for est in crit.glob("solve/*/*/new/estimates.json"):

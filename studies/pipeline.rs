@@ -1,6 +1,6 @@
 //! Times the whole `Approximator::evaluate` (index, search, assembly, solve) on Franke's function
 //! at Halton points:
-//! `cargo run --release --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv]`.
+//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain]`.
 //!
 //! Each repetition prints a human-readable line on stderr and one machine-readable line on
 //! stdout, `RESULT {json}`, with the phase times in seconds (`particle_set`: the particle set,
@@ -9,7 +9,7 @@
 //! number of ok targets and the mean and largest neighbour counts. `--points P.csv` writes the
 //! particles (`x,y[,z],vol,f`, shortest round-trip numbers) for peers to read the same scene.
 use ksph::scene::{Layout, TestFunction, layout};
-use ksph::{Approximator, Config, KernelKind, MultiIndex, ParticleSet, Smoothing};
+use ksph::{Approximator, Config, KernelKind, Method, MultiIndex, ParticleSet, Smoothing};
 use std::io::Write;
 
 /// The unit multi-index along `axis`, times `times` (`e_x`, `2 e_y`, ...).
@@ -44,11 +44,14 @@ fn main() {
     let mut positional = Vec::new();
     let mut reps = 3usize;
     let mut points_path: Option<String> = None;
+    let mut method = Method::Corrected;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--reps" => reps = args.next().expect("--reps R").parse().expect("--reps R"),
             "--points" => points_path = Some(args.next().expect("--points P.csv")),
+            // Plain SPH (the uncorrected sums) on the same scene, for comparison.
+            "--plain" => method = Method::PlainSph,
             _ => positional.push(arg),
         }
     }
@@ -73,7 +76,11 @@ fn main() {
             .with_volumes(vec![vol; pts.len()])
             .unwrap();
         let t1 = std::time::Instant::now();
-        let approx = Approximator::new(&particles, Config::new(kind, k, Smoothing::Fixed(hdx * dx))).unwrap();
+        let approx = Approximator::new(
+            &particles,
+            Config::new(kind, k, Smoothing::Fixed(hdx * dx)).method(method),
+        )
+        .unwrap();
         let eval = approx.evaluate(&coords, &[&f]).unwrap();
         let t2 = std::time::Instant::now();
         let (set_s, eval_s, total_s) = (
@@ -110,7 +117,7 @@ fn main() {
         }
         let rms = |j: usize| (has[j] && ok > 0).then(|| (e[j] / ok as f64).sqrt());
         eprintln!(
-            "rep {rep}: d={dim} N={} k={k} {kind}: particle set {:.3} + evaluate {:.3} = {:.3} µs/target, \
+            "rep {rep}: d={dim} N={} k={k} {kind} {method:?}: particle set {:.3} + evaluate {:.3} = {:.3} µs/target, \
              rms f {}, f_x {}, lap {}, ok {ok}, neighbours mean {:.1} max {nb_max}",
             pts.len(),
             per(set_s),

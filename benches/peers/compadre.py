@@ -209,7 +209,9 @@ def compadre_worker(particles, out, order):
 # ksph
 
 def build_ksph():
-    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "ksph", "--example", "pipeline"],
+    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph-cli", "--bin", "ksph"],
+                   cwd=REPO, check=True)
+    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph", "--example", "pipeline"],
                    cwd=REPO, check=True)
 
 

@@ -2,7 +2,7 @@
 //! well-formed files with at most one planted defect must be read back bit for bit or rejected
 //! with a message that names the file, the line and the column of the defect.
 //!
-//! Longer runs: `KSPH_FUZZ_CASES=100000 cargo test --release --bin ksph csv_input::fuzz`.
+//! Longer runs: `KSPH_FUZZ_CASES=100000 cargo test --release -p ksph-cli --bin ksph csv_input::fuzz`.
 
 use super::{ParticleFile, parse_table, targets_from_table};
 use proptest::prelude::*;
