@@ -1,5 +1,5 @@
 //! Runs ksph-codegen into `OUT_DIR`: one module per generated (d, k) pair and `pairs.rs`, the
-//! dispatch table (see `src/generated/mod.rs`).
+//! dispatch table (see `src/solve/generated/mod.rs`).
 //!
 //! Which pairs are generated is chosen by the cargo features `d{d}k{k}` (see `Cargo.toml`);
 //! cargo passes each enabled feature as `CARGO_FEATURE_D{d}K{k}`, and reruns this script when the

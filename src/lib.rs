@@ -87,6 +87,40 @@ pub use status::Status;
 pub use stencil::Stencils;
 pub use system::{Backend, Method};
 
+/// The vector layer cannot be named from outside the crate (each block must fail to compile):
+///
+/// ```compile_fail
+/// use ksph::simd::Lanes;
+/// ```
+/// ```compile_fail
+/// use ksph::lanes::V512;
+/// ```
+/// ```compile_fail
+/// use ksph::solve::batch::Batch;
+/// ```
+/// ```compile_fail
+/// use ksph::solve::generated::Pair;
+/// ```
+/// ```compile_fail
+/// use ksph::generated::{Pair, dispatch};
+/// ```
+///
+/// while the safe LU hook can:
+///
+/// ```
+/// use ksph::generated::{Lu, LuVisitor, visit_lu};
+/// struct Size;
+/// impl LuVisitor for Size {
+///     type Output = usize;
+///     fn visit<const M: usize, L: Lu<M>>(self) -> usize {
+///         M
+///     }
+/// }
+/// assert_eq!(visit_lu(2, 2, Size), if ksph::is_generated(2, 2) { Some(6) } else { None });
+/// ```
+#[cfg(doctest)]
+struct VectorLayerIsPrivate;
+
 /// The README's Rust examples run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]

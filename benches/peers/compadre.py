@@ -51,11 +51,11 @@ def enter_venv():
 
 
 # ---------------------------------------------------------------------------------------------
-# The scene, written the same way as src/scene.rs so that the points are bit-identical.
+# The scene, written the same way as src/audit/scene.rs so that the points are bit-identical.
 
 def halton(n, dim):
     """Points 1..=n of the Halton sequence in bases 2, 3, 5, as `radical_inverse` in
-    src/scene.rs computes them: the same floating-point operations in the same order (a
+    src/audit/scene.rs computes them: the same floating-point operations in the same order (a
     finished index adds exact zeros), so the coordinates match bit for bit."""
     import numpy as np
 
@@ -74,7 +74,7 @@ def halton(n, dim):
 
 
 # Franke's function as a sum of c · Π_axis exp(p t² + q t + r), t = 9 x_axis; 3-D takes the z
-# factor like the y factor (src/scene.rs `TestFunction::Franke`).
+# factor like the y factor (src/audit/scene.rs `TestFunction::Franke`).
 FRANKE_TERMS = [
     (0.75, (-0.25, 1.0, -1.0), (-0.25, 1.0, -1.0)),
     (0.75, (-1.0 / 49.0, -2.0 / 49.0, -1.0 / 49.0), (0.0, -0.1, -0.1)),

@@ -19,7 +19,7 @@
 //! | `full` | all of the above and `d3k4` |
 //! | `d2k2`, … | one pair |
 //!
-//! e.g. `cargo build --no-default-features --features d2k2` generates only 2-D, order 2 (add
+//! e.g. `cargo build -p ksph --no-default-features --features d2k2` generates only 2-D, order 2 (add
 //! `proptest` if wanted, as the default does not include it). Every other pair, and every
 //! order above 4, runs on the reference path ([`crate::solve::reference`]): the same results within
 //! rounding, only slower. [`is_generated`] (also `ksph::is_generated`) and
