@@ -3,6 +3,10 @@
 //! Format: `{"generator", "convention", "pairs": [{"d", "k", "multi_indices": [[..]..],
 //! "derivatives": [{"r": [..], "name": "xy", "terms": [{"m": 2, "monomials":
 //! [{"exponent": [1, 1], "coefficient": 1}]}]}]}]}`. Only non-zero `P_{r,m}` are listed.
+//!
+//! This stage exists so that the tables the generated code is built from can be checked outside
+//! Rust (`cargo run -p ksph-codegen -- --export-json FILE`). It imports [`crate::multi_index`]
+//! and [`crate::radial`]; no stage imports it.
 
 use crate::{multi_index, radial};
 use std::fmt::Write as _;

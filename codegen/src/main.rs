@@ -1,7 +1,9 @@
-//! `ksph-codegen`: print one generated module, export the derivative tables, or write every file.
+//! `ksph-codegen`: print one generated module or the dispatch table, export the derivative
+//! tables, or write every file.
 //!
 //! ```text
 //! cargo run -p ksph-codegen -- --print d2k2
+//! cargo run -p ksph-codegen -- --print pairs
 //! cargo run -p ksph-codegen -- --export-json tables.json [--max-order 4]
 //! cargo run -p ksph-codegen -- --out-dir DIR
 //! ```
@@ -18,14 +20,19 @@ fn parse_pair(s: &str) -> Option<(usize, u32)> {
 
 fn usage() -> ExitCode {
     eprintln!(
-        "usage: ksph-codegen --print dDkK | --export-json FILE [--max-order K] | --out-dir DIR\n\
-         e.g. --print d2k2 prints the module for dimension 2, order 2"
+        "usage: ksph-codegen --print dDkK | --print pairs | --export-json FILE [--max-order K] | --out-dir DIR\n\
+         e.g. --print d2k2 prints the module for dimension 2, order 2; --print pairs the default\n\
+         build's pairs.rs (the dispatch table and the shared LU codelets)"
     );
     ExitCode::from(2)
 }
 
 fn run(args: &[String]) -> Result<(), String> {
     match args {
+        [flag, what] if flag == "--print" && what == "pairs" => {
+            print!("{}", ksph_codegen::dispatch_text(&ksph_codegen::default_pairs())?);
+            Ok(())
+        }
         [flag, pair] if flag == "--print" => {
             let (d, k) = parse_pair(pair).ok_or_else(|| format!("not a pair like d2k2: {pair:?}"))?;
             print!("{}", ksph_codegen::module_text(d, k)?);

@@ -7,10 +7,15 @@
 //! k = 2), so the loop over neighbours accumulates moments and the entries are formed once per
 //! target. When the radial functions are proportional, `G_m = c_m G_0` (the Gaussian with one `h`
 //! per target: `c_m = (−2)^m`), only `S_γ = Σ_j G_0 y^γ` for `|γ| ≤ 2k` are needed (15 and 35).
+//!
+//! This stage exists to plan which moments a pair needs ([`Plan`]) and to emit the two assembly
+//! methods of `Pair` from the plan ([`assemble`]). It imports [`crate::tokens`],
+//! [`crate::multi_index`], [`crate::radial`] and [`crate::rows`] (the monomials).
 
-use crate::emit::{OpCount, comment, doc, float, int};
 use crate::multi_index::{self, MultiIndex};
 use crate::radial;
+use crate::rows::{self, mono, radial_value};
+use crate::tokens::{comment, doc, float, int};
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 use std::collections::BTreeMap;
@@ -19,22 +24,23 @@ fn add(a: &[u32], b: &[u32]) -> MultiIndex {
     a.iter().zip(b).map(|(x, y)| x + y).collect()
 }
 
-fn mono(beta: &[u32]) -> proc_macro2::Ident {
-    format_ident!("p_{}", multi_index::ident(beta))
-}
-
-/// Which moments a pair needs.
+/// Which moments a pair needs, for one of the two variants.
 pub struct Plan {
+    /// The dimension.
     pub d: usize,
+    /// The order.
     pub k: u32,
     /// `(m, γ)` for the general variant, `(0, γ)` for the proportional one.
     pub s: Vec<(usize, MultiIndex)>,
     /// `(m, β)` of the right-hand-side moments.
     pub t: Vec<(usize, MultiIndex)>,
+    /// Whether this is the proportional variant (`G_m = ratios[m] G_0`).
     pub proportional: bool,
 }
 
 impl Plan {
+    /// The moments of the proportional (`proportional = true`) or the general variant, each list
+    /// ordered by `m`, then degree, then METHOD.md §6 order.
     pub fn new(d: usize, k: u32, proportional: bool) -> Plan {
         let table = radial::table(d, k);
         let alphas = multi_index::up_to(d, k);
@@ -85,45 +91,11 @@ impl Plan {
     }
 }
 
-/// The monomials `p_β = y^β` for `1 ≤ |β| ≤ max`, each one product of a lower one. With
-/// `load_from_batch`, the coordinates `p_x, …` are first loaded from `batch.y`; otherwise they
-/// are already bound.
-pub fn emit_monomials(d: usize, max: u32, ops: &mut OpCount, load_from_batch: bool) -> TokenStream {
-    let mut out = TokenStream::new();
-    let axes = ["x", "y", "z"];
-    for (i, axis) in axes.iter().enumerate().take(d) {
-        if !load_from_batch {
-            break;
-        }
-        let name = format_ident!("p_{}", axis);
-        let i = int(i);
-        out.extend(quote! { let #name = I::V::load(&batch.y[#i][c..]); });
-    }
-    if max >= 2 {
-        out.extend(comment(
-            "Monomials y^beta, each the product of a lower one and one coordinate.",
-        ));
-    }
-    for n in 2..=max {
-        for beta in multi_index::of_degree(d, n) {
-            let i = beta.iter().rposition(|&b| b > 0).expect("degree ≥ 2");
-            let mut parent = beta.clone();
-            parent[i] -= 1;
-            let (name, parent, axis) = (mono(&beta), mono(&parent), format_ident!("p_{}", axes[i]));
-            out.extend(quote! { let #name = #parent * #axis; });
-            ops.mul += 1;
-        }
-    }
-    out
-}
-
 /// `acc + g · p_γ` (or `acc + g` for `γ = 0`), fused where the ISA allows.
-fn accumulate(acc: TokenStream, g: &TokenStream, gamma: &[u32], ops: &mut OpCount) -> TokenStream {
-    ops.add += 1;
+fn accumulate(acc: TokenStream, g: &TokenStream, gamma: &[u32]) -> TokenStream {
     if multi_index::degree(gamma) == 0 {
         quote! { #acc = #acc + #g; }
     } else {
-        ops.mul += 1;
         let p = mono(gamma);
         quote! { #acc = I::fma(#g, #p, #acc); }
     }
@@ -134,7 +106,6 @@ fn combination(
     plan: &Plan,
     terms: &BTreeMap<usize, Vec<(MultiIndex, i64)>>,
     name: impl Fn(usize, &[u32]) -> TokenStream,
-    ops: &mut OpCount,
 ) -> TokenStream {
     let mut sum: Option<TokenStream> = None;
     for (&m, list) in terms {
@@ -144,21 +115,16 @@ fn combination(
             let term = if *coef == 1 {
                 x
             } else {
-                ops.mul += 1;
                 let c = float(*coef as f64);
                 quote! { #x * #c }
             };
             inner = Some(match inner {
                 None => term,
-                Some(i) => {
-                    ops.add += 1;
-                    quote! { #i + #term }
-                }
+                Some(i) => quote! { #i + #term },
             });
         }
         let inner = inner.expect("non-empty");
         let term = if plan.proportional {
-            ops.mul += 1;
             let mi = int(m);
             if list.len() > 1 {
                 quote! { ratios[#mi] * (#inner) }
@@ -170,27 +136,22 @@ fn combination(
         };
         sum = Some(match sum {
             None => term,
-            Some(s) => {
-                ops.add += 1;
-                quote! { #s + #term }
-            }
+            Some(s) => quote! { #s + #term },
         });
     }
     sum.unwrap_or_else(|| quote! { 0.0 })
 }
 
-/// The moment-based assembly of one variant. Returns the function and its operation counts per
-/// neighbour (loop) and per target (forming the entries).
-pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
+/// The `assemble_proportional` or `assemble_general` method of `Pair`: the moment-based
+/// assembly of the plan's variant, for `m_unknowns` unknowns.
+pub fn assemble(plan: &Plan, m_unknowns: usize) -> TokenStream {
     let (d, k) = (plan.d, plan.k);
     let g_count = k as usize + 1;
     let alphas = multi_index::up_to(d, k);
     let table = radial::table(d, k);
     let nt = plan.t.len();
-    let mut per_neighbour = OpCount::default();
-    let mut per_target = OpCount::default();
 
-    let monomials = emit_monomials(d, plan.max_degree(), &mut per_neighbour, false);
+    let monomials = rows::bind_monomials(d, k, plan.max_degree());
     let mut init = TokenStream::new();
     let mut body = comment(if plan.proportional {
         "S_gamma += G_0 y^gamma: every G_m is ratios[m] G_0."
@@ -198,27 +159,22 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
         "S_{m,gamma} += G_m y^gamma."
     });
     let mut finish = TokenStream::new();
-    let coords: Vec<_> = ["x", "y", "z"]
-        .iter()
-        .take(d)
-        .map(|a| format_ident!("p_{}", a))
-        .collect();
-    let gs: Vec<_> = (0..g_count).map(|m| format_ident!("g_{}", m)).collect();
+    let coords = rows::coords(d);
+    let gs: Vec<_> = (0..g_count).map(radial_value).collect();
     let loads = quote! { let ([#(#coords),*], [#(#gs),*]) = src.load::<I>(c); };
     for (m, gamma) in &plan.s {
         let s = plan.s_ident(*m, gamma);
-        let g = format_ident!("g_{}", m);
+        let g = radial_value(*m);
         init.extend(quote! { let mut #s = I::V::ZERO; });
-        body.extend(accumulate(quote! { #s }, &quote! { #g }, gamma, &mut per_neighbour));
+        body.extend(accumulate(quote! { #s }, &quote! { #g }, gamma));
         finish.extend(quote! { let #s = #s.sum(); });
     }
     // Right-hand sides: T_{m,β} += (G_m f) y^β for each field.
     let mut field_body = TokenStream::new();
     let t_ms: std::collections::BTreeSet<usize> = plan.t.iter().map(|(m, _)| *m).collect();
     for &m in &t_ms {
-        let g = format_ident!("g_{}", m);
+        let g = radial_value(m);
         let v = format_ident!("v_{}", m);
-        per_neighbour.mul += 1;
         field_body.extend(quote! { let #v = #g * f; });
     }
     // The field's accumulators live in `t` between chunks; in registers within one.
@@ -229,7 +185,7 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
         let acc = format_ident!("t{}_{}", m, multi_index::ident(beta));
         let i = int(i);
         t_in.extend(quote! { let mut #acc = I::V::from_array(tf[#i]); });
-        field_body.extend(accumulate(quote! { #acc }, &quote! { #v }, beta, &mut per_neighbour));
+        field_body.extend(accumulate(quote! { #acc }, &quote! { #v }, beta));
         t_out.extend(quote! { tf[#i] = #acc.to_array(); });
     }
     let mut t_loads = TokenStream::new();
@@ -256,34 +212,23 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
                 .iter()
                 .map(|(&m, list)| (m, list.iter().map(|(b, c)| (add(alpha, b), *c)).collect()))
                 .collect();
-            let expr = combination(
-                plan,
-                &shifted,
-                |m, g| {
-                    let s = plan.s_ident(m, g);
-                    quote! { #s }
-                },
-                &mut per_target,
-            );
+            let expr = combination(plan, &shifted, |m, g| {
+                let s = plan.s_ident(m, g);
+                quote! { #s }
+            });
             let ail = int(ai);
             let fact = multi_index::factorial(alpha);
             entries.extend(if fact == 1 {
                 quote! { a[#ril][#ail] = #expr; }
             } else {
-                per_target.div += 1;
                 let f = float(fact as f64);
                 quote! { a[#ril][#ail] = (#expr) / #f; }
             });
         }
-        let expr = combination(
-            plan,
-            &by_m,
-            |m, b| {
-                let name = format_ident!("t{}_{}", if plan.proportional { 0 } else { m }, multi_index::ident(b));
-                quote! { #name }
-            },
-            &mut OpCount::default(),
-        );
+        let expr = combination(plan, &by_m, |m, b| {
+            let name = format_ident!("t{}_{}", if plan.proportional { 0 } else { m }, multi_index::ident(b));
+            quote! { #name }
+        });
         rhs.extend(quote! { bf[#ril] = #expr; });
     }
 
@@ -312,10 +257,10 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
     } else {
         quote! {}
     };
-    let code = quote! {
+    quote! {
         #docs
         #[inline(always)]
-        pub fn #name<I: Isa, S: Source<#dl, #gl>>(src: &S, #ratios_param a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [[f64; LANES]]) {
+        fn #name<I: Isa, S: Source<#dl, #gl>>(src: &S, #ratios_param a: &mut [[f64; #ml]; #ml], b: &mut [[f64; #ml]], t: &mut [[f64; LANES]]) {
             let stride = src.padded();
             let nf = b.len();
             let t = &mut t[..nf * #ntl];
@@ -341,6 +286,34 @@ pub fn emit(plan: &Plan, m_unknowns: usize) -> (TokenStream, OpCount, OpCount) {
                 #rhs
             }
         }
-    };
-    (code, per_neighbour, per_target)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_variants_need_the_monomials_up_to_2k() {
+        // So that both bind them from the same helper, `monomials_to_2k`.
+        for d in 1..=3 {
+            for k in 0..=4 {
+                for proportional in [true, false] {
+                    assert_eq!(Plan::new(d, k, proportional).max_degree(), 2 * k, "d{d}k{k}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn moment_counts_of_the_module_docs() {
+        assert_eq!(
+            (Plan::new(2, 2, false).s.len(), Plan::new(2, 2, true).s.len()),
+            (28, 15)
+        );
+        assert_eq!(
+            (Plan::new(3, 2, false).s.len(), Plan::new(3, 2, true).s.len()),
+            (61, 35)
+        );
+    }
 }

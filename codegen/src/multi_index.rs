@@ -1,5 +1,8 @@
 //! Multi-indices in the project's order (METHOD.md §6): graded, then lexicographic with
 //! x before y before z, so that `xx` comes before `xy` before `yy`.
+//!
+//! This stage exists so that every table, name and loop of the generated code enumerates the
+//! unknowns, monomials and derivatives in that one order. It imports no other stage.
 
 /// A multi-index `α = (α_x, α_y, α_z)` truncated to the dimension it lives in.
 pub type MultiIndex = Vec<u32>;

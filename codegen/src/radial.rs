@@ -4,6 +4,10 @@
 //! `w(|y|)` is `D^r w = Σ_m P_{r,m}(y) F_m(q)` with integer polynomials `P_{r,m}`. The generator
 //! computes them here with exact integer arithmetic; `sympy_ref/` checks them against
 //! `sympy.diff`.
+//!
+//! This stage exists to keep the mathematics apart from the emitting: the rows
+//! ([`crate::rows`]), the moment plans ([`crate::moments`]) and the JSON export
+//! ([`crate::json`]) all read these tables. It imports only [`crate::multi_index`].
 
 use crate::multi_index::{self, MultiIndex};
 use std::collections::BTreeMap;
@@ -11,10 +15,12 @@ use std::collections::BTreeMap;
 /// A polynomial in `y` with integer coefficients, keyed by exponent.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct IntPoly {
+    /// The non-zero coefficients by exponent.
     pub terms: BTreeMap<MultiIndex, i64>,
 }
 
 impl IntPoly {
+    /// The constant polynomial `1` in dimension `d`.
     pub fn one(d: usize) -> Self {
         let mut terms = BTreeMap::new();
         terms.insert(vec![0; d], 1);
@@ -53,6 +59,7 @@ impl IntPoly {
         out
     }
 
+    /// Whether every coefficient is zero.
     pub fn is_zero(&self) -> bool {
         self.terms.is_empty()
     }
@@ -72,7 +79,9 @@ impl IntPoly {
 /// `D^r w = Σ_m P_{r,m} F_m`: the polynomials `P_{r,m}` for `m = 0..=|r|` (zero ones included).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RadialDerivative {
+    /// The derivative's multi-index.
     pub r: MultiIndex,
+    /// `P_{r,m}` at index `m`.
     pub by_m: Vec<IntPoly>,
 }
 
