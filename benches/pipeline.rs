@@ -1,6 +1,7 @@
 //! The other phases, per target, on the built-in kind of scene (2-D Halton points, Franke's
 //! function, Gaussian at h = 1.3 Δx, order 2, targets = particles):
-//! - `solve`: the generated unrolled LU + solve against nalgebra's static-size and dynamic LU,
+//! - `solve`: the generated unrolled LU + solve against the const-generic `ksph::solve::lu` and
+//!   nalgebra's static-size and dynamic LU (2-D k = 2..4 and 3-D k = 3),
 //!   on the same interior system `Â` (the generated path also computes rcond, not timed here);
 //! - `search`: the neighbour search of every target through the public API (k-d tree);
 //! - `stencils`: building the stencils, applying them to 1 and to 10 fields;
@@ -72,6 +73,17 @@ impl LuVisitor for GeneratedSolve<'_, '_, '_> {
                     black_box((ok, x))
                 })
             });
+        // The same factorisation written once as const-generic loops (`ksph::solve::lu`), which
+        // gives the same bits: is the unrolled code worth generating?
+        self.group
+            .bench_function(BenchmarkId::new("const-generic", &self.name), |bench| {
+                bench.iter(|| {
+                    let (mut lu, mut x, mut piv) = (black_box(a), black_box(b), [0usize; M]);
+                    let ok = ksph::solve::lu::factor(&mut lu, &mut piv);
+                    ksph::solve::lu::solve(&lu, &piv, &mut x);
+                    black_box((ok, x))
+                })
+            });
     }
 }
 
@@ -88,35 +100,45 @@ macro_rules! static_lu {
 fn solve(c: &mut Criterion) {
     let s = scene();
     let mut group = c.benchmark_group("solve");
-    for k in [2u32, 3, 4] {
-        let kernel = Kernel::new(KernelKind::Gaussian, 2, k).unwrap();
-        let approx = Approximator::new(
-            &s.particles,
-            Config::new(KernelKind::Gaussian, k, Smoothing::Fixed(s.h)),
-        )
+    // A 3-D scene for the largest default system, (3, 3) with 20 unknowns.
+    let (pts3, dx3) = layout(Layout::Halton, 3, 4096, 0);
+    let coords3: Vec<f64> = pts3.iter().flat_map(|p| p.to_vec()).collect();
+    let particles3 = ParticleSet::new(3, &coords3)
+        .unwrap()
+        .with_volumes(vec![1.0 / 4096.0; 4096])
         .unwrap();
+    let field3: Vec<f64> = pts3.iter().map(|p| TestFunction::Franke.value(p, 3)).collect();
+    for (d, k) in [(2usize, 2u32), (2, 3), (2, 4), (3, 3)] {
+        let (particles, h, field) = if d == 2 {
+            (&s.particles, s.h, &s.fields[0])
+        } else {
+            (&particles3, 1.3 * dx3, &field3)
+        };
+        let kernel = Kernel::new(KernelKind::Gaussian, d, k).unwrap();
+        let approx = Approximator::new(particles, Config::new(KernelKind::Gaussian, k, Smoothing::Fixed(h))).unwrap();
         let mut nb = Neighbourhood::default();
-        approx.neighbourhood(&[0.5, 0.5, 0.0], &mut nb);
+        approx.neighbourhood(&[0.5, 0.5, if d == 3 { 0.5 } else { 0.0 }], &mut nb);
         let (a, w, _) = ksph::reference::assemble(&nb, &kernel, k);
         let m = a.nrows();
-        let f: Vec<f64> = nb.index.iter().map(|&j| s.fields[0][j as usize]).collect();
+        let f: Vec<f64> = nb.index.iter().map(|&j| field[j as usize]).collect();
         let b = &w * DVector::from_column_slice(&f);
         let row_major: Vec<f64> = (0..m * m).map(|i| a[(i / m, i % m)]).collect();
-        let name = format!("d2k{k}_m{m}");
+        let name = format!("d{d}k{k}_m{m}");
         let visitor = GeneratedSolve {
             a: &row_major,
             b: b.as_slice(),
             group: &mut group,
             name: name.clone(),
         };
-        if visit_lu(2, k, visitor).is_none() {
-            eprintln!("(2, {k}) is not generated in this build: no generated solve to time");
+        if visit_lu(d, k, visitor).is_none() {
+            eprintln!("({d}, {k}) is not generated in this build: no generated solve to time");
         }
         match m {
             6 => static_lu!(group, &name, 6, &row_major, b.as_slice()),
             10 => static_lu!(group, &name, 10, &row_major, b.as_slice()),
             15 => static_lu!(group, &name, 15, &row_major, b.as_slice()),
-            _ => unreachable!("2-D orders 2..4 have 6, 10 or 15 unknowns"),
+            20 => static_lu!(group, &name, 20, &row_major, b.as_slice()),
+            _ => unreachable!("the cases above have 6, 10, 15 or 20 unknowns"),
         }
         let dynamic = DMatrix::from_row_slice(m, m, &row_major);
         group.bench_function(BenchmarkId::new("nalgebra-dynamic", &name), |bench| {
