@@ -11,7 +11,7 @@ use super::table::{Table, sci};
 use super::{ApproxArgs, Failure, approx};
 use clap::Args;
 use ksph::approximator::MAX_ORDER;
-use ksph::audit::{self, Audit, AuditOptions, Spread};
+use ksph::audit::{self, Audit, AuditOptions, Spread, Verdict};
 use ksph::{Approximator, Config, MultiIndex, Smoothing, Status};
 use serde_json::{Map, Value, json};
 use std::io::Write;
@@ -85,13 +85,21 @@ The .vtu file has one vertex per target with the point data status (0 ok, 1 too_
 observed_constant (error / (ε κ)), failed (0 or 1), moment0_defect, moment1_defect and
 moment2_defect.
 
-JSON keys: passed, targets, failed_targets (ok targets that failed the check), not_ok_targets,
-statuses, max_scaled_error, max_observed_constant, tolerance, rcond {min, median, max, worst},
-per_monomial, moments, failures, and the request (dim, kernel, order, degree, unknowns,
-smoothing).
+Only a target whose status is ok can be checked: a target that is not ok has no numbers. The
+verdict line says PASSED when every target is ok and passes; \"PASSED on N of T targets; U could
+not be checked (statuses)\" when every ok target passes but some targets are not ok; \"FAILED at
+F of N ok targets\" when reproduction fails at some ok target; and \"NOT CHECKED: checked 0 of T
+targets\" when no target is ok, which never passes.
 
-Exit status: 0 when the audit passes, 1 when reproduction fails at some ok target (or, with
---strict, when some target is not ok), 2 for bad input or usage.";
+JSON keys: passed (some target was checked and none failed), verdict (passed, passed_partly,
+failed or nothing_checked), targets, checked_targets (the ok targets), failed_targets (ok targets
+that failed the check), not_ok_targets (those that could not be checked), statuses,
+max_scaled_error, max_observed_constant, tolerance, rcond {min, median, max, worst}, per_monomial,
+moments, failures, and the request (dim, kernel, order, degree, unknowns, smoothing).
+
+Exit status: 0 when every ok target passes and at least one target is ok (PASSED, or PASSED on
+N of T targets); 1 when reproduction fails at some ok target, when no target is ok (NOT CHECKED:
+nothing was verified), or, with --strict, when any target is not ok; 2 for bad input or usage.";
 
 /// How many failing targets the report lists.
 const LISTED_FAILURES: usize = 10;
@@ -157,6 +165,17 @@ fn failing(a: &Audit) -> Vec<usize> {
     (0..a.targets.len()).filter(|&t| a.targets[t].failed()).collect()
 }
 
+/// The statuses of the targets that could not be checked: `12 too_few_neighbors, 8 ill_conditioned`.
+fn unchecked_statuses(a: &Audit) -> String {
+    let parts: Vec<String> = a
+        .status_counts()
+        .into_iter()
+        .filter(|&(s, n)| !s.is_ok() && n > 0)
+        .map(|(s, n)| format!("{n} {}", s.name()))
+        .collect();
+    parts.join(", ")
+}
+
 fn constant_text(a: &Audit) -> String {
     match a.constant {
         Some(c) => format!("C = {c}"),
@@ -170,7 +189,6 @@ fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
         .into_iter()
         .map(|(s, n)| (s.name().into(), json!(n)))
         .collect();
-    let not_ok = a.targets.iter().filter(|t| !t.status.is_ok()).count();
     let worst_list: Vec<Value> = a
         .worst_conditioned(worst)
         .into_iter()
@@ -211,9 +229,11 @@ fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
     let rcond = a.rcond();
     json!({
         "passed": a.passed(),
+        "verdict": a.verdict().name(),
         "targets": a.targets.len(),
+        "checked_targets": a.checked_targets(),
         "failed_targets": a.failed_targets(),
-        "not_ok_targets": not_ok,
+        "not_ok_targets": a.unchecked_targets(),
         "statuses": statuses,
         "max_scaled_error": a.max_scaled_error(),
         "max_observed_constant": a.max_observed_constant(),
@@ -275,35 +295,66 @@ fn text_report(
         .map(|(s, n)| format!("{n} {}", s.name()))
         .collect();
     writeln!(out, "statuses: {}", counts.join(", "))?;
-    let bad = failing(a);
-    if bad.is_empty() {
-        writeln!(
-            out,
-            "reproduction: PASSED at every ok target; max scaled error {}, largest observed C = {:.2}",
+    let errors = || {
+        format!(
+            "max scaled error {}, largest observed C = {:.2}",
             sci(Some(a.max_scaled_error())),
             a.max_observed_constant()
-        )?;
-    } else {
-        writeln!(out, "reproduction: FAILED at {} ok targets:", bad.len())?;
-        for &t in bad.iter().take(LISTED_FAILURES) {
-            let r = &a.targets[t];
-            let (b, d) = r
-                .worst
-                .map(|w| (monomial_name(w.0), w.1.column_name("f")))
-                .unwrap_or_default();
+        )
+    };
+    match a.verdict() {
+        Verdict::Passed => writeln!(out, "reproduction: PASSED at every ok target; {}", errors())?,
+        Verdict::PassedPartly { checked, unchecked } => writeln!(
+            out,
+            "reproduction: PASSED on {checked} of {} targets; {unchecked} could not be checked ({}); {}",
+            a.targets.len(),
+            unchecked_statuses(a),
+            errors()
+        )?,
+        Verdict::NothingChecked { targets } => writeln!(
+            out,
+            "reproduction: NOT CHECKED: checked 0 of {targets} targets{}; no target is ok, so no reproduction was verified",
+            if targets == 0 {
+                String::new()
+            } else {
+                format!(" ({})", unchecked_statuses(a))
+            }
+        )?,
+        // `Verdict` may grow (it is non-exhaustive): anything else is reported as a failure.
+        v => {
+            let bad = failing(a);
+            let unchecked = match v {
+                Verdict::Failed { unchecked, .. } if unchecked > 0 => {
+                    format!("; {unchecked} could not be checked ({})", unchecked_statuses(a))
+                }
+                _ => String::new(),
+            };
             writeln!(
                 out,
-                "  target {t} at {}: {d} of y^{b} off by {} > {} (rcond {}){}",
-                position(&r.position, a.dim),
-                sci(Some(r.max_scaled_error)),
-                sci(Some(r.tolerance)),
-                sci(Some(r.rcond)),
-                if r.paths_agree {
-                    ""
-                } else {
-                    "; the stencil path's status differs"
-                }
+                "reproduction: FAILED at {} of {} ok targets{unchecked}:",
+                bad.len(),
+                a.checked_targets()
             )?;
+            for &t in bad.iter().take(LISTED_FAILURES) {
+                let r = &a.targets[t];
+                let (b, d) = r
+                    .worst
+                    .map(|w| (monomial_name(w.0), w.1.column_name("f")))
+                    .unwrap_or_default();
+                writeln!(
+                    out,
+                    "  target {t} at {}: {d} of y^{b} off by {} > {} (rcond {}){}",
+                    position(&r.position, a.dim),
+                    sci(Some(r.max_scaled_error)),
+                    sci(Some(r.tolerance)),
+                    sci(Some(r.rcond)),
+                    if r.paths_agree {
+                        ""
+                    } else {
+                        "; the stencil path's status differs"
+                    }
+                )?;
+            }
         }
     }
     writeln!(out, "\nper monomial: max over the ok targets of the scaled error")?;
@@ -518,10 +569,11 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
         let svg = map_svg(&report, &source).map_err(Failure)?;
         std::fs::write(path, svg).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
     }
-    let not_ok = report.targets.iter().any(|t| !t.status.is_ok());
-    Ok(if !report.passed() || (args.strict && not_ok) {
-        ExitCode::FAILURE
-    } else {
+    // 0 only when something was checked and nothing failed; --strict also wants every target ok.
+    let verdict = report.verdict();
+    Ok(if verdict.passed_everywhere() || (verdict.passed() && !args.strict) {
         ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
     })
 }

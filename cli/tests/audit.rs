@@ -8,7 +8,7 @@
 //! layouts built from the exported strategies.
 
 use crate::util::{Dir, assert_rejected, ksph};
-use ksph::audit::{self, AuditOptions, TargetErrors};
+use ksph::audit::{self, AuditOptions, TargetErrors, Verdict};
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index;
 use ksph::scene::{self, Layout};
@@ -370,6 +370,210 @@ fn exit_statuses_pass_fail_and_strict() {
     );
     args.push("--strict");
     audit_json(&args, 1);
+}
+
+/// 100 particles on the line y = x/2 in 2-D: at order 1 no target has a nonsingular system
+/// (the moments of a line cannot tell y from x), so every target is ill_conditioned or
+/// too_few_neighbors and the audit has nothing to check.
+fn colinear_file(dir: &Dir) -> (String, ParticleSet, Vec<f64>) {
+    let coords: Vec<f64> = (0..100)
+        .flat_map(|i| {
+            let x = i as f64 / 99.0;
+            [x, 0.5 * x]
+        })
+        .collect();
+    let set = ParticleSet::new(2, &coords)
+        .unwrap()
+        .with_volumes(vec![0.01; 100])
+        .unwrap();
+    let text = csv_of(&coords, 2, &["vol"], &|_| vec![0.01]);
+    (dir.write("line.csv", text), set, coords)
+}
+
+#[test]
+fn an_audit_that_checks_nothing_does_not_pass() {
+    let dir = Dir::new("nothing");
+    let (p, _, _) = colinear_file(&dir);
+    let base = [
+        "audit",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        "0.05",
+    ];
+    let run = ksph(&base);
+    assert_eq!(run.code, Some(1), "{}\n{}", run.stdout, run.stderr);
+    assert!(!run.stdout.contains("PASSED"), "{}", run.stdout);
+    let verdict = run
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("reproduction: "))
+        .unwrap_or_else(|| panic!("no verdict line in\n{}", run.stdout));
+    assert!(
+        verdict.contains("NOT CHECKED") && verdict.contains("checked 0 of 100 targets"),
+        "{verdict}"
+    );
+    assert!(verdict.contains("ill_conditioned"), "{verdict}");
+    let mut args = base[1..].to_vec();
+    let v = audit_json(&args, 1);
+    assert_eq!(v["passed"], false);
+    assert_eq!(v["verdict"], "nothing_checked");
+    assert_eq!(v["checked_targets"], 0);
+    assert_eq!(v["not_ok_targets"], 100);
+    assert_eq!(v["failed_targets"], 0);
+    args.push("--strict");
+    audit_json(&args, 1);
+}
+
+#[test]
+fn a_partly_checkable_audit_reports_the_count() {
+    let dir = Dir::new("partly");
+    let (p, _, coords, dx) = particle_file(&dir, 100, 5);
+    // 80 targets at particles, then 20 far outside the layout (no neighbours).
+    let mut t = String::from("x,y\n");
+    for c in coords.chunks(2).take(80) {
+        t += &format!(
+            "{},{}\n",
+            ryu::Buffer::new().format(c[0]),
+            ryu::Buffer::new().format(c[1])
+        );
+    }
+    for i in 0..20 {
+        t += &format!("{},5\n", 5 + i);
+    }
+    let t = dir.write("t.csv", t);
+    let hs = format!("{}", 2.0 * dx);
+    let base = [
+        "audit",
+        "--particles",
+        &p,
+        "--targets",
+        &t,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        &hs,
+    ];
+    let run = ksph(&base);
+    assert_eq!(run.code, Some(0), "{}\n{}", run.stdout, run.stderr);
+    let verdict = run.stdout.lines().find(|l| l.starts_with("reproduction: ")).unwrap();
+    assert!(
+        verdict
+            .starts_with("reproduction: PASSED on 80 of 100 targets; 20 could not be checked (20 too_few_neighbors)"),
+        "{verdict}"
+    );
+    let mut args = base[1..].to_vec();
+    let v = audit_json(&args, 0);
+    assert_eq!(v["passed"], true);
+    assert_eq!(v["verdict"], "passed_partly");
+    assert_eq!(
+        (v["targets"].as_u64(), v["checked_targets"].as_u64()),
+        (Some(100), Some(80))
+    );
+    assert_eq!(v["not_ok_targets"], 20);
+    let mut strict = args.clone();
+    strict.push("--strict");
+    audit_json(&strict, 1);
+    // A failure among the checked targets says how many were checked and how many were not.
+    args.extend_from_slice(&["--constant", "0"]);
+    let v = audit_json(&args, 1);
+    assert_eq!(v["verdict"], "failed");
+    assert_eq!(v["passed"], false);
+    let failed = v["failed_targets"].as_u64().unwrap();
+    assert!(failed > 0 && failed <= 80, "{failed}");
+    let mut text = vec!["audit"];
+    text.extend_from_slice(&args);
+    let run = ksph(&text);
+    assert_eq!(run.code, Some(1));
+    let verdict = run.stdout.lines().find(|l| l.starts_with("reproduction: ")).unwrap();
+    assert_eq!(
+        verdict,
+        format!("reproduction: FAILED at {failed} of 80 ok targets; 20 could not be checked (20 too_few_neighbors):")
+    );
+}
+
+/// The library says what was checked, so that no caller has to work it out from the statuses.
+#[test]
+fn the_verdict_counts_the_checked_targets() {
+    let dir = Dir::new("verdict");
+    let (_, line, line_coords) = colinear_file(&dir);
+    let approx = Approximator::new(&line, Config::new(KernelKind::WendlandC2, 1, Smoothing::Fixed(0.05))).unwrap();
+    let a = audit::audit(&approx, &line_coords, &AuditOptions::default()).unwrap();
+    assert_eq!(a.verdict(), Verdict::NothingChecked { targets: 100 });
+    assert!(!a.passed() && !a.verdict().passed());
+    assert_eq!(
+        (a.checked_targets(), a.unchecked_targets(), a.failed_targets()),
+        (0, 100, 0)
+    );
+    assert!(
+        a.targets
+            .iter()
+            .all(|t| matches!(t.status, Status::IllConditioned | Status::TooFewNeighbours))
+    );
+    // No targets at all: nothing checked either.
+    let none = audit::audit(&approx, &[], &AuditOptions::default()).unwrap();
+    assert_eq!(none.verdict(), Verdict::NothingChecked { targets: 0 });
+    assert!(!none.passed());
+
+    let (set, coords, dx) = jittered(100, 5);
+    let approx = Approximator::new(&set, Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(2.0 * dx))).unwrap();
+    let mut targets = coords[..160].to_vec();
+    targets.extend((0..20).flat_map(|i| [5.0 + i as f64, 5.0]));
+    let a = audit::audit(&approx, &targets, &AuditOptions::default()).unwrap();
+    assert_eq!(
+        a.verdict(),
+        Verdict::PassedPartly {
+            checked: 80,
+            unchecked: 20
+        }
+    );
+    assert!(a.passed() && !a.verdict().passed_everywhere());
+    let a = audit::audit(&approx, &coords, &AuditOptions::default()).unwrap();
+    assert_eq!(a.verdict(), Verdict::Passed);
+    assert!(a.verdict().passed_everywhere());
+    let strict = AuditOptions {
+        degree: None,
+        constant: Some(0.0),
+    };
+    let a = audit::audit(&approx, &targets, &strict).unwrap();
+    let failed = a.failed_targets();
+    assert!(failed > 0);
+    assert_eq!(
+        a.verdict(),
+        Verdict::Failed {
+            failed,
+            checked: 80,
+            unchecked: 20
+        }
+    );
+    assert!(!a.passed());
+    for (v, name) in [
+        (Verdict::Passed, "passed"),
+        (
+            Verdict::PassedPartly {
+                checked: 1,
+                unchecked: 1,
+            },
+            "passed_partly",
+        ),
+        (
+            Verdict::Failed {
+                failed: 1,
+                checked: 1,
+                unchecked: 0,
+            },
+            "failed",
+        ),
+        (Verdict::NothingChecked { targets: 3 }, "nothing_checked"),
+    ] {
+        assert_eq!(v.name(), name);
+    }
 }
 
 #[test]

@@ -250,10 +250,90 @@ pub struct Audit {
     pub constant: Option<f64>,
 }
 
+/// What an audit concluded about the targets it was given ([`Audit::verdict`]). Only an `ok`
+/// target is checked: a target that is not ok has no numbers, so its reproduction was not
+/// verified, and an audit in which no target is ok has verified nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Verdict {
+    /// Every target was ok and reproduced every monomial of degree ≤ order within tolerance.
+    Passed,
+    /// Every checked target passed, but `unchecked` of the `checked + unchecked` targets were
+    /// not ok and could not be checked.
+    PassedPartly { checked: usize, unchecked: usize },
+    /// `failed` of the `checked` targets did not reproduce within tolerance (and `unchecked`
+    /// targets were not ok).
+    Failed {
+        failed: usize,
+        checked: usize,
+        unchecked: usize,
+    },
+    /// No target was ok (or there was no target): nothing was checked, of `targets`.
+    NothingChecked { targets: usize },
+}
+
+impl Verdict {
+    /// At least one target was checked and none failed: [`Verdict::Passed`] or
+    /// [`Verdict::PassedPartly`].
+    pub fn passed(self) -> bool {
+        matches!(self, Verdict::Passed | Verdict::PassedPartly { .. })
+    }
+
+    /// Every target was checked and passed.
+    pub fn passed_everywhere(self) -> bool {
+        self == Verdict::Passed
+    }
+
+    /// `passed`, `passed_partly`, `failed` or `nothing_checked`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Passed => "passed",
+            Verdict::PassedPartly { .. } => "passed_partly",
+            Verdict::Failed { .. } => "failed",
+            Verdict::NothingChecked { .. } => "nothing_checked",
+        }
+    }
+}
+
 impl Audit {
-    /// No ok target failed.
+    /// The audit's conclusion: passed at every target, passed at the checked (ok) targets only,
+    /// failed at some checked target, or nothing checked.
+    pub fn verdict(&self) -> Verdict {
+        let checked = self.checked_targets();
+        let unchecked = self.targets.len() - checked;
+        let failed = self.failed_targets();
+        if checked == 0 {
+            Verdict::NothingChecked {
+                targets: self.targets.len(),
+            }
+        } else if failed > 0 {
+            Verdict::Failed {
+                failed,
+                checked,
+                unchecked,
+            }
+        } else if unchecked > 0 {
+            Verdict::PassedPartly { checked, unchecked }
+        } else {
+            Verdict::Passed
+        }
+    }
+
+    /// At least one target was checked and no checked target failed ([`Verdict::passed`]). An
+    /// audit in which no target is ok does not pass: it checked nothing.
     pub fn passed(&self) -> bool {
-        self.failed_targets() == 0
+        self.verdict().passed()
+    }
+
+    /// The targets whose reproduction was checked: those that are ok (a target that is not ok
+    /// has no numbers to check).
+    pub fn checked_targets(&self) -> usize {
+        self.targets.iter().filter(|t| t.status.is_ok()).count()
+    }
+
+    /// The targets that could not be checked (not ok), with [`Audit::status_counts`] saying why.
+    pub fn unchecked_targets(&self) -> usize {
+        self.targets.len() - self.checked_targets()
     }
 
     /// Ok targets that failed the reproduction check.
