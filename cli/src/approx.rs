@@ -136,8 +136,10 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         Some(request) => {
             let failure = |e| Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()));
             let derivatives = request.derivatives(file.dim).map_err(failure)?;
-            config = config.derivatives(derivatives);
-            Some(request.columns(file.dim).map_err(failure)?)
+            let columns = request.columns(file.dim).map_err(failure)?;
+            // The library checks the columns it is told of: an overflowing Laplacian is non_finite.
+            config = config.derivatives(derivatives).columns(columns.clone());
+            Some(columns)
         }
         None => None,
     };

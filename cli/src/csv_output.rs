@@ -26,7 +26,8 @@ pub fn repeated_name(header: &[String]) -> Option<&str> {
 }
 
 /// Writes `v` if it is finite; a non-finite value (which the library never returns for an ok
-/// target) becomes an empty cell rather than text that looks like a number.
+/// target, nor as the Laplacian of a column it was told of: that target is non_finite) becomes
+/// an empty cell rather than text that looks like a number.
 fn number<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: f64) -> csv::Result<()> {
     if v.is_finite() {
         out.write_field(buffer.format_finite(v))

@@ -6,5 +6,6 @@ mod approx;
 mod audit;
 #[path = "../../tests/common/mod.rs"]
 mod common;
+mod laplacian;
 mod tradeoff;
 mod util;

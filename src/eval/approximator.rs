@@ -3,6 +3,7 @@
 
 use crate::error::Error;
 use crate::eval::evaluation::Evaluation;
+use crate::eval::request::Column;
 use crate::eval::stencil::Stencils;
 use crate::kernel::{Kernel, KernelKind};
 use crate::multi_index::{self, MultiIndex};
@@ -42,6 +43,12 @@ pub struct Config {
     pub rcond_min: f64,
     /// The derivatives to keep (`None`: all up to `order`).
     pub derivatives: Option<Vec<MultiIndex>>,
+    /// The columns the caller reads ([`crate::Request::columns`], [`Column::value`]; `None`: one
+    /// per kept derivative). A column that sums derivatives (the Laplacian) is checked like a
+    /// derivative: where the sum overflows `f64` though every part is finite, the target is
+    /// [`Status::NonFinite`] and has no numbers (METHOD.md §9). Every part of every column must
+    /// be kept.
+    pub columns: Option<Vec<Column>>,
     /// One step of iterative refinement per solve, the residual accumulated in twice the working
     /// precision ([`Refinement::Compensated`]); off by default. Applies to
     /// [`Approximator::evaluate`], not to stencils; plain SPH has no system to refine.
@@ -78,6 +85,7 @@ impl Config {
             backend: Backend::Auto,
             rcond_min: DEFAULT_RCOND_MIN,
             derivatives: None,
+            columns: None,
             refine: false,
             fallback: Fallback::None,
         }
@@ -100,6 +108,12 @@ impl Config {
 
     pub fn derivatives(mut self, derivatives: Vec<MultiIndex>) -> Config {
         self.derivatives = Some(derivatives);
+        self
+    }
+
+    /// See [`Config::columns`](struct.Config.html#structfield.columns).
+    pub fn columns(mut self, columns: Vec<Column>) -> Config {
+        self.columns = Some(columns);
         self
     }
 
@@ -199,6 +213,21 @@ impl<'p> Approximator<'p> {
                 })
                 .collect::<Result<Vec<_>, _>>()?,
         };
+        if let Some(columns) = &config.columns {
+            let kept: Vec<MultiIndex> = rows.iter().map(|&r| all[r]).collect();
+            for column in columns {
+                if let Some(alpha) = column.parts(dim).into_iter().find(|a| !kept.contains(a)) {
+                    return Err(Error::BadDerivative {
+                        name: format!(
+                            "{} (column {} needs it and it is not kept)",
+                            alpha.letters(),
+                            column.name("f")
+                        ),
+                        dim,
+                    });
+                }
+            }
+        }
         let mut spec = SystemSpec::new(kernel, config.order);
         spec.method = config.method;
         spec.backend = config.backend;
@@ -321,7 +350,38 @@ impl<'p> Approximator<'p> {
         if self.config.fallback == Fallback::LowerOrder && self.config.method == Method::Corrected {
             self.lower_order(&mut eval, &targets, fields);
         }
+        self.check_columns(&mut eval);
         Ok(eval)
+    }
+
+    /// Makes [`Status::NonFinite`] every ok target at which a column that sums derivatives
+    /// ([`Config::columns`](struct.Config.html#structfield.columns), the Laplacian) is not
+    /// finite for some field, though each part is: the sum is a number the caller reads
+    /// ([`Column::value`]), and an overflowing result has no numbers (METHOD.md §9). The
+    /// target keeps its rcond, as any overflow found after the solve does.
+    fn check_columns(&self, eval: &mut Evaluation) {
+        let dim = self.particles.dim();
+        let sums: Vec<Column> = match &self.config.columns {
+            Some(columns) => columns.iter().copied().filter(|c| c.parts(dim).len() > 1).collect(),
+            None => return,
+        };
+        if sums.is_empty() {
+            return;
+        }
+        let overflowing: Vec<usize> = (0..eval.len())
+            .into_par_iter()
+            .filter(|&t| {
+                (0..eval.n_fields()).any(|f| {
+                    sums.iter()
+                        .any(|c| c.value(eval, dim, t, f).is_some_and(|v| !v.is_finite()))
+                })
+            })
+            .collect();
+        let width = eval.n_fields * eval.derivatives.len();
+        for t in overflowing {
+            eval.outcomes[t].status = Status::NonFinite;
+            eval.values[t * width..(t + 1) * width].fill(0.0);
+        }
     }
 
     /// The general path: one gathered neighbourhood and one `system::solve` per target.

@@ -149,7 +149,9 @@ impl Column {
     }
 
     /// The column's number for `field` at `target` of an evaluation in `dim` dimensions, or
-    /// `None` if the target failed or a part was not kept.
+    /// `None` if the target failed or a part was not kept. An evaluation made with the column in
+    /// [`Config::columns`](crate::Config#structfield.columns) (as [`Request::config`] puts it)
+    /// never gives a non-finite sum: the target is `non_finite` instead.
     pub fn value(self, eval: &Evaluation, dim: usize, target: usize, field: usize) -> Option<f64> {
         let mut parts = self.parts(dim).into_iter();
         let first = eval.derivative(target, field, parts.next()?)?;
@@ -248,7 +250,9 @@ impl Request {
             .collect())
     }
 
-    /// A [`Config`] that keeps only the requested rows, at [`Request::order_with`]`(order)`.
+    /// A [`Config`] that keeps only the requested rows, at [`Request::order_with`]`(order)`, and
+    /// knows the columns: a target whose Laplacian overflows `f64` is `non_finite`
+    /// ([`Config::columns`](crate::Config#structfield.columns)).
     pub fn config(
         &self,
         kernel: KernelKind,
@@ -257,7 +261,9 @@ impl Request {
         dim: usize,
     ) -> Result<Config, Error> {
         let order = self.order_with(order)?;
-        Ok(Config::new(kernel, order, smoothing).derivatives(self.derivatives(dim)?))
+        Ok(Config::new(kernel, order, smoothing)
+            .derivatives(self.derivatives(dim)?)
+            .columns(self.columns(dim)?))
     }
 }
 
@@ -307,6 +313,81 @@ mod tests {
             .collect();
         assert_eq!(r.derivatives(3).unwrap(), want);
         assert_eq!(r.derivatives(2).unwrap(), want[..2]);
+    }
+
+    /// `f = 6e307 (x² + y²)` on a lattice: `f_xx = f_yy = 1.2e308` are finite, their sum is not.
+    fn huge_quadratic() -> (crate::ParticleSet, Vec<f64>, Vec<f64>, f64) {
+        let n = 9;
+        let dx = 1.0 / (n - 1) as f64;
+        let coords: Vec<f64> = (0..n * n)
+            .flat_map(|i| [(i % n) as f64 * dx, (i / n) as f64 * dx])
+            .collect();
+        let f = coords.chunks(2).map(|p| 6e307 * (p[0] * p[0] + p[1] * p[1])).collect();
+        let set = crate::ParticleSet::new(2, &coords)
+            .unwrap()
+            .with_volumes(vec![dx * dx; n * n])
+            .unwrap();
+        (set, coords, f, dx)
+    }
+
+    #[test]
+    fn an_overflowing_laplacian_makes_the_target_non_finite() {
+        use crate::{Approximator, Fallback, Status};
+        let (set, coords, f, dx) = huge_quadratic();
+        let smoothing = Smoothing::Fixed(1.6 * dx);
+        let parts: Request = "xx,yy".parse().unwrap();
+        let lap: Request = "laplacian".parse().unwrap();
+        // The fused pipeline (fixed h, corrected), the per-target path (adaptive h), and with the
+        // fallback (which does not retry non_finite targets).
+        for (smoothing, fallback) in [
+            (smoothing, Fallback::None),
+            (Smoothing::Adaptive { neighbours: 20 }, Fallback::None),
+            (smoothing, Fallback::LowerOrder),
+        ] {
+            let run = |r: &Request| {
+                let config = r
+                    .config(KernelKind::WendlandC4, None, smoothing, 2)
+                    .unwrap()
+                    .fallback(fallback);
+                Approximator::new(&set, config)
+                    .unwrap()
+                    .evaluate(&coords, &[&f])
+                    .unwrap()
+            };
+            let (pe, le) = (run(&parts), run(&lap));
+            for t in 0..pe.len() {
+                let row = pe.row(t, 0).expect("the parts are ok");
+                assert!(row.iter().all(|v| v.is_finite()) && (row[0] + row[1]).is_infinite());
+                assert_eq!(le.status(t), Status::NonFinite, "target {t}");
+                assert_eq!(le.rcond(t), pe.rcond(t), "the overflow came after the solve");
+                assert_eq!(Column::Laplacian.value(&le, 2, t, 0), None);
+                assert_eq!((le.row(t, 0), le.get(t, 0, 0)), (None, None));
+            }
+        }
+        // `Request::config` tells the library of the sum.
+        let config = lap.config(KernelKind::WendlandC4, None, smoothing, 2).unwrap();
+        assert_eq!(config.columns, Some(vec![Column::Laplacian]));
+    }
+
+    #[test]
+    fn a_column_whose_parts_are_not_kept_is_refused() {
+        use crate::Approximator;
+        let (set, ..) = huge_quadratic();
+        let xx = MultiIndex::from_letters("xx", 2).unwrap();
+        let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(0.2))
+            .derivatives(vec![xx])
+            .columns(vec![Column::Laplacian]);
+        let e = Approximator::new(&set, config).err().expect("yy is not kept");
+        assert!(matches!(e, Error::BadDerivative { .. }), "{e}");
+        assert!(
+            e.to_string().contains("yy") && e.to_string().contains("f_laplacian"),
+            "{e}"
+        );
+        let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(0.2)).columns(vec![Column::Laplacian]);
+        assert!(
+            Approximator::new(&set, config).is_ok(),
+            "every derivative is kept by default"
+        );
     }
 
     #[test]
