@@ -416,50 +416,156 @@ fn text_report(
     Ok(())
 }
 
-/// The per-target figures as a VTK unstructured grid of vertices.
-fn write_vtu(a: &Audit, path: &Path) -> Result<(), String> {
-    use vtkio::model::*;
-    let n = a.targets.len();
-    let points: Vec<f64> = a.targets.iter().flat_map(|t| t.position).collect();
-    let f64s = |name: &str, v: Vec<f64>| Attribute::scalars(name, 1).with_data(v);
-    let i32s = |name: &str, v: Vec<i32>| Attribute::scalars(name, 1).with_data(v);
+/// One `DataArray` of a VTK XML file: its type name, its name (none for the points), its
+/// components and its values as little-endian bytes.
+struct VtkArray {
+    kind: &'static str,
+    name: Option<&'static str>,
+    components: usize,
+    bytes: Vec<u8>,
+}
+
+impl VtkArray {
+    fn f64s(name: Option<&'static str>, components: usize, values: impl IntoIterator<Item = f64>) -> VtkArray {
+        VtkArray {
+            kind: "Float64",
+            name,
+            components,
+            bytes: values.into_iter().flat_map(f64::to_le_bytes).collect(),
+        }
+    }
+
+    fn i32s(name: &'static str, values: impl IntoIterator<Item = i32>) -> VtkArray {
+        VtkArray {
+            kind: "Int32",
+            name: Some(name),
+            components: 1,
+            bytes: values.into_iter().flat_map(i32::to_le_bytes).collect(),
+        }
+    }
+
+    fn u64s(name: &'static str, values: impl IntoIterator<Item = u64>) -> VtkArray {
+        VtkArray {
+            kind: "UInt64",
+            name: Some(name),
+            components: 1,
+            bytes: values.into_iter().flat_map(u64::to_le_bytes).collect(),
+        }
+    }
+
+    fn u8s(name: &'static str, values: Vec<u8>) -> VtkArray {
+        VtkArray {
+            kind: "UInt8",
+            name: Some(name),
+            components: 1,
+            bytes: values,
+        }
+    }
+
+    /// `<DataArray … format="binary">`: inline binary data, base64 of the byte count (a UInt64,
+    /// the file's `header_type`) followed by the bytes.
+    fn write<W: Write>(&self, xml: &mut quick_xml::Writer<W>) -> std::io::Result<()> {
+        let components = self.components.to_string();
+        let mut attributes = vec![("type", self.kind)];
+        if let Some(name) = self.name {
+            attributes.push(("Name", name));
+        }
+        attributes.extend([("format", "binary"), ("NumberOfComponents", components.as_str())]);
+        let mut data = (self.bytes.len() as u64).to_le_bytes().to_vec();
+        data.extend_from_slice(&self.bytes);
+        xml.create_element("DataArray")
+            .with_attributes(attributes)
+            .write_text_content(quick_xml::events::BytesText::new(&base64(&data)))?;
+        Ok(())
+    }
+}
+
+/// Standard base64 (RFC 4648, with padding), as VTK's inline binary data wants it.
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            out.push(if i <= chunk.len() {
+                char::from(ALPHABET[(n >> shift) as usize & 63])
+            } else {
+                '='
+            });
+        }
+    }
+    out
+}
+
+/// The per-target figures as a VTK XML unstructured grid (`.vtu`) of vertices: one vertex cell
+/// per target, the figures as point data (status as the active scalars), inline binary arrays.
+fn vtu_xml<W: Write>(a: &Audit, out: W) -> std::io::Result<W> {
+    use quick_xml::events::{BytesDecl, Event};
     let t = &a.targets;
-    let point = vec![
-        i32s("status", t.iter().map(|r| status_code(r.status)).collect()),
-        f64s("rcond", t.iter().map(|r| r.rcond).collect()),
-        i32s("neighbours", t.iter().map(|r| r.neighbours as i32).collect()),
-        f64s("scale", t.iter().map(|r| r.scale).collect()),
-        f64s("max_scaled_error", t.iter().map(|r| r.max_scaled_error).collect()),
-        f64s("observed_constant", t.iter().map(|r| r.observed_constant()).collect()),
-        i32s("failed", t.iter().map(|r| i32::from(r.failed())).collect()),
-        f64s("moment0_defect", t.iter().map(|r| r.moments.zeroth_defect()).collect()),
-        f64s("moment1_defect", t.iter().map(|r| r.moments.first_defect()).collect()),
-        f64s(
-            "moment2_defect",
-            t.iter().map(|r| r.moments.second_defect(a.mu2, a.dim)).collect(),
+    let n = t.len();
+    let point_data = [
+        VtkArray::i32s("status", t.iter().map(|r| status_code(r.status))),
+        VtkArray::f64s(Some("rcond"), 1, t.iter().map(|r| r.rcond)),
+        VtkArray::i32s("neighbours", t.iter().map(|r| r.neighbours as i32)),
+        VtkArray::f64s(Some("scale"), 1, t.iter().map(|r| r.scale)),
+        VtkArray::f64s(Some("max_scaled_error"), 1, t.iter().map(|r| r.max_scaled_error)),
+        VtkArray::f64s(Some("observed_constant"), 1, t.iter().map(|r| r.observed_constant())),
+        VtkArray::i32s("failed", t.iter().map(|r| i32::from(r.failed()))),
+        VtkArray::f64s(Some("moment0_defect"), 1, t.iter().map(|r| r.moments.zeroth_defect())),
+        VtkArray::f64s(Some("moment1_defect"), 1, t.iter().map(|r| r.moments.first_defect())),
+        VtkArray::f64s(
+            Some("moment2_defect"),
+            1,
+            t.iter().map(|r| r.moments.second_defect(a.mu2, a.dim)),
         ),
     ];
-    let vtk = Vtk {
-        version: Version::new((1, 0)),
-        byte_order: ByteOrder::LittleEndian,
-        title: format!("ksph audit: {} order {}", a.kernel, a.order),
-        file_path: None,
-        data: DataSet::inline(UnstructuredGridPiece {
-            points: points.into(),
-            cells: Cells {
-                cell_verts: VertexNumbers::XML {
-                    connectivity: (0..n as u64).collect(),
-                    offsets: (1..=n as u64).collect(),
-                },
-                types: vec![CellType::Vertex; n],
-            },
-            data: Attributes {
-                point,
-                cell: Vec::new(),
-            },
-        }),
-    };
-    vtk.export(path).map_err(|e| e.to_string())
+    let points = VtkArray::f64s(None, 3, t.iter().flat_map(|r| r.position));
+    /// VTK's cell type of a single point.
+    const VTK_VERTEX: u8 = 1;
+    let cells = [
+        VtkArray::u64s("connectivity", 0..n as u64),
+        VtkArray::u64s("offsets", 1..=n as u64),
+        VtkArray::u8s("types", vec![VTK_VERTEX; n]),
+    ];
+    let count = n.to_string();
+    let mut xml = quick_xml::Writer::new_with_indent(out, b' ', 2);
+    xml.write_event(Event::Decl(BytesDecl::new("1.0", None, None)))?;
+    xml.create_element("VTKFile")
+        .with_attributes([
+            ("type", "UnstructuredGrid"),
+            ("version", "1.0"),
+            ("byte_order", "LittleEndian"),
+            ("header_type", "UInt64"),
+        ])
+        .write_inner_content(|xml| {
+            xml.create_element("UnstructuredGrid").write_inner_content(|xml| {
+                xml.create_element("Piece")
+                    .with_attributes([("NumberOfPoints", count.as_str()), ("NumberOfCells", count.as_str())])
+                    .write_inner_content(|xml| {
+                        xml.create_element("PointData")
+                            .with_attribute(("Scalars", "status"))
+                            .write_inner_content(|xml| point_data.iter().try_for_each(|d| d.write(xml)))?;
+                        xml.create_element("Points")
+                            .write_inner_content(|xml| points.write(xml))?;
+                        xml.create_element("Cells")
+                            .write_inner_content(|xml| cells.iter().try_for_each(|d| d.write(xml)))?;
+                        Ok(())
+                    })?;
+                Ok(())
+            })?;
+            Ok(())
+        })?;
+    let mut out = xml.into_inner();
+    out.write_all(b"\n")?;
+    Ok(out)
+}
+
+fn write_vtu(a: &Audit, path: &Path) -> Result<(), String> {
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    vtu_xml(a, std::io::BufWriter::new(file))
+        .and_then(|mut w| w.flush())
+        .map_err(|e| e.to_string())
 }
 
 fn map_svg(a: &Audit, source: &str) -> Result<String, String> {

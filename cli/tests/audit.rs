@@ -4,8 +4,8 @@
 //! against brute-force sums over every particle; `μ₂` against closed forms (the B-splines'
 //! variances, the truncated Gaussian's) and Cartesian quadrature; rcond against the reference
 //! path. Then the command: its JSON keys and numbers against the library, its exit statuses, the
-//! `.vtu` file parsed back with vtkio, the SVG map, bad input; and property tests on random
-//! layouts built from the exported strategies.
+//! `.vtu` file parsed back with roxmltree and base64, the SVG map, bad input; and property tests on
+//! random layouts built from the exported strategies.
 
 use crate::util::{Dir, assert_rejected, ksph};
 use ksph::audit::{self, AuditOptions, TargetErrors, Verdict};
@@ -576,9 +576,96 @@ fn the_verdict_counts_the_checked_targets() {
     }
 }
 
+/// A `.vtu` file read back with an XML reader of its own (roxmltree) and the base64 crate: the
+/// `DataArray`s by name (the points' array is named `points` here), each decoded from inline
+/// binary data (a UInt64 byte count, then the little-endian values) to f64.
+struct Vtu {
+    number_of_points: usize,
+    number_of_cells: usize,
+    /// `(parent element, name, type, components, values)`.
+    arrays: Vec<(String, String, String, usize, Vec<f64>)>,
+}
+
+impl Vtu {
+    fn read(path: &str) -> Vtu {
+        use base64::Engine;
+        let text = std::fs::read_to_string(path).unwrap();
+        let doc = roxmltree::Document::parse(&text).expect("the .vtu is well-formed XML");
+        let root = doc.root_element();
+        assert_eq!(root.tag_name().name(), "VTKFile");
+        for (key, want) in [
+            ("type", "UnstructuredGrid"),
+            ("version", "1.0"),
+            ("byte_order", "LittleEndian"),
+            ("header_type", "UInt64"),
+        ] {
+            assert_eq!(root.attribute(key), Some(want), "VTKFile {key}");
+        }
+        let grid = root.first_element_child().unwrap();
+        assert_eq!(grid.tag_name().name(), "UnstructuredGrid");
+        let pieces: Vec<_> = grid.children().filter(|n| n.is_element()).collect();
+        assert_eq!(pieces.len(), 1, "one piece");
+        let piece = pieces[0];
+        assert_eq!(piece.tag_name().name(), "Piece");
+        let count = |key: &str| piece.attribute(key).unwrap().parse::<usize>().unwrap();
+        let mut arrays = Vec::new();
+        for node in piece.descendants().filter(|n| n.has_tag_name("DataArray")) {
+            let parent = node.parent_element().unwrap().tag_name().name().to_string();
+            assert_eq!(node.attribute("format"), Some("binary"));
+            let kind = node.attribute("type").unwrap().to_string();
+            let components: usize = node.attribute("NumberOfComponents").unwrap().parse().unwrap();
+            let name = node
+                .attribute("Name")
+                .unwrap_or(if parent == "Points" { "points" } else { "" })
+                .to_string();
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(node.text().unwrap_or("").trim())
+                .expect("base64");
+            let (header, data) = bytes.split_at(8);
+            assert_eq!(
+                u64::from_le_bytes(header.try_into().unwrap()) as usize,
+                data.len(),
+                "{name}: the header counts the bytes"
+            );
+            let values: Vec<f64> = match kind.as_str() {
+                "Float64" => data
+                    .chunks_exact(8)
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                    .collect(),
+                "Int32" => data
+                    .chunks_exact(4)
+                    .map(|c| f64::from(i32::from_le_bytes(c.try_into().unwrap())))
+                    .collect(),
+                "UInt64" => data
+                    .chunks_exact(8)
+                    .map(|c| u64::from_le_bytes(c.try_into().unwrap()) as f64)
+                    .collect(),
+                "UInt8" => data.iter().map(|&b| f64::from(b)).collect(),
+                other => panic!("{name}: unexpected type {other}"),
+            };
+            arrays.push((parent, name, kind, components, values));
+        }
+        Vtu {
+            number_of_points: count("NumberOfPoints"),
+            number_of_cells: count("NumberOfCells"),
+            arrays,
+        }
+    }
+
+    /// The values of the array `name` under `parent`, checking its type and components.
+    fn array(&self, parent: &str, name: &str, kind: &str, components: usize) -> &[f64] {
+        let (_, _, k, c, v) = self
+            .arrays
+            .iter()
+            .find(|a| a.0 == parent && a.1 == name)
+            .unwrap_or_else(|| panic!("no {parent} array {name}"));
+        assert_eq!((k.as_str(), *c), (kind, components), "{parent} {name}");
+        v
+    }
+}
+
 #[test]
 fn vtu_file_parses_back_with_the_per_target_figures() {
-    use vtkio::model::{Attribute, DataSet, Vtk};
     let dir = Dir::new("vtu");
     let (p, set, coords, dx) = particle_file(&dir, 100, 6);
     let out = dir.path("a.vtu");
@@ -600,51 +687,135 @@ fn vtu_file_parses_back_with_the_per_target_figures() {
     let approx = Approximator::new(&set, Config::new(KernelKind::Gaussian, 1, Smoothing::Fixed(1.7 * dx))).unwrap();
     let lib = audit::audit(&approx, &coords, &AuditOptions::default()).unwrap();
 
-    let vtk = Vtk::import(&out).expect("vtkio reads the .vtu");
-    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
-        panic!("not an unstructured grid")
-    };
-    assert_eq!(pieces.len(), 1);
-    let piece = pieces.into_iter().next().unwrap().into_loaded_piece_data(None).unwrap();
-    let points: Vec<f64> = piece.points.cast_into().unwrap();
+    let vtu = Vtu::read(&out);
+    assert_eq!((vtu.number_of_points, vtu.number_of_cells), (100, 100));
+    let points = vtu.array("Points", "points", "Float64", 3);
     assert_eq!(points.len(), 3 * 100);
     for (t, c) in coords.chunks(2).enumerate() {
         assert_eq!(&points[3 * t..3 * t + 3], &[c[0], c[1], 0.0]);
     }
-    assert_eq!(piece.cells.cell_verts.num_cells(), 100);
-    let array = |name: &str| -> Vec<f64> {
-        piece
-            .data
-            .point
-            .iter()
-            .find_map(|a| match a {
-                Attribute::DataArray(d) if d.name == name => d.data.clone().cast_into::<f64>(),
-                _ => None,
-            })
-            .unwrap_or_else(|| panic!("no point data {name}"))
-    };
+    // One vertex cell (VTK type 1) per target.
+    let ids: Vec<f64> = (0..100).map(f64::from).collect();
+    assert_eq!(vtu.array("Cells", "connectivity", "UInt64", 1), ids);
+    let ends: Vec<f64> = (1..=100).map(f64::from).collect();
+    assert_eq!(vtu.array("Cells", "offsets", "UInt64", 1), ends);
+    assert_eq!(vtu.array("Cells", "types", "UInt8", 1), [1.0; 100]);
+
     let t = &lib.targets;
-    assert_eq!(array("rcond"), t.iter().map(|r| r.rcond).collect::<Vec<_>>());
+    let f64s = |name: &str| vtu.array("PointData", name, "Float64", 1).to_vec();
+    let i32s = |name: &str| vtu.array("PointData", name, "Int32", 1).to_vec();
+    assert_eq!(f64s("rcond"), t.iter().map(|r| r.rcond).collect::<Vec<_>>());
+    assert_eq!(f64s("scale"), t.iter().map(|r| r.scale).collect::<Vec<_>>());
     assert_eq!(
-        array("max_scaled_error"),
+        f64s("max_scaled_error"),
         t.iter().map(|r| r.max_scaled_error).collect::<Vec<_>>()
     );
     assert_eq!(
-        array("moment0_defect"),
+        f64s("observed_constant"),
+        t.iter().map(|r| r.observed_constant()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        f64s("moment0_defect"),
         t.iter().map(|r| r.moments.zeroth_defect()).collect::<Vec<_>>()
     );
     assert_eq!(
-        array("moment2_defect"),
+        f64s("moment1_defect"),
+        t.iter().map(|r| r.moments.first_defect()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        f64s("moment2_defect"),
         t.iter()
             .map(|r| r.moments.second_defect(lib.mu2, 2))
             .collect::<Vec<_>>()
     );
     assert_eq!(
-        array("neighbours"),
+        i32s("neighbours"),
         t.iter().map(|r| r.neighbours as f64).collect::<Vec<_>>()
     );
-    assert!(array("status").iter().all(|&s| s == 0.0));
-    assert!(array("failed").iter().all(|&s| s == 0.0));
+    assert!(i32s("status").iter().all(|&s| s == 0.0));
+    assert!(i32s("failed").iter().all(|&s| s == 0.0));
+    // The point data is exactly these ten arrays, in this order.
+    let names: Vec<&str> = vtu
+        .arrays
+        .iter()
+        .filter(|a| a.0 == "PointData")
+        .map(|a| a.1.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "status",
+            "rcond",
+            "neighbours",
+            "scale",
+            "max_scaled_error",
+            "observed_constant",
+            "failed",
+            "moment0_defect",
+            "moment1_defect",
+            "moment2_defect"
+        ]
+    );
+}
+
+#[test]
+fn vtu_statuses_of_targets_that_could_not_be_checked() {
+    // A far target has no neighbours: status 1 (too_few_neighbors), no system (rcond 0). The file
+    // name's extension is matched without regard to case.
+    let dir = Dir::new("vtustatus");
+    let (p, _, _, dx) = particle_file(&dir, 100, 6);
+    let t = dir.write("t.csv", "x,y\n0.5,0.5\n9,9\n0.25,0.75\n");
+    let out = dir.path("b.VTU");
+    let hs = format!("{}", 1.7 * dx);
+    let run = ksph(&[
+        "audit",
+        "--particles",
+        &p,
+        "--targets",
+        &t,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &hs,
+        "--vtu",
+        &out,
+    ]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    let vtu = Vtu::read(&out);
+    assert_eq!((vtu.number_of_points, vtu.number_of_cells), (3, 3));
+    assert_eq!(vtu.array("PointData", "status", "Int32", 1), [0.0, 1.0, 0.0]);
+    assert_eq!(vtu.array("PointData", "neighbours", "Int32", 1)[1], 0.0);
+    assert_eq!(vtu.array("PointData", "rcond", "Float64", 1)[1], 0.0);
+    assert_eq!(
+        vtu.array("Points", "points", "Float64", 3),
+        [0.5, 0.5, 0.0, 9.0, 9.0, 0.0, 0.25, 0.75, 0.0]
+    );
+}
+
+/// `cargo build` warned that code in nom 3 and quick-xml 0.22 (pulled in by vtkio 0.6) will be
+/// rejected by a future Rust: none of them may come back into the workspace's lock file.
+#[test]
+fn no_dependency_with_future_incompatible_code() {
+    let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.lock")).unwrap();
+    let mut packages = Vec::new();
+    let mut name = None;
+    for line in lock.lines() {
+        if let Some(n) = line.strip_prefix("name = ") {
+            name = Some(n.trim_matches('"').to_string());
+        } else if let (Some(v), Some(n)) = (line.strip_prefix("version = "), name.take()) {
+            packages.push((n, v.trim_matches('"').to_string()));
+        }
+    }
+    assert!(packages.iter().any(|(n, _)| n == "ksph-cli"), "read the lock file");
+    for (n, v) in &packages {
+        assert!(n != "vtkio" && n != "nom", "{n} {v} is in Cargo.lock");
+        if n == "quick-xml" {
+            let minor: u32 = v.split('.').nth(1).unwrap().parse().unwrap();
+            assert!(v.starts_with("0.") && minor >= 30, "quick-xml {v} is in Cargo.lock");
+        }
+    }
 }
 
 #[test]
