@@ -11,7 +11,7 @@ use super::table::{Table, sci};
 use super::{ApproxArgs, Failure, approx};
 use clap::Args;
 use ksph::approximator::MAX_ORDER;
-use ksph::audit::{self, Audit, AuditOptions, Spread};
+use ksph::audit::{self, Audit, AuditOptions, Spread, Verdict};
 use ksph::{Approximator, Config, MultiIndex, Smoothing, Status};
 use serde_json::{Map, Value, json};
 use std::io::Write;
@@ -85,13 +85,21 @@ The .vtu file has one vertex per target with the point data status (0 ok, 1 too_
 observed_constant (error / (ε κ)), failed (0 or 1), moment0_defect, moment1_defect and
 moment2_defect.
 
-JSON keys: passed, targets, failed_targets (ok targets that failed the check), not_ok_targets,
-statuses, max_scaled_error, max_observed_constant, tolerance, rcond {min, median, max, worst},
-per_monomial, moments, failures, and the request (dim, kernel, order, degree, unknowns,
-smoothing).
+Only a target whose status is ok can be checked: a target that is not ok has no numbers. The
+verdict line says PASSED when every target is ok and passes; \"PASSED on N of T targets; U could
+not be checked (statuses)\" when every ok target passes but some targets are not ok; \"FAILED at
+F of N ok targets\" when reproduction fails at some ok target; and \"NOT CHECKED: checked 0 of T
+targets\" when no target is ok, which never passes.
 
-Exit status: 0 when the audit passes, 1 when reproduction fails at some ok target (or, with
---strict, when some target is not ok), 2 for bad input or usage.";
+JSON keys: passed (some target was checked and none failed), verdict (passed, passed_partly,
+failed or nothing_checked), targets, checked_targets (the ok targets), failed_targets (ok targets
+that failed the check), not_ok_targets (those that could not be checked), statuses,
+max_scaled_error, max_observed_constant, tolerance, rcond {min, median, max, worst}, per_monomial,
+moments, failures, and the request (dim, kernel, order, degree, unknowns, smoothing).
+
+Exit status: 0 when every ok target passes and at least one target is ok (PASSED, or PASSED on
+N of T targets); 1 when reproduction fails at some ok target, when no target is ok (NOT CHECKED:
+nothing was verified), or, with --strict, when any target is not ok; 2 for bad input or usage.";
 
 /// How many failing targets the report lists.
 const LISTED_FAILURES: usize = 10;
@@ -157,6 +165,17 @@ fn failing(a: &Audit) -> Vec<usize> {
     (0..a.targets.len()).filter(|&t| a.targets[t].failed()).collect()
 }
 
+/// The statuses of the targets that could not be checked: `12 too_few_neighbors, 8 ill_conditioned`.
+fn unchecked_statuses(a: &Audit) -> String {
+    let parts: Vec<String> = a
+        .status_counts()
+        .into_iter()
+        .filter(|&(s, n)| !s.is_ok() && n > 0)
+        .map(|(s, n)| format!("{n} {}", s.name()))
+        .collect();
+    parts.join(", ")
+}
+
 fn constant_text(a: &Audit) -> String {
     match a.constant {
         Some(c) => format!("C = {c}"),
@@ -170,7 +189,6 @@ fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
         .into_iter()
         .map(|(s, n)| (s.name().into(), json!(n)))
         .collect();
-    let not_ok = a.targets.iter().filter(|t| !t.status.is_ok()).count();
     let worst_list: Vec<Value> = a
         .worst_conditioned(worst)
         .into_iter()
@@ -211,9 +229,11 @@ fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
     let rcond = a.rcond();
     json!({
         "passed": a.passed(),
+        "verdict": a.verdict().name(),
         "targets": a.targets.len(),
+        "checked_targets": a.checked_targets(),
         "failed_targets": a.failed_targets(),
-        "not_ok_targets": not_ok,
+        "not_ok_targets": a.unchecked_targets(),
         "statuses": statuses,
         "max_scaled_error": a.max_scaled_error(),
         "max_observed_constant": a.max_observed_constant(),
@@ -275,35 +295,66 @@ fn text_report(
         .map(|(s, n)| format!("{n} {}", s.name()))
         .collect();
     writeln!(out, "statuses: {}", counts.join(", "))?;
-    let bad = failing(a);
-    if bad.is_empty() {
-        writeln!(
-            out,
-            "reproduction: PASSED at every ok target; max scaled error {}, largest observed C = {:.2}",
+    let errors = || {
+        format!(
+            "max scaled error {}, largest observed C = {:.2}",
             sci(Some(a.max_scaled_error())),
             a.max_observed_constant()
-        )?;
-    } else {
-        writeln!(out, "reproduction: FAILED at {} ok targets:", bad.len())?;
-        for &t in bad.iter().take(LISTED_FAILURES) {
-            let r = &a.targets[t];
-            let (b, d) = r
-                .worst
-                .map(|w| (monomial_name(w.0), w.1.column_name("f")))
-                .unwrap_or_default();
+        )
+    };
+    match a.verdict() {
+        Verdict::Passed => writeln!(out, "reproduction: PASSED at every ok target; {}", errors())?,
+        Verdict::PassedPartly { checked, unchecked } => writeln!(
+            out,
+            "reproduction: PASSED on {checked} of {} targets; {unchecked} could not be checked ({}); {}",
+            a.targets.len(),
+            unchecked_statuses(a),
+            errors()
+        )?,
+        Verdict::NothingChecked { targets } => writeln!(
+            out,
+            "reproduction: NOT CHECKED: checked 0 of {targets} targets{}; no target is ok, so no reproduction was verified",
+            if targets == 0 {
+                String::new()
+            } else {
+                format!(" ({})", unchecked_statuses(a))
+            }
+        )?,
+        // `Verdict` may grow (it is non-exhaustive): anything else is reported as a failure.
+        v => {
+            let bad = failing(a);
+            let unchecked = match v {
+                Verdict::Failed { unchecked, .. } if unchecked > 0 => {
+                    format!("; {unchecked} could not be checked ({})", unchecked_statuses(a))
+                }
+                _ => String::new(),
+            };
             writeln!(
                 out,
-                "  target {t} at {}: {d} of y^{b} off by {} > {} (rcond {}){}",
-                position(&r.position, a.dim),
-                sci(Some(r.max_scaled_error)),
-                sci(Some(r.tolerance)),
-                sci(Some(r.rcond)),
-                if r.paths_agree {
-                    ""
-                } else {
-                    "; the stencil path's status differs"
-                }
+                "reproduction: FAILED at {} of {} ok targets{unchecked}:",
+                bad.len(),
+                a.checked_targets()
             )?;
+            for &t in bad.iter().take(LISTED_FAILURES) {
+                let r = &a.targets[t];
+                let (b, d) = r
+                    .worst
+                    .map(|w| (monomial_name(w.0), w.1.column_name("f")))
+                    .unwrap_or_default();
+                writeln!(
+                    out,
+                    "  target {t} at {}: {d} of y^{b} off by {} > {} (rcond {}){}",
+                    position(&r.position, a.dim),
+                    sci(Some(r.max_scaled_error)),
+                    sci(Some(r.tolerance)),
+                    sci(Some(r.rcond)),
+                    if r.paths_agree {
+                        ""
+                    } else {
+                        "; the stencil path's status differs"
+                    }
+                )?;
+            }
         }
     }
     writeln!(out, "\nper monomial: max over the ok targets of the scaled error")?;
@@ -365,50 +416,156 @@ fn text_report(
     Ok(())
 }
 
-/// The per-target figures as a VTK unstructured grid of vertices.
-fn write_vtu(a: &Audit, path: &Path) -> Result<(), String> {
-    use vtkio::model::*;
-    let n = a.targets.len();
-    let points: Vec<f64> = a.targets.iter().flat_map(|t| t.position).collect();
-    let f64s = |name: &str, v: Vec<f64>| Attribute::scalars(name, 1).with_data(v);
-    let i32s = |name: &str, v: Vec<i32>| Attribute::scalars(name, 1).with_data(v);
+/// One `DataArray` of a VTK XML file: its type name, its name (none for the points), its
+/// components and its values as little-endian bytes.
+struct VtkArray {
+    kind: &'static str,
+    name: Option<&'static str>,
+    components: usize,
+    bytes: Vec<u8>,
+}
+
+impl VtkArray {
+    fn f64s(name: Option<&'static str>, components: usize, values: impl IntoIterator<Item = f64>) -> VtkArray {
+        VtkArray {
+            kind: "Float64",
+            name,
+            components,
+            bytes: values.into_iter().flat_map(f64::to_le_bytes).collect(),
+        }
+    }
+
+    fn i32s(name: &'static str, values: impl IntoIterator<Item = i32>) -> VtkArray {
+        VtkArray {
+            kind: "Int32",
+            name: Some(name),
+            components: 1,
+            bytes: values.into_iter().flat_map(i32::to_le_bytes).collect(),
+        }
+    }
+
+    fn u64s(name: &'static str, values: impl IntoIterator<Item = u64>) -> VtkArray {
+        VtkArray {
+            kind: "UInt64",
+            name: Some(name),
+            components: 1,
+            bytes: values.into_iter().flat_map(u64::to_le_bytes).collect(),
+        }
+    }
+
+    fn u8s(name: &'static str, values: Vec<u8>) -> VtkArray {
+        VtkArray {
+            kind: "UInt8",
+            name: Some(name),
+            components: 1,
+            bytes: values,
+        }
+    }
+
+    /// `<DataArray … format="binary">`: inline binary data, base64 of the byte count (a UInt64,
+    /// the file's `header_type`) followed by the bytes.
+    fn write<W: Write>(&self, xml: &mut quick_xml::Writer<W>) -> std::io::Result<()> {
+        let components = self.components.to_string();
+        let mut attributes = vec![("type", self.kind)];
+        if let Some(name) = self.name {
+            attributes.push(("Name", name));
+        }
+        attributes.extend([("format", "binary"), ("NumberOfComponents", components.as_str())]);
+        let mut data = (self.bytes.len() as u64).to_le_bytes().to_vec();
+        data.extend_from_slice(&self.bytes);
+        xml.create_element("DataArray")
+            .with_attributes(attributes)
+            .write_text_content(quick_xml::events::BytesText::new(&base64(&data)))?;
+        Ok(())
+    }
+}
+
+/// Standard base64 (RFC 4648, with padding), as VTK's inline binary data wants it.
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            out.push(if i <= chunk.len() {
+                char::from(ALPHABET[(n >> shift) as usize & 63])
+            } else {
+                '='
+            });
+        }
+    }
+    out
+}
+
+/// The per-target figures as a VTK XML unstructured grid (`.vtu`) of vertices: one vertex cell
+/// per target, the figures as point data (status as the active scalars), inline binary arrays.
+fn vtu_xml<W: Write>(a: &Audit, out: W) -> std::io::Result<W> {
+    use quick_xml::events::{BytesDecl, Event};
     let t = &a.targets;
-    let point = vec![
-        i32s("status", t.iter().map(|r| status_code(r.status)).collect()),
-        f64s("rcond", t.iter().map(|r| r.rcond).collect()),
-        i32s("neighbours", t.iter().map(|r| r.neighbours as i32).collect()),
-        f64s("scale", t.iter().map(|r| r.scale).collect()),
-        f64s("max_scaled_error", t.iter().map(|r| r.max_scaled_error).collect()),
-        f64s("observed_constant", t.iter().map(|r| r.observed_constant()).collect()),
-        i32s("failed", t.iter().map(|r| i32::from(r.failed())).collect()),
-        f64s("moment0_defect", t.iter().map(|r| r.moments.zeroth_defect()).collect()),
-        f64s("moment1_defect", t.iter().map(|r| r.moments.first_defect()).collect()),
-        f64s(
-            "moment2_defect",
-            t.iter().map(|r| r.moments.second_defect(a.mu2, a.dim)).collect(),
+    let n = t.len();
+    let point_data = [
+        VtkArray::i32s("status", t.iter().map(|r| status_code(r.status))),
+        VtkArray::f64s(Some("rcond"), 1, t.iter().map(|r| r.rcond)),
+        VtkArray::i32s("neighbours", t.iter().map(|r| r.neighbours as i32)),
+        VtkArray::f64s(Some("scale"), 1, t.iter().map(|r| r.scale)),
+        VtkArray::f64s(Some("max_scaled_error"), 1, t.iter().map(|r| r.max_scaled_error)),
+        VtkArray::f64s(Some("observed_constant"), 1, t.iter().map(|r| r.observed_constant())),
+        VtkArray::i32s("failed", t.iter().map(|r| i32::from(r.failed()))),
+        VtkArray::f64s(Some("moment0_defect"), 1, t.iter().map(|r| r.moments.zeroth_defect())),
+        VtkArray::f64s(Some("moment1_defect"), 1, t.iter().map(|r| r.moments.first_defect())),
+        VtkArray::f64s(
+            Some("moment2_defect"),
+            1,
+            t.iter().map(|r| r.moments.second_defect(a.mu2, a.dim)),
         ),
     ];
-    let vtk = Vtk {
-        version: Version::new((1, 0)),
-        byte_order: ByteOrder::LittleEndian,
-        title: format!("ksph audit: {} order {}", a.kernel, a.order),
-        file_path: None,
-        data: DataSet::inline(UnstructuredGridPiece {
-            points: points.into(),
-            cells: Cells {
-                cell_verts: VertexNumbers::XML {
-                    connectivity: (0..n as u64).collect(),
-                    offsets: (1..=n as u64).collect(),
-                },
-                types: vec![CellType::Vertex; n],
-            },
-            data: Attributes {
-                point,
-                cell: Vec::new(),
-            },
-        }),
-    };
-    vtk.export(path).map_err(|e| e.to_string())
+    let points = VtkArray::f64s(None, 3, t.iter().flat_map(|r| r.position));
+    /// VTK's cell type of a single point.
+    const VTK_VERTEX: u8 = 1;
+    let cells = [
+        VtkArray::u64s("connectivity", 0..n as u64),
+        VtkArray::u64s("offsets", 1..=n as u64),
+        VtkArray::u8s("types", vec![VTK_VERTEX; n]),
+    ];
+    let count = n.to_string();
+    let mut xml = quick_xml::Writer::new_with_indent(out, b' ', 2);
+    xml.write_event(Event::Decl(BytesDecl::new("1.0", None, None)))?;
+    xml.create_element("VTKFile")
+        .with_attributes([
+            ("type", "UnstructuredGrid"),
+            ("version", "1.0"),
+            ("byte_order", "LittleEndian"),
+            ("header_type", "UInt64"),
+        ])
+        .write_inner_content(|xml| {
+            xml.create_element("UnstructuredGrid").write_inner_content(|xml| {
+                xml.create_element("Piece")
+                    .with_attributes([("NumberOfPoints", count.as_str()), ("NumberOfCells", count.as_str())])
+                    .write_inner_content(|xml| {
+                        xml.create_element("PointData")
+                            .with_attribute(("Scalars", "status"))
+                            .write_inner_content(|xml| point_data.iter().try_for_each(|d| d.write(xml)))?;
+                        xml.create_element("Points")
+                            .write_inner_content(|xml| points.write(xml))?;
+                        xml.create_element("Cells")
+                            .write_inner_content(|xml| cells.iter().try_for_each(|d| d.write(xml)))?;
+                        Ok(())
+                    })?;
+                Ok(())
+            })?;
+            Ok(())
+        })?;
+    let mut out = xml.into_inner();
+    out.write_all(b"\n")?;
+    Ok(out)
+}
+
+fn write_vtu(a: &Audit, path: &Path) -> Result<(), String> {
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    vtu_xml(a, std::io::BufWriter::new(file))
+        .and_then(|mut w| w.flush())
+        .map_err(|e| e.to_string())
 }
 
 fn map_svg(a: &Audit, source: &str) -> Result<String, String> {
@@ -518,10 +675,11 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
         let svg = map_svg(&report, &source).map_err(Failure)?;
         std::fs::write(path, svg).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
     }
-    let not_ok = report.targets.iter().any(|t| !t.status.is_ok());
-    Ok(if !report.passed() || (args.strict && not_ok) {
-        ExitCode::FAILURE
-    } else {
+    // 0 only when something was checked and nothing failed; --strict also wants every target ok.
+    let verdict = report.verdict();
+    Ok(if verdict.passed_everywhere() || (verdict.passed() && !args.strict) {
         ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
     })
 }

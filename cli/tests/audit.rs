@@ -4,11 +4,11 @@
 //! against brute-force sums over every particle; `μ₂` against closed forms (the B-splines'
 //! variances, the truncated Gaussian's) and Cartesian quadrature; rcond against the reference
 //! path. Then the command: its JSON keys and numbers against the library, its exit statuses, the
-//! `.vtu` file parsed back with vtkio, the SVG map, bad input; and property tests on random
-//! layouts built from the exported strategies.
+//! `.vtu` file parsed back with roxmltree and base64, the SVG map, bad input; and property tests on
+//! random layouts built from the exported strategies.
 
 use crate::util::{Dir, assert_rejected, ksph};
-use ksph::audit::{self, AuditOptions, TargetErrors};
+use ksph::audit::{self, AuditOptions, TargetErrors, Verdict};
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index;
 use ksph::scene::{self, Layout};
@@ -372,9 +372,300 @@ fn exit_statuses_pass_fail_and_strict() {
     audit_json(&args, 1);
 }
 
+/// 100 particles on the line y = x/2 in 2-D: at order 1 no target has a nonsingular system
+/// (the moments of a line cannot tell y from x), so every target is ill_conditioned or
+/// too_few_neighbors and the audit has nothing to check.
+fn colinear_file(dir: &Dir) -> (String, ParticleSet, Vec<f64>) {
+    let coords: Vec<f64> = (0..100)
+        .flat_map(|i| {
+            let x = i as f64 / 99.0;
+            [x, 0.5 * x]
+        })
+        .collect();
+    let set = ParticleSet::new(2, &coords)
+        .unwrap()
+        .with_volumes(vec![0.01; 100])
+        .unwrap();
+    let text = csv_of(&coords, 2, &["vol"], &|_| vec![0.01]);
+    (dir.write("line.csv", text), set, coords)
+}
+
+#[test]
+fn an_audit_that_checks_nothing_does_not_pass() {
+    let dir = Dir::new("nothing");
+    let (p, _, _) = colinear_file(&dir);
+    let base = [
+        "audit",
+        "--particles",
+        &p,
+        "--order",
+        "1",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        "0.05",
+    ];
+    let run = ksph(&base);
+    assert_eq!(run.code, Some(1), "{}\n{}", run.stdout, run.stderr);
+    assert!(!run.stdout.contains("PASSED"), "{}", run.stdout);
+    let verdict = run
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("reproduction: "))
+        .unwrap_or_else(|| panic!("no verdict line in\n{}", run.stdout));
+    assert!(
+        verdict.contains("NOT CHECKED") && verdict.contains("checked 0 of 100 targets"),
+        "{verdict}"
+    );
+    assert!(verdict.contains("ill_conditioned"), "{verdict}");
+    let mut args = base[1..].to_vec();
+    let v = audit_json(&args, 1);
+    assert_eq!(v["passed"], false);
+    assert_eq!(v["verdict"], "nothing_checked");
+    assert_eq!(v["checked_targets"], 0);
+    assert_eq!(v["not_ok_targets"], 100);
+    assert_eq!(v["failed_targets"], 0);
+    args.push("--strict");
+    audit_json(&args, 1);
+}
+
+#[test]
+fn a_partly_checkable_audit_reports_the_count() {
+    let dir = Dir::new("partly");
+    let (p, _, coords, dx) = particle_file(&dir, 100, 5);
+    // 80 targets at particles, then 20 far outside the layout (no neighbours).
+    let mut t = String::from("x,y\n");
+    for c in coords.chunks(2).take(80) {
+        t += &format!(
+            "{},{}\n",
+            ryu::Buffer::new().format(c[0]),
+            ryu::Buffer::new().format(c[1])
+        );
+    }
+    for i in 0..20 {
+        t += &format!("{},5\n", 5 + i);
+    }
+    let t = dir.write("t.csv", t);
+    let hs = format!("{}", 2.0 * dx);
+    let base = [
+        "audit",
+        "--particles",
+        &p,
+        "--targets",
+        &t,
+        "--order",
+        "2",
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        &hs,
+    ];
+    let run = ksph(&base);
+    assert_eq!(run.code, Some(0), "{}\n{}", run.stdout, run.stderr);
+    let verdict = run.stdout.lines().find(|l| l.starts_with("reproduction: ")).unwrap();
+    assert!(
+        verdict
+            .starts_with("reproduction: PASSED on 80 of 100 targets; 20 could not be checked (20 too_few_neighbors)"),
+        "{verdict}"
+    );
+    let mut args = base[1..].to_vec();
+    let v = audit_json(&args, 0);
+    assert_eq!(v["passed"], true);
+    assert_eq!(v["verdict"], "passed_partly");
+    assert_eq!(
+        (v["targets"].as_u64(), v["checked_targets"].as_u64()),
+        (Some(100), Some(80))
+    );
+    assert_eq!(v["not_ok_targets"], 20);
+    let mut strict = args.clone();
+    strict.push("--strict");
+    audit_json(&strict, 1);
+    // A failure among the checked targets says how many were checked and how many were not.
+    args.extend_from_slice(&["--constant", "0"]);
+    let v = audit_json(&args, 1);
+    assert_eq!(v["verdict"], "failed");
+    assert_eq!(v["passed"], false);
+    let failed = v["failed_targets"].as_u64().unwrap();
+    assert!(failed > 0 && failed <= 80, "{failed}");
+    let mut text = vec!["audit"];
+    text.extend_from_slice(&args);
+    let run = ksph(&text);
+    assert_eq!(run.code, Some(1));
+    let verdict = run.stdout.lines().find(|l| l.starts_with("reproduction: ")).unwrap();
+    assert_eq!(
+        verdict,
+        format!("reproduction: FAILED at {failed} of 80 ok targets; 20 could not be checked (20 too_few_neighbors):")
+    );
+}
+
+/// The library says what was checked, so that no caller has to work it out from the statuses.
+#[test]
+fn the_verdict_counts_the_checked_targets() {
+    let dir = Dir::new("verdict");
+    let (_, line, line_coords) = colinear_file(&dir);
+    let approx = Approximator::new(&line, Config::new(KernelKind::WendlandC2, 1, Smoothing::Fixed(0.05))).unwrap();
+    let a = audit::audit(&approx, &line_coords, &AuditOptions::default()).unwrap();
+    assert_eq!(a.verdict(), Verdict::NothingChecked { targets: 100 });
+    assert!(!a.passed() && !a.verdict().passed());
+    assert_eq!(
+        (a.checked_targets(), a.unchecked_targets(), a.failed_targets()),
+        (0, 100, 0)
+    );
+    assert!(
+        a.targets
+            .iter()
+            .all(|t| matches!(t.status, Status::IllConditioned | Status::TooFewNeighbours))
+    );
+    // No targets at all: nothing checked either.
+    let none = audit::audit(&approx, &[], &AuditOptions::default()).unwrap();
+    assert_eq!(none.verdict(), Verdict::NothingChecked { targets: 0 });
+    assert!(!none.passed());
+
+    let (set, coords, dx) = jittered(100, 5);
+    let approx = Approximator::new(&set, Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(2.0 * dx))).unwrap();
+    let mut targets = coords[..160].to_vec();
+    targets.extend((0..20).flat_map(|i| [5.0 + i as f64, 5.0]));
+    let a = audit::audit(&approx, &targets, &AuditOptions::default()).unwrap();
+    assert_eq!(
+        a.verdict(),
+        Verdict::PassedPartly {
+            checked: 80,
+            unchecked: 20
+        }
+    );
+    assert!(a.passed() && !a.verdict().passed_everywhere());
+    let a = audit::audit(&approx, &coords, &AuditOptions::default()).unwrap();
+    assert_eq!(a.verdict(), Verdict::Passed);
+    assert!(a.verdict().passed_everywhere());
+    let strict = AuditOptions {
+        degree: None,
+        constant: Some(0.0),
+    };
+    let a = audit::audit(&approx, &targets, &strict).unwrap();
+    let failed = a.failed_targets();
+    assert!(failed > 0);
+    assert_eq!(
+        a.verdict(),
+        Verdict::Failed {
+            failed,
+            checked: 80,
+            unchecked: 20
+        }
+    );
+    assert!(!a.passed());
+    for (v, name) in [
+        (Verdict::Passed, "passed"),
+        (
+            Verdict::PassedPartly {
+                checked: 1,
+                unchecked: 1,
+            },
+            "passed_partly",
+        ),
+        (
+            Verdict::Failed {
+                failed: 1,
+                checked: 1,
+                unchecked: 0,
+            },
+            "failed",
+        ),
+        (Verdict::NothingChecked { targets: 3 }, "nothing_checked"),
+    ] {
+        assert_eq!(v.name(), name);
+    }
+}
+
+/// A `.vtu` file read back with an XML reader of its own (roxmltree) and the base64 crate: the
+/// `DataArray`s by name (the points' array is named `points` here), each decoded from inline
+/// binary data (a UInt64 byte count, then the little-endian values) to f64.
+struct Vtu {
+    number_of_points: usize,
+    number_of_cells: usize,
+    /// `(parent element, name, type, components, values)`.
+    arrays: Vec<(String, String, String, usize, Vec<f64>)>,
+}
+
+impl Vtu {
+    fn read(path: &str) -> Vtu {
+        use base64::Engine;
+        let text = std::fs::read_to_string(path).unwrap();
+        let doc = roxmltree::Document::parse(&text).expect("the .vtu is well-formed XML");
+        let root = doc.root_element();
+        assert_eq!(root.tag_name().name(), "VTKFile");
+        for (key, want) in [
+            ("type", "UnstructuredGrid"),
+            ("version", "1.0"),
+            ("byte_order", "LittleEndian"),
+            ("header_type", "UInt64"),
+        ] {
+            assert_eq!(root.attribute(key), Some(want), "VTKFile {key}");
+        }
+        let grid = root.first_element_child().unwrap();
+        assert_eq!(grid.tag_name().name(), "UnstructuredGrid");
+        let pieces: Vec<_> = grid.children().filter(|n| n.is_element()).collect();
+        assert_eq!(pieces.len(), 1, "one piece");
+        let piece = pieces[0];
+        assert_eq!(piece.tag_name().name(), "Piece");
+        let count = |key: &str| piece.attribute(key).unwrap().parse::<usize>().unwrap();
+        let mut arrays = Vec::new();
+        for node in piece.descendants().filter(|n| n.has_tag_name("DataArray")) {
+            let parent = node.parent_element().unwrap().tag_name().name().to_string();
+            assert_eq!(node.attribute("format"), Some("binary"));
+            let kind = node.attribute("type").unwrap().to_string();
+            let components: usize = node.attribute("NumberOfComponents").unwrap().parse().unwrap();
+            let name = node
+                .attribute("Name")
+                .unwrap_or(if parent == "Points" { "points" } else { "" })
+                .to_string();
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(node.text().unwrap_or("").trim())
+                .expect("base64");
+            let (header, data) = bytes.split_at(8);
+            assert_eq!(
+                u64::from_le_bytes(header.try_into().unwrap()) as usize,
+                data.len(),
+                "{name}: the header counts the bytes"
+            );
+            let values: Vec<f64> = match kind.as_str() {
+                "Float64" => data
+                    .chunks_exact(8)
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                    .collect(),
+                "Int32" => data
+                    .chunks_exact(4)
+                    .map(|c| f64::from(i32::from_le_bytes(c.try_into().unwrap())))
+                    .collect(),
+                "UInt64" => data
+                    .chunks_exact(8)
+                    .map(|c| u64::from_le_bytes(c.try_into().unwrap()) as f64)
+                    .collect(),
+                "UInt8" => data.iter().map(|&b| f64::from(b)).collect(),
+                other => panic!("{name}: unexpected type {other}"),
+            };
+            arrays.push((parent, name, kind, components, values));
+        }
+        Vtu {
+            number_of_points: count("NumberOfPoints"),
+            number_of_cells: count("NumberOfCells"),
+            arrays,
+        }
+    }
+
+    /// The values of the array `name` under `parent`, checking its type and components.
+    fn array(&self, parent: &str, name: &str, kind: &str, components: usize) -> &[f64] {
+        let (_, _, k, c, v) = self
+            .arrays
+            .iter()
+            .find(|a| a.0 == parent && a.1 == name)
+            .unwrap_or_else(|| panic!("no {parent} array {name}"));
+        assert_eq!((k.as_str(), *c), (kind, components), "{parent} {name}");
+        v
+    }
+}
+
 #[test]
 fn vtu_file_parses_back_with_the_per_target_figures() {
-    use vtkio::model::{Attribute, DataSet, Vtk};
     let dir = Dir::new("vtu");
     let (p, set, coords, dx) = particle_file(&dir, 100, 6);
     let out = dir.path("a.vtu");
@@ -396,51 +687,135 @@ fn vtu_file_parses_back_with_the_per_target_figures() {
     let approx = Approximator::new(&set, Config::new(KernelKind::Gaussian, 1, Smoothing::Fixed(1.7 * dx))).unwrap();
     let lib = audit::audit(&approx, &coords, &AuditOptions::default()).unwrap();
 
-    let vtk = Vtk::import(&out).expect("vtkio reads the .vtu");
-    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
-        panic!("not an unstructured grid")
-    };
-    assert_eq!(pieces.len(), 1);
-    let piece = pieces.into_iter().next().unwrap().into_loaded_piece_data(None).unwrap();
-    let points: Vec<f64> = piece.points.cast_into().unwrap();
+    let vtu = Vtu::read(&out);
+    assert_eq!((vtu.number_of_points, vtu.number_of_cells), (100, 100));
+    let points = vtu.array("Points", "points", "Float64", 3);
     assert_eq!(points.len(), 3 * 100);
     for (t, c) in coords.chunks(2).enumerate() {
         assert_eq!(&points[3 * t..3 * t + 3], &[c[0], c[1], 0.0]);
     }
-    assert_eq!(piece.cells.cell_verts.num_cells(), 100);
-    let array = |name: &str| -> Vec<f64> {
-        piece
-            .data
-            .point
-            .iter()
-            .find_map(|a| match a {
-                Attribute::DataArray(d) if d.name == name => d.data.clone().cast_into::<f64>(),
-                _ => None,
-            })
-            .unwrap_or_else(|| panic!("no point data {name}"))
-    };
+    // One vertex cell (VTK type 1) per target.
+    let ids: Vec<f64> = (0..100).map(f64::from).collect();
+    assert_eq!(vtu.array("Cells", "connectivity", "UInt64", 1), ids);
+    let ends: Vec<f64> = (1..=100).map(f64::from).collect();
+    assert_eq!(vtu.array("Cells", "offsets", "UInt64", 1), ends);
+    assert_eq!(vtu.array("Cells", "types", "UInt8", 1), [1.0; 100]);
+
     let t = &lib.targets;
-    assert_eq!(array("rcond"), t.iter().map(|r| r.rcond).collect::<Vec<_>>());
+    let f64s = |name: &str| vtu.array("PointData", name, "Float64", 1).to_vec();
+    let i32s = |name: &str| vtu.array("PointData", name, "Int32", 1).to_vec();
+    assert_eq!(f64s("rcond"), t.iter().map(|r| r.rcond).collect::<Vec<_>>());
+    assert_eq!(f64s("scale"), t.iter().map(|r| r.scale).collect::<Vec<_>>());
     assert_eq!(
-        array("max_scaled_error"),
+        f64s("max_scaled_error"),
         t.iter().map(|r| r.max_scaled_error).collect::<Vec<_>>()
     );
     assert_eq!(
-        array("moment0_defect"),
+        f64s("observed_constant"),
+        t.iter().map(|r| r.observed_constant()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        f64s("moment0_defect"),
         t.iter().map(|r| r.moments.zeroth_defect()).collect::<Vec<_>>()
     );
     assert_eq!(
-        array("moment2_defect"),
+        f64s("moment1_defect"),
+        t.iter().map(|r| r.moments.first_defect()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        f64s("moment2_defect"),
         t.iter()
             .map(|r| r.moments.second_defect(lib.mu2, 2))
             .collect::<Vec<_>>()
     );
     assert_eq!(
-        array("neighbours"),
+        i32s("neighbours"),
         t.iter().map(|r| r.neighbours as f64).collect::<Vec<_>>()
     );
-    assert!(array("status").iter().all(|&s| s == 0.0));
-    assert!(array("failed").iter().all(|&s| s == 0.0));
+    assert!(i32s("status").iter().all(|&s| s == 0.0));
+    assert!(i32s("failed").iter().all(|&s| s == 0.0));
+    // The point data is exactly these ten arrays, in this order.
+    let names: Vec<&str> = vtu
+        .arrays
+        .iter()
+        .filter(|a| a.0 == "PointData")
+        .map(|a| a.1.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "status",
+            "rcond",
+            "neighbours",
+            "scale",
+            "max_scaled_error",
+            "observed_constant",
+            "failed",
+            "moment0_defect",
+            "moment1_defect",
+            "moment2_defect"
+        ]
+    );
+}
+
+#[test]
+fn vtu_statuses_of_targets_that_could_not_be_checked() {
+    // A far target has no neighbours: status 1 (too_few_neighbors), no system (rcond 0). The file
+    // name's extension is matched without regard to case.
+    let dir = Dir::new("vtustatus");
+    let (p, _, _, dx) = particle_file(&dir, 100, 6);
+    let t = dir.write("t.csv", "x,y\n0.5,0.5\n9,9\n0.25,0.75\n");
+    let out = dir.path("b.VTU");
+    let hs = format!("{}", 1.7 * dx);
+    let run = ksph(&[
+        "audit",
+        "--particles",
+        &p,
+        "--targets",
+        &t,
+        "--order",
+        "1",
+        "--kernel",
+        "gaussian",
+        "--h",
+        &hs,
+        "--vtu",
+        &out,
+    ]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    let vtu = Vtu::read(&out);
+    assert_eq!((vtu.number_of_points, vtu.number_of_cells), (3, 3));
+    assert_eq!(vtu.array("PointData", "status", "Int32", 1), [0.0, 1.0, 0.0]);
+    assert_eq!(vtu.array("PointData", "neighbours", "Int32", 1)[1], 0.0);
+    assert_eq!(vtu.array("PointData", "rcond", "Float64", 1)[1], 0.0);
+    assert_eq!(
+        vtu.array("Points", "points", "Float64", 3),
+        [0.5, 0.5, 0.0, 9.0, 9.0, 0.0, 0.25, 0.75, 0.0]
+    );
+}
+
+/// `cargo build` warned that code in nom 3 and quick-xml 0.22 (pulled in by vtkio 0.6) will be
+/// rejected by a future Rust: none of them may come back into the workspace's lock file.
+#[test]
+fn no_dependency_with_future_incompatible_code() {
+    let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.lock")).unwrap();
+    let mut packages = Vec::new();
+    let mut name = None;
+    for line in lock.lines() {
+        if let Some(n) = line.strip_prefix("name = ") {
+            name = Some(n.trim_matches('"').to_string());
+        } else if let (Some(v), Some(n)) = (line.strip_prefix("version = "), name.take()) {
+            packages.push((n, v.trim_matches('"').to_string()));
+        }
+    }
+    assert!(packages.iter().any(|(n, _)| n == "ksph-cli"), "read the lock file");
+    for (n, v) in &packages {
+        assert!(n != "vtkio" && n != "nom", "{n} {v} is in Cargo.lock");
+        if n == "quick-xml" {
+            let minor: u32 = v.split('.').nth(1).unwrap().parse().unwrap();
+            assert!(v.starts_with("0.") && minor >= 30, "quick-xml {v} is in Cargo.lock");
+        }
+    }
 }
 
 #[test]
