@@ -1,4 +1,4 @@
-//! Multi-indices at run time: METHOD.md §6 order (graded, then x before y before z) and names
+//! Multi-indices at run time: docs/method.md §6 order (graded, then x before y before z) and names
 //! (`f`, `f_x`, `f_xy`, …). The generator has its own copy of these rules; the tests check that
 //! both agree.
 
@@ -117,7 +117,7 @@ pub fn of_degree(dim: usize, n: u32) -> Vec<MultiIndex> {
     out
 }
 
-/// All multi-indices of dimension `dim` up to degree `k`, METHOD.md §6 order.
+/// All multi-indices of dimension `dim` up to degree `k`, docs/method.md §6 order.
 pub fn up_to(dim: usize, k: u32) -> Vec<MultiIndex> {
     (0..=k).flat_map(|n| of_degree(dim, n)).collect()
 }

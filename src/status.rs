@@ -1,4 +1,4 @@
-//! Per-target outcome (METHOD.md §9): a target whose system cannot be trusted says why, and
+//! Per-target outcome (docs/method.md §9): a target whose system cannot be trusted says why, and
 //! carries no numbers that look valid.
 
 use std::fmt;

@@ -1,4 +1,4 @@
-//! The constant `C` of METHOD.md §3, measured: how far ksph's `f64` solutions are from the exact
+//! The constant `C` of docs/method.md §3, measured: how far ksph's `f64` solutions are from the exact
 //! ones, in units of `ε κ₁(Â) max|f|`.
 //!
 //! 1. **The solve.** On random irregular neighbourhoods (interior, edge, corner; fixed and
@@ -57,7 +57,7 @@ fn main() {
          *Solve*: random f in [−1, 1], h = 2^e (|e| ≤ 20), against the exact solution ĉ* of the f64 system, \
          C = ‖ĉ − ĉ*‖∞ / (ε κ₁ max(‖ĉ*‖∞, max|f|)) (generated path; `ref max` is the reference nalgebra path). *Pipeline*: polynomials of degree k, \
          h = 10^e (|e| ≤ 6), against their exact derivatives, C = max_α |c_α − D^α p| h^|α| / (ε κ₁ max|f|) \
-         as in METHOD.md §3. The tests allow C ≤ n + 4M (`bound min` is \
+         as in docs/method.md §3. The tests allow C ≤ n + 4M (`bound min` is \
          its smallest value in the row).\n"
     );
     println!(
@@ -353,7 +353,7 @@ fn measure(d: usize, k: u32, kind: KernelKind, samples: usize, refine: bool) -> 
         let poly = random_polynomial(&mut rng, d, k);
         let f: Vec<f64> = nb.offset.iter().map(|o| poly.at_offset(o, nb.scale)).collect();
         let fmax = f.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        // METHOD.md §3's C of a solution: the worst scaled error against the exact derivatives.
+        // docs/method.md §3's C of a solution: the worst scaled error against the exact derivatives.
         let pipeline_c = |out: &[f64]| -> f64 {
             let mut worst = 0.0f64;
             for (i, &al) in alphas.iter().enumerate() {

@@ -1,4 +1,4 @@
-"""Exact check of the code generator's derivative tables P_{r,m} (METHOD.md §7).
+"""Exact check of the code generator's derivative tables P_{r,m} (docs/method.md §7).
 
 The generator claims  D^r w(|y|) = Σ_m P_{r,m}(y) F_m(q),  F_0 = w,  F_{m+1}(q) = F_m'(q)/q.
 For every (d, k) pair it exports and every r in it, this script checks that claim for a
@@ -13,7 +13,7 @@ For every (d, k) pair it exports and every r in it, this script checks that clai
   unique) and compared coefficient by coefficient. The difference is zero iff the identity holds
   for every w, so any wrong, missing or extra coefficient, exponent or m fails.
 
-It also checks the export's structure (multi-index order and names of METHOD.md §6, one entry
+It also checks the export's structure (multi-index order and names of docs/method.md §6, one entry
 per |r| <= k, m <= |r|, integer non-zero coefficients) and, with the same machinery, the
 recurrence-built tables this folder uses itself (export_kernel_values.py).
 
@@ -161,9 +161,9 @@ def check_export(rep: Report, data: dict, label: str) -> int:
     for pair in data["pairs"]:
         d, k = pair["d"], pair["k"]
         want = [list(a) for a in multi_indices(d, k)]
-        rep.check(pair["multi_indices"] == want, f"{label} d={d} k={k}: multi_indices not in METHOD §6 order")
+        rep.check(pair["multi_indices"] == want, f"{label} d={d} k={k}: multi_indices not in docs/method.md §6 order")
         rs = [e["r"] for e in pair["derivatives"]]
-        rep.check(rs == want, f"{label} d={d} k={k}: derivatives not one per |r| <= k in METHOD §6 order")
+        rep.check(rs == want, f"{label} d={d} k={k}: derivatives not one per |r| <= k in docs/method.md §6 order")
         for e in pair["derivatives"]:
             r = tuple(e["r"])
             where = f"{label} d={d} k={k} r={e['r']} ({e.get('name')!r})"

@@ -1,4 +1,4 @@
-"""Exact checks of the kernels and of the continuum moment identities (METHOD.md §7, §8).
+"""Exact checks of the kernels and of the continuum moment identities (docs/method.md §7, §8).
 
 For every kernel and d = 1, 2, 3:
 
@@ -354,7 +354,7 @@ def negative_control(rep: Report) -> None:
 
 def main() -> int:
     t0 = time.time()
-    rep = Report("check_moments: kernel definitions, ∫K = 1, continuum moment identities (METHOD §7, §8)")
+    rep = Report("check_moments: kernel definitions, ∫K = 1, continuum moment identities (docs/method.md §7, §8)")
     print("kernel definitions:")
     for name in KERNELS:
         check_definition(rep, name)

@@ -1,9 +1,9 @@
 """Shared machinery for the SymPy reference scripts.
 
-* Multi-indices in the project's order (METHOD.md §6): graded, then lexicographic with x before
+* Multi-indices in the project's order (docs/method.md §6): graded, then lexicographic with x before
   y before z, i.e. x-heaviest first within a degree.
 * Mixed partial derivatives of radial functions computed with ``sympy.diff`` *directly*
-  (chain rule through ``sqrt(y·y)``), i.e. without the radial recurrence of METHOD.md §7, so
+  (chain rule through ``sqrt(y·y)``), i.e. without the radial recurrence of docs/method.md §7, so
   that everything checked against them is checked independently of the code generator.
 * Exact angular integrals of monomials over the unit sphere.
 
@@ -41,7 +41,7 @@ def sq_norm(d: int):
 
 
 def of_degree(d: int, n: int) -> list[tuple[int, ...]]:
-    """Multi-indices of dimension d and degree n, x-heaviest first (METHOD.md §6)."""
+    """Multi-indices of dimension d and degree n, x-heaviest first (docs/method.md §6)."""
     out = [a for a in product(range(n + 1), repeat=d) if sum(a) == n]
     return sorted(out, reverse=True)
 
@@ -162,7 +162,7 @@ def diff_gauss(d: int, r: tuple[int, ...]) -> dict:
 
 
 def recurrence_table(d: int, k: int) -> dict:
-    """``P_{r,m}`` for every |r| <= k by the product rule of METHOD.md §7,
+    """``P_{r,m}`` for every |r| <= k by the product rule of docs/method.md §7,
     ``∂_i (P F_m) = (∂_i P) F_m + (y_i P) F_{m+1}``, as ``{r: [(m, beta, c), …]}``.
 
     Used only to size rounding-error scales (export_kernel_values.py); it is itself checked

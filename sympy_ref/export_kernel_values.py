@@ -1,7 +1,7 @@
 """Exact reference values of the kernels and their derivatives, for tests/sympy_values.rs.
 
 Writes ``data/kernel_values.json`` (deterministic; ``--out PATH`` to write elsewhere): for each
-kernel of METHOD.md §7 and d = 1, 2, 3,
+kernel of docs/method.md §7 and d = 1, 2, 3,
 
 * ``sigma``: σ_d to 25 significant digits;
 * at 14 sample points y (binary64 numbers, so the Rust test evaluates at exactly the same
@@ -258,7 +258,7 @@ def build() -> str:
     lines = [
         "{",
         '  "generated_by": "sympy_ref/export_kernel_values.py (do not edit; rerun it)",',
-        '  "convention": "values[i] = (D^r K)(y; h = 1), sigma included, r = multi_indices[i] (METHOD.md §6 order); '
+        '  "convention": "values[i] = (D^r K)(y; h = 1), sigma included, r = multi_indices[i] (docs/method.md §6 order); '
         'y are exact binary64 numbers; limits at y = 0; scales[i] = S(y) of the tolerance |rust - exact| <= C eps S(y)",',
         f'  "digits": {DIGITS},',
         '  "kernels": [',

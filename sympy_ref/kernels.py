@@ -1,4 +1,4 @@
-"""The six kernels of METHOD.md §7, exactly, in SymPy.
+"""The six kernels of docs/method.md §7, exactly, in SymPy.
 
 ``K(y; h) = σ_d h^{-d} w(|y|/h)``, ``q = |y|/h``, ``w = 0`` for ``q >= R``. Each kernel is a list
 of pieces ``w(q)`` on ``[lo, hi)`` with exact rational coefficients; polynomial pieces are also
@@ -132,7 +132,7 @@ def _build() -> dict[str, KernelDef]:
 
 
 KERNELS: dict[str, KernelDef] = _build()
-NAMES = list(KERNELS)  # METHOD.md §7 order, as KernelKind::ALL
+NAMES = list(KERNELS)  # docs/method.md §7 order, as KernelKind::ALL
 
 
 def sphere_area(d: int):

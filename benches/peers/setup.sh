@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Installs pycompadre 1.7.6 into benches/peers/.venv at its fastest build (see shared/ANCHORS.md):
+# Installs pycompadre 1.7.6 into benches/peers/.venv at its fastest build:
 # built from source, its nanobind module without -Os (NOMINSIZE), -Ofast -march=native, no MPI.
 # The plain wheel is slower (its binding, which holds the neighbour search and the operator
 # application, is compiled for size), so a comparison against it would flatter ksph.

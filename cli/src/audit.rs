@@ -75,7 +75,7 @@ pub const AFTER_HELP: &str = "\
 For every monomial y^β of degree ≤ K in each target's scaled coordinates y = (x − x_t)/H, the
 audit evaluates the value and every derivative up to order K, on both the evaluate path and the
 stencil path, and measures the scaled error |H^|α| D^α − β! δ_αβ| / max_j |y_j^β|. A target that
-is ok passes when every such error is at most C·ε·κ₁(Â) (METHOD.md §3). It also reports the
+is ok passes when every such error is at most C·ε·κ₁(Â) (docs/method.md §3). It also reports the
 distribution of rcond = 1/κ₁(Â), the statuses, and the discrete moment defects of the uncorrected
 kernel: |Σ K ΔΩ − 1|, |Σ (x_j − x) K ΔΩ| / h and max |m₂ − μ₂ I| / μ₂ with m₂ the second moments
 in units of h² and μ₂ their continuum value. Targets are numbered from 0 in file order.

@@ -1,7 +1,7 @@
-//! Writing the results as CSV: the column names of METHOD.md §6, numbers in shortest
+//! Writing the results as CSV: the column names of docs/method.md §6, numbers in shortest
 //! round-trip form (so that they parse back to the same `f64`), and empty cells wherever there
 //! is no trustworthy number: a failed target's derivatives, plain SPH's rcond. Nothing here ever
-//! writes `nan` or `inf` (METHOD.md §9).
+//! writes `nan` or `inf` (docs/method.md §9).
 
 use super::csv_input::AXES;
 use ksph::{Column, Evaluation, MultiIndex};

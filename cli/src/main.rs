@@ -36,7 +36,7 @@ enum Command {
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
     /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (METHOD.md §6), or only those --derivs names, then `rcond`, `order_used`
+    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `order_used`
     /// (only with --fallback lower-order) and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
@@ -60,7 +60,7 @@ enum Command {
 }
 
 const APPROX_AFTER_HELP: &str = "\
---derivs keeps only the rows of each system that the listed derivatives need (METHOD.md §5):
+--derivs keeps only the rows of each system that the listed derivatives need (docs/method.md §5):
 `--derivs gradient --order 2` writes F_x, F_y equal to those of a full order-2 run; without
 --order the order is the highest one listed (1 for the gradient), which solves smaller systems
 but is less accurate (error O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
@@ -99,7 +99,7 @@ pub struct ApproxArgs {
     pub order: Option<u32>,
     /// Compute and write only these derivatives of every field, comma-separated: value (or f),
     /// gradient, hessian, laplacian, or a derivative's letters without the field name (x, y,
-    /// xy, xxz; f_x, f_xy are accepted too). Columns in METHOD.md §6 order, each once, then
+    /// xy, xxz; f_x, f_xy are accepted too). Columns in docs/method.md §6 order, each once, then
     /// F_laplacian (F_xx + F_yy + F_zz) if asked for.
     #[arg(long, value_name = "LIST")]
     pub derivs: Option<String>,

@@ -11,10 +11,10 @@ use super::{Batch, Isa, LANES, Lanes, Pair, Source};
 /// Generated kernels for d = 1, k = 2: 3 unknowns, 3 radial functions per neighbour.
 pub struct Generated;
 
-/// Multi-indices of the unknowns, METHOD.md §6 order.
+/// Multi-indices of the unknowns, docs/method.md §6 order.
 pub const MULTI_INDICES: [[u8; 3]; 3] = [[0, 0, 0], [1, 0, 0], [2, 0, 0]];
 
-/// The monomials `y^β` with 2 ≤ |β| ≤ k = 2 (METHOD.md §6 order), each the product of a lower
+/// The monomials `y^β` with 2 ≤ |β| ≤ k = 2 (docs/method.md §6 order), each the product of a lower
 /// one and one coordinate: what the kernel-derivative rows need.
 #[inline(always)]
 fn monomials_to_k<V: Lanes>([p_x]: [V; 1]) -> [V; 1] {
@@ -22,7 +22,7 @@ fn monomials_to_k<V: Lanes>([p_x]: [V; 1]) -> [V; 1] {
     [p_xx]
 }
 
-/// The monomials `y^β` with 2 ≤ |β| ≤ 2k = 4 (METHOD.md §6 order), each the product of a lower
+/// The monomials `y^β` with 2 ≤ |β| ≤ 2k = 4 (docs/method.md §6 order), each the product of a lower
 /// one and one coordinate: what the moments need.
 #[inline(always)]
 fn monomials_to_2k<V: Lanes>([p_x]: [V; 1]) -> [V; 3] {
@@ -211,7 +211,7 @@ impl Pair<1, 3, 3> for Generated {
             let p_x = I::V::load(&batch.y[0][c..]);
             let monomials = monomials_to_k([p_x]);
             let [p_xx] = monomials;
-            // Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (METHOD.md section 7).
+            // Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (docs/method.md §7).
             let g_0 = I::V::load(&batch.g[0][c..]);
             let g_1 = I::V::load(&batch.g[1][c..]);
             let g_2 = I::V::load(&batch.g[2][c..]);

@@ -11,7 +11,7 @@ use super::{Batch, Isa, LANES, Lanes, Pair, Source};
 /// Generated kernels for d = 2, k = 2: 6 unknowns, 3 radial functions per neighbour.
 pub struct Generated;
 
-/// Multi-indices of the unknowns, METHOD.md §6 order.
+/// Multi-indices of the unknowns, docs/method.md §6 order.
 pub const MULTI_INDICES: [[u8; 3]; 6] = [
     [0, 0, 0],
     [1, 0, 0],
@@ -21,7 +21,7 @@ pub const MULTI_INDICES: [[u8; 3]; 6] = [
     [0, 2, 0],
 ];
 
-/// The monomials `y^β` with 2 ≤ |β| ≤ k = 2 (METHOD.md §6 order), each the product of a lower
+/// The monomials `y^β` with 2 ≤ |β| ≤ k = 2 (docs/method.md §6 order), each the product of a lower
 /// one and one coordinate: what the kernel-derivative rows need.
 #[inline(always)]
 fn monomials_to_k<V: Lanes>([p_x, p_y]: [V; 2]) -> [V; 3] {
@@ -31,7 +31,7 @@ fn monomials_to_k<V: Lanes>([p_x, p_y]: [V; 2]) -> [V; 3] {
     [p_xx, p_xy, p_yy]
 }
 
-/// The monomials `y^β` with 2 ≤ |β| ≤ 2k = 4 (METHOD.md §6 order), each the product of a lower
+/// The monomials `y^β` with 2 ≤ |β| ≤ 2k = 4 (docs/method.md §6 order), each the product of a lower
 /// one and one coordinate: what the moments need.
 #[inline(always)]
 fn monomials_to_2k<V: Lanes>([p_x, p_y]: [V; 2]) -> [V; 12] {
@@ -411,7 +411,7 @@ impl Pair<2, 3, 6> for Generated {
             let p_y = I::V::load(&batch.y[1][c..]);
             let monomials = monomials_to_k([p_x, p_y]);
             let [p_xx, p_xy, p_yy] = monomials;
-            // Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (METHOD.md section 7).
+            // Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (docs/method.md §7).
             let g_0 = I::V::load(&batch.g[0][c..]);
             let g_1 = I::V::load(&batch.g[1][c..]);
             let g_2 = I::V::load(&batch.g[2][c..]);

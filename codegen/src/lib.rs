@@ -18,7 +18,7 @@
 //!
 //! - [`tokens`]: literals, doc attributes, comment markers;
 //! - [`format`](mod@format): validation (`syn`) and layout (`prettyplease`) of a token stream;
-//! - [`multi_index`]: multi-indices in METHOD.md §6 order;
+//! - [`multi_index`]: multi-indices in docs/method.md §6 order;
 //! - [`radial`]: the exact tables `P_{r,m}` of the radial derivatives;
 //! - [`json`]: those tables as JSON for `sympy_ref/` (no stage uses it);
 //! - [`rows`]: the monomials and the kernel-derivative rows (`weights`);

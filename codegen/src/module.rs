@@ -56,7 +56,7 @@ pub fn module_items(d: usize, k: u32) -> TokenStream {
         #header_doc
         pub struct Generated;
 
-        /// Multi-indices of the unknowns, METHOD.md §6 order.
+        /// Multi-indices of the unknowns, docs/method.md §6 order.
         pub const MULTI_INDICES: [[u8; 3]; #ml] = [#(#indices),*];
 
         #helpers

@@ -1,4 +1,4 @@
-//! Assembly of `Â` and `b̂` through moments (the structure of METHOD.md §3's matrix).
+//! Assembly of `Â` and `b̂` through moments (the structure of docs/method.md §3's matrix).
 //!
 //! Every entry `Â_{rα} = Σ_j W_{rj} y_j^α / α!` with `W_{rj} = Σ_m P_{r,m}(y_j) G_{m,j}` is a
 //! fixed integer combination of the moments `S_{m,γ} = Σ_j G_{m,j} y_j^γ` (`γ = α + β`, `β` a
@@ -40,7 +40,7 @@ pub struct Plan {
 
 impl Plan {
     /// The moments of the proportional (`proportional = true`) or the general variant, each list
-    /// ordered by `m`, then degree, then METHOD.md §6 order.
+    /// ordered by `m`, then degree, then docs/method.md §6 order.
     pub fn new(d: usize, k: u32, proportional: bool) -> Plan {
         let table = radial::table(d, k);
         let alphas = multi_index::up_to(d, k);

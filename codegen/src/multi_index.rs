@@ -1,4 +1,4 @@
-//! Multi-indices in the project's order (METHOD.md §6): graded, then lexicographic with
+//! Multi-indices in the project's order (docs/method.md §6): graded, then lexicographic with
 //! x before y before z, so that `xx` comes before `xy` before `yy`.
 //!
 //! This stage exists so that every table, name and loop of the generated code enumerates the
@@ -22,7 +22,7 @@ pub fn of_degree(d: usize, n: u32) -> Vec<MultiIndex> {
     out
 }
 
-/// All multi-indices of dimension `d` and degree at most `k`, in METHOD.md §6 order.
+/// All multi-indices of dimension `d` and degree at most `k`, in docs/method.md §6 order.
 pub fn up_to(d: usize, k: u32) -> Vec<MultiIndex> {
     (0..=k).flat_map(|n| of_degree(d, n)).collect()
 }

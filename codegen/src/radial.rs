@@ -1,4 +1,4 @@
-//! Exact derivative tables of radial functions (METHOD.md §7).
+//! Exact derivative tables of radial functions (docs/method.md §7).
 //!
 //! With `F_0 = w`, `F_{m+1}(q) = F_m'(q)/q` and `∂_i F_m = y_i F_{m+1}`, every mixed partial of
 //! `w(|y|)` is `D^r w = Σ_m P_{r,m}(y) F_m(q)` with integer polynomials `P_{r,m}`. The generator
@@ -64,7 +64,7 @@ impl IntPoly {
         self.terms.is_empty()
     }
 
-    /// Terms in METHOD.md §6 order of their exponents (graded, x first).
+    /// Terms in docs/method.md §6 order of their exponents (graded, x first).
     pub fn ordered_terms(&self) -> Vec<(MultiIndex, i64)> {
         let mut v: Vec<_> = self.terms.iter().map(|(e, &c)| (e.clone(), c)).collect();
         v.sort_by(|(a, _), (b, _)| {
@@ -85,7 +85,7 @@ pub struct RadialDerivative {
     pub by_m: Vec<IntPoly>,
 }
 
-/// `D^{r}` from `D^{r - e_i}` by the product rule of METHOD.md §7:
+/// `D^{r}` from `D^{r - e_i}` by the product rule of docs/method.md §7:
 /// `∂_i (P F_m) = (∂_i P) F_m + (y_i P) F_{m+1}`.
 fn differentiate(parent: &RadialDerivative, i: usize) -> RadialDerivative {
     let d = parent.r.len();
@@ -104,7 +104,7 @@ fn differentiate(parent: &RadialDerivative, i: usize) -> RadialDerivative {
     RadialDerivative { r, by_m }
 }
 
-/// The table for every `|r| ≤ k` in dimension `d`, in METHOD.md §6 order.
+/// The table for every `|r| ≤ k` in dimension `d`, in docs/method.md §6 order.
 pub fn table(d: usize, k: u32) -> Vec<RadialDerivative> {
     let mut known: BTreeMap<MultiIndex, RadialDerivative> = BTreeMap::new();
     let mut out = Vec::new();

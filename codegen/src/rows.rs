@@ -1,4 +1,4 @@
-//! The monomials `y^β` and the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` (METHOD.md §7).
+//! The monomials `y^β` and the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` (docs/method.md §7).
 //!
 //! It exists because both the rows and the moments ([`crate::moments`]) are written in the
 //! monomials: this stage names them (`p_xy`), emits each product once per module in two helper
@@ -40,7 +40,7 @@ fn row(r: &[u32]) -> Ident {
     format_ident!("w_{}", multi_index::ident(r))
 }
 
-/// The monomials of degrees `lo..=hi`, in METHOD.md §6 order.
+/// The monomials of degrees `lo..=hi`, in docs/method.md §6 order.
 fn of_degrees(d: usize, lo: u32, hi: u32) -> Vec<multi_index::MultiIndex> {
     (lo..=hi).flat_map(|n| multi_index::of_degree(d, n)).collect()
 }
@@ -61,7 +61,7 @@ fn products(d: usize, lo: u32, hi: u32) -> TokenStream {
 
 /// The helper functions of one module: `monomials_to_k` (degrees `2..=k`, when `k ≥ 2`) and
 /// `monomials_to_2k` (degrees `2..=2k`, when `k ≥ 1`; it calls the first for the lower ones).
-/// Each takes the coordinates (of any lane type) and returns its monomials in METHOD.md §6 order.
+/// Each takes the coordinates (of any lane type) and returns its monomials in docs/method.md §6 order.
 pub fn monomial_helpers(d: usize, k: u32) -> TokenStream {
     let coords = coords(d);
     let dl = int(d);
@@ -71,7 +71,7 @@ pub fn monomial_helpers(d: usize, k: u32) -> TokenStream {
     let to_k = format_ident!("{}", MONOMIALS_TO_K);
     if k >= 2 {
         let docs = doc(&format!(
-            "The monomials `y^β` with 2 ≤ |β| ≤ k = {k} (METHOD.md §6 order), each the product of a lower\n\
+            "The monomials `y^β` with 2 ≤ |β| ≤ k = {k} (docs/method.md §6 order), each the product of a lower\n\
              one and one coordinate: what the kernel-derivative rows need."
         ));
         let body = products(d, 2, k);
@@ -100,7 +100,7 @@ pub fn monomial_helpers(d: usize, k: u32) -> TokenStream {
         };
         let body = products(d, from, 2 * k);
         let docs = doc(&format!(
-            "The monomials `y^β` with 2 ≤ |β| ≤ 2k = {} (METHOD.md §6 order), each the product of a lower\n\
+            "The monomials `y^β` with 2 ≤ |β| ≤ 2k = {} (docs/method.md §6 order), each the product of a lower\n\
              one and one coordinate: what the moments need.",
             2 * k
         ));
@@ -168,10 +168,10 @@ fn poly(p: &IntPoly) -> (Option<TokenStream>, i64) {
     (expr, constant)
 }
 
-/// `W_r = Σ_m P_{r,m}(y) G_m` for every `|r| ≤ k` (METHOD.md §7 with the scaled radial values
+/// `W_r = Σ_m P_{r,m}(y) G_m` for every `|r| ≤ k` (docs/method.md §7 with the scaled radial values
 /// `G_m` of the batch), loading the `G_m` first.
 fn rows(d: usize, k: u32) -> TokenStream {
-    let mut out = comment("Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (METHOD.md section 7).");
+    let mut out = comment("Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (docs/method.md §7).");
     for m in 0..=k as usize {
         let g = radial_value(m);
         let m = int(m);

@@ -1,5 +1,5 @@
 //! Shared by the fuzz targets: floats from bytes, biased towards the values that break code,
-//! and the checks every output must pass (METHOD.md §9: no NaN or Inf, no numbers on failure).
+//! and the checks every output must pass (docs/method.md §9: no NaN or Inf, no numbers on failure).
 
 #![allow(dead_code)]
 

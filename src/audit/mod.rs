@@ -1,5 +1,5 @@
 //! The reproducing-polynomial audit: does a particle layout, with a kernel, a smoothing length and
-//! an order, achieve the discrete consistency it asks for (METHOD.md §3)?
+//! an order, achieve the discrete consistency it asks for (docs/method.md §3)?
 //!
 //! It exists because polynomial reproduction is the method's one promise that can be checked on
 //! the user's own particles, target by target, without knowing the field. For every target it
@@ -7,13 +7,13 @@
 //! - runs every monomial of degree ≤ `degree` through both ways of evaluating (the solve that
 //!   [`Approximator::evaluate`] runs and the stencil weights of [`crate::Stencils`]) and measures
 //!   the scaled reproduction error of the value and of every derivative up to the order,
-//! - compares it with METHOD.md §3's tolerance `C ε κ₁(Â) max_j |f_j|`,
+//! - compares it with docs/method.md §3's tolerance `C ε κ₁(Â) max_j |f_j|`,
 //! - records the reciprocal condition number and the status, and
 //! - measures the discrete moment defects of the *uncorrected* kernel, which show where plain
 //!   SPH loses consistency.
 //!
 //! **Which monomials.** The monomials are `y^β` in the target's scaled coordinates
-//! `y = (x − x_t)/H` (`H` the target's scaling length, METHOD.md §4), not globally centred ones.
+//! `y = (x − x_t)/H` (`H` the target's scaling length, docs/method.md §4), not globally centred ones.
 //! This is the basis the system itself is built in, so `max_j |f_j| ≤ R^{|β|}` is of order one and
 //! the §3 bound applies as it stands; any polynomial of degree ≤ k is a combination of them, and the
 //! method is linear. Global monomials `((x − c)/L)^β` would mix in the conditioning of the
@@ -53,7 +53,7 @@ pub struct AuditOptions {
     pub constant: Option<f64>,
 }
 
-/// METHOD.md §3's constant for a target with `n` neighbours and `M` unknowns: `C = n + 4M` (the
+/// docs/method.md §3's constant for a target with `n` neighbours and `M` unknowns: `C = n + 4M` (the
 /// neighbour sums carry a relative error up to `nε`, the LU factorisation and solve a backward
 /// error up to `3Mε`, the evaluation of the right-hand side one rounding per unknown).
 pub fn default_constant(neighbours: usize, unknowns: usize) -> f64 {
@@ -61,7 +61,7 @@ pub fn default_constant(neighbours: usize, unknowns: usize) -> f64 {
 }
 
 /// The discrete moments of the uncorrected kernel at one target, in units of the target's
-/// scaling length `H` (METHOD.md §2 and §8):
+/// scaling length `H` (docs/method.md §2 and §8):
 /// `m₀ = Σ_j K(x_j − x; h_j) ΔΩ_j`, `m₁ = Σ_j (x_j − x)/H · K ΔΩ_j`,
 /// `m₂ = Σ_j (x_j − x)(x_j − x)ᵀ/H² · K ΔΩ_j`. Their continuum values are `1`, `0` and `μ₂ I`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -171,7 +171,7 @@ pub struct TargetErrors {
     pub rcond: f64,
     pub neighbours: usize,
     pub scale: f64,
-    /// The monomials `β`, METHOD.md §6 order, degree ≤ the audited degree.
+    /// The monomials `β`, docs/method.md §6 order, degree ≤ the audited degree.
     pub monomials: Vec<MultiIndex>,
     /// The derivatives `α`, degree ≤ the order.
     pub derivatives: Vec<MultiIndex>,

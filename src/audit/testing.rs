@@ -184,8 +184,8 @@ pub fn layout_kind() -> impl Strategy<Value = Layout> {
 
 /// A particle layout: one of the scene layouts of the unit cube, with its seed and size, mapped
 /// by `x ↦ origin + scale · x` so that tests cover tiny and huge coordinates and spacings
-/// (METHOD.md §4), with volumes `scale^d / N`, each multiplied by a factor in `[0.5, 2]` when
-/// `uneven_volumes` (the method must not care, METHOD.md §3).
+/// (docs/method.md §4), with volumes `scale^d / N`, each multiplied by a factor in `[0.5, 2]` when
+/// `uneven_volumes` (the method must not care, docs/method.md §3).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LayoutCase {
     pub dim: usize,

@@ -46,7 +46,7 @@ pub struct Config {
     /// The columns the caller reads ([`crate::Request::columns`], [`Column::value`]; `None`: one
     /// per kept derivative). A column that sums derivatives (the Laplacian) is checked like a
     /// derivative: where the sum overflows `f64` though every part is finite, the target is
-    /// [`Status::NonFinite`] and has no numbers (METHOD.md §9). Every part of every column must
+    /// [`Status::NonFinite`] and has no numbers (docs/method.md §9). Every part of every column must
     /// be kept.
     pub columns: Option<Vec<Column>>,
     /// One step of iterative refinement per solve, the residual accumulated in twice the working
@@ -256,7 +256,7 @@ impl<'p> Approximator<'p> {
         self.particles
     }
 
-    /// The kept derivatives, METHOD.md §6 order.
+    /// The kept derivatives, docs/method.md §6 order.
     pub fn derivatives(&self) -> Vec<MultiIndex> {
         self.spec.kept()
     }
@@ -357,7 +357,7 @@ impl<'p> Approximator<'p> {
     /// Makes [`Status::NonFinite`] every ok target at which a column that sums derivatives
     /// ([`Config::columns`](struct.Config.html#structfield.columns), the Laplacian) is not
     /// finite for some field, though each part is: the sum is a number the caller reads
-    /// ([`Column::value`]), and an overflowing result has no numbers (METHOD.md §9). The
+    /// ([`Column::value`]), and an overflowing result has no numbers (docs/method.md §9). The
     /// target keeps its rcond, as any overflow found after the solve does.
     fn check_columns(&self, eval: &mut Evaluation) {
         let dim = self.particles.dim();
@@ -533,7 +533,7 @@ impl<'p> Approximator<'p> {
         }
     }
 
-    /// Stencil weights (METHOD.md §5) at each target, for the kept derivatives.
+    /// Stencil weights (docs/method.md §5) at each target, for the kept derivatives.
     pub fn stencils(&self, targets: &[f64]) -> Result<Stencils, Error> {
         let targets = self.targets(targets)?;
         Ok(Stencils::build(self, &targets))

@@ -38,7 +38,7 @@ impl Evaluation {
         self.n_fields
     }
 
-    /// The kept derivatives, METHOD.md §6 order.
+    /// The kept derivatives, docs/method.md §6 order.
     pub fn derivatives(&self) -> &[MultiIndex] {
         &self.derivatives
     }

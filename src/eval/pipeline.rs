@@ -2,7 +2,7 @@
 //! cell list, targets grouped by cell, and for each group one contiguous buffer of candidate
 //! neighbours shared by all its targets. Each target's offsets and kernel values are computed
 //! lane by lane inside the generated accumulation loop, with candidates outside the support
-//! weighted by zero, so no per-target neighbour list is ever built (METHOD.md §3–§4).
+//! weighted by zero, so no per-target neighbour list is ever built (docs/method.md §3–§4).
 
 use crate::eval::approximator::Approximator;
 use crate::eval::evaluation::Evaluation;
@@ -210,7 +210,7 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
         let (mut r2, mut d2) = (I::V::ZERO, I::V::ZERO);
         let mut y = [I::V::ZERO; D];
         for (i, yi) in y.iter_mut().enumerate() {
-            // x_j − x first, in full precision, then scaled (METHOD.md §4).
+            // x_j − x first, in full precision, then scaled (docs/method.md §4).
             let d = I::V::load(&self.pos[i][c..]) - self.x[i];
             let v = d * self.inv_h;
             d2 = d2 + d * d;

@@ -1,6 +1,6 @@
 //! A request for named derivatives (issue 5): `value`, `gradient`, `hessian`, `laplacian` or a
-//! derivative's letters (`x`, `xy`, `yyz`, METHOD.md §6 without the field prefix). It fixes the
-//! minimal order (the highest `|α|` asked for), the rows of the system to keep (METHOD.md §5:
+//! derivative's letters (`x`, `xy`, `yyz`, docs/method.md §6 without the field prefix). It fixes the
+//! minimal order (the highest `|α|` asked for), the rows of the system to keep (docs/method.md §5:
 //! "keep only the rows `α` the caller asked for") and the output columns.
 //!
 //! ```
@@ -36,7 +36,7 @@ pub enum Quantity {
     Derivative(MultiIndex),
     /// Every first derivative: `f_x`, `f_y`, `f_z`.
     Gradient,
-    /// Every distinct second derivative: `f_xx`, `f_xy`, …, `f_zz` (METHOD.md §6 order).
+    /// Every distinct second derivative: `f_xx`, `f_xy`, …, `f_zz` (docs/method.md §6 order).
     Hessian,
     /// `f_xx + f_yy + f_zz`, written as one column `F_laplacian`.
     Laplacian,
@@ -125,7 +125,7 @@ pub enum Column {
 }
 
 impl Column {
-    /// The column's name for field `field`: `rho`, `rho_x`, `rho_xy` (METHOD.md §6), or
+    /// The column's name for field `field`: `rho`, `rho_x`, `rho_xy` (docs/method.md §6), or
     /// `rho_laplacian` (§6 names no Laplacian; the suffix cannot be mistaken for letters).
     pub fn name(self, field: &str) -> String {
         match self {
@@ -207,7 +207,7 @@ impl Request {
     }
 
     /// The order to run at: `given` if there is one and it is high enough (a higher order
-    /// buys accuracy, METHOD.md §3), else the minimal order; a `given` order below the
+    /// buys accuracy, docs/method.md §3), else the minimal order; a `given` order below the
     /// minimal one is an error naming both.
     pub fn order_with(&self, given: Option<u32>) -> Result<u32, Error> {
         let needed = self.order();
@@ -222,7 +222,7 @@ impl Request {
         }
     }
 
-    /// The output columns per field: the derivatives in METHOD.md §6 order, each once, then
+    /// The output columns per field: the derivatives in docs/method.md §6 order, each once, then
     /// the Laplacian if it was asked for.
     pub fn columns(&self, dim: usize) -> Result<Vec<Column>, Error> {
         let mut wanted = Vec::new();
@@ -240,7 +240,7 @@ impl Request {
         Ok(columns)
     }
 
-    /// The derivatives to keep (the rows of the system), METHOD.md §6 order, each once: the
+    /// The derivatives to keep (the rows of the system), docs/method.md §6 order, each once: the
     /// columns' parts.
     pub fn derivatives(&self, dim: usize) -> Result<Vec<MultiIndex>, Error> {
         let parts: Vec<MultiIndex> = self.columns(dim)?.into_iter().flat_map(|c| c.parts(dim)).collect();

@@ -1,4 +1,4 @@
-//! Stencils (METHOD.md §5): factor each target's system once, keep the weights
+//! Stencils (docs/method.md §5): factor each target's system once, keep the weights
 //! `φ_{α j}` with `D^α f(x) = Σ_j φ_{α j} f_j`, and apply them to any number of fields.
 
 use crate::error::Error;

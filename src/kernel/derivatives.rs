@@ -1,4 +1,4 @@
-//! The radial derivative tables `D^r w = Σ_m P_{r,m}(y) F_m(q)` at run time (METHOD.md §7),
+//! The radial derivative tables `D^r w = Σ_m P_{r,m}(y) F_m(q)` at run time (docs/method.md §7),
 //! for the reference path and for [`super::Kernel::derivative`]. The generator computes the same
 //! tables at build time; the agreement tests and `sympy_ref/` check both.
 
@@ -36,7 +36,7 @@ fn step(by_m: &[Poly], axis: usize) -> Vec<Poly> {
     out
 }
 
-/// The tables for every `|r| ≤ k` in dimension `dim`, METHOD.md §6 order.
+/// The tables for every `|r| ≤ k` in dimension `dim`, docs/method.md §6 order.
 pub fn table(dim: usize, k: u32) -> Vec<RadialDerivative> {
     multi_index::up_to(dim, k)
         .into_iter()

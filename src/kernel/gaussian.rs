@@ -1,5 +1,5 @@
 //! The Gaussian `w(q) = exp(−q²)`, cut at `q = 3` and normalised over the ball it is cut to,
-//! so that it integrates to exactly 1 (METHOD.md §7).
+//! so that it integrates to exactly 1 (docs/method.md §7).
 
 /// Support radius in units of `h`.
 pub(super) const SUPPORT: f64 = 3.0;

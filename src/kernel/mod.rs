@@ -1,4 +1,4 @@
-//! Radial kernels `K(y; h) = σ_d h^{-d} w(|y|/h)` (METHOD.md §7), one file per kernel.
+//! Radial kernels `K(y; h) = σ_d h^{-d} w(|y|/h)` (docs/method.md §7), one file per kernel.
 //!
 //! A [`Kernel`] is built for a dimension and a highest derivative order; it evaluates the radial
 //! functions `F_0 = w`, `F_{m+1} = F_m'/q` that every derivative is made of, and (for tests and
@@ -20,7 +20,7 @@ use poly::{Factored, FactoredF64, LaurentF64};
 use std::fmt;
 use std::str::FromStr;
 
-/// The kernels of METHOD.md §7, by their command-line names.
+/// The kernels of docs/method.md §7, by their command-line names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum KernelKind {
@@ -48,7 +48,7 @@ impl KernelKind {
         KernelKind::WendlandC6,
     ];
 
-    /// The name used on the command line and in METHOD.md.
+    /// The name used on the command line and in docs/method.md.
     pub fn name(self) -> &'static str {
         match self {
             KernelKind::Gaussian => "gaussian",
@@ -131,7 +131,7 @@ fn sphere_area(dim: usize) -> f64 {
 
 /// One polynomial piece with its radial functions `F_0..=F_order`, factored for accuracy near
 /// the edge of the support and multiplied out for `q < NEAR_ORIGIN`, where the poles of the
-/// `F_m` must meet the terms they cancel against (METHOD.md §7).
+/// `F_m` must meet the terms they cancel against (docs/method.md §7).
 #[derive(Clone, Debug)]
 struct Piece {
     end: f64,

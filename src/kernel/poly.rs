@@ -84,7 +84,7 @@ impl Laurent {
         self
     }
 
-    /// `F'(q)/q`: the radial recurrence of METHOD.md §7, term by term
+    /// `F'(q)/q`: the radial recurrence of docs/method.md §7, term by term
     /// (`c_n q^n → n c_n q^(n−2)`).
     pub fn derivative_over_q(&self) -> Laurent {
         self.derivative().over_q()
@@ -154,7 +154,7 @@ pub struct LaurentF64 {
 
 impl LaurentF64 {
     /// The value at `q`. Terms with negative powers are dropped below `q = 1e-30`: they only ever
-    /// appear multiplied by a polynomial `P_{r,m}(y)` that vanishes faster (METHOD.md §7), so the
+    /// appear multiplied by a polynomial `P_{r,m}(y)` that vanishes faster (docs/method.md §7), so the
     /// product's limit is what dropping them gives, to within `1e-30` relative.
     #[inline]
     pub fn eval(&self, q: f64) -> f64 {

@@ -1,5 +1,5 @@
 //! The neighbourhood of one target: which particles its kernel sees, their offsets, volumes and
-//! smoothing lengths, and the length `H` the system is scaled by (METHOD.md §4). Both solve paths
+//! smoothing lengths, and the length `H` the system is scaled by (docs/method.md §4). Both solve paths
 //! (generated and reference) start from a [`Neighbourhood`].
 
 use crate::search::particles::ParticleSet;
@@ -27,7 +27,7 @@ pub enum Smoothing {
 pub struct Neighbourhood {
     /// Dimension (1, 2 or 3).
     pub dim: usize,
-    /// The scaling length `H` of METHOD.md §4 (the smoothing length for fixed and adaptive `h`).
+    /// The scaling length `H` of docs/method.md §4 (the smoothing length for fixed and adaptive `h`).
     pub scale: f64,
     /// Particle indices.
     pub index: Vec<u32>,

@@ -7,7 +7,7 @@ use crate::simd::LANES;
 ///
 /// `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)` with `q_j = |x_j − x|/h_j`, so that the
 /// kernel-derivative row `W_r = Σ_m P_{r,m}(y_j) G_{m,j}` equals `ΔΩ_j · H^{|r|} (D^r K)(x_j − x; h_j)`
-/// (METHOD.md §4 and §7).
+/// (docs/method.md §4 and §7).
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
     len: usize,

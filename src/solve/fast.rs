@@ -1,5 +1,5 @@
 //! The generated path: fill a [`Batch`] from a [`Neighbourhood`], then run the generated
-//! moment-based assembly and LU of the target's `(d, k)` pair (METHOD.md §3–§5).
+//! moment-based assembly and LU of the target's `(d, k)` pair (docs/method.md §3–§5).
 //!
 //! Everything from the batch to the solution is inlined into one function per instruction-set
 //! level ([`isa`]), so the same generated code runs with AVX-512 or AVX2 and fused multiply-adds
@@ -16,7 +16,7 @@ use crate::status::Status;
 
 /// Copies the neighbourhood into the batch and computes, lane by lane, the scaled offsets
 /// `y_j = (x_j − x)/H` and radial values `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)`
-/// (METHOD.md §4). Neighbours outside their kernel's support get `G = 0`. Returns how many are
+/// (docs/method.md §4). Neighbours outside their kernel's support get `G = 0`. Returns how many are
 /// inside it, and whether every `h_j = H` (then the Gaussian's `G_m` are proportional).
 #[inline(always)]
 pub(crate) fn fill_batch<L: Lanes>(
@@ -304,7 +304,7 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
 }
 
 /// Factors `Â`, checks its condition, solves for every right-hand side in `b` and writes the kept
-/// derivatives, unscaled (METHOD.md §4), into `out` (`rows` per field).
+/// derivatives, unscaled (docs/method.md §4), into `out` (`rows` per field).
 #[inline(always)]
 pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(
     a: &[[f64; M]; M],
@@ -393,7 +393,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
         Err(o) => return o,
     };
     P::weights::<I>(batch, &mut ws.w);
-    // φ_{α j} = Σ_r (Â⁻¹)_{α r} W_{r j} / H^{|α|} (METHOD.md §5), only for the kept rows.
+    // φ_{α j} = Σ_r (Â⁻¹)_{α r} W_{r j} / H^{|α|} (docs/method.md §5), only for the kept rows.
     for (i, &alpha) in spec.rows.iter().enumerate() {
         let row = &mut weights[i * n..(i + 1) * n];
         row.fill(0.0);

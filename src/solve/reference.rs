@@ -1,5 +1,5 @@
 //! The reference path: any `(d, k)`, run-time multi-indices and derivative tables, an nalgebra
-//! LU solve. It is written for clarity, straight from METHOD.md §3–§5, and is the oracle the
+//! LU solve. It is written for clarity, straight from docs/method.md §3–§5, and is the oracle the
 //! generated code is tested against.
 
 use crate::kernel::{self, Kernel, derivatives};

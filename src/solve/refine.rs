@@ -13,7 +13,7 @@
 //!   `ε κ ≪ 1` it brings ĉ to within a few `ε ‖ĉ‖` of the exact solution of the `f64` system
 //!   `Â ĉ = b̂` as it was assembled. It cannot undo the rounding of the assembly itself
 //!   (`Â` and `b̂` are sums over the neighbours carrying `~nε` relative errors), which is what
-//!   limits polynomial reproduction (METHOD.md §3).
+//!   limits polynomial reproduction (docs/method.md §3).
 
 /// How the residual of the refinement step is accumulated, or no refinement.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

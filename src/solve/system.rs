@@ -1,4 +1,4 @@
-//! One target's system `Â ĉ = b̂` (METHOD.md §3–§5), from a [`Neighbourhood`] to derivatives or
+//! One target's system `Â ĉ = b̂` (docs/method.md §3–§5), from a [`Neighbourhood`] to derivatives or
 //! stencil weights, on the generated path or the reference path.
 //!
 //! This is the layer the [`crate::Approximator`] runs per target; it is public so that tests,
@@ -12,7 +12,7 @@ use crate::solve::refine::Refinement;
 use crate::solve::{fast, reference};
 use crate::status::Status;
 
-/// Corrected SPH (the default) or the uncorrected sums of METHOD.md §2.
+/// Corrected SPH (the default) or the uncorrected sums of docs/method.md §2.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Method {
@@ -119,7 +119,7 @@ pub struct Workspace {
 }
 
 /// Per-field scaling by a power of two near `1 / max |f_j|`, exact in both directions, so that
-/// values near `1e±300` neither overflow nor underflow in `b̂` (METHOD.md §9, issue "extremes").
+/// values near `1e±300` neither overflow nor underflow in `b̂` (docs/method.md §9, issue "extremes").
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct FieldScale {
     /// Multiply the field by this before the solve.
@@ -162,7 +162,7 @@ pub(crate) fn unscale(mut v: f64, h: f64, n: u32) -> f64 {
     v
 }
 
-/// `c · up / H^n`, the solution of the scaled system back in the user's units (METHOD.md §4
+/// `c · up / H^n`, the solution of the scaled system back in the user's units (docs/method.md §4
 /// and the per-field power of two `up`). The two factors are applied in the order that keeps the
 /// intermediate in range: a representable result never overflows on the way.
 #[inline]
@@ -258,7 +258,7 @@ pub(crate) fn solve_checked(
     outcome
 }
 
-/// Stencil weights (METHOD.md §5) of one target: `weights[i * n + j]` multiplies `f` at
+/// Stencil weights (docs/method.md §5) of one target: `weights[i * n + j]` multiplies `f` at
 /// neighbour `j` (particle `nb.index[j]`) in kept derivative `i`, `n = nb.len()`. On failure the
 /// weights are zeroed and the outcome says why.
 pub fn stencil(nb: &Neighbourhood, spec: &SystemSpec, ws: &mut Workspace, weights: &mut Vec<f64>) -> Outcome {

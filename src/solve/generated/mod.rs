@@ -32,7 +32,7 @@ use crate::solve::batch::Batch;
 /// What a generated module provides for dimension `D`, `G = k + 1` radial functions and `M`
 /// unknowns.
 pub trait Pair<const D: usize, const G: usize, const M: usize> {
-    /// Multi-indices of the unknowns, METHOD.md §6 order (`[x, y, z]` exponents).
+    /// Multi-indices of the unknowns, docs/method.md §6 order (`[x, y, z]` exponents).
     const MULTI_INDICES: [[u8; 3]; M];
     /// Lane accumulators per field needed by [`Pair::assemble_proportional`].
     const T_PROPORTIONAL: usize;
