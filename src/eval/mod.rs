@@ -1,5 +1,5 @@
 //! Evaluation over many targets: the [`approximator`] (the public entry point, parallel over
-//! targets), the fused cell-list [`pipeline`] for one fixed `h`, [`stencil`]s that reuse one
+//! targets), the fused cell-list pipeline (`pipeline.rs`) for one fixed `h`, [`stencil`]s that reuse one
 //! factorisation for many fields, named derivative [`request`]s and the [`evaluation`] they fill.
 //!
 //! Imports every layer below it (foundation, SIMD, search, solve), never the audit.

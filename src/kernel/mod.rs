@@ -248,7 +248,7 @@ impl Kernel {
     /// [`Kernel::radial`] for [`LANES`](crate::simd::LANES) neighbours at once, from their
     /// squared radii `q2`: `out[m]` receives `F_m` (without `σ_d`), zero outside the support.
     #[inline(always)]
-    pub fn radial_lanes<L: Lanes>(&self, q2: L, out: &mut [L]) {
+    pub(crate) fn radial_lanes<L: Lanes>(&self, q2: L, out: &mut [L]) {
         let r = self.kind.support_radius();
         let r2 = L::splat(r * r);
         if self.pieces.is_empty() {

@@ -184,7 +184,7 @@ impl LaurentF64 {
     /// [`LaurentF64::eval`] on [`LANES`](crate::simd::LANES) radii at once;
     /// `inv_q = 1/max(q, 1e-30)`.
     #[inline(always)]
-    pub fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {
+    pub(crate) fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {
         let full = horner_lanes(&self.coeffs, q);
         if self.low >= 0 {
             return (0..self.low).fold(full, |acc, _| acc * q);
@@ -200,7 +200,7 @@ impl FactoredF64 {
     /// [`FactoredF64::eval`] on [`LANES`](crate::simd::LANES) radii at once (see
     /// [`LaurentF64::eval_lanes`]).
     #[inline(always)]
-    pub fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {
+    pub(crate) fn eval_lanes<L: Lanes>(&self, q: L, inv_q: L) -> L {
         let c = self.cofactor.eval_lanes(q, inv_q);
         if self.p == 0 {
             return c;
