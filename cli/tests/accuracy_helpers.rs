@@ -6,7 +6,7 @@
 use crate::common::c_reproduction;
 use crate::common::highprec::{self, Big, PREC, big};
 use crate::common::*;
-use crate::util::ksph;
+use crate::util::{Dir, Table, csv_text, ksph};
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index::{self, MultiIndex};
 use ksph::neighbourhood::Neighbourhood;
@@ -326,36 +326,27 @@ fn fallback_retries_ill_conditioned_targets_and_keeps_hopeless_ones() {
 // The command line
 
 /// Particles and targets of [`lattice`] / [`TARGETS`] as CSV files in a fresh folder.
-fn files(name: &str) -> (std::path::PathBuf, String, String) {
-    let dir = std::env::temp_dir().join(format!("ksph-helpers-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+fn files(name: &str) -> (Dir, String, String) {
+    let dir = Dir::new(name);
     let (_, f, pts) = lattice();
-    let mut p = String::from("x,y,vol,f\n");
-    for (q, v) in pts.iter().zip(&f) {
-        p += &format!("{},{},0.01,{}\n", q[0], q[1], v);
-    }
-    let t = "x,y\n0.5,0.5\n-0.05,-0.05\n";
-    std::fs::write(dir.join("p.csv"), p).unwrap();
-    std::fs::write(dir.join("t.csv"), t).unwrap();
-    let path = |n: &str| dir.join(n).to_str().unwrap().to_string();
-    (dir.clone(), path("p.csv"), path("t.csv"))
-}
-
-fn table(text: &str) -> Vec<Vec<String>> {
-    text.lines()
-        .map(|l| l.split(',').map(str::to_string).collect())
-        .collect()
+    let rows: Vec<Vec<f64>> = pts.iter().zip(&f).map(|(q, &v)| vec![q[0], q[1], 0.01, v]).collect();
+    let p = dir.write("p.csv", csv_text(&["x", "y", "vol", "f"], &rows));
+    let t = dir.write(
+        "t.csv",
+        csv_text(&["x", "y"], &[TARGETS[..2].to_vec(), TARGETS[2..].to_vec()]),
+    );
+    (dir, p, t)
 }
 
 #[test]
 fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
-    let (dir, p, t) = files("fallback");
+    let (_dir, p, tgt) = files("fallback");
     let base = [
         "approx",
         "--particles",
         &p,
         "--targets",
-        &t,
+        &tgt,
         "--order",
         "2",
         "--kernel",
@@ -366,20 +357,20 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
     // Default: no order_used column, the corner fails, --strict exits 1.
     let run = ksph(&[&base[..], &["--strict"]].concat());
     assert_eq!(run.code, Some(1), "{}", run.stderr);
-    let rows = table(&run.stdout);
+    let t = Table::parse(&run.stdout);
     assert_eq!(
-        rows[0],
+        t.header,
         ["x", "y", "f", "f_x", "f_y", "f_xx", "f_xy", "f_yy", "rcond", "status"]
     );
-    assert_eq!(rows[2][9], "too_few_neighbors");
+    assert_eq!(t.status(1), "too_few_neighbors");
     assert!(run.stderr.contains("1 ok, 1 too_few_neighbors"), "{}", run.stderr);
 
     let run = ksph(&[&base[..], &["--fallback", "lower-order", "--strict"]].concat());
     assert_eq!(run.code, Some(0), "a rescued target counts as ok: {}", run.stderr);
     assert!(run.stderr.contains("2 ok (1 at a lower order)"), "{}", run.stderr);
-    let rows = table(&run.stdout);
+    let t = Table::parse(&run.stdout);
     assert_eq!(
-        rows[0],
+        t.header,
         [
             "x",
             "y",
@@ -394,18 +385,18 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
             "status"
         ]
     );
-    assert_eq!((rows[1][9].as_str(), rows[1][10].as_str()), ("2", "ok"));
-    assert!(rows[1][2..9].iter().all(|c| !c.is_empty()), "{:?}", rows[1]);
-    let corner = &rows[2];
-    assert_eq!((corner[9].as_str(), corner[10].as_str()), ("1", "ok"), "{corner:?}");
-    let num = |i: usize| corner[i].parse::<f64>().unwrap();
-    assert!((num(2) - linear(-0.05, -0.05)).abs() < 1e-10, "{corner:?}");
-    assert!((num(3) - 2.0).abs() < 1e-8 && (num(4) + 3.0).abs() < 1e-8, "{corner:?}");
+    assert_eq!((t.cell(0, "order_used"), t.status(0)), ("2", "ok"));
+    assert!(t.rows[0][2..9].iter().all(|c| !c.is_empty()), "{:?}", t.rows[0]);
+    let corner = &t.rows[1];
+    assert_eq!((t.cell(1, "order_used"), t.status(1)), ("1", "ok"), "{corner:?}");
+    let (value, fx, fy) = (t.num(1, "f"), t.num(1, "f_x"), t.num(1, "f_y"));
+    assert!((value - linear(-0.05, -0.05)).abs() < 1e-10, "{corner:?}");
+    assert!((fx - 2.0).abs() < 1e-8 && (fy + 3.0).abs() < 1e-8, "{corner:?}");
     assert!(
-        corner[5..8].iter().all(String::is_empty),
+        ["f_xx", "f_xy", "f_yy"].iter().all(|c| t.cell(1, c).is_empty()),
         "second derivatives: {corner:?}"
     );
-    assert!(num(8) > 0.0);
+    assert!(t.num(1, "rcond") > 0.0);
 
     // `none` is the default spelled out; anything else, or with --plain, is a usage error.
     let run = ksph(&[&base[..], &["--fallback", "none"]].concat());
@@ -420,12 +411,11 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
         assert_eq!(run.code, Some(2), "{extra:?}: {}", run.stderr);
         assert!(run.stdout.is_empty());
     }
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn cli_refine_keeps_the_columns_and_agrees_within_rounding() {
-    let (dir, p, _) = files("refine");
+    let (_dir, p, _) = files("refine");
     let base = [
         "approx",
         "--particles",
@@ -440,20 +430,22 @@ fn cli_refine_keeps_the_columns_and_agrees_within_rounding() {
     let plain = ksph(&base);
     let refined = ksph(&[&base[..], &["--refine"]].concat());
     assert_eq!((plain.code, refined.code), (Some(0), Some(0)), "{}", refined.stderr);
-    let (a, b) = (table(&plain.stdout), table(&refined.stdout));
-    assert_eq!(a[0], b[0]);
-    assert_eq!(a.len(), b.len());
-    for (ra, rb) in a[1..].iter().zip(&b[1..]) {
+    let (a, b) = (Table::parse(&plain.stdout), Table::parse(&refined.stdout));
+    assert_eq!(a.header, b.header);
+    assert_eq!(a.rows.len(), b.rows.len());
+    for r in 0..a.rows.len() {
         // Same status and rcond; values agree to the §3 bound of a linear field (tiny).
-        assert_eq!((&ra[8], &ra[9]), (&rb[8], &rb[9]));
-        if ra[9] != "ok" {
+        assert_eq!((a.cell(r, "rcond"), a.status(r)), (b.cell(r, "rcond"), b.status(r)));
+        if a.status(r) != "ok" {
             continue;
         }
-        let rcond: f64 = ra[8].parse().unwrap();
-        for i in 2..5 {
-            let (x, y): (f64, f64) = (ra[i].parse().unwrap(), rb[i].parse().unwrap());
-            assert!((x - y).abs() * H <= 200.0 * EPS / rcond * 4.0, "{ra:?} vs {rb:?}");
+        let rcond = a.num(r, "rcond");
+        for name in ["f", "f_x", "f_y"] {
+            let (x, y) = (a.num(r, name), b.num(r, name));
+            assert!(
+                (x - y).abs() * H <= 200.0 * EPS / rcond * 4.0,
+                "target {r} {name}: {x} vs {y}"
+            );
         }
     }
-    let _ = std::fs::remove_dir_all(dir);
 }

@@ -1,5 +1,5 @@
-//! The `ksph` command line, run as a user runs it: the built binary on files in a temporary
-//! folder. Covers the output contract (column names and order, numbers that round-trip, empty
+//! `ksph approx`, run as a user runs it: the built binary on files in a temporary folder.
+//! Covers the output contract (column names and order, numbers that round-trip, empty
 //! cells for failed targets, exit statuses, the stderr summary), polynomial reproduction
 //! through the CLI, every option, and every kind of bad input (exit 2, one message naming the
 //! file, line and column, nothing on stdout).
@@ -11,74 +11,6 @@ use std::path::Path;
 
 // ---------------------------------------------------------------------------------------------
 // Helpers
-
-/// `ksph approx` with `args`, which must succeed (exit 0).
-fn approx_ok(args: &[&str]) -> (Table, String) {
-    let mut all = vec!["approx"];
-    all.extend_from_slice(args);
-    let run = ksph(&all);
-    assert_eq!(run.code, Some(0), "ksph {all:?} failed:\n{}", run.stderr);
-    (Table::parse(&run.stdout), run.stderr)
-}
-
-/// The shortest round-trip form, as the CLI writes numbers.
-fn fmt(v: f64) -> String {
-    ryu::Buffer::new().format(v).to_string()
-}
-
-/// A CSV file: the header, then one line per row.
-fn csv_text(header: &[&str], rows: &[Vec<f64>]) -> String {
-    let mut s = header.join(",") + "\n";
-    for r in rows {
-        s += &r.iter().map(|&v| fmt(v)).collect::<Vec<_>>().join(",");
-        s += "\n";
-    }
-    s
-}
-
-/// Output parsed by the csv crate (so quoting would be handled), cells kept as text.
-struct Table {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-impl Table {
-    fn parse(text: &str) -> Table {
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .from_reader(text.as_bytes());
-        let mut records = reader
-            .records()
-            .map(|r| r.unwrap().iter().map(str::to_string).collect::<Vec<_>>());
-        let header = records.next().expect("a header line");
-        let rows: Vec<Vec<String>> = records.collect();
-        for r in &rows {
-            assert_eq!(r.len(), header.len(), "row {r:?} against header {header:?}");
-        }
-        Table { header, rows }
-    }
-
-    fn col(&self, name: &str) -> usize {
-        self.header
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
-    }
-
-    fn cell(&self, row: usize, name: &str) -> &str {
-        &self.rows[row][self.col(name)]
-    }
-
-    fn num(&self, row: usize, name: &str) -> f64 {
-        let c = self.cell(row, name);
-        c.parse()
-            .unwrap_or_else(|_| panic!("row {row} column {name}: {c:?} is not a number"))
-    }
-
-    fn status(&self, row: usize) -> &str {
-        self.cell(row, "status")
-    }
-}
 
 /// Columns that hold numbers (all but `status`).
 fn assert_numbers_round_trip(t: &Table) {
@@ -102,20 +34,6 @@ fn assert_no_nan_or_inf(text: &str) {
         !lower.contains("nan") && !lower.contains("inf"),
         "nan or inf in:\n{text}"
     );
-}
-
-/// Bad input: exit status 2, nothing on stdout, one line `ksph: error: …` containing every
-/// needle.
-#[track_caller]
-fn assert_rejected(run: &Run, needles: &[&str]) {
-    assert_eq!(run.code, Some(2), "exit status; stderr:\n{}", run.stderr);
-    assert!(run.stdout.is_empty(), "stdout should be empty:\n{}", run.stdout);
-    let lines: Vec<&str> = run.stderr.lines().collect();
-    assert_eq!(lines.len(), 1, "exactly one line on stderr:\n{}", run.stderr);
-    assert!(lines[0].starts_with("ksph: error: "), "{}", lines[0]);
-    for needle in needles {
-        assert!(lines[0].contains(needle), "{needle:?} missing from: {}", lines[0]);
-    }
 }
 
 /// The 2-D scene used by most tests: a jittered 12 × 12 lattice, volumes near Δx², and a
@@ -603,24 +521,23 @@ fn out_file_has_exactly_what_stdout_has() {
 fn reference_path_note_once() {
     let dir = Dir::new("note");
     let (p, _, dx) = particles_2d(&dir);
+    let h = fmt(3.0 * dx);
     let run = |order: &str| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_ksph"))
-            .args([
-                "approx",
-                "--particles",
-                &p,
-                "--order",
-                order,
-                "--kernel",
-                "gaussian",
-                "--h",
-            ])
-            .arg(fmt(3.0 * dx))
-            .stdin(std::process::Stdio::null())
-            .output()
-            .expect("the ksph binary runs");
-        assert_eq!(out.status.code(), Some(0));
-        String::from_utf8(out.stderr).unwrap()
+        let run = Ksph::new(&[
+            "approx",
+            "--particles",
+            &p,
+            "--order",
+            order,
+            "--kernel",
+            "gaussian",
+            "--h",
+            &h,
+        ])
+        .keep_reference_note()
+        .run();
+        assert_eq!(run.code, Some(0));
+        run.stderr
     };
     let stderr = run("5");
     let lines: Vec<&str> = stderr.lines().collect();
@@ -1429,7 +1346,7 @@ fn rejects_an_unwritable_output_and_writes_no_output_on_bad_input() {
 fn usage_errors_exit_2() {
     let dir = Dir::new("usage");
     let p = good_particles(&dir);
-    let cases: [&[&str]; 6] = [
+    let cases: [&[&str]; 5] = [
         &[
             "approx",
             "--particles",
@@ -1467,7 +1384,6 @@ fn usage_errors_exit_2() {
             "--h",
             "abc",
         ],
-        &["frobnicate"],
     ];
     for args in cases {
         let run = ksph(args);
@@ -1478,68 +1394,6 @@ fn usage_errors_exit_2() {
     let help = ksph(&["approx", "--help"]);
     assert_eq!(help.code, Some(0));
     assert!(help.stdout.contains("--neighbors") && help.stdout.contains("--rcond-min"));
-}
-
-// ---------------------------------------------------------------------------------------------
-// The demo
-
-/// The table rows of the demo: method name → cells after the name.
-fn demo_rows(stdout: &str) -> Vec<(String, Vec<String>)> {
-    stdout
-        .lines()
-        .filter(|l| l.starts_with("plain SPH") || l.starts_with("corrected k="))
-        .map(|l| {
-            let (name, rest) = l.split_at(15);
-            (
-                name.trim().to_string(),
-                rest.split_whitespace().map(str::to_string).collect(),
-            )
-        })
-        .collect()
-}
-
-#[test]
-fn demo_and_no_arguments_print_the_same_table() {
-    let demo = ksph(&["demo"]);
-    assert_eq!(demo.code, Some(0), "{}", demo.stderr);
-    let bare = ksph(&[]);
-    assert_eq!(bare.code, Some(0), "{}", bare.stderr);
-    for s in [
-        "N = 10000",
-        "Halton",
-        "gaussian",
-        "h/Δx = 1.3",
-        "rayon threads",
-        "µs/target",
-    ] {
-        assert!(demo.stdout.contains(s), "{s:?} missing:\n{}", demo.stdout);
-    }
-    let rows = demo_rows(&demo.stdout);
-    let names: Vec<&str> = rows.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names, ["plain SPH", "corrected k=1", "corrected k=2", "corrected k=3"]);
-    let num = |r: usize, c: usize| rows[r].1[c].parse::<f64>().unwrap();
-    for (r, (_, cells)) in rows.iter().enumerate() {
-        assert_eq!(cells.len(), 8, "{cells:?}");
-        assert_eq!(cells[6], "0", "no failed target on Halton points");
-        assert!(num(r, 7) > 0.0);
-    }
-    // Order 1 has no Hessian.
-    assert_eq!((rows[1].1[4].as_str(), rows[1].1[5].as_str()), ("—", "—"));
-    // Correction beats plain SPH, and the error of f falls with the order.
-    assert!(
-        num(1, 0) < num(0, 0) && num(2, 0) < num(1, 0) && num(3, 0) < num(2, 0),
-        "{:?}",
-        rows
-    );
-    assert!(num(2, 4) < num(0, 4), "Hessian: corrected order 2 beats plain SPH");
-    // Everything but the timings is deterministic.
-    let strip = |s: &str| {
-        demo_rows(s)
-            .into_iter()
-            .map(|(n, mut c)| (n, c.drain(..7).collect::<Vec<_>>()))
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(strip(&bare.stdout), strip(&demo.stdout));
 }
 
 // ---------------------------------------------------------------------------------------------

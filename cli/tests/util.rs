@@ -1,5 +1,6 @@
 //! The one way the tests run `ksph`: the built binary, in a fresh temporary folder per test,
-//! with a check that it never panicked (ripgrep's `tests/util.rs` habit).
+//! with a check that it never panicked (ripgrep's `tests/util.rs` habit); and what more than one
+//! subcommand's tests need around it: CSV written and read back.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -43,24 +44,56 @@ pub struct Run {
     pub stderr: String,
 }
 
-/// Runs the `ksph` binary; fails the test if it panicked.
+/// Runs the `ksph` binary; fails the test if it panicked. The reference-path note is removed
+/// (see [`without_reference_note`]); [`Ksph`] keeps it.
 pub fn ksph(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
-        .args(args)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("the ksph binary runs");
-    let run = Run {
-        code: out.status.code(),
-        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
-        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
-    };
-    assert!(
-        !run.stderr.contains("panicked"),
-        "ksph panicked on {args:?}:\n{}",
-        run.stderr
-    );
-    without_reference_note(run)
+    Ksph::new(args).run()
+}
+
+/// A `ksph` run with more control than [`ksph`] gives: the one place the binary is spawned.
+/// (Stdin is always empty; a test that needs input or environment would add it here.)
+pub struct Ksph {
+    args: Vec<String>,
+    keep_reference_note: bool,
+}
+
+impl Ksph {
+    pub fn new(args: &[&str]) -> Ksph {
+        Ksph {
+            args: args.iter().map(|a| a.to_string()).collect(),
+            keep_reference_note: false,
+        }
+    }
+
+    /// Leaves the reference-path note on stderr, for the test of the note itself.
+    pub fn keep_reference_note(mut self) -> Ksph {
+        self.keep_reference_note = true;
+        self
+    }
+
+    pub fn run(self) -> Run {
+        let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
+            .args(&self.args)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .expect("the ksph binary runs");
+        let run = Run {
+            code: out.status.code(),
+            stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
+            stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
+        };
+        assert!(
+            !run.stderr.contains("panicked"),
+            "ksph panicked on {:?}:\n{}",
+            self.args,
+            run.stderr
+        );
+        if self.keep_reference_note {
+            run
+        } else {
+            without_reference_note(run)
+        }
+    }
 }
 
 /// The note `ksph approx` prints when a pair is not generated in this build: `(d, k)` and the
@@ -100,5 +133,76 @@ pub fn assert_rejected(run: &Run, needles: &[&str]) {
     assert!(lines[0].starts_with("ksph: error: "), "{}", lines[0]);
     for needle in needles {
         assert!(lines[0].contains(needle), "{needle:?} missing from: {}", lines[0]);
+    }
+}
+
+/// `ksph approx` with `args`, which must succeed (exit 0): the output table and stderr.
+pub fn approx_ok(args: &[&str]) -> (Table, String) {
+    let mut all = vec!["approx"];
+    all.extend_from_slice(args);
+    let run = ksph(&all);
+    assert_eq!(run.code, Some(0), "ksph {all:?} failed:\n{}", run.stderr);
+    (Table::parse(&run.stdout), run.stderr)
+}
+
+// ---------------------------------------------------------------------------------------------
+// CSV
+
+/// The shortest round-trip form, as the CLI writes numbers.
+pub fn fmt(v: f64) -> String {
+    ryu::Buffer::new().format(v).to_string()
+}
+
+/// A CSV file: the header, then one line per row.
+pub fn csv_text(header: &[&str], rows: &[Vec<f64>]) -> String {
+    let mut s = header.join(",") + "\n";
+    for r in rows {
+        s += &r.iter().map(|&v| fmt(v)).collect::<Vec<_>>().join(",");
+        s += "\n";
+    }
+    s
+}
+
+/// Output parsed by the csv crate (so quoting would be handled), cells kept as text.
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    pub fn parse(text: &str) -> Table {
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(text.as_bytes());
+        let mut records = reader
+            .records()
+            .map(|r| r.unwrap().iter().map(str::to_string).collect::<Vec<_>>());
+        let header = records.next().expect("a header line");
+        let rows: Vec<Vec<String>> = records.collect();
+        for r in &rows {
+            assert_eq!(r.len(), header.len(), "row {r:?} against header {header:?}");
+        }
+        Table { header, rows }
+    }
+
+    pub fn col(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
+    }
+
+    pub fn cell(&self, row: usize, name: &str) -> &str {
+        &self.rows[row][self.col(name)]
+    }
+
+    pub fn num(&self, row: usize, name: &str) -> f64 {
+        let c = self.cell(row, name);
+        c.parse()
+            .unwrap_or_else(|_| panic!("row {row} column {name}: {c:?} is not a number"))
+    }
+
+    pub fn status(&self, row: usize) -> &str {
+        self.cell(row, "status")
     }
 }
