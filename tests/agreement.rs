@@ -1,17 +1,36 @@
 //! The generated path agrees with the reference path (and stencils with direct solves) within
-//! `2 (n + 4M) ε κ (max|f| + ‖ĉ‖∞)`. Perturbation theory for `Â ĉ = b̂` gives
+//! `2 (n + 4M) ε κ (max|f| + ‖ĉ‖∞)`, plus, between the two paths, the effect of their different
+//! roundings of the kernel's argument. Perturbation theory for `Â ĉ = b̂` gives
 //! `‖δĉ‖ ≲ κ (‖δb̂‖/‖Â‖ + ‖δÂ‖/‖Â‖ ‖ĉ‖)`; the rounding errors of either path are bounded by
 //! `(n + 4M) ε` relative (see `common::c_reproduction`), `b̂` scales with `max|f|`, and for
 //! random data (unlike polynomials) `‖ĉ‖` can be far larger than `max|f|`, so it enters the
 //! scale. The difference of two paths is within twice one path's bound: a few hundred `ε κ`.
+//!
+//! The paths compute `q = |x_j − x|/h_j` differently (`|y|/h_j` against `|y/H|·(H/h_j)`), so
+//! each neighbour's weights see arguments a few `ε` apart. Near the edge of a compact support
+//! that is not a small relative change of the weight (`|q W'(q)/W(q)|` is unbounded as
+//! `W → 0`), so the relative bound above does not cover it when every neighbour sits near the
+//! edge (seen: quintic spline, d = 1, k = 0, variable h, 9e-15 against 3e-15). The term
+//! [`ArgumentRounding`] adds is derived per case from the neighbourhood (`tests/common`).
 
 use crate::common::c_reproduction;
 use crate::common::*;
 use ksph::kernel::Kernel;
 use ksph::multi_index;
+use ksph::reference;
 use ksph::system::{self, Backend, Method, SystemSpec, Workspace};
 use ksph::testing::neighbourhood;
 use proptest::prelude::*;
+use std::cell::Cell;
+
+/// `default` cases, or `PROPTEST_CASES` when it is set (for long runs by hand: the explicit
+/// count of a `Config` otherwise wins over the variable).
+fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
 
 fn spec(kernel: &Kernel, k: u32, backend: Backend, method: Method) -> SystemSpec {
     let mut s = SystemSpec::new(kernel.clone(), k);
@@ -30,23 +49,20 @@ fn scaled(values: &[f64], alphas: &[ksph::MultiIndex], h: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Random cases (a fresh seed each run; a failure prints the shrunk case).
 #[test]
 fn generated_and_reference_paths_agree() {
+    // The worst observed |generated − reference| / tolerance, and against the tolerance
+    // without the argument term (which exceeds 1 on the cases that need the term).
+    let (worst, worst_without) = (Cell::new(0.0f64), Cell::new(0.0f64));
+    let total = Cell::new(0usize);
     for (d, k) in generated_pairs() {
         let m = unknowns(d, k);
         let alphas = multi_index::up_to(d, k);
-        // A fixed seed: the tolerance below covers the rounding of the assembly and the solve,
-        // but not that the two paths round the kernel's argument `q` differently (`|y|/h_j`
-        // against `|y/H|·(H/h_j)`), which near the edge of the support moves a weight by up to
-        // `|K'(q)| q ε`. With every neighbour near the edge that term can exceed the bound (seen
-        // once: quintic spline, d = 1, k = 0, variable h, 9e-15 against 3e-15). Until the bound
-        // includes it, the cases are fixed so that a run cannot fail at random.
-        let config = proptest::test_runner::Config {
-            cases: 24,
+        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
+            cases: cases(24),
             ..Default::default()
-        };
-        let rng = proptest::test_runner::TestRng::deterministic_rng(config.rng_algorithm);
-        let mut runner = proptest::test_runner::TestRunner::new_with_rng(config, rng);
+        });
         let strategy = (
             neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0),
             proptest::collection::vec(-1.0..1.0f64, 4 * m + 12),
@@ -59,8 +75,10 @@ fn generated_and_reference_paths_agree() {
                 let nb = nspec.build(kind.support_radius());
                 let f = &values[..nb.len()];
                 let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                let kappa = condition(&nb, &kernel, k);
+                let (a_hat, _, _) = reference::assemble(&nb, &kernel, k);
+                let kappa = 1.0 / reference::reciprocal_condition(&a_hat);
                 prop_assume!(kappa.is_finite() && kappa < 1e13);
+                let argument = ArgumentRounding::new(&nb, &kernel, k);
                 let mut ws = Workspace::default();
                 let (mut fast, mut slow) = (vec![0.0; m], vec![0.0; m]);
                 let gen_spec = spec(&kernel, k, Backend::Auto, Method::Corrected);
@@ -75,25 +93,35 @@ fn generated_and_reference_paths_agree() {
                 );
                 prop_assert!(o1.status.is_ok() && o2.status.is_ok(), "{o1:?} {o2:?}");
                 // Both estimate 1/κ₁ from an inverse computed in floating point: they agree to
-                // within the inverse's own relative accuracy, ~κε.
+                // within the inverse's own relative accuracy, ~κε, and to first order within
+                // (κ + 1) ‖δÂ‖₁/‖Â‖₁ for the argument's rounding (‖Â‖ moves by ‖δÂ‖, ‖Â⁻¹‖ by
+                // ‖Â⁻¹‖² ‖δÂ‖).
                 let (r1, r2) = (o1.rcond.unwrap(), o2.rcond.unwrap());
+                let moved_a = norm1(&argument.matrix()) / norm1(&a_hat);
                 prop_assert!(
-                    (r1 / r2 - 1.0).abs() <= 1e-6f64.max(100.0 * EPS * kappa),
+                    (r1 / r2 - 1.0).abs() <= 1e-6f64.max(100.0 * EPS * kappa + (kappa + 1.0) * moved_a),
                     "rcond {r1:e} vs {r2:e}"
                 );
                 let (a, b) = (scaled(&fast, &alphas, nb.scale), scaled(&slow, &alphas, nb.scale));
                 let cmax = b.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
-                let tol = 2.0 * c_reproduction(nb.len(), m) * EPS * kappa * (fmax + cmax);
+                let rounding = 2.0 * c_reproduction(nb.len(), m) * EPS * kappa * (fmax + cmax);
+                let moved = argument.solution(&a_hat, f, &b);
                 for i in 0..m {
+                    let tol = rounding + moved[i];
+                    let err = (a[i] - b[i]).abs();
+                    worst.set(worst.get().max(err / tol));
+                    worst_without.set(worst_without.get().max(err / rounding));
                     prop_assert!(
-                        (a[i] - b[i]).abs() <= tol,
-                        "{kind} d={d} k={k} {}: generated {} vs reference {} (tolerance {tol:e}, κ = {kappa:e})",
+                        err <= tol,
+                        "{kind} d={d} k={k} {}: generated {} vs reference {} (tolerance {rounding:e} + {:e} for the argument, κ = {kappa:e})",
                         alphas[i],
                         a[i],
-                        b[i]
+                        b[i],
+                        moved[i]
                     );
                 }
-                // Plain SPH: the same sums, no solve; only summation order differs.
+                // Plain SPH: the same sums, no solve; the summation order differs, and the
+                // argument's rounding moves the sums by up to `η Σ_j E_{rj} |f_j|`.
                 let (mut p1, mut p2) = (vec![0.0; m], vec![0.0; m]);
                 system::solve(
                     &nb,
@@ -111,19 +139,33 @@ fn generated_and_reference_paths_agree() {
                 );
                 let (a, b) = (scaled(&p1, &alphas, nb.scale), scaled(&p2, &alphas, nb.scale));
                 let wsum: f64 = a.iter().chain(&b).map(|v| v.abs()).sum::<f64>() + fmax;
+                let moved = argument.sums(f);
                 for i in 0..m {
                     prop_assert!(
-                        (a[i] - b[i]).abs() <= 2.0 * nb.len() as f64 * EPS * wsum * 10.0,
-                        "plain {}: {} vs {}",
+                        (a[i] - b[i]).abs() <= 2.0 * nb.len() as f64 * EPS * wsum * 10.0 + moved[i],
+                        "plain {}: {} vs {} (argument term {:e})",
                         alphas[i],
                         a[i],
-                        b[i]
+                        b[i],
+                        moved[i]
                     );
                 }
+                total.set(total.get() + 1);
                 Ok(())
             })
             .unwrap();
     }
+    eprintln!(
+        "{} cases: worst |generated − reference| / tolerance {:.3}; against the tolerance without the argument term {:.3}",
+        total.get(),
+        worst.get(),
+        worst_without.get()
+    );
+}
+
+/// `‖A‖₁`, the largest column sum.
+fn norm1(a: &nalgebra::DMatrix<f64>) -> f64 {
+    a.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max)
 }
 
 #[test]
