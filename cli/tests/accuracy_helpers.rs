@@ -3,10 +3,10 @@
 //! lower orders (`Config::fallback(Fallback::LowerOrder)`, `ksph approx --fallback lower-order`),
 //! through the library and the command line.
 
-use crate::common::c_reproduction;
 use crate::common::highprec::{self, Big, PREC, big};
 use crate::common::*;
-use crate::util::{Dir, Table, csv_text, ksph};
+use crate::common::{ArgumentRounding, c_reproduction};
+use crate::util::{Dir, Table, brute_neighbourhood, csv_text, ksph, max_abs};
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index::{self, MultiIndex};
 use ksph::neighbourhood::Neighbourhood;
@@ -212,6 +212,30 @@ fn linear(x: f64, y: f64) -> f64 {
 const H: f64 = 0.13;
 const TARGETS: [f64; 4] = [0.5, 0.5, -0.05, -0.05];
 
+/// The neighbourhood of [`lattice`] a target sees at `H` (brute force) and the field on it.
+fn lattice_neighbourhood(x: [f64; 2]) -> (Neighbourhood, Vec<f64>) {
+    let (_, f, pts) = lattice();
+    let pts: Vec<[f64; 3]> = pts.iter().map(|p| [p[0], p[1], 0.0]).collect();
+    let radius = KernelKind::WendlandC4.support_radius() * H;
+    (
+        brute_neighbourhood(&pts, &[0.01; 100], 2, &[x[0], x[1], 0.0], radius, H),
+        f,
+    )
+}
+
+/// METHOD.md §3's bound `C ε κ₁ max_j |f_j|` (`C = n + 4M`, `κ₁` of the reference assembly) on
+/// the scaled reproduction error at order `k` of the target `(x, y)`.
+fn reproduction_bound(x: [f64; 2], k: u32) -> f64 {
+    let (nb, f) = lattice_neighbourhood(x);
+    let kernel = Kernel::new(KernelKind::WendlandC4, 2, k).unwrap();
+    c_reproduction(nb.len(), unknowns(2, k)) * EPS * condition(&nb, &kernel, k) * max_abs(&nb, &f)
+}
+
+/// [`reproduction_bound`] at the corner target `TARGETS[1]`.
+fn corner_bound(k: u32) -> f64 {
+    reproduction_bound([TARGETS[2], TARGETS[3]], k)
+}
+
 fn check_rescued_corner(backend: Backend) {
     let (particles, f, _) = lattice();
     let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(H)).backend(backend);
@@ -276,7 +300,12 @@ fn fallback_respects_the_kept_derivatives() {
         .unwrap();
     assert_eq!(eval.order_used(1), 1);
     let row = eval.row(1, 0).expect("every kept derivative exists at order 1");
-    assert!((row[0] - 2.0).abs() < 1e-8 && (row[1] + 3.0).abs() < 1e-8, "{row:?}");
+    // The linear field reproduced at order 1 (METHOD.md §3): |c_α − D^α f| h ≤ C ε κ₁ max_j |f_j|.
+    let tol = corner_bound(1) / H;
+    assert!(
+        (row[0] - 2.0).abs() <= tol && (row[1] + 3.0).abs() <= tol,
+        "{row:?} (tolerance {tol:e})"
+    );
 
     let second = base.derivatives(vec![MultiIndex([2, 0, 0])]);
     let eval = Approximator::new(&particles, second)
@@ -312,7 +341,23 @@ fn fallback_retries_ill_conditioned_targets_and_keeps_hopeless_ones() {
         .unwrap();
     assert_eq!((eval.status(0), eval.order_used(0)), (Status::Ok, 1));
     let used = eval.rcond(0).unwrap();
-    assert!((used / r1 - 1.0).abs() < 1e-6, "rcond {used:e}, order 1 alone {r1:e}");
+    // Two computations of 1/κ₁ of the same order-1 system: each path's Â is within
+    // (n + 4M) ε of the exact one (relative, normwise; common::c_reproduction), which moves
+    // ‖Â‖ by as much and ‖Â⁻¹‖ by κ₁ times as much, so rcond by (κ₁ + 1)(n + 4M) ε, twice for
+    // two paths; their different kernel arguments add (κ₁ + 1) ‖δÂ‖₁/‖Â‖₁ with
+    // |δÂ| ≤ common::ArgumentRounding::matrix (the kernel's slope over the arguments'
+    // difference and its own rounding at each).
+    let (nb, _) = lattice_neighbourhood(vertex);
+    let kernel = Kernel::new(KernelKind::WendlandC4, 2, 1).unwrap();
+    let (a, _, _) = reference::assemble(&nb, &kernel, 1);
+    let kappa = 1.0 / reference::reciprocal_condition(&a);
+    let norm1 = |m: &nalgebra::DMatrix<f64>| m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
+    let moved = norm1(&ArgumentRounding::new(&nb, &kernel, 1).matrix()) / norm1(&a);
+    let tol = (kappa + 1.0) * (2.0 * c_reproduction(nb.len(), 3) * EPS + moved);
+    assert!(
+        (used / r1 - 1.0).abs() <= tol,
+        "rcond {used:e}, order 1 alone {r1:e} (tolerance {tol:e})"
+    );
     // A target with no neighbour fails at every order: it keeps the status of order 2.
     let eval = Approximator::new(&particles, config.fallback(Fallback::LowerOrder))
         .unwrap()
@@ -389,9 +434,19 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
     assert!(t.rows[0][2..9].iter().all(|c| !c.is_empty()), "{:?}", t.rows[0]);
     let corner = &t.rows[1];
     assert_eq!((t.cell(1, "order_used"), t.status(1)), ("1", "ok"), "{corner:?}");
+    // Order 1 reproduces the linear field (METHOD.md §3): |c_α − D^α f| h^{|α|} ≤ C ε κ₁ max|f_j|
+    // with κ₁ of the corner's order-1 reference assembly.
+    let tol = corner_bound(1);
     let (value, fx, fy) = (t.num(1, "f"), t.num(1, "f_x"), t.num(1, "f_y"));
-    assert!((value - linear(-0.05, -0.05)).abs() < 1e-10, "{corner:?}");
-    assert!((fx - 2.0).abs() < 1e-8 && (fy + 3.0).abs() < 1e-8, "{corner:?}");
+    assert!(
+        (value - linear(-0.05, -0.05)).abs() <= tol,
+        "{corner:?} (tolerance {tol:e})"
+    );
+    assert!(
+        (fx - 2.0).abs() * H <= tol && (fy + 3.0).abs() * H <= tol,
+        "{corner:?} (tolerance {:e})",
+        tol / H
+    );
     assert!(
         ["f_xx", "f_xy", "f_yy"].iter().all(|c| t.cell(1, c).is_empty()),
         "second derivatives: {corner:?}"
@@ -434,17 +489,21 @@ fn cli_refine_keeps_the_columns_and_agrees_within_rounding() {
     assert_eq!(a.header, b.header);
     assert_eq!(a.rows.len(), b.rows.len());
     for r in 0..a.rows.len() {
-        // Same status and rcond; values agree to the §3 bound of a linear field (tiny).
+        // Same status and rcond.
         assert_eq!((a.cell(r, "rcond"), a.status(r)), (b.cell(r, "rcond"), b.status(r)));
         if a.status(r) != "ok" {
             continue;
         }
-        let rcond = a.num(r, "rcond");
-        for name in ["f", "f_x", "f_y"] {
+        // The field is linear, so both runs reproduce it to METHOD.md §3's bound
+        // C ε κ₁ max_j |f_j| (scaled, κ₁ of the target's reference assembly): they agree to
+        // twice it, h^{-|α|} in the columns' units.
+        let tol = 2.0 * reproduction_bound([a.num(r, "x"), a.num(r, "y")], 2);
+        for (name, degree) in [("f", 0), ("f_x", 1), ("f_y", 1)] {
             let (x, y) = (a.num(r, name), b.num(r, name));
             assert!(
-                (x - y).abs() * H <= 200.0 * EPS / rcond * 4.0,
-                "target {r} {name}: {x} vs {y}"
+                (x - y).abs() * H.powi(degree) <= tol,
+                "target {r} {name}: {x} vs {y} (tolerance {:e})",
+                tol / H.powi(degree)
             );
         }
     }

@@ -4,8 +4,11 @@
 //! through the CLI, every option, and every kind of bad input (exit 2, one message naming the
 //! file, line and column, nothing on stdout).
 
+use crate::common::{ArgumentRounding, EPS, c_reproduction, condition};
 use crate::util::*;
 use ksph::kernel::{Kernel, KernelKind};
+use ksph::neighbourhood::Neighbourhood;
+use ksph::reference;
 use ksph::scene::{self, Layout, SplitMix64};
 use std::path::Path;
 
@@ -160,32 +163,35 @@ fn bound(n: usize, m: usize, rcond: f64, fmax: f64) -> f64 {
     (n + 4 * m) as f64 * f64::EPSILON * fmax / rcond
 }
 
-/// Neighbours of target `x` (brute force): the count and `max |f_j|`.
-fn brute_neighbours(pts: &[[f64; 3]], f: &[f64], x: &[f64; 3], radius: f64) -> (usize, f64) {
-    let mut n = 0;
-    let mut fmax = 0.0f64;
-    for (p, v) in pts.iter().zip(f) {
-        let d = ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2)).sqrt();
-        if d < radius {
-            n += 1;
-            fmax = fmax.max(v.abs());
-        }
-    }
-    (n, fmax)
+/// `Smoothing::Adaptive`'s support radius `R H = (d_N + d_{N+1}) / 2` at `x`: the `N` nearest
+/// particles are inside.
+fn adaptive_radius(pts: &[[f64; 3]], x: &[f64; 3], count: usize) -> f64 {
+    let mut d: Vec<f64> = pts
+        .iter()
+        .map(|p| ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2)).sqrt())
+        .collect();
+    d.sort_by(f64::total_cmp);
+    0.5 * (d[count - 1] + d[count])
 }
 
-/// The neighbourhood facts of a target the bound needs: (neighbour count, max |f_j|, H).
-type Local<'a> = &'a dyn Fn(&[f64; 3]) -> (usize, f64, f64);
+/// A target's neighbourhood, by brute force (its `scale` is the target's `H`).
+type Local<'a> = &'a dyn Fn(&[f64; 3]) -> Neighbourhood;
 
-/// Checks every derivative column of `field` at every ok target against `exact(suffix, x)`;
-/// `local(x)` gives (neighbour count, max |f_j|, H). Returns the worst observed `C`.
+/// Checks every derivative column of `field` (values `f` at the particles, order `k`) at every
+/// ok target against `exact(suffix, x)`; `local(x)` gives the neighbourhood. Returns the worst
+/// observed `C` and the number of ok targets.
+///
+/// The bound takes `κ₁` from the reported rcond; that rcond is checked here to be honest: within
+/// `max(10⁻⁶, 100 κ ε)` relative of `1/κ₁` from the reference assembly of the brute-force
+/// neighbourhood (both estimate it from an inverse computed in floating point, accurate to
+/// `~κ ε`; tests/agreement.rs uses the same bound between the library's two paths).
 fn check_reproduction(
     t: &Table,
-    field: &str,
+    (field, f, k): (&str, &[f64], u32),
     coords: &[&str],
     suffixes: &[&str],
     exact: &dyn Fn(&str, &[f64; 3]) -> f64,
-    local: Local,
+    (kernel, local): (&Kernel, Local),
 ) -> (f64, usize) {
     let m = suffixes.len();
     let mut worst = 0.0f64;
@@ -200,7 +206,14 @@ fn check_reproduction(
         }
         ok += 1;
         let rcond = t.num(r, "rcond");
-        let (n, fmax, h) = local(&x);
+        let nb = local(&x);
+        let kappa = condition(&nb, kernel, k);
+        assert!(
+            (rcond * kappa - 1.0).abs() <= 1e-6f64.max(100.0 * EPS * kappa),
+            "target {r}: reported rcond {rcond:e}, reference assembly 1/κ₁ = {:e}",
+            1.0 / kappa
+        );
+        let (n, fmax, h) = (nb.len(), max_abs(&nb, f), nb.scale);
         for s in suffixes {
             let degree = s.len().saturating_sub(1) as i32;
             let got = t.num(r, &format!("{field}{s}"));
@@ -239,10 +252,9 @@ fn quadratic_reproduced_to_rounding_on_a_jittered_2d_layout() {
         }
     };
     let f: Vec<f64> = pts.iter().map(q).collect();
-    let rows: Vec<Vec<f64>> = pts
-        .iter()
-        .zip(&f)
-        .map(|(p, &v)| vec![p[0], p[1], (0.5 + rng.uniform()) * dx * dx, v])
+    let vol: Vec<f64> = pts.iter().map(|_| (0.5 + rng.uniform()) * dx * dx).collect();
+    let rows: Vec<Vec<f64>> = (0..pts.len())
+        .map(|i| vec![pts[i][0], pts[i][1], vol[i], f[i]])
         .collect();
     let p = dir.write("p.csv", csv_text(&["x", "y", "vol", "q"], &rows));
     let h = 2.0 * dx;
@@ -256,12 +268,9 @@ fn quadratic_reproduced_to_rounding_on_a_jittered_2d_layout() {
         "--h",
         &fmt(h),
     ]);
-    let radius = KernelKind::WendlandC4.support_radius() * h;
-    let local = |x: &[f64; 3]| {
-        let (n, fmax) = brute_neighbours(&pts, &f, x, radius);
-        (n, fmax, h)
-    };
-    let (worst, ok) = check_reproduction(&t, "q", &["x", "y"], &NAMES_2D[..6], &exact, &local);
+    let kernel = Kernel::new(KernelKind::WendlandC4, 2, 2).unwrap();
+    let local = |x: &[f64; 3]| brute_neighbourhood(&pts, &vol, 2, x, kernel.support_radius() * h, h);
+    let (worst, ok) = check_reproduction(&t, ("q", &f, 2), &["x", "y"], &NAMES_2D[..6], &exact, (&kernel, &local));
     assert!(ok >= pts.len() * 9 / 10, "only {ok} of {} targets ok", pts.len());
     eprintln!("2-D order 2 through the CLI: worst observed C = {worst:.2}");
 }
@@ -304,18 +313,20 @@ fn quadratic_reproduced_in_3d_with_neighbors() {
         "--neighbors",
         &nn.to_string(),
     ]);
-    // Smoothing::Adaptive: R H = (d_N + d_{N+1}) / 2 and the N nearest particles are inside.
+    let kernel = Kernel::new(KernelKind::Gaussian, 3, 2).unwrap();
+    let ones = vec![1.0; pts.len()];
     let local = |x: &[f64; 3]| {
-        let mut d: Vec<f64> = pts
-            .iter()
-            .map(|p| ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2) + (p[2] - x[2]).powi(2)).sqrt())
-            .collect();
-        d.sort_by(f64::total_cmp);
-        let radius = 0.5 * (d[nn - 1] + d[nn]);
-        let (n, fmax) = brute_neighbours(&pts, &f, x, radius);
-        (n, fmax, radius / KernelKind::Gaussian.support_radius())
+        let radius = adaptive_radius(&pts, x, nn);
+        brute_neighbourhood(&pts, &ones, 3, x, radius, radius / kernel.support_radius())
     };
-    let (worst, ok) = check_reproduction(&t, "q", &["x", "y", "z"], &NAMES_3D[..10], &exact, &local);
+    let (worst, ok) = check_reproduction(
+        &t,
+        ("q", &f, 2),
+        &["x", "y", "z"],
+        &NAMES_3D[..10],
+        &exact,
+        (&kernel, &local),
+    );
     assert!(ok >= pts.len() * 9 / 10, "only {ok} of {} targets ok", pts.len());
     eprintln!("3-D order 2 with --neighbors through the CLI: worst observed C = {worst:.2}");
 }
@@ -323,18 +334,20 @@ fn quadratic_reproduced_in_3d_with_neighbors() {
 // ---------------------------------------------------------------------------------------------
 // Numbers, failures, exit statuses, summary
 
-/// Particles on a short 1-D line plus one target far away from all of them.
-fn line_with_far_target(dir: &Dir) -> (String, String) {
+/// Particles on a short 1-D line (sampling `f = 1 + x`) plus one target far away from all of
+/// them: the files, and the particles' positions and values.
+fn line_with_far_target(dir: &Dir) -> (String, String, Vec<[f64; 3]>, Vec<f64>) {
     let rows: Vec<Vec<f64>> = (0..21).map(|i| i as f64 * 0.05).map(|x| vec![x, 1.0 + x]).collect();
     let p = dir.write("p.csv", csv_text(&["x", "f"], &rows));
     let t = dir.write("t.csv", "x\n0.5\n100\n0.25\n");
-    (p, t)
+    let pts = rows.iter().map(|r| [r[0], 0.0, 0.0]).collect();
+    (p, t, pts, rows.iter().map(|r| r[1]).collect())
 }
 
 #[test]
 fn failed_target_has_empty_cells_and_exit_0_but_1_with_strict() {
     let dir = Dir::new("fail");
-    let (p, tgt) = line_with_far_target(&dir);
+    let (p, tgt, pts, f) = line_with_far_target(&dir);
     let args = [
         "approx",
         "--particles",
@@ -356,10 +369,18 @@ fn failed_target_has_empty_cells_and_exit_0_but_1_with_strict() {
     assert_eq!((t.cell(1, "f"), t.cell(1, "f_x")), ("", ""));
     assert_eq!(t.num(1, "rcond"), 0.0, "rcond is 0 where no system was formed");
     assert_eq!(t.num(1, "x"), 100.0);
+    // f = 1 + x is linear, so order 1 reproduces it to METHOD.md §3's bound
+    // |c_α − D^α f| h^{|α|} ≤ C ε κ₁ max_j |f_j|, C = n + 4M, κ₁ from the reference assembly of
+    // the target's neighbourhood (brute force: the particles within R h, volumes 1).
+    let (h, kernel) = (0.1, Kernel::new(KernelKind::WendlandC2, 1, 1).unwrap());
     for r in [0, 2] {
         assert_eq!(t.status(r), "ok");
-        assert!((t.num(r, "f") - (1.0 + t.num(r, "x"))).abs() < 1e-12);
-        assert!((t.num(r, "f_x") - 1.0).abs() < 1e-10);
+        let x = [t.num(r, "x"), 0.0, 0.0];
+        let nb = brute_neighbourhood(&pts, &[1.0; 21], 1, &x, kernel.support_radius() * h, h);
+        let tol = c_reproduction(nb.len(), 2) * EPS * condition(&nb, &kernel, 1) * max_abs(&nb, &f);
+        let (value, slope) = ((t.num(r, "f") - (1.0 + x[0])).abs(), (t.num(r, "f_x") - 1.0).abs());
+        assert!(value <= tol, "target {r}: f error {value:e} > {tol:e}");
+        assert!(slope * h <= tol, "target {r}: f_x error {slope:e} > {:e}", tol / h);
     }
     assert_eq!(run.stderr.trim(), "ksph: 3 targets: 2 ok, 1 too_few_neighbors");
 
@@ -578,17 +599,34 @@ fn summary_line_on_stderr() {
 // ---------------------------------------------------------------------------------------------
 // Options
 
-/// Plain SPH (METHOD.md §2) computed here from the library's kernel, `K(y; h) = h^{-d} K(y/h; 1)`.
-fn plain_value(kind: KernelKind, pts: &[[f64; 3]], vol: &[f64], f: &[f64], x: &[f64; 3], h: f64) -> f64 {
+/// Plain SPH (METHOD.md §2) computed here from the library's kernel, `K(y; h) = h^{-d} K(y/h; 1)`
+/// in 2-D, and how far the command's value may be from it.
+///
+/// Both are sums of the same `n` terms `t_j = f_j K(y_j; 1) ΔΩ_j / h²` (the others are 0), in
+/// different orders: `γ_{n−1} Σ|t_j|` each (`γ_m = m u`, `u = ε/2`, any order of summation).
+/// Each term is a product of the kernel's value and at most 5 more rounded factors and
+/// quotients here (`σ`, `h²`, `/`, `ΔΩ_j`, `f_j`), at most 6 in the library (its weight
+/// `σ ΔΩ_j h^{-d}`, then `F_0`, then `f_j`): `γ_6 |t_j|` each. So `2 γ_{n+6} Σ|t_j| =
+/// (n + 6) ε Σ|t_j|`, an ε·κ bound with κ = 1 (no system is solved), plus what the two
+/// computations of `q_j` do to `K`: its slope over their difference and its own rounding at
+/// each (`common::ArgumentRounding::sums`).
+fn plain_value(kind: KernelKind, pts: &[[f64; 3]], vol: &[f64], f: &[f64], x: &[f64; 3], h: f64) -> (f64, f64) {
     let k = Kernel::new(kind, 2, 0).unwrap();
-    pts.iter()
+    let terms: Vec<f64> = pts
+        .iter()
         .zip(vol)
         .zip(f)
         .map(|((p, v), fj)| {
             let y = [(p[0] - x[0]) / h, (p[1] - x[1]) / h, 0.0];
             fj * k.value(&y) / (h * h) * v
         })
-        .sum()
+        .collect();
+    let n = terms.iter().filter(|t| **t != 0.0).count();
+    let size: f64 = terms.iter().map(|t| t.abs()).sum();
+    let nb = brute_neighbourhood(pts, vol, 2, x, kind.support_radius() * h, h);
+    let nf: Vec<f64> = nb.index.iter().map(|&j| f[j as usize]).collect();
+    let argument = ArgumentRounding::new(&nb, &k, 0).sums(&nf)[0];
+    (terms.iter().sum(), (n + 6) as f64 * EPS * size + argument)
 }
 
 #[test]
@@ -618,11 +656,11 @@ fn plain_is_plain_sph_with_empty_rcond_and_uses_the_vol_column() {
     for r in 0..pts.len() {
         assert_eq!(t.cell(r, "rcond"), "", "plain SPH solves nothing: no rcond");
         assert_eq!(t.status(r), "ok");
-        let want = plain_value(KernelKind::WendlandC2, &pts, &vol, &f, &pts[r], h);
+        let (want, tol) = plain_value(KernelKind::WendlandC2, &pts, &vol, &f, &pts[r], h);
         let got = t.num(r, "f");
         assert!(
-            (got - want).abs() <= 1e-12 * want.abs().max(1.0),
-            "target {r}: {got} vs {want}"
+            (got - want).abs() <= tol,
+            "target {r}: {got} vs {want} (tolerance {tol:e})"
         );
     }
     // Without a vol column every volume is 1.
@@ -641,8 +679,8 @@ fn plain_is_plain_sph_with_empty_rcond_and_uses_the_vol_column() {
     ]);
     let ones = vec![1.0; pts.len()];
     for r in [0, 50, 143] {
-        let want = plain_value(KernelKind::WendlandC2, &pts, &ones, &f, &pts[r], h);
-        assert!((t1.num(r, "f") - want).abs() <= 1e-12 * want.abs());
+        let (want, tol) = plain_value(KernelKind::WendlandC2, &pts, &ones, &f, &pts[r], h);
+        assert!((t1.num(r, "f") - want).abs() <= tol, "target {r}: tolerance {tol:e}");
     }
     // The corrected method at the same settings reports an rcond and differs.
     let (c, _) = approx_ok(&[
@@ -712,17 +750,31 @@ fn targets_file_coordinates_in_any_order_other_columns_ignored() {
 #[test]
 fn neighbors_sets_a_per_target_smoothing_length() {
     let dir = Dir::new("neighbors");
-    let (p, _, _) = particles_2d(&dir);
+    let (p, pts, _) = particles_2d(&dir);
     let run = |n: &str, flag: &str| approx_ok(&["--particles", &p, "--order", "2", "--kernel", "gaussian", flag, n]).0;
     let a = run("12", "--neighbors");
     let b = run("25", "--neighbors");
     assert!((0..a.rows.len()).all(|r| a.status(r) == "ok" && b.status(r) == "ok"));
     // Franke is not a quadratic: another neighbour count gives other numbers ...
     assert_ne!(a.cell(40, "f_xx"), b.cell(40, "f_xx"));
-    // ... but the product g = x y is reproduced whatever the count.
-    for t in [&a, &b] {
-        for r in 0..t.rows.len() {
-            assert!((t.num(r, "g_xy") - 1.0).abs() < 1e-6, "{}", t.num(r, "g_xy"));
+    // ... but the product g = x y is reproduced whatever the count, to METHOD.md §3's bound
+    // |c_α − D^α g| H^{|α|} ≤ C ε κ₁ max_j |g_j| (C = n + 4M, κ₁ of the target's reference
+    // assembly), with the target's own H: R H = (d_N + d_{N+1})/2 (`Smoothing::Adaptive`).
+    let g: Vec<f64> = pts.iter().map(|p| p[0] * p[1]).collect();
+    let kernel = Kernel::new(KernelKind::Gaussian, 2, 2).unwrap();
+    for (t, count) in [(&a, 12), (&b, 25)] {
+        for (r, x) in pts.iter().enumerate() {
+            let radius = adaptive_radius(&pts, x, count);
+            let h = radius / kernel.support_radius();
+            let nb = brute_neighbourhood(&pts, &vec![1.0; pts.len()], 2, x, radius, h);
+            let tol = c_reproduction(nb.len(), 6) * EPS * condition(&nb, &kernel, 2) * max_abs(&nb, &g);
+            let err = (t.num(r, "g_xy") - 1.0).abs();
+            assert!(
+                err * h * h <= tol,
+                "target {r}: g_xy = {} (tolerance {:e})",
+                t.num(r, "g_xy"),
+                tol / (h * h)
+            );
         }
     }
     // The British spelling is an alias.
@@ -762,15 +814,37 @@ fn h_column_is_used_when_no_flag_is_given() {
         "--h",
         &fmt(h),
     ]);
-    // Equal h_j are the fixed h (up to the rounding of their mean, the system's scale).
-    for r in 0..pts.len() {
+    // Equal h_j are the fixed h, up to the rounding of their mean (the system's scale H) and
+    // of the paths (per-particle h and the fused pipeline): the same exact solution ĉ,
+    // computed twice. As in the library's path-agreement test (tests/agreement.rs), each is
+    // within (n + 4M) ε κ₁ (max|f_j| + ‖ĉ‖∞) of it in scaled units (Franke is no polynomial:
+    // ĉ enters the scale), and the paths' different kernel arguments add
+    // `ArgumentRounding::solution`; H^{-|α|} back to the columns' units. That is looser than
+    // the former fixed 1e-9 max(|v|, 1) on 3 of the 864 cells (by up to 1.7×, at boundary
+    // targets where κ₁ is largest), so the stricter of the two is kept.
+    let kernel = Kernel::new(KernelKind::WendlandC4, 2, 2).unwrap();
+    let ones = vec![1.0; pts.len()];
+    for (r, x) in pts.iter().enumerate() {
         assert_eq!(c.status(r), fixed.status(r));
-        for s in &NAMES_2D[..6] {
+        let nb = brute_neighbourhood(&pts, &ones, 2, x, kernel.support_radius() * h, h);
+        let (a_hat, _, _) = reference::assemble(&nb, &kernel, 2);
+        let kappa = 1.0 / reference::reciprocal_condition(&a_hat);
+        let nf: Vec<f64> = nb.index.iter().map(|&j| f[j as usize]).collect();
+        let scaled: Vec<f64> = NAMES_2D[..6]
+            .iter()
+            .map(|s| fixed.num(r, &format!("f{s}")) * h.powi(s.len().saturating_sub(1) as i32))
+            .collect();
+        let cmax = scaled.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let rounding = 2.0 * c_reproduction(nb.len(), 6) * EPS * kappa * (max_abs(&nb, &f) + cmax);
+        let moved = ArgumentRounding::new(&nb, &kernel, 2).solution(&a_hat, &nf, &scaled);
+        for (i, s) in NAMES_2D[..6].iter().enumerate() {
             let name = format!("f{s}");
             let (u, v) = (c.num(r, &name), fixed.num(r, &name));
+            let derived = (rounding + moved[i]) / h.powi(s.len().saturating_sub(1) as i32);
+            let tol = derived.min(1e-9 * v.abs().max(1.0));
             assert!(
-                (u - v).abs() <= 1e-9 * v.abs().max(1.0),
-                "target {r} {name}: {u} vs {v}"
+                (u - v).abs() <= tol,
+                "target {r} {name}: {u} vs {v} (tolerance {tol:e})"
             );
         }
     }

@@ -1,7 +1,9 @@
 //! The one way the tests run `ksph`: the built binary, in a fresh temporary folder per test,
 //! with a check that it never panicked (ripgrep's `tests/util.rs` habit); and what more than one
-//! subcommand's tests need around it: CSV written and read back.
+//! subcommand's tests need around it: CSV written and read back, and the brute-force
+//! neighbourhood of a target for the numerical bounds.
 
+use ksph::neighbourhood::Neighbourhood;
 use std::path::PathBuf;
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -205,4 +207,44 @@ impl Table {
     pub fn status(&self, row: usize) -> &str {
         self.cell(row, "status")
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Neighbourhoods for the bounds
+
+/// The neighbourhood the library forms for target `x` with one smoothing length `h` for every
+/// particle (fixed, or a target's adaptive `H`), found by brute force: the particles strictly
+/// within `radius = R h`, offsets `x_j − x` in full precision, `H = h_j = h`. Its reference
+/// assembly gives the `κ₁` of the bounds (`common::condition`).
+pub fn brute_neighbourhood(
+    pts: &[[f64; 3]],
+    vol: &[f64],
+    dim: usize,
+    x: &[f64; 3],
+    radius: f64,
+    h: f64,
+) -> Neighbourhood {
+    let mut nb = Neighbourhood {
+        dim,
+        scale: h,
+        ..Default::default()
+    };
+    for (j, (p, &v)) in pts.iter().zip(vol).enumerate() {
+        let mut o = [0.0; 3];
+        for i in 0..dim {
+            o[i] = p[i] - x[i];
+        }
+        if ksph::kernel::norm(&o, dim) < radius {
+            nb.index.push(j as u32);
+            nb.offset.push(o);
+            nb.h.push(h);
+            nb.volume.push(v);
+        }
+    }
+    nb
+}
+
+/// `max_j |f_j|` over a neighbourhood.
+pub fn max_abs(nb: &Neighbourhood, f: &[f64]) -> f64 {
+    nb.index.iter().map(|&j| f[j as usize].abs()).fold(0.0, f64::max)
 }
