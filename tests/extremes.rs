@@ -4,7 +4,7 @@
 //! targets that see nothing.
 //!
 //! Every case goes through real [`ParticleSet`]s and the [`Approximator`] (so the subtraction
-//! `x_j − x` of the gather is exercised) and is judged by METHOD.md §3 with `κ₁(Â)` computed here,
+//! `x_j − x` of the gather is exercised) and is judged by docs/method.md §3 with `κ₁(Â)` computed here,
 //! from `reference::assemble` and an inverse in `f64` or, beyond `κ₁ = 1e12`, in high precision:
 //! a target is either [`Status::Ok`] and within `C ε κ₁ max|f|` of the exact derivatives
 //! (`C = n + 4M`, see `common::c_reproduction`), and within `C ε max|f| / rcond` of them
@@ -102,7 +102,7 @@ struct Seen {
 
 /// Checks target `t` at `x` of `eval` (field 0 is `field`) and returns what it saw; panics on a
 /// broken contract: numbers on a failed target, NaN or Inf, or an ok target outside the
-/// tolerance of METHOD.md §3 (for the exact `κ₁` and for the reported rcond).
+/// tolerance of docs/method.md §3 (for the exact `κ₁` and for the reported rcond).
 fn check_target(
     approx: &Approximator,
     eval: &Evaluation,

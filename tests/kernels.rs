@@ -98,7 +98,7 @@ fn every_kernel_integrates_to_one() {
 }
 
 /// At `y = 0` and as `y → 0` from any direction every derivative up to the kernel's smoothness
-/// is finite, and tends to its value at 0 (the radial functions' poles cancel, METHOD.md §7).
+/// is finite, and tends to its value at 0 (the radial functions' poles cancel, docs/method.md §7).
 /// The remainder `D^r K(y) − D^r K(0)` is `O(|y|^p)` with `p ≥ 1` (the kernels are `C^s` with a
 /// leading non-smooth term `|y|^{s+1}`, and the smooth part is Lipschitz), so its slope at
 /// `|y| = 1e-3` along the same direction bounds it below: `|remainder(y)| ≤ |y| · L` with

@@ -69,7 +69,12 @@ fn imported(code: &str) -> Vec<String> {
         let rest = &code[i + "crate::".len()..];
         if let Some(group) = rest.strip_prefix('{') {
             let end = group.find('}').unwrap_or(group.len());
-            out.extend(group[..end].split(',').map(|s| ident(s.trim())).filter(|s| !s.is_empty()));
+            out.extend(
+                group[..end]
+                    .split(',')
+                    .map(|s| ident(s.trim()))
+                    .filter(|s| !s.is_empty()),
+            );
         } else {
             out.push(ident(rest));
         }
@@ -86,7 +91,13 @@ fn layers_import_only_layers_below_them() {
     let mut checked = 0;
     for file in files {
         let rel = file.strip_prefix(&src).unwrap();
-        let first = rel.components().next().unwrap().as_os_str().to_string_lossy().into_owned();
+        let first = rel
+            .components()
+            .next()
+            .unwrap()
+            .as_os_str()
+            .to_string_lossy()
+            .into_owned();
         let layer = first.trim_end_matches(".rs");
         if layer == "lib" {
             continue; // the root re-exports every layer
@@ -98,7 +109,10 @@ fn layers_import_only_layers_below_them() {
         for name in imported(&code(body)) {
             let target = match rank(&name).or_else(|| reexported(&name).and_then(rank)) {
                 Some(r) => r,
-                None => panic!("{}: crate::{name} is neither a layer nor a root re-export", rel.display()),
+                None => panic!(
+                    "{}: crate::{name} is neither a layer nor a root re-export",
+                    rel.display()
+                ),
             };
             assert!(
                 target <= own,
@@ -111,7 +125,10 @@ fn layers_import_only_layers_below_them() {
         }
         checked += 1;
     }
-    assert!(checked > 30, "only {checked} files checked: is src/ where the test expects it?");
+    assert!(
+        checked > 30,
+        "only {checked} files checked: is src/ where the test expects it?"
+    );
 }
 
 #[test]

@@ -6,6 +6,7 @@ mod common;
 mod extremes;
 mod fuzz;
 mod kernels;
+mod layers;
 mod reproduction;
 mod request;
 mod sympy_values;

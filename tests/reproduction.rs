@@ -1,4 +1,4 @@
-//! Polynomial reproduction to machine precision (METHOD.md §3), on the generated path, for every
+//! Polynomial reproduction to machine precision (docs/method.md §3), on the generated path, for every
 //! generated `(d, k)` pair and every kernel smooth enough, on random irregular neighbourhoods
 //! with `h` from 1e-6 to 1e6.
 

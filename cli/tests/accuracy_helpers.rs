@@ -3,10 +3,10 @@
 //! lower orders (`Config::fallback(Fallback::LowerOrder)`, `ksph approx --fallback lower-order`),
 //! through the library and the command line.
 
-use crate::common::c_reproduction;
 use crate::common::highprec::{self, Big, PREC, big};
 use crate::common::*;
-use crate::util::ksph;
+use crate::common::{ArgumentRounding, c_reproduction};
+use crate::util::{Dir, Table, brute_neighbourhood, csv_text, ksph, max_abs};
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::multi_index::{self, MultiIndex};
 use ksph::neighbourhood::Neighbourhood;
@@ -20,7 +20,7 @@ use proptest::prelude::*;
 // ---------------------------------------------------------------------------------------------
 // Refinement
 
-/// Polynomial reproduction (METHOD.md §3) with refinement on, for both residuals: every refined
+/// Polynomial reproduction (docs/method.md §3) with refinement on, for both residuals: every refined
 /// result is within the §3 bound, and within twice the bound of the unrefined one.
 fn refined_reproduction(d: usize, k: u32, backend: Backend) {
     let m = unknowns(d, k);
@@ -212,6 +212,30 @@ fn linear(x: f64, y: f64) -> f64 {
 const H: f64 = 0.13;
 const TARGETS: [f64; 4] = [0.5, 0.5, -0.05, -0.05];
 
+/// The neighbourhood of [`lattice`] a target sees at `H` (brute force) and the field on it.
+fn lattice_neighbourhood(x: [f64; 2]) -> (Neighbourhood, Vec<f64>) {
+    let (_, f, pts) = lattice();
+    let pts: Vec<[f64; 3]> = pts.iter().map(|p| [p[0], p[1], 0.0]).collect();
+    let radius = KernelKind::WendlandC4.support_radius() * H;
+    (
+        brute_neighbourhood(&pts, &[0.01; 100], 2, &[x[0], x[1], 0.0], radius, H),
+        f,
+    )
+}
+
+/// docs/method.md §3's bound `C ε κ₁ max_j |f_j|` (`C = n + 4M`, `κ₁` of the reference assembly) on
+/// the scaled reproduction error at order `k` of the target `(x, y)`.
+fn reproduction_bound(x: [f64; 2], k: u32) -> f64 {
+    let (nb, f) = lattice_neighbourhood(x);
+    let kernel = Kernel::new(KernelKind::WendlandC4, 2, k).unwrap();
+    c_reproduction(nb.len(), unknowns(2, k)) * EPS * condition(&nb, &kernel, k) * max_abs(&nb, &f)
+}
+
+/// [`reproduction_bound`] at the corner target `TARGETS[1]`.
+fn corner_bound(k: u32) -> f64 {
+    reproduction_bound([TARGETS[2], TARGETS[3]], k)
+}
+
 fn check_rescued_corner(backend: Backend) {
     let (particles, f, _) = lattice();
     let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(H)).backend(backend);
@@ -276,7 +300,12 @@ fn fallback_respects_the_kept_derivatives() {
         .unwrap();
     assert_eq!(eval.order_used(1), 1);
     let row = eval.row(1, 0).expect("every kept derivative exists at order 1");
-    assert!((row[0] - 2.0).abs() < 1e-8 && (row[1] + 3.0).abs() < 1e-8, "{row:?}");
+    // The linear field reproduced at order 1 (docs/method.md §3): |c_α − D^α f| h ≤ C ε κ₁ max_j |f_j|.
+    let tol = corner_bound(1) / H;
+    assert!(
+        (row[0] - 2.0).abs() <= tol && (row[1] + 3.0).abs() <= tol,
+        "{row:?} (tolerance {tol:e})"
+    );
 
     let second = base.derivatives(vec![MultiIndex([2, 0, 0])]);
     let eval = Approximator::new(&particles, second)
@@ -312,7 +341,23 @@ fn fallback_retries_ill_conditioned_targets_and_keeps_hopeless_ones() {
         .unwrap();
     assert_eq!((eval.status(0), eval.order_used(0)), (Status::Ok, 1));
     let used = eval.rcond(0).unwrap();
-    assert!((used / r1 - 1.0).abs() < 1e-6, "rcond {used:e}, order 1 alone {r1:e}");
+    // Two computations of 1/κ₁ of the same order-1 system: each path's Â is within
+    // (n + 4M) ε of the exact one (relative, normwise; common::c_reproduction), which moves
+    // ‖Â‖ by as much and ‖Â⁻¹‖ by κ₁ times as much, so rcond by (κ₁ + 1)(n + 4M) ε, twice for
+    // two paths; their different kernel arguments add (κ₁ + 1) ‖δÂ‖₁/‖Â‖₁ with
+    // |δÂ| ≤ common::ArgumentRounding::matrix (the kernel's slope over the arguments'
+    // difference and its own rounding at each).
+    let (nb, _) = lattice_neighbourhood(vertex);
+    let kernel = Kernel::new(KernelKind::WendlandC4, 2, 1).unwrap();
+    let (a, _, _) = reference::assemble(&nb, &kernel, 1);
+    let kappa = 1.0 / reference::reciprocal_condition(&a);
+    let norm1 = |m: &nalgebra::DMatrix<f64>| m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
+    let moved = norm1(&ArgumentRounding::new(&nb, &kernel, 1).matrix()) / norm1(&a);
+    let tol = (kappa + 1.0) * (2.0 * c_reproduction(nb.len(), 3) * EPS + moved);
+    assert!(
+        (used / r1 - 1.0).abs() <= tol,
+        "rcond {used:e}, order 1 alone {r1:e} (tolerance {tol:e})"
+    );
     // A target with no neighbour fails at every order: it keeps the status of order 2.
     let eval = Approximator::new(&particles, config.fallback(Fallback::LowerOrder))
         .unwrap()
@@ -326,36 +371,27 @@ fn fallback_retries_ill_conditioned_targets_and_keeps_hopeless_ones() {
 // The command line
 
 /// Particles and targets of [`lattice`] / [`TARGETS`] as CSV files in a fresh folder.
-fn files(name: &str) -> (std::path::PathBuf, String, String) {
-    let dir = std::env::temp_dir().join(format!("ksph-helpers-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+fn files(name: &str) -> (Dir, String, String) {
+    let dir = Dir::new(name);
     let (_, f, pts) = lattice();
-    let mut p = String::from("x,y,vol,f\n");
-    for (q, v) in pts.iter().zip(&f) {
-        p += &format!("{},{},0.01,{}\n", q[0], q[1], v);
-    }
-    let t = "x,y\n0.5,0.5\n-0.05,-0.05\n";
-    std::fs::write(dir.join("p.csv"), p).unwrap();
-    std::fs::write(dir.join("t.csv"), t).unwrap();
-    let path = |n: &str| dir.join(n).to_str().unwrap().to_string();
-    (dir.clone(), path("p.csv"), path("t.csv"))
-}
-
-fn table(text: &str) -> Vec<Vec<String>> {
-    text.lines()
-        .map(|l| l.split(',').map(str::to_string).collect())
-        .collect()
+    let rows: Vec<Vec<f64>> = pts.iter().zip(&f).map(|(q, &v)| vec![q[0], q[1], 0.01, v]).collect();
+    let p = dir.write("p.csv", csv_text(&["x", "y", "vol", "f"], &rows));
+    let t = dir.write(
+        "t.csv",
+        csv_text(&["x", "y"], &[TARGETS[..2].to_vec(), TARGETS[2..].to_vec()]),
+    );
+    (dir, p, t)
 }
 
 #[test]
 fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
-    let (dir, p, t) = files("fallback");
+    let (_dir, p, tgt) = files("fallback");
     let base = [
         "approx",
         "--particles",
         &p,
         "--targets",
-        &t,
+        &tgt,
         "--order",
         "2",
         "--kernel",
@@ -366,20 +402,20 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
     // Default: no order_used column, the corner fails, --strict exits 1.
     let run = ksph(&[&base[..], &["--strict"]].concat());
     assert_eq!(run.code, Some(1), "{}", run.stderr);
-    let rows = table(&run.stdout);
+    let t = Table::parse(&run.stdout);
     assert_eq!(
-        rows[0],
+        t.header,
         ["x", "y", "f", "f_x", "f_y", "f_xx", "f_xy", "f_yy", "rcond", "status"]
     );
-    assert_eq!(rows[2][9], "too_few_neighbors");
+    assert_eq!(t.status(1), "too_few_neighbors");
     assert!(run.stderr.contains("1 ok, 1 too_few_neighbors"), "{}", run.stderr);
 
     let run = ksph(&[&base[..], &["--fallback", "lower-order", "--strict"]].concat());
     assert_eq!(run.code, Some(0), "a rescued target counts as ok: {}", run.stderr);
     assert!(run.stderr.contains("2 ok (1 at a lower order)"), "{}", run.stderr);
-    let rows = table(&run.stdout);
+    let t = Table::parse(&run.stdout);
     assert_eq!(
-        rows[0],
+        t.header,
         [
             "x",
             "y",
@@ -394,18 +430,28 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
             "status"
         ]
     );
-    assert_eq!((rows[1][9].as_str(), rows[1][10].as_str()), ("2", "ok"));
-    assert!(rows[1][2..9].iter().all(|c| !c.is_empty()), "{:?}", rows[1]);
-    let corner = &rows[2];
-    assert_eq!((corner[9].as_str(), corner[10].as_str()), ("1", "ok"), "{corner:?}");
-    let num = |i: usize| corner[i].parse::<f64>().unwrap();
-    assert!((num(2) - linear(-0.05, -0.05)).abs() < 1e-10, "{corner:?}");
-    assert!((num(3) - 2.0).abs() < 1e-8 && (num(4) + 3.0).abs() < 1e-8, "{corner:?}");
+    assert_eq!((t.cell(0, "order_used"), t.status(0)), ("2", "ok"));
+    assert!(t.rows[0][2..9].iter().all(|c| !c.is_empty()), "{:?}", t.rows[0]);
+    let corner = &t.rows[1];
+    assert_eq!((t.cell(1, "order_used"), t.status(1)), ("1", "ok"), "{corner:?}");
+    // Order 1 reproduces the linear field (docs/method.md §3): |c_α − D^α f| h^{|α|} ≤ C ε κ₁ max|f_j|
+    // with κ₁ of the corner's order-1 reference assembly.
+    let tol = corner_bound(1);
+    let (value, fx, fy) = (t.num(1, "f"), t.num(1, "f_x"), t.num(1, "f_y"));
     assert!(
-        corner[5..8].iter().all(String::is_empty),
+        (value - linear(-0.05, -0.05)).abs() <= tol,
+        "{corner:?} (tolerance {tol:e})"
+    );
+    assert!(
+        (fx - 2.0).abs() * H <= tol && (fy + 3.0).abs() * H <= tol,
+        "{corner:?} (tolerance {:e})",
+        tol / H
+    );
+    assert!(
+        ["f_xx", "f_xy", "f_yy"].iter().all(|c| t.cell(1, c).is_empty()),
         "second derivatives: {corner:?}"
     );
-    assert!(num(8) > 0.0);
+    assert!(t.num(1, "rcond") > 0.0);
 
     // `none` is the default spelled out; anything else, or with --plain, is a usage error.
     let run = ksph(&[&base[..], &["--fallback", "none"]].concat());
@@ -420,12 +466,11 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
         assert_eq!(run.code, Some(2), "{extra:?}: {}", run.stderr);
         assert!(run.stdout.is_empty());
     }
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn cli_refine_keeps_the_columns_and_agrees_within_rounding() {
-    let (dir, p, _) = files("refine");
+    let (_dir, p, _) = files("refine");
     let base = [
         "approx",
         "--particles",
@@ -440,20 +485,26 @@ fn cli_refine_keeps_the_columns_and_agrees_within_rounding() {
     let plain = ksph(&base);
     let refined = ksph(&[&base[..], &["--refine"]].concat());
     assert_eq!((plain.code, refined.code), (Some(0), Some(0)), "{}", refined.stderr);
-    let (a, b) = (table(&plain.stdout), table(&refined.stdout));
-    assert_eq!(a[0], b[0]);
-    assert_eq!(a.len(), b.len());
-    for (ra, rb) in a[1..].iter().zip(&b[1..]) {
-        // Same status and rcond; values agree to the §3 bound of a linear field (tiny).
-        assert_eq!((&ra[8], &ra[9]), (&rb[8], &rb[9]));
-        if ra[9] != "ok" {
+    let (a, b) = (Table::parse(&plain.stdout), Table::parse(&refined.stdout));
+    assert_eq!(a.header, b.header);
+    assert_eq!(a.rows.len(), b.rows.len());
+    for r in 0..a.rows.len() {
+        // Same status and rcond.
+        assert_eq!((a.cell(r, "rcond"), a.status(r)), (b.cell(r, "rcond"), b.status(r)));
+        if a.status(r) != "ok" {
             continue;
         }
-        let rcond: f64 = ra[8].parse().unwrap();
-        for i in 2..5 {
-            let (x, y): (f64, f64) = (ra[i].parse().unwrap(), rb[i].parse().unwrap());
-            assert!((x - y).abs() * H <= 200.0 * EPS / rcond * 4.0, "{ra:?} vs {rb:?}");
+        // The field is linear, so both runs reproduce it to docs/method.md §3's bound
+        // C ε κ₁ max_j |f_j| (scaled, κ₁ of the target's reference assembly): they agree to
+        // twice it, h^{-|α|} in the columns' units.
+        let tol = 2.0 * reproduction_bound([a.num(r, "x"), a.num(r, "y")], 2);
+        for (name, degree) in [("f", 0), ("f_x", 1), ("f_y", 1)] {
+            let (x, y) = (a.num(r, name), b.num(r, name));
+            assert!(
+                (x - y).abs() * H.powi(degree) <= tol,
+                "target {r} {name}: {x} vs {y} (tolerance {:e})",
+                tol / H.powi(degree)
+            );
         }
     }
-    let _ = std::fs::remove_dir_all(dir);
 }

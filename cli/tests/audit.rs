@@ -55,7 +55,7 @@ fn independent_errors(approx: &Approximator, x: &[f64; 3], degree: u32) -> (Vec<
             })
             .collect();
         let fmax = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        // Â ĉ = W f gives ĉ_α = H^{|α|} D^α f (METHOD.md §4).
+        // Â ĉ = W f gives ĉ_α = H^{|α|} D^α f (docs/method.md §4).
         let c = lu.solve(&(&w * DVector::from_vec(f))).expect("nonsingular");
         for (i, &alpha) in alphas.iter().enumerate() {
             let fact: f64 = beta.0.iter().map(|&b| (1..=b as u32).product::<u32>() as f64).product();
@@ -122,7 +122,7 @@ fn scaled_errors_match_an_independent_solve() {
                         e.derivatives[a].letters()
                     );
                     if beta.degree() <= order {
-                        // Reproduced: both within METHOD.md §3's tolerance.
+                        // Reproduced: both within docs/method.md §3's tolerance.
                         for got in [e.evaluate[i], e.stencil[i], mine[i]] {
                             assert!(got <= bound, "{what}: {got:e} above {bound:e}");
                         }
@@ -1012,7 +1012,7 @@ fn layout_cases_are_what_they_say() {
 }
 
 /// Any layout, kernel, order, spacing and coordinate magnitude passes the audit: polynomial
-/// reproduction holds wherever a target is ok (METHOD.md §3).
+/// reproduction holds wherever a target is ok (docs/method.md §3).
 #[test]
 fn audit_passes_on_random_layouts() {
     for (dim, count, orders, cases) in [(1, 20..80, 0..=4, 12), (2, 60..220, 0..=3, 12), (3, 150..300, 0..=2, 4)] {

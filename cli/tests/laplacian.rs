@@ -1,16 +1,12 @@
 //! `--derivs laplacian` (and a `Request` with the Laplacian) where `f_xx` and `f_yy` are finite
-//! but their sum overflows `f64`: the target is `non_finite` with no numbers (METHOD.md §9), in
+//! but their sum overflows `f64`: the target is `non_finite` with no numbers (docs/method.md §9), in
 //! the library and so in the command's output, never an `ok` row with an empty cell.
 
-use crate::util::{Dir, ksph};
+use crate::util::{Dir, fmt, ksph};
 use ksph::{Approximator, Column, KernelKind, ParticleSet, Request, Smoothing, Status};
 
 /// `f = A (x² + y²)`: `f_xx = f_yy = 2A = 1.2e308`, each finite, their sum not.
 const A: f64 = 6e307;
-
-fn fmt(v: f64) -> String {
-    ryu::Buffer::new().format(v).to_string()
-}
 
 /// A 12 × 12 lattice on [0, 1]² with volumes Δx², the huge field `big` and a tame field `g`.
 fn scene(dir: &Dir, a: f64) -> (String, ParticleSet, Vec<f64>, Vec<f64>, Vec<f64>, f64) {
@@ -100,7 +96,7 @@ fn an_overflowing_laplacian_is_non_finite_with_no_numbers() {
                     header[i]
                 );
             }
-            // The overflow came after the solve: the target keeps its rcond (METHOD.md §9).
+            // The overflow came after the solve: the target keeps its rcond (docs/method.md §9).
             assert_eq!(row[rcond], parts[r][column(&ph, "rcond")], "row {r}");
         }
     }

@@ -255,7 +255,7 @@ fn errors_match_a_brute_force_recomputation_1d_and_3d() {
 // ---------------------------------------------------------------------------------------------
 // Rates
 
-/// The method's claim (METHOD.md §2–§3) on a 1-D jittered lattice: order k converges like
+/// The method's claim (docs/method.md §2–§3) on a 1-D jittered lattice: order k converges like
 /// h^{k+1−|α|} in the interior and at the boundary alike; plain SPH does not converge at all on
 /// irregular points. The reported rates are also recomputed as least-squares slopes.
 #[test]
