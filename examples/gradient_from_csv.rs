@@ -12,8 +12,14 @@
 use ksph::{Approximator, KernelKind, ParticleSet, Quantity, Request, Smoothing};
 use std::error::Error;
 
+/// A CSV file read by columns: the header's names and one vector per column.
+struct Columns {
+    header: Vec<String>,
+    columns: Vec<Vec<f64>>,
+}
+
 /// The columns of a CSV file with a header: every cell a number, or an error naming the line.
-fn read_csv(path: &str) -> Result<(Vec<String>, Vec<Vec<f64>>), Box<dyn Error>> {
+fn read_csv(path: &str) -> Result<Columns, Box<dyn Error>> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
     let mut lines = text.lines();
     let header: Vec<String> = lines
@@ -42,7 +48,7 @@ fn read_csv(path: &str) -> Result<(Vec<String>, Vec<Vec<f64>>), Box<dyn Error>> 
             columns[c].push(v);
         }
     }
-    Ok((header, columns))
+    Ok(Columns { header, columns })
 }
 
 /// A jittered 30 × 30 lattice on [0, 1]² with f = sin x · cos y, written to a temporary file.
@@ -73,7 +79,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         [path, field, ..] => (path.clone(), field.clone()),
         _ => return Err("usage: gradient_from_csv P.csv FIELD [H]".into()),
     };
-    let (header, columns) = read_csv(&path)?;
+    let Columns { header, columns } = read_csv(&path)?;
     let col = |name: &str| header.iter().position(|h| h == name);
     let (Some(x), Some(y)) = (col("x"), col("y")) else {
         return Err(format!("{path}: the header needs columns x and y").into());
@@ -100,12 +106,12 @@ fn main() -> Result<(), Box<dyn Error>> {
     let eval = Approximator::new(&particles, config)?.evaluate_at_particles(&[&columns[f]])?;
 
     println!("x,y,{field}_x,{field}_y,status");
-    for i in 0..n {
+    for (i, (px, py)) in columns[x].iter().zip(&columns[y]).enumerate() {
         let cells = match eval.row(i, 0) {
             Some(g) => format!("{:?},{:?}", g[0], g[1]),
             None => ",".to_string(),
         };
-        println!("{:?},{:?},{cells},{}", columns[x][i], columns[y][i], eval.status(i));
+        println!("{px:?},{py:?},{cells},{}", eval.status(i));
     }
     let counts: Vec<String> = eval
         .status_counts()
