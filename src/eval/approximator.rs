@@ -129,6 +129,29 @@ impl Config {
     }
 }
 
+/// Every field has one finite value per particle: the first that does not names the field and the
+/// particle. Shared by the approximator and [`Stencils::apply`].
+pub(crate) fn check_fields(fields: &[&[f64]], particles: usize) -> Result<(), Error> {
+    for (f, field) in fields.iter().enumerate() {
+        if field.len() != particles {
+            return Err(Error::Length {
+                what: format!("field {f}"),
+                expected: particles,
+                found: field.len(),
+            });
+        }
+        if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: format!("the value of field {f}"),
+                item: "particle",
+                index,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Evaluates fields and derivatives over one particle set.
 ///
 /// ```
@@ -267,24 +290,7 @@ impl<'p> Approximator<'p> {
     }
 
     fn check_fields(&self, fields: &[&[f64]]) -> Result<(), Error> {
-        for (f, field) in fields.iter().enumerate() {
-            if field.len() != self.particles.len() {
-                return Err(Error::Length {
-                    what: format!("field {f}"),
-                    expected: self.particles.len(),
-                    found: field.len(),
-                });
-            }
-            if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(Error::NonFinite {
-                    what: format!("the value of field {f}"),
-                    item: "particle",
-                    index,
-                    value,
-                });
-            }
-        }
-        Ok(())
+        check_fields(fields, self.particles.len())
     }
 
     pub(crate) fn targets(&self, targets: &[f64]) -> Result<Vec<[f64; 3]>, Error> {

@@ -130,23 +130,7 @@ impl Stencils {
     /// `D^α f` of every field at every target: one pass over the weights whatever the number of
     /// fields (the fields are interleaved first, so each neighbour's values are adjacent).
     pub fn apply(&self, fields: &[&[f64]]) -> Result<Evaluation, Error> {
-        for (f, field) in fields.iter().enumerate() {
-            if field.len() != self.n_particles {
-                return Err(Error::Length {
-                    what: format!("field {f}"),
-                    expected: self.n_particles,
-                    found: field.len(),
-                });
-            }
-            if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(Error::NonFinite {
-                    what: format!("the value of field {f}"),
-                    item: "particle",
-                    index,
-                    value,
-                });
-            }
-        }
+        crate::eval::approximator::check_fields(fields, self.n_particles)?;
         let nf = fields.len();
         let rows = self.derivatives.len();
         let mut interleaved = vec![0.0; self.n_particles * nf];
