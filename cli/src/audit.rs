@@ -9,6 +9,7 @@ use super::plot::{self, MapPanel};
 use super::progress::Progress;
 use super::table::{Table, sci};
 use super::{ApproxArgs, Failure, approx};
+use base64::prelude::{BASE64_STANDARD, Engine as _};
 use clap::Args;
 use ksph::approximator::MAX_ORDER;
 use ksph::audit::{self, Audit, AuditOptions, Spread, Verdict};
@@ -475,27 +476,9 @@ impl VtkArray {
         data.extend_from_slice(&self.bytes);
         xml.create_element("DataArray")
             .with_attributes(attributes)
-            .write_text_content(quick_xml::events::BytesText::new(&base64(&data)))?;
+            .write_text_content(quick_xml::events::BytesText::new(&BASE64_STANDARD.encode(&data)))?;
         Ok(())
     }
-}
-
-/// Standard base64 (RFC 4648, with padding), as VTK's inline binary data wants it.
-fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
-            out.push(if i <= chunk.len() {
-                char::from(ALPHABET[(n >> shift) as usize & 63])
-            } else {
-                '='
-            });
-        }
-    }
-    out
 }
 
 /// The per-target figures as a VTK XML unstructured grid (`.vtu`) of vertices: one vertex cell
