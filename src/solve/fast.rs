@@ -11,7 +11,7 @@ use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::batch::Batch;
 use crate::solve::generated::{self, Pair};
 use crate::solve::refine::{self, Refinement};
-use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, rescale, unscale};
+use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, finite_or_fail, rescale, unscale};
 use crate::status::Status;
 
 /// Copies the neighbourhood into the batch and computes, lane by lane, the scaled offsets
@@ -203,17 +203,6 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: I
         inverse,
         rcond,
     })
-}
-
-fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
-    if out.iter().all(|v| v.is_finite()) {
-        Outcome {
-            status: Status::Ok,
-            rcond,
-        }
-    } else {
-        Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))
-    }
 }
 
 fn degrees<const M: usize>(indices: &[[u8; 3]; M]) -> [u32; M] {

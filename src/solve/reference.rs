@@ -6,7 +6,7 @@ use crate::kernel::{self, Kernel, derivatives};
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::Neighbourhood;
 use crate::solve::refine::{self, Refinement};
-use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, rescale, unscale};
+use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, finite_or_fail, rescale, unscale};
 use crate::status::Status;
 use nalgebra::{DMatrix, DVector};
 
@@ -91,17 +91,6 @@ fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outc
         return Err(Outcome::failed(Status::IllConditioned, rcond));
     }
     Ok(rcond)
-}
-
-fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
-    if out.iter().all(|v| v.is_finite()) {
-        Outcome {
-            status: Status::Ok,
-            rcond,
-        }
-    } else {
-        Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))
-    }
 }
 
 pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], out: &mut [f64]) -> Outcome {

@@ -153,6 +153,19 @@ pub(crate) fn pow2(e: i32) -> f64 {
     }
 }
 
+/// Status `ok` with `rcond` when every number of `out` (derivatives or stencil weights) is
+/// finite, else `non_finite` (docs/method.md §9). Shared by the generated and reference paths.
+pub(crate) fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
+    if out.iter().all(|v| v.is_finite()) {
+        Outcome {
+            status: Status::Ok,
+            rcond,
+        }
+    } else {
+        Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))
+    }
+}
+
 /// `v / H^n` by repeated division (no overflow of `H^-n` on the way).
 #[inline]
 pub(crate) fn unscale(mut v: f64, h: f64, n: u32) -> f64 {
