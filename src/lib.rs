@@ -73,7 +73,7 @@ pub mod neighbours {
     pub use crate::search::index::SpatialIndex;
 }
 
-pub use approximator::{Approximator, Config, Fallback};
+pub use approximator::{Approximator, Config, Fallback, Support};
 pub use error::Error;
 pub use evaluation::Evaluation;
 pub use generated::is_generated;

@@ -13,6 +13,10 @@ pub enum Status {
     TooFewNeighbours,
     /// The reciprocal condition number of `Â` is below the threshold (or `Â` is singular).
     IllConditioned,
+    /// The system was solved, but its weights amplify the data and the truncation error by more
+    /// than the threshold on the amplification indicator `Λ̂` (docs/method.md §10): a stencil
+    /// whose numbers cannot be trusted though the system is not singular.
+    UnstableStencil,
     /// The result is not representable in `f64` (overflow), or an intermediate was not finite.
     NonFinite,
     /// A hand-built neighbourhood given to [`crate::solve::system`] was inconsistent (lengths, indices,
@@ -22,10 +26,11 @@ pub enum Status {
 }
 
 impl Status {
-    pub const ALL: [Status; 5] = [
+    pub const ALL: [Status; 6] = [
         Status::Ok,
         Status::TooFewNeighbours,
         Status::IllConditioned,
+        Status::UnstableStencil,
         Status::NonFinite,
         Status::BadInput,
     ];
@@ -36,6 +41,7 @@ impl Status {
             Status::Ok => "ok",
             Status::TooFewNeighbours => "too_few_neighbors",
             Status::IllConditioned => "ill_conditioned",
+            Status::UnstableStencil => "unstable_stencil",
             Status::NonFinite => "non_finite",
             Status::BadInput => "bad_input",
         }

@@ -37,6 +37,9 @@ fn spec(kernel: &Kernel, k: u32, backend: Backend, method: Method) -> SystemSpec
     s.backend = backend;
     s.method = method;
     s.rcond_min = 0.0;
+    // Agreement on every solvable system, however large its weights (tests/trust.rs tests the
+    // threshold).
+    s.lambda_max = f64::INFINITY;
     s
 }
 

@@ -32,6 +32,9 @@ fn check_pair(d: usize, k: u32, backend: Backend) {
             let mut sys = SystemSpec::new(kernel, k);
             sys.backend = backend;
             sys.rcond_min = 0.0;
+            // Rounding on every solvable system: the amplification threshold (a policy on which
+            // results to trust, tested in tests/trust.rs) must not hide one.
+            sys.lambda_max = f64::INFINITY;
             let mut out = vec![0.0; m];
             let outcome = system::solve(&nb, &sys, &[&f], &mut Workspace::default(), &mut out);
             if !kappa.is_finite() || kappa > 1e13 {

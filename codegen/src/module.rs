@@ -51,7 +51,7 @@ pub fn module_items(d: usize, k: u32) -> TokenStream {
     quote! {
         // Everything comes from the parent (`solve/generated`), so the library can move its
         // layers without the generator following.
-        use super::{Batch, Isa, LANES, Lanes, Pair, Source};
+        use super::{Isa, LANES, Lanes, Pair, Source};
 
         #header_doc
         pub struct Generated;

@@ -169,14 +169,9 @@ fn poly(p: &IntPoly) -> (Option<TokenStream>, i64) {
 }
 
 /// `W_r = Σ_m P_{r,m}(y) G_m` for every `|r| ≤ k` (docs/method.md §7 with the scaled radial values
-/// `G_m` of the batch), loading the `G_m` first.
+/// `G_m` the source loaded).
 fn rows(d: usize, k: u32) -> TokenStream {
     let mut out = comment("Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (docs/method.md §7).");
-    for m in 0..=k as usize {
-        let g = radial_value(m);
-        let m = int(m);
-        out.extend(quote! { let #g = I::V::load(&batch.g[#m][c..]); });
-    }
     for entry in radial::table(d, k) {
         let mut sum: Option<TokenStream> = None;
         for (m, p) in entry.by_m.iter().enumerate() {
@@ -211,14 +206,13 @@ fn rows(d: usize, k: u32) -> TokenStream {
     out
 }
 
-/// The `weights` method of `Pair`: the rows `W` alone, stored row-major (plain SPH and stencils
-/// need no matrix).
+/// The `weights` method of `Pair`: the rows `W` alone, stored row-major (plain SPH, stencils and
+/// the amplification indicator need no matrix). It reads any `Source`: a filled batch, or the
+/// fused pipeline's neighbours, whose kernel values it computes again.
 pub fn weights(d: usize, k: u32, m: usize) -> TokenStream {
-    let mut loads = TokenStream::new();
-    for (i, name) in coords(d).iter().enumerate() {
-        let i = int(i);
-        loads.extend(quote! { let #name = I::V::load(&batch.y[#i][c..]); });
-    }
+    let coords = coords(d);
+    let gs: Vec<Ident> = (0..=k as usize).map(radial_value).collect();
+    let loads = quote! { let ([#(#coords),*], [#(#gs),*]) = src.load::<I>(c); };
     let monomials = bind_monomials(d, k, k);
     let rows = rows(d, k);
     let mut store = TokenStream::new();
@@ -229,14 +223,15 @@ pub fn weights(d: usize, k: u32, m: usize) -> TokenStream {
     }
     let doc = doc(
         "Writes the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` of every neighbour (row `r` at\n\
-         `w[r * stride..]`), for stencils and plain SPH.",
+         `w[r * stride..]`, `stride = src.padded()`), for stencils, plain SPH and the amplification\n\
+         indicator.",
     );
-    let m = int(m);
+    let (dl, gl, m) = (int(d), int(k as usize + 1), int(m));
     quote! {
         #doc
         #[inline(always)]
-        fn weights<I: Isa>(batch: &Batch, w: &mut [f64]) {
-            let stride = batch.padded();
+        fn weights<I: Isa, S: Source<#dl, #gl>>(src: &S, w: &mut [f64]) {
+            let stride = src.padded();
             debug_assert!(w.len() >= #m * stride);
             let mut c = 0;
             while c < stride {

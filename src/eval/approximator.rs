@@ -41,6 +41,11 @@ pub struct Config {
     pub backend: Backend,
     /// Targets whose `1/κ₁(Â)` is below this are [`crate::Status::IllConditioned`].
     pub rcond_min: f64,
+    /// Targets whose amplification indicator `Λ̂` (docs/method.md §10) is above this are
+    /// [`crate::Status::UnstableStencil`]. `None` (the default): [`system::default_lambda_max`] of
+    /// the highest kept derivative order, `10^{m+1}`; `Some(f64::INFINITY)` reports `Λ̂` without
+    /// judging it. Must be positive (the value row alone has `Λ̂ ≥ 1`: its weights sum to 1).
+    pub lambda_max: Option<f64>,
     /// The derivatives to keep (`None`: all up to `order`).
     pub derivatives: Option<Vec<MultiIndex>>,
     /// The columns the caller reads ([`crate::Request::columns`], [`Column::value`]; `None`: one
@@ -49,12 +54,60 @@ pub struct Config {
     /// [`Status::NonFinite`] and has no numbers (docs/method.md §9). Every part of every column must
     /// be kept.
     pub columns: Option<Vec<Column>>,
-    /// One step of iterative refinement per solve, the residual accumulated in twice the working
-    /// precision ([`Refinement::Compensated`]); off by default. Applies to
+    /// One step of iterative refinement per solve ([`Refinement`]; off by default):
+    /// [`Refinement::Compensated`] refines the solve of the assembled system,
+    /// [`Refinement::Data`] the fit to the data (docs/stability.md, "Accuracy helpers"). Applies to
     /// [`Approximator::evaluate`], not to stencils; plain SPH has no system to refine.
-    pub refine: bool,
+    pub refine: Refinement,
     /// What to do with targets that fail at `order` ([`Fallback::None`] by default).
     pub fallback: Fallback,
+    /// Whether a failing target may see more particles ([`Support::Fixed`] by default).
+    pub support: Support,
+}
+
+/// The cure at boundaries (docs/stability.md, "Adaptive support"): a target that is
+/// `too_few_neighbors`, `ill_conditioned` or `unstable_stencil` is solved again with a larger
+/// smoothing length, `h · growth^i` for `i = 1, 2, …` while `growth^i ≤ max_factor`, and keeps the
+/// first that is `ok` ([`Evaluation::scale`] is then the `h` used). A wider support sees more
+/// particles, which is what a target at a face or corner lacks; it also widens the truncation
+/// error by `growth^{i(k+1)}`, which is why it is opt-in and bounded.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[non_exhaustive]
+pub enum Support {
+    /// One smoothing length per target, as the [`Smoothing`] says (the default).
+    #[default]
+    Fixed,
+    /// Grow `h` at failing targets, by `growth > 1` per step up to `max_factor` times the original
+    /// (`Support::adaptive()`: 1.25 and 2). Applies to [`Smoothing::Fixed`] and
+    /// [`Smoothing::Adaptive`] (whose per-target `h` grows), to [`Approximator::evaluate`] and
+    /// not to plain SPH or stencils.
+    Adaptive { growth: f64, max_factor: f64 },
+}
+
+impl Support {
+    /// `Adaptive { growth: 1.25, max_factor: 2.0 }`: at most three retries (1.25, 1.5625, 1.95).
+    pub fn adaptive() -> Support {
+        Support::Adaptive {
+            growth: 1.25,
+            max_factor: 2.0,
+        }
+    }
+
+    /// The factors to try, in order.
+    fn factors(self) -> Vec<f64> {
+        match self {
+            Support::Fixed => Vec::new(),
+            Support::Adaptive { growth, max_factor } => {
+                let mut out = Vec::new();
+                let mut f = growth;
+                while f <= max_factor * (1.0 + 1e-12) && out.len() < 64 {
+                    out.push(f);
+                    f *= growth;
+                }
+                out
+            }
+        }
+    }
 }
 
 /// What to do with a target whose system fails at the configured order.
@@ -84,11 +137,19 @@ impl Config {
             method: Method::Corrected,
             backend: Backend::Auto,
             rcond_min: DEFAULT_RCOND_MIN,
+            lambda_max: None,
             derivatives: None,
             columns: None,
-            refine: false,
+            refine: Refinement::None,
             fallback: Fallback::None,
+            support: Support::Fixed,
         }
+    }
+
+    /// See [`Support`].
+    pub fn support(mut self, support: Support) -> Config {
+        self.support = support;
+        self
     }
 
     pub fn method(mut self, method: Method) -> Config {
@@ -106,6 +167,12 @@ impl Config {
         self
     }
 
+    /// See [`Config::lambda_max`](struct.Config.html#structfield.lambda_max).
+    pub fn lambda_max(mut self, lambda_max: f64) -> Config {
+        self.lambda_max = Some(lambda_max);
+        self
+    }
+
     pub fn derivatives(mut self, derivatives: Vec<MultiIndex>) -> Config {
         self.derivatives = Some(derivatives);
         self
@@ -117,9 +184,10 @@ impl Config {
         self
     }
 
-    /// See [`Config::refine`](struct.Config.html#structfield.refine).
-    pub fn refine(mut self, refine: bool) -> Config {
-        self.refine = refine;
+    /// See [`Config::refine`](struct.Config.html#structfield.refine); `true` means
+    /// [`Refinement::Compensated`].
+    pub fn refine(mut self, refine: impl Into<Refinement>) -> Config {
+        self.refine = refine.into();
         self
     }
 
@@ -127,6 +195,15 @@ impl Config {
         self.fallback = fallback;
         self
     }
+}
+
+/// The threshold on `Λ̂` for `spec`'s kept rows: the configured one, or the default of the
+/// highest kept order.
+fn lambda_max_for(config: &Config, spec: &SystemSpec) -> f64 {
+    config.lambda_max.unwrap_or_else(|| {
+        let highest = spec.kept().iter().map(|a| a.degree()).max().unwrap_or(0);
+        system::default_lambda_max(highest)
+    })
 }
 
 /// Every field has one finite value per particle: the first that does not names the field and the
@@ -218,6 +295,16 @@ impl<'p> Approximator<'p> {
                 value: config.rcond_min,
             });
         }
+        if let Support::Adaptive { growth, max_factor } = config.support
+            && !(growth > 1.0 && growth.is_finite() && max_factor >= growth && max_factor.is_finite())
+        {
+            return Err(Error::BadSupportGrowth { growth, max_factor });
+        }
+        if let Some(value) = config.lambda_max
+            && !(value > 0.0)
+        {
+            return Err(Error::BadLambdaThreshold { value });
+        }
         let all = multi_index::up_to(dim, config.order);
         let rows = match &config.derivatives {
             None => (0..all.len()).collect(),
@@ -256,9 +343,8 @@ impl<'p> Approximator<'p> {
         spec.backend = config.backend;
         spec.rcond_min = config.rcond_min;
         spec.rows = rows;
-        if config.refine {
-            spec.refine = Refinement::Compensated;
-        }
+        spec.refine = config.refine;
+        spec.lambda_max = lambda_max_for(&config, &spec);
         Ok(Approximator {
             particles,
             config,
@@ -346,13 +432,18 @@ impl<'p> Approximator<'p> {
     ) -> Result<Evaluation, Error> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
+        // Refinement against the data reads each neighbourhood twice: the per-target path,
+        // which keeps it in a batch, does that cheaper than the fused pipeline.
         let mut eval = match (self.config.smoothing, self.config.method) {
-            (Smoothing::Fixed(h), Method::Corrected) => {
+            (Smoothing::Fixed(h), Method::Corrected) if self.config.refine != Refinement::Data => {
                 crate::eval::pipeline::evaluate(self, h, &targets, fields, progress)
             }
             _ => None,
         }
         .unwrap_or_else(|| self.evaluate_per_target(&targets, fields, progress));
+        if self.config.method == Method::Corrected && !matches!(self.config.smoothing, Smoothing::PerParticle) {
+            self.grow_support(&mut eval, &targets, fields);
+        }
         if self.config.fallback == Fallback::LowerOrder && self.config.method == Method::Corrected {
             self.lower_order(&mut eval, &targets, fields);
         }
@@ -403,7 +494,8 @@ impl<'p> Approximator<'p> {
         let mut outcomes = vec![
             Outcome {
                 status: crate::Status::Ok,
-                rcond: None
+                rcond: None,
+                lambda: None,
             };
             n
         ];
@@ -458,6 +550,58 @@ impl<'p> Approximator<'p> {
         }
     }
 
+    /// [`Support::Adaptive`]: re-solves the targets that failed for lack of neighbours, of
+    /// conditioning or of stability with larger smoothing lengths, one gather and
+    /// `system::solve` per target and factor (they are few; the targets that were ok are not
+    /// touched).
+    fn grow_support(&self, eval: &mut Evaluation, targets: &[[f64; 3]], fields: &[&[f64]]) {
+        let factors = self.config.support.factors();
+        if factors.is_empty() {
+            return;
+        }
+        let failed: Vec<usize> = (0..eval.len())
+            .filter(|&t| {
+                matches!(
+                    eval.status(t),
+                    Status::IllConditioned | Status::TooFewNeighbours | Status::UnstableStencil
+                )
+            })
+            .collect();
+        let width = fields.len() * self.spec.rows.len();
+        let support = self.spec.kernel.support_radius();
+        let init = || (Workspace::default(), Neighbourhood::default(), GatherScratch::default());
+        let cured: Vec<(usize, Outcome, Vec<f64>, f64, u32)> = failed
+            .par_iter()
+            .map_init(init, |(ws, nb, scratch), &t| {
+                // The target's own h: the fixed one, or the adaptive one its neighbours gave.
+                let h0 = match self.config.smoothing {
+                    Smoothing::Fixed(h) => h,
+                    _ => {
+                        neighbourhood::gather(self.particles, support, self.config.smoothing, &targets[t], nb, scratch);
+                        nb.scale
+                    }
+                };
+                let mut out = vec![0.0; width];
+                for &f in &factors {
+                    let smoothing = Smoothing::Fixed(h0 * f);
+                    neighbourhood::gather(self.particles, support, smoothing, &targets[t], nb, scratch);
+                    let outcome = system::solve_checked(nb, &self.spec, fields, ws, &mut out);
+                    if outcome.status.is_ok() {
+                        return Some((t, outcome, out, nb.scale, nb.len() as u32));
+                    }
+                }
+                None
+            })
+            .flatten()
+            .collect();
+        for (t, outcome, row, scale, count) in cured {
+            eval.outcomes[t] = outcome;
+            eval.values[t * width..(t + 1) * width].copy_from_slice(&row);
+            eval.scales[t] = scale;
+            eval.neighbours[t] = count;
+        }
+    }
+
     /// [`Fallback::LowerOrder`]: re-solves the targets that failed for lack of neighbours or of
     /// conditioning at lower orders, one `system::solve` per target and order (they are few; the
     /// targets that were ok are not touched).
@@ -488,6 +632,7 @@ impl<'p> Approximator<'p> {
                 spec.method = self.spec.method;
                 spec.backend = self.spec.backend;
                 spec.rcond_min = self.spec.rcond_min;
+                spec.lambda_max = lambda_max_for(&self.config, &spec);
                 spec.refine = self.spec.refine;
                 spec.rows = rows;
                 Some((k, spec, positions))

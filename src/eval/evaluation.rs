@@ -52,6 +52,15 @@ impl Evaluation {
         self.outcomes[target].rcond
     }
 
+    /// The amplification indicator `Λ̂ = max_α H^{|α|} Σ_j |φ_{αj}|` of the target's stencil over
+    /// the kept derivatives (docs/method.md §10): how much its weights can amplify errors in the
+    /// data and the truncation error. Dimensionless, about 1–10 for a healthy stencil; above
+    /// [`crate::Config::lambda_max`] the target is [`Status::UnstableStencil`]. `None` where no
+    /// weights exist (too few neighbours, a singular or ill-conditioned system).
+    pub fn lambda(&self, target: usize) -> Option<f64> {
+        self.outcomes[target].lambda
+    }
+
     /// The scaling length `H` of the target's system.
     pub fn scale(&self, target: usize) -> f64 {
         self.scales[target]

@@ -9,7 +9,7 @@ use crate::eval::evaluation::Evaluation;
 use crate::kernel::{Kernel, KernelKind};
 use crate::search::cells::SortedParticles;
 use crate::simd::{Isa, LANES, Lanes};
-use crate::solve::fast::{as_rows, finish, gaussian_ratios, per_level};
+use crate::solve::fast::{Extra, as_rows, finish, gaussian_ratios, per_level};
 use crate::solve::generated::{self, Pair, Source};
 use crate::solve::system::{FieldScale, Outcome, SystemSpec};
 use crate::status::Status;
@@ -263,6 +263,9 @@ struct Scratch {
     t: Vec<[f64; LANES]>,
     /// One target's results before they are written out.
     row: Vec<f64>,
+    /// Kernel-derivative rows and residuals of [`finish`] (amplification indicator, refinement).
+    w: Vec<f64>,
+    r: Vec<f64>,
 }
 
 /// The output arrays, shared by the workers, each of which writes the entries of its own
@@ -366,7 +369,11 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         let outcome = if inside < M {
             Outcome::failed(Status::TooFewNeighbours, 0.0)
         } else {
-            finish::<D, G, M, P, I>(&a, b, &cand.scales, spec, ctx.h, values)
+            let extra = Extra {
+                w: &mut scratch.w,
+                r: &mut scratch.r,
+            };
+            finish::<D, G, M, P, I, Around<'_>>(&around, &a, b, &cand.scales, spec, ctx.h, values, extra)
         };
         if !outcome.status.is_ok() {
             values.fill(0.0);
@@ -447,7 +454,8 @@ pub(crate) fn evaluate(
     let mut outcomes = vec![
         Outcome {
             status: Status::Ok,
-            rcond: None
+            rcond: None,
+            lambda: None,
         };
         n
     ];

@@ -111,6 +111,13 @@ impl Stencils {
         self.outcomes[target]
     }
 
+    /// The amplification indicator `Λ̂` of the target's weights ([`Evaluation::lambda`]):
+    /// `max_α H^{|α|} Σ_j |φ_{αj}|` over the rows of [`Stencils::weights`], summed in neighbour
+    /// order.
+    pub fn lambda(&self, target: usize) -> Option<f64> {
+        self.outcomes[target].lambda
+    }
+
     /// The neighbours of `target` and its weights (`rows × neighbours`, row-major), or `None`
     /// when the target failed.
     pub fn weights(&self, target: usize) -> Option<(&[u32], &[f64])> {

@@ -9,7 +9,7 @@ use crate::kernel::{Kernel, KernelKind};
 use crate::search::neighbourhood::Neighbourhood;
 use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::batch::Batch;
-use crate::solve::generated::{self, Pair};
+use crate::solve::generated::{self, Pair, Source};
 use crate::solve::refine::{self, Refinement};
 use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, finite_or_fail, rescale, unscale};
 use crate::status::Status;
@@ -261,7 +261,10 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
         }
         let stride = batch.padded();
         ws.w.resize(M * stride, 0.0);
-        P::weights::<I>(batch, &mut ws.w);
+        P::weights::<I, Batch>(batch, &mut ws.w);
+        let lambda = spec
+            .amplification
+            .then(|| amplification_plain::<I>(&ws.w, stride, &spec.rows));
         for (f, scale) in ws.scales.iter().enumerate() {
             let fv = &batch.f[f];
             for (i, &r) in spec.rows.iter().enumerate() {
@@ -274,7 +277,7 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
                 out[f * nrows + i] = sign * rescale(acc.sum(), scale.up, h, degrees[r]);
             }
         }
-        return finite_or_fail(out, None);
+        return finite_or_fail(out, None).with_lambda(lambda);
     }
     if inside < M {
         return Outcome::failed(Status::TooFewNeighbours, 0.0);
@@ -289,19 +292,129 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
         ws.t.resize(fields.len() * P::T_GENERAL, [0.0; LANES]);
         P::assemble_general::<I, Batch>(batch, &mut a, b, &mut ws.t);
     }
-    finish::<D, G, M, P, I>(&a, b, &ws.scales, spec, h, out)
+    let extra = Extra {
+        w: &mut ws.w,
+        r: &mut ws.r,
+    };
+    finish::<D, G, M, P, I, Batch>(batch, &a, b, &ws.scales, spec, h, out, extra)
 }
 
-/// Factors `Â`, checks its condition, solves for every right-hand side in `b` and writes the kept
-/// derivatives, unscaled (docs/method.md §4), into `out` (`rows` per field).
+/// Buffers of [`finish`] for the kernel-derivative rows `W` (the amplification indicator and
+/// refinement against the data) and the residuals at the neighbours.
+pub(crate) struct Extra<'a> {
+    pub w: &'a mut Vec<f64>,
+    pub r: &'a mut Vec<f64>,
+}
+
+/// `Λ̂ = max_α Σ_j |Σ_r (Â⁻¹)_{αr} W_{rj}|` over the kept rows `α` (docs/method.md §10): the
+/// scaled amplification of the stencil, lane by lane over the neighbours (`W` row-major with
+/// stride `stride`; padding lanes hold zeros and add nothing). A NaN anywhere is kept.
 #[inline(always)]
-pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(
+fn amplification<I: Isa, const M: usize>(inverse: &[[f64; M]; M], w: &[f64], stride: usize, rows: &[usize]) -> f64 {
+    let mut acc = [I::V::ZERO; M];
+    for c in (0..stride).step_by(LANES) {
+        let wc: [I::V; M] = std::array::from_fn(|r| I::V::load(&w[r * stride + c..]));
+        for (k, &alpha) in rows.iter().enumerate() {
+            let mut phi = I::V::ZERO;
+            for (coef, wr) in inverse[alpha].iter().zip(&wc) {
+                phi = I::fma(I::V::splat(*coef), *wr, phi);
+            }
+            acc[k] = acc[k] + phi.abs();
+        }
+    }
+    worst(acc[..rows.len()].iter().map(|v| v.sum()))
+}
+
+/// [`amplification`] for plain SPH, whose weights are the rows themselves: `max_α Σ_j |W_{αj}|`.
+#[inline(always)]
+fn amplification_plain<I: Isa>(w: &[f64], stride: usize, rows: &[usize]) -> f64 {
+    worst(rows.iter().map(|&r| {
+        let mut acc = I::V::ZERO;
+        for c in (0..stride).step_by(LANES) {
+            acc = acc + I::V::load(&w[r * stride + c..]).abs();
+        }
+        acc.sum()
+    }))
+}
+
+/// The largest of `sums`, or NaN if any is NaN (an overflowed inverse must not pass a threshold).
+pub(crate) fn worst(sums: impl Iterator<Item = f64>) -> f64 {
+    sums.fold(0.0, |m: f64, s| if s.is_nan() || m.is_nan() { f64::NAN } else { m.max(s) })
+}
+
+/// `y^α/α!` for every unknown `α` at one scaled offset.
+#[inline(always)]
+fn monomials<const M: usize>(indices: &[[u8; 3]; M], y: [f64; 3]) -> [f64; M] {
+    indices.map(|e| {
+        let mut v = 1.0;
+        let mut fact = 1.0;
+        for (i, &p) in e.iter().enumerate() {
+            for q in 1..=p {
+                v *= y[i];
+                fact *= f64::from(q);
+            }
+        }
+        v / fact
+    })
+}
+
+/// One step of refinement against the data ([`Refinement::Data`]): the residuals of the fit at the
+/// neighbours, `r_j = f_j − Σ_α ĉ_α y_j^α/α!`, accumulated in twice the working precision
+/// ([`refine::residual_row`]), projected like the data (`b̂(r) = W r`), solved with the same
+/// factors and added to `ĉ`. `w` holds the rows of [`Pair::weights`].
+#[inline(always)]
+fn correct_against_data<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa, S: Source<D, G>>(
+    src: &S,
+    field: usize,
+    fac: &Factored<M>,
+    w: &[f64],
+    r: &mut Vec<f64>,
+    c: &mut [f64; M],
+) {
+    let stride = src.padded();
+    r.resize(stride, 0.0);
+    for at in (0..stride).step_by(LANES) {
+        let (y, _) = src.load::<I>(at);
+        let ys: [[f64; LANES]; D] = y.map(|v| v.to_array());
+        let fv = src.field::<I>(field, at).to_array();
+        for l in 0..LANES {
+            let mut yl = [0.0; 3];
+            for i in 0..D {
+                yl[i] = ys[i][l];
+            }
+            let m = monomials(&P::MULTI_INDICES, yl);
+            r[at + l] = refine::residual_row(Refinement::Compensated, fv[l], m.iter().copied().zip(c.iter().copied()));
+        }
+    }
+    let mut d = [0.0; M];
+    for (row, dr) in d.iter_mut().enumerate() {
+        let mut acc = I::V::ZERO;
+        for at in (0..stride).step_by(LANES) {
+            acc = I::fma(I::V::load(&w[row * stride + at..]), I::V::load(&r[at..]), acc);
+        }
+        *dr = acc.sum();
+    }
+    P::lu_solve(&fac.lu, &fac.piv, &mut d);
+    for (x, dx) in c.iter_mut().zip(d) {
+        *x += dx;
+    }
+}
+
+/// Factors `Â`, checks its condition and (where asked) its amplification, solves for every
+/// right-hand side in `b` and writes the kept derivatives, unscaled (docs/method.md §4), into
+/// `out` (`rows` per field). `src` is where the system came from: the amplification indicator
+/// and refinement against the data read the neighbours again.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa, S: Source<D, G>>(
+    src: &S,
     a: &[[f64; M]; M],
     b: &mut [[f64; M]],
     scales: &[FieldScale],
     spec: &SystemSpec,
     h: f64,
     out: &mut [f64],
+    extra: Extra<'_>,
 ) -> Outcome {
     let degrees = degrees(&P::MULTI_INDICES);
     let nrows = spec.rows.len();
@@ -309,24 +422,46 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
         Ok(f) => f,
         Err(o) => return o,
     };
+    let need_w = spec.amplification || spec.refine == Refinement::Data;
+    if need_w {
+        extra.w.resize(M * src.padded(), 0.0);
+        P::weights::<I, S>(src, extra.w);
+    }
+    let lambda = spec
+        .amplification
+        .then(|| amplification::<I, M>(&fac.inverse, extra.w, src.padded(), &spec.rows));
+    if let Some(l) = lambda
+        && !(l <= spec.lambda_max)
+    {
+        return Outcome {
+            status: Status::UnstableStencil,
+            rcond: Some(fac.rcond),
+            lambda,
+        };
+    }
     for (f, (rhs, scale)) in b.iter_mut().zip(scales).enumerate() {
-        if spec.refine == Refinement::None {
-            P::lu_solve(&fac.lu, &fac.piv, rhs);
-        } else {
-            // `a` is still the unfactored Â (`factor` works on a copy): nothing to save but b̂.
-            let original = *rhs;
-            P::lu_solve(&fac.lu, &fac.piv, rhs);
-            let mut r = refine::residual(spec.refine, a, &original, rhs);
-            P::lu_solve(&fac.lu, &fac.piv, &mut r);
-            for (x, d) in rhs.iter_mut().zip(r) {
-                *x += d;
+        match spec.refine {
+            Refinement::None => P::lu_solve(&fac.lu, &fac.piv, rhs),
+            Refinement::Data => {
+                P::lu_solve(&fac.lu, &fac.piv, rhs);
+                correct_against_data::<D, G, M, P, I, S>(src, f, &fac, extra.w, extra.r, rhs);
+            }
+            how => {
+                // `a` is still the unfactored Â (`factor` works on a copy): nothing to save but b̂.
+                let original = *rhs;
+                P::lu_solve(&fac.lu, &fac.piv, rhs);
+                let mut r = refine::residual(how, a, &original, rhs);
+                P::lu_solve(&fac.lu, &fac.piv, &mut r);
+                for (x, d) in rhs.iter_mut().zip(r) {
+                    *x += d;
+                }
             }
         }
         for (i, &r) in spec.rows.iter().enumerate() {
             out[f * nrows + i] = rescale(rhs[r], scale.up, h, degrees[r]);
         }
     }
-    finite_or_fail(out, Some(fac.rcond))
+    finite_or_fail(out, Some(fac.rcond)).with_lambda(lambda)
 }
 
 /// Views a flat buffer of `n · M` values as `n` rows of `M`.
@@ -359,14 +494,17 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
         if inside == 0 {
             return Outcome::failed(Status::TooFewNeighbours, 0.0);
         }
-        P::weights::<I>(batch, &mut ws.w);
+        P::weights::<I, Batch>(batch, &mut ws.w);
+        let mut lambda = 0.0f64;
         for (i, &r) in spec.rows.iter().enumerate() {
             let sign = if degrees[r] % 2 == 0 { 1.0 } else { -1.0 };
+            let row = &ws.w[r * stride..r * stride + n];
+            lambda = worst([lambda, row.iter().map(|v| v.abs()).sum()].into_iter());
             for j in 0..n {
-                weights[i * n + j] = sign * unscale(ws.w[r * stride + j], h, degrees[r]);
+                weights[i * n + j] = sign * unscale(row[j], h, degrees[r]);
             }
         }
-        return finite_or_fail(weights, None);
+        return finite_or_fail(weights, None).with_lambda(spec.amplification.then_some(lambda));
     }
     if inside < M {
         return Outcome::failed(Status::TooFewNeighbours, 0.0);
@@ -381,8 +519,10 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
         Ok(f) => f,
         Err(o) => return o,
     };
-    P::weights::<I>(batch, &mut ws.w);
-    // φ_{α j} = Σ_r (Â⁻¹)_{α r} W_{r j} / H^{|α|} (docs/method.md §5), only for the kept rows.
+    P::weights::<I, Batch>(batch, &mut ws.w);
+    // φ_{α j} = Σ_r (Â⁻¹)_{α r} W_{r j} / H^{|α|} (docs/method.md §5), only for the kept rows;
+    // Λ̂ = max_α Σ_j |H^{|α|} φ_{α j}| (§10), summed in neighbour order before unscaling.
+    let mut lambda = 0.0f64;
     for (i, &alpha) in spec.rows.iter().enumerate() {
         let row = &mut weights[i * n..(i + 1) * n];
         row.fill(0.0);
@@ -393,11 +533,22 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
                 *o += coef * wv;
             }
         }
+        lambda = worst([lambda, row.iter().map(|v| v.abs()).sum()].into_iter());
         for o in row.iter_mut() {
             *o = unscale(*o, h, degrees[alpha]);
         }
     }
-    finite_or_fail(weights, Some(fac.rcond))
+    let lambda = spec.amplification.then_some(lambda);
+    if let Some(l) = lambda
+        && !(l <= spec.lambda_max)
+    {
+        return Outcome {
+            status: Status::UnstableStencil,
+            rcond: Some(fac.rcond),
+            lambda,
+        };
+    }
+    finite_or_fail(weights, Some(fac.rcond)).with_lambda(lambda)
 }
 
 /// Instruction-set levels and the per-level entry points.

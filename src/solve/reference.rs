@@ -78,6 +78,34 @@ fn field_vector(nb: &Neighbourhood, field: &[f64]) -> (DVector<f64>, FieldScale)
     )
 }
 
+/// `Λ̂ = max_α Σ_j |Φ̂_{αj}|` over the kept rows of the scaled weights `Φ̂ = Â⁻¹ W`
+/// (docs/method.md §10), summed in neighbour order.
+fn amplification(phi: &DMatrix<f64>, rows: &[usize]) -> f64 {
+    crate::solve::fast::worst(rows.iter().map(|&r| phi.row(r).iter().map(|v| v.abs()).sum()))
+}
+
+/// The kept-row amplification of the scaled system, and whether it passes the threshold; `None`
+/// when the spec does not ask for it.
+fn amplification_check(spec: &SystemSpec, a: &DMatrix<f64>, w: &DMatrix<f64>) -> Result<Option<f64>, Option<f64>> {
+    if !spec.amplification {
+        return Ok(None);
+    }
+    let lambda = match a.clone().lu().try_inverse() {
+        Some(inv) => amplification(&(inv * w), &spec.rows),
+        None => f64::NAN,
+    };
+    if lambda <= spec.lambda_max { Ok(Some(lambda)) } else { Err(Some(lambda)) }
+}
+
+/// `y^α/α!` of every neighbour and unknown: the `n × M` matrix `V` of docs/method.md §3.
+fn vandermonde(nb: &Neighbourhood, order: u32) -> DMatrix<f64> {
+    let alphas = multi_index::up_to(nb.dim, order);
+    DMatrix::from_fn(nb.len(), alphas.len(), |j, c| {
+        let y = nb.offset[j].map(|v| v / nb.scale);
+        alphas[c].monomial(&y) / alphas[c].factorial()
+    })
+}
+
 /// Checks the system: enough neighbours, finite, well enough conditioned.
 fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outcome> {
     if inside < a.nrows() {
@@ -109,21 +137,45 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
                 out[f * nrows + i] = sign * rescale(b[r], scale.up, nb.scale, deg[r]);
             }
         }
-        return finite_or_fail(out, None);
+        let lambda = spec.amplification.then(|| amplification(&w, &spec.rows));
+        return finite_or_fail(out, None).with_lambda(lambda);
     }
     let rcond = match check(spec, &a, inside) {
         Ok(r) => r,
         Err(o) => return o,
     };
+    let lambda = match amplification_check(spec, &a, &w) {
+        Ok(l) => l,
+        Err(lambda) => {
+            return Outcome {
+                status: Status::UnstableStencil,
+                rcond: Some(rcond),
+                lambda,
+            };
+        }
+    };
     let m = a.nrows();
     let lu = a.clone().lu();
+    let v = (spec.refine == Refinement::Data).then(|| vandermonde(nb, spec.order));
     for (f, field) in fields.iter().enumerate() {
         let (fv, scale) = field_vector(nb, field);
-        let b = &w * fv;
+        let b = &w * &fv;
         let Some(mut c) = lu.solve(&b) else {
             return Outcome::failed(Status::IllConditioned, 0.0);
         };
-        if spec.refine != Refinement::None {
+        if let Some(v) = &v {
+            // Refinement against the data: r_j = f_j − Σ_α ĉ_α y_j^α/α! in twice the working
+            // precision, projected like the data, solved with the same factors.
+            let r = DVector::from_iterator(
+                nb.len(),
+                (0..nb.len()).map(|j| {
+                    refine::residual_row(Refinement::Compensated, fv[j], (0..m).map(|i| (v[(j, i)], c[i])))
+                }),
+            );
+            if let Some(d) = lu.solve(&(&w * r)) {
+                c += d;
+            }
+        } else if spec.refine != Refinement::None {
             let r = DVector::from_iterator(
                 m,
                 (0..m).map(|i| refine::residual_row(spec.refine, b[i], (0..m).map(|j| (a[(i, j)], c[j])))),
@@ -136,7 +188,7 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
             out[f * nrows + i] = rescale(c[r], scale.up, nb.scale, deg[r]);
         }
     }
-    finite_or_fail(out, Some(rcond))
+    finite_or_fail(out, Some(rcond)).with_lambda(lambda)
 }
 
 pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]) -> Outcome {
@@ -153,7 +205,8 @@ pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]
                 weights[i * n + j] = sign * unscale(w[(r, j)], nb.scale, deg[r]);
             }
         }
-        return finite_or_fail(weights, None);
+        let lambda = spec.amplification.then(|| amplification(&w, &spec.rows));
+        return finite_or_fail(weights, None).with_lambda(lambda);
     }
     let rcond = match check(spec, &a, inside) {
         Ok(r) => r,
@@ -163,10 +216,20 @@ pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]
         return Outcome::failed(Status::IllConditioned, 0.0);
     };
     let phi = inv * w;
+    let lambda = spec.amplification.then(|| amplification(&phi, &spec.rows));
+    if let Some(l) = lambda
+        && !(l <= spec.lambda_max)
+    {
+        return Outcome {
+            status: Status::UnstableStencil,
+            rcond: Some(rcond),
+            lambda,
+        };
+    }
     for (i, &r) in spec.rows.iter().enumerate() {
         for j in 0..n {
             weights[i * n + j] = unscale(phi[(r, j)], nb.scale, deg[r]);
         }
     }
-    finite_or_fail(weights, Some(rcond))
+    finite_or_fail(weights, Some(rcond)).with_lambda(lambda)
 }

@@ -32,9 +32,19 @@ pub enum Backend {
     Reference,
 }
 
-/// Default threshold on the reciprocal condition number `1/κ₁(Â)`; see the README's
-/// "Numerical stability" section for the measurements behind it.
+/// Default threshold on the reciprocal condition number `1/κ₁(Â)`; see docs/stability.md for
+/// the measurements behind it.
 pub const DEFAULT_RCOND_MIN: f64 = 1e-12;
+
+/// Default threshold on the amplification indicator `Λ̂` (docs/method.md §10) when the highest
+/// kept derivative has order `m`: `10^{m+1}`. Targets above it are [`Status::UnstableStencil`].
+/// `Λ̂` of healthy stencils grows with the order of the derivative (the weights of an `m`-th
+/// derivative scale like `(H/Δx)^m`): on the ordinary targets of docs/stability.md ("The
+/// amplification threshold") it stays below `1.5 · 10^m`, so the default leaves a margin of 6 or
+/// more; the survey there is what it was chosen from.
+pub fn default_lambda_max(highest_order: u32) -> f64 {
+    10f64.powi(highest_order as i32 + 1)
+}
 
 /// What to compute at each target.
 #[derive(Clone, Debug)]
@@ -50,6 +60,11 @@ pub struct SystemSpec {
     /// One step of iterative refinement after each solve ([`Refinement`]; off by default).
     /// Applies to [`solve`]; [`stencil`] ignores it.
     pub refine: Refinement,
+    /// Compute the amplification indicator `Λ̂` of every solved target ([`Outcome::lambda`]).
+    pub amplification: bool,
+    /// Targets with `Λ̂ > lambda_max` are [`Status::UnstableStencil`] (`f64::INFINITY`: never;
+    /// only checked where `amplification` is on).
+    pub lambda_max: f64,
 }
 
 impl SystemSpec {
@@ -64,6 +79,8 @@ impl SystemSpec {
             rcond_min: DEFAULT_RCOND_MIN,
             rows: (0..m).collect(),
             refine: Refinement::None,
+            amplification: true,
+            lambda_max: default_lambda_max(order),
         }
     }
 
@@ -88,12 +105,16 @@ impl SystemSpec {
     }
 }
 
-/// Outcome of one target: its status and reciprocal condition number (0 when the system was
-/// not solved; `None` for plain SPH, which solves nothing).
+/// Outcome of one target: its status, reciprocal condition number (0 when the system was
+/// not solved; `None` for plain SPH, which solves nothing) and amplification indicator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Outcome {
     pub status: Status,
     pub rcond: Option<f64>,
+    /// `Λ̂ = max_α H^{|α|} Σ_j |φ_{αj}|` over the kept derivatives (docs/method.md §10), when
+    /// [`SystemSpec::amplification`] is on and the weights exist (the system was solved, or plain
+    /// SPH); `None` otherwise.
+    pub lambda: Option<f64>,
 }
 
 impl Outcome {
@@ -101,7 +122,12 @@ impl Outcome {
         Outcome {
             status,
             rcond: Some(rcond),
+            lambda: None,
         }
+    }
+
+    pub(crate) fn with_lambda(self, lambda: Option<f64>) -> Outcome {
+        Outcome { lambda, ..self }
     }
 }
 
@@ -113,6 +139,8 @@ pub struct Workspace {
     pub(crate) w: Vec<f64>,
     /// Right-hand sides, `M` per field.
     pub(crate) b: Vec<f64>,
+    /// Residuals at the neighbours (refinement against the data).
+    pub(crate) r: Vec<f64>,
     /// Lane accumulators of the right-hand-side moments.
     pub(crate) t: Vec<[f64; crate::simd::LANES]>,
     pub(crate) scales: Vec<FieldScale>,
@@ -160,6 +188,7 @@ pub(crate) fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
         Outcome {
             status: Status::Ok,
             rcond,
+            lambda: None,
         }
     } else {
         Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))

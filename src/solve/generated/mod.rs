@@ -56,8 +56,9 @@ pub trait Pair<const D: usize, const G: usize, const M: usize> {
         t: &mut [[f64; LANES]],
     );
 
-    /// The rows `W` (row-major, stride `batch.padded()`), for stencils and plain SPH.
-    fn weights<I: Isa>(batch: &Batch, w: &mut [f64]);
+    /// The rows `W` (row-major, stride `src.padded()`), for stencils, plain SPH and the
+    /// amplification indicator.
+    fn weights<I: Isa, S: Source<D, G>>(src: &S, w: &mut [f64]);
 
     /// In-place LU factorisation with partial pivoting; `false` on a zero or NaN pivot.
     fn lu_factor(a: &mut [[f64; M]; M], piv: &mut [usize; M]) -> bool;
