@@ -1,6 +1,7 @@
 //! Times the whole `Approximator::evaluate` (index, search, assembly, solve) on Franke's function
 //! at Halton points:
-//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain]`.
+//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--lambda]`
+//! (`--lambda`: with the amplification indicator, to measure its cost).
 //!
 //! Each repetition prints a human-readable line on stderr and one machine-readable line on
 //! stdout, `RESULT {json}`, with the phase times in seconds (`particle_set`: the particle set,
@@ -45,6 +46,7 @@ fn main() {
     let mut reps = 3usize;
     let mut points_path: Option<String> = None;
     let mut method = Method::Corrected;
+    let mut lambda = false;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
@@ -52,6 +54,7 @@ fn main() {
             "--points" => points_path = Some(args.next().expect("--points P.csv")),
             // Plain SPH (the uncorrected sums) on the same scene, for comparison.
             "--plain" => method = Method::PlainSph,
+            "--lambda" => lambda = true,
             _ => positional.push(arg),
         }
     }
@@ -78,7 +81,7 @@ fn main() {
         let t1 = std::time::Instant::now();
         let approx = Approximator::new(
             &particles,
-            Config::new(kind, k, Smoothing::Fixed(hdx * dx)).method(method),
+            Config::new(kind, k, Smoothing::Fixed(hdx * dx)).method(method).amplification(lambda),
         )
         .unwrap();
         let eval = approx.evaluate(&coords, &[&f]).unwrap();

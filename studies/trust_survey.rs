@@ -171,6 +171,7 @@ fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourh
     let d = s.particles.dim();
     approx.neighbourhood(x, nb);
     let mut spec = approx.spec().clone();
+    spec.amplification = true;
     spec.lambda_max = f64::INFINITY;
     let k = spec.order;
     let alphas = multi_index::up_to(d, k);
@@ -236,7 +237,8 @@ fn ordinary(quick: bool) {
                 let (mut all, mut worst, mut at) = (Vec::new(), 0.0f64, String::new());
                 for kind in kernels_for(k) {
                     let h = advised(kind, d, k) * s.dx;
-                    let approx = Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h)).lambda_max(f64::INFINITY)).unwrap();
+                    let config = Config::new(kind, k, Smoothing::Fixed(h)).lambda_max(f64::INFINITY);
+                    let approx = Approximator::new(&s.particles, config).unwrap();
                     let eval = approx.evaluate_at_particles(&[&s.f]).unwrap();
                     for t in 0..eval.len() {
                         if let Some(l) = eval.lambda(t) {
@@ -337,7 +339,7 @@ fn near_boundary(quick: bool) {
                                         }
                                     }
                                 }
-                                if v.status.is_ok() && v.wrong() {
+                                if v.ok_under(10.0) && v.wrong() {
                                     examples.push((
                                         v.err / v.wls.max(1e-13),
                                         format!(
@@ -390,8 +392,8 @@ fn near_boundary(quick: bool) {
         cure.0, cure.1, cure.2
     );
     examples.sort_by(|a, b| b.0.total_cmp(&a.0));
-    println!("\nWorst wrongly-ok targets without a threshold (error ÷ least-squares error):\n");
-    for (r, e) in examples.iter().take(15) {
+    println!("\nWorst wrongly-ok targets under the default threshold (error ÷ least-squares error):\n");
+    for (r, e) in examples.iter().take(25) {
         println!("- {}×: {e}", cell(*r));
     }
     println!();

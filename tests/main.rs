@@ -10,3 +10,4 @@ mod layers;
 mod reproduction;
 mod request;
 mod sympy_values;
+mod trust;

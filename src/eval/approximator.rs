@@ -41,11 +41,17 @@ pub struct Config {
     pub backend: Backend,
     /// Targets whose `1/κ₁(Â)` is below this are [`crate::Status::IllConditioned`].
     pub rcond_min: f64,
-    /// Targets whose amplification indicator `Λ̂` (docs/method.md §10) is above this are
+    /// Where [`Config::amplification`](struct.Config.html#structfield.amplification) is on,
+    /// targets whose amplification indicator `Λ̂` (docs/method.md §10) is above this are
     /// [`crate::Status::UnstableStencil`]. `None` (the default): [`system::default_lambda_max`] of
     /// the highest kept derivative order, `10^{m+1}`; `Some(f64::INFINITY)` reports `Λ̂` without
     /// judging it. Must be positive (the value row alone has `Λ̂ ≥ 1`: its weights sum to 1).
     pub lambda_max: Option<f64>,
+    /// Compute the amplification indicator `Λ̂` at every target and judge it against
+    /// `lambda_max` (off by default: it costs about half an evaluation again, docs/performance.md,
+    /// "The amplification indicator"). Off, no target is judged by `Λ̂` and
+    /// [`Evaluation::lambda`] is `None`. [`Config::lambda_max`](Config::lambda_max()) turns it on.
+    pub amplification: bool,
     /// The derivatives to keep (`None`: all up to `order`).
     pub derivatives: Option<Vec<MultiIndex>>,
     /// The columns the caller reads ([`crate::Request::columns`], [`Column::value`]; `None`: one
@@ -138,12 +144,19 @@ impl Config {
             backend: Backend::Auto,
             rcond_min: DEFAULT_RCOND_MIN,
             lambda_max: None,
+            amplification: false,
             derivatives: None,
             columns: None,
             refine: Refinement::None,
             fallback: Fallback::None,
             support: Support::Fixed,
         }
+    }
+
+    /// See [`Config::amplification`](struct.Config.html#structfield.amplification).
+    pub fn amplification(mut self, on: bool) -> Config {
+        self.amplification = on;
+        self
     }
 
     /// See [`Support`].
@@ -167,9 +180,11 @@ impl Config {
         self
     }
 
-    /// See [`Config::lambda_max`](struct.Config.html#structfield.lambda_max).
+    /// See [`Config::lambda_max`](struct.Config.html#structfield.lambda_max); also turns the
+    /// amplification indicator on.
     pub fn lambda_max(mut self, lambda_max: f64) -> Config {
         self.lambda_max = Some(lambda_max);
+        self.amplification = true;
         self
     }
 
@@ -345,6 +360,7 @@ impl<'p> Approximator<'p> {
         spec.rows = rows;
         spec.refine = config.refine;
         spec.lambda_max = lambda_max_for(&config, &spec);
+        spec.amplification = config.amplification;
         Ok(Approximator {
             particles,
             config,
@@ -633,6 +649,7 @@ impl<'p> Approximator<'p> {
                 spec.backend = self.spec.backend;
                 spec.rcond_min = self.spec.rcond_min;
                 spec.lambda_max = lambda_max_for(&self.config, &spec);
+                spec.amplification = self.spec.amplification;
                 spec.refine = self.spec.refine;
                 spec.rows = rows;
                 Some((k, spec, positions))

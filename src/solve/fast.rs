@@ -358,10 +358,12 @@ fn monomials<const M: usize>(indices: &[[u8; 3]; M], y: [f64; 3]) -> [f64; M] {
     })
 }
 
-/// One step of refinement against the data ([`Refinement::Data`]): the residuals of the fit at the
+/// Refinement against the data ([`Refinement::Data`]): the residuals of the fit at the
 /// neighbours, `r_j = f_j − Σ_α ĉ_α y_j^α/α!`, accumulated in twice the working precision
 /// ([`refine::residual_row`]), projected like the data (`b̂(r) = W r`), solved with the same
-/// factors and added to `ĉ`. `w` holds the rows of [`Pair::weights`].
+/// factors and added to `ĉ`. Each step shrinks the error by about `ε κ₁(Â)`, so where `κ₁` is
+/// large one step is not enough: steps are repeated while the correction keeps shrinking, at
+/// most [`DATA_STEPS`]. `w` holds the rows of [`Pair::weights`].
 #[inline(always)]
 fn correct_against_data<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa, S: Source<D, G>>(
     src: &S,
@@ -373,32 +375,51 @@ fn correct_against_data<const D: usize, const G: usize, const M: usize, P: Pair<
 ) {
     let stride = src.padded();
     r.resize(stride, 0.0);
-    for at in (0..stride).step_by(LANES) {
-        let (y, _) = src.load::<I>(at);
-        let ys: [[f64; LANES]; D] = y.map(|v| v.to_array());
-        let fv = src.field::<I>(field, at).to_array();
-        for l in 0..LANES {
-            let mut yl = [0.0; 3];
-            for i in 0..D {
-                yl[i] = ys[i][l];
-            }
-            let m = monomials(&P::MULTI_INDICES, yl);
-            r[at + l] = refine::residual_row(Refinement::Compensated, fv[l], m.iter().copied().zip(c.iter().copied()));
-        }
-    }
-    let mut d = [0.0; M];
-    for (row, dr) in d.iter_mut().enumerate() {
-        let mut acc = I::V::ZERO;
+    let mut last = f64::INFINITY;
+    for _ in 0..DATA_STEPS {
         for at in (0..stride).step_by(LANES) {
-            acc = I::fma(I::V::load(&w[row * stride + at..]), I::V::load(&r[at..]), acc);
+            let (y, _) = src.load::<I>(at);
+            let ys: [[f64; LANES]; D] = y.map(|v| v.to_array());
+            let fv = src.field::<I>(field, at).to_array();
+            for l in 0..LANES {
+                let mut yl = [0.0; 3];
+                for i in 0..D {
+                    yl[i] = ys[i][l];
+                }
+                let m = monomials(&P::MULTI_INDICES, yl);
+                r[at + l] =
+                    refine::residual_row(Refinement::Compensated, fv[l], m.iter().copied().zip(c.iter().copied()));
+            }
         }
-        *dr = acc.sum();
-    }
-    P::lu_solve(&fac.lu, &fac.piv, &mut d);
-    for (x, dx) in c.iter_mut().zip(d) {
-        *x += dx;
+        let mut d = [0.0; M];
+        for (row, dr) in d.iter_mut().enumerate() {
+            let mut acc = I::V::ZERO;
+            for at in (0..stride).step_by(LANES) {
+                acc = I::fma(I::V::load(&w[row * stride + at..]), I::V::load(&r[at..]), acc);
+            }
+            *dr = acc.sum();
+        }
+        P::lu_solve(&fac.lu, &fac.piv, &mut d);
+        let size = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        // A correction that no longer shrinks is rounding noise: stop before adding it.
+        if !(size < last) {
+            break;
+        }
+        for (x, dx) in c.iter_mut().zip(d) {
+            *x += dx;
+        }
+        let cmax = c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if size <= f64::EPSILON * cmax {
+            break;
+        }
+        last = size;
     }
 }
+
+/// The most steps of refinement against the data: each gains a factor of about `ε κ₁(Â)`, so
+/// four reach full accuracy for every `rcond` above the default threshold (`ε κ₁ ≤ 2e-4`, and
+/// `(2e-4)^4 ≈ 2e-15`).
+pub(crate) const DATA_STEPS: usize = 4;
 
 /// Factors `Â`, checks its condition and (where asked) its amplification, solves for every
 /// right-hand side in `b` and writes the kept derivatives, unscaled (docs/method.md §4), into

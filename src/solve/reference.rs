@@ -164,16 +164,27 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
             return Outcome::failed(Status::IllConditioned, 0.0);
         };
         if let Some(v) = &v {
-            // Refinement against the data: r_j = f_j − Σ_α ĉ_α y_j^α/α! in twice the working
-            // precision, projected like the data, solved with the same factors.
-            let r = DVector::from_iterator(
-                nb.len(),
-                (0..nb.len()).map(|j| {
-                    refine::residual_row(Refinement::Compensated, fv[j], (0..m).map(|i| (v[(j, i)], c[i])))
-                }),
-            );
-            if let Some(d) = lu.solve(&(&w * r)) {
+            // Refinement against the data (as on the generated path, `fast::correct_against_data`):
+            // r_j = f_j − Σ_α ĉ_α y_j^α/α! in twice the working precision, projected like the
+            // data, solved with the same factors, while the correction shrinks.
+            let mut last = f64::INFINITY;
+            for _ in 0..crate::solve::fast::DATA_STEPS {
+                let r = DVector::from_iterator(
+                    nb.len(),
+                    (0..nb.len()).map(|j| {
+                        refine::residual_row(Refinement::Compensated, fv[j], (0..m).map(|i| (v[(j, i)], c[i])))
+                    }),
+                );
+                let Some(d) = lu.solve(&(&w * r)) else { break };
+                let size = d.amax();
+                if !(size < last) {
+                    break;
+                }
                 c += d;
+                if size <= f64::EPSILON * c.amax() {
+                    break;
+                }
+                last = size;
             }
         } else if spec.refine != Refinement::None {
             let r = DVector::from_iterator(

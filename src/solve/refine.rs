@@ -26,12 +26,13 @@ pub enum Refinement {
     Fma,
     /// One step, the residual accumulated in twice the working precision (`Dot2`).
     Compensated,
-    /// One step against the data rather than the assembled system: the residual of the fit at
-    /// the neighbours, `r_j = f_j − Σ_α ĉ_α y_j^α/α!` (in twice the working precision), projected
-    /// like the data (`b̂(r) = W r`) and solved with the same factors. Unlike the two above it
-    /// corrects the rounding of the assembly too: on minimal stencils it brings the result to
-    /// the accuracy of a QR solve of the same fit (docs/stability.md, "Refinement against the
-    /// data"). Costs a second pass over the neighbours.
+    /// Against the data rather than the assembled system: the residual of the fit at the
+    /// neighbours, `r_j = f_j − Σ_α ĉ_α y_j^α/α!` (in twice the working precision), projected
+    /// like the data (`b̂(r) = W r`) and solved with the same factors; repeated (at most four
+    /// steps) while the correction shrinks, since each step gains a factor `ε κ₁(Â)`. Unlike
+    /// the two above it corrects the rounding of the assembly too: on minimal stencils it brings
+    /// the result to the accuracy of a QR solve of the same fit (docs/stability.md, "Refinement
+    /// against the data"). Costs a pass over the neighbours per step.
     Data,
 }
 

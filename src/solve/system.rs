@@ -60,7 +60,9 @@ pub struct SystemSpec {
     /// One step of iterative refinement after each solve ([`Refinement`]; off by default).
     /// Applies to [`solve`]; [`stencil`] ignores it.
     pub refine: Refinement,
-    /// Compute the amplification indicator `Λ̂` of every solved target ([`Outcome::lambda`]).
+    /// Compute the amplification indicator `Λ̂` of every solved target ([`Outcome::lambda`]) and
+    /// judge it against `lambda_max` (off by default: it costs about half an evaluation again,
+    /// docs/performance.md).
     pub amplification: bool,
     /// Targets with `Λ̂ > lambda_max` are [`Status::UnstableStencil`] (`f64::INFINITY`: never;
     /// only checked where `amplification` is on).
@@ -79,7 +81,7 @@ impl SystemSpec {
             rcond_min: DEFAULT_RCOND_MIN,
             rows: (0..m).collect(),
             refine: Refinement::None,
-            amplification: true,
+            amplification: false,
             lambda_max: default_lambda_max(order),
         }
     }

@@ -1,6 +1,7 @@
 //! Helpers shared by the test modules.
 
 pub mod highprec;
+pub mod least_squares;
 pub mod pieces;
 
 use ksph::kernel::{self, Kernel, KernelKind, derivatives};
