@@ -7,7 +7,10 @@ use super::csv_output;
 use super::progress::Progress;
 use super::{ApproxArgs, Failure};
 use ksph::approximator::MAX_ORDER;
-use ksph::{Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Request, Smoothing};
+use ksph::{
+    Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Refinement, Request,
+    Smoothing, Support,
+};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
@@ -18,6 +21,9 @@ pub(super) struct Flags {
     /// `--order`, or the least order that covers `--derivs`.
     pub order: u32,
     pub request: Option<Request>,
+    pub refine: Refinement,
+    /// `--support adaptive`.
+    pub adaptive_support: bool,
 }
 
 /// How the order was given, for messages: `--order 2` or `--derivs gradient`.
@@ -71,7 +77,35 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
             Error::BadThreshold { value: x }
         )));
     }
-    Ok(Flags { kernel, order, request })
+    if let Some(x) = args.lambda_max
+        && (x.is_nan() || x <= 0.0)
+    {
+        return Err(Failure(format!(
+            "--lambda-max {x}: {}",
+            Error::BadLambdaThreshold { value: x }
+        )));
+    }
+    let refine = match args.refine.as_deref() {
+        None => Refinement::None,
+        Some("data") => Refinement::Data,
+        // clap admits only `system` and `data`; `--refine` alone is `system`.
+        Some(_) => Refinement::Compensated,
+    };
+    let adaptive_support = args.support.as_deref() == Some("adaptive");
+    if adaptive_support && args.h.is_none() && args.neighbours.is_none() {
+        return Err(Failure(
+            "--support adaptive grows one smoothing length per target: give --h H or --neighbors N \
+             (the per-particle h column is not grown)"
+                .into(),
+        ));
+    }
+    Ok(Flags {
+        kernel,
+        order,
+        request,
+        refine,
+        adaptive_support,
+    })
 }
 
 /// The smoothing length from the flags and the file, and the note to print if a flag overrides
@@ -96,6 +130,7 @@ pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
     match e {
         Error::TooFewNeighboursRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
         Error::BadThreshold { value } => Failure(format!("--rcond-min {value}: {e}")),
+        Error::BadLambdaThreshold { value } => Failure(format!("--lambda-max {value}: {e}")),
         Error::BadSmoothingLength { value } => Failure(format!("--h {value}: {e}")),
         Error::BadDerivative { .. } => Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default())),
         Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => {
@@ -146,22 +181,29 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
+    if let Some(x) = args.lambda_max {
+        config = config.lambda_max(x);
+    }
+    if flags.adaptive_support {
+        config = config.support(Support::adaptive());
+    }
     let fallback = args.fallback.as_deref() == Some("lower-order");
     if fallback {
         config = config.fallback(Fallback::LowerOrder);
     }
     let approximator =
-        Approximator::new(&particles, config.refine(args.refine)).map_err(|e| config_failure(args, e))?;
+        Approximator::new(&particles, config.refine(flags.refine)).map_err(|e| config_failure(args, e))?;
 
     let columns = columns.unwrap_or_else(|| approximator.derivatives().into_iter().map(Column::Derivative).collect());
-    let mut header = csv_output::header(file.dim, &file.field_names, &columns);
-    if fallback {
-        header.insert(header.len() - 1, "order_used".into());
-    }
+    let extra = csv_output::Extra {
+        h_used: flags.adaptive_support,
+        order_used: fallback,
+    };
+    let header = csv_output::header(file.dim, &file.field_names, &columns, extra);
     if let Some(name) = csv_output::repeated_name(&header) {
         return Err(Failure(format!(
             "{}, line {}: the output would have two columns named {name:?} (a field is named like a \
-             coordinate, rcond, order_used, status or another field's derivative); rename the field",
+             coordinate, rcond, lambda, h_used, order_used, status or another field's derivative); rename the field",
             args.particles.display(),
             file.header_line
         )));
@@ -200,7 +242,7 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         .map_err(|e| Failure(e.to_string()))?;
     progress.finish();
 
-    match csv_output::write(&mut out, &header, file.dim, &columns, targets, &evaluation, fallback)
+    match csv_output::write(&mut out, &header, file.dim, &columns, targets, &evaluation, extra)
         .and_then(|()| out.flush())
     {
         Ok(()) => {}

@@ -2,7 +2,9 @@
 //! files. It reads the files exactly as `ksph approx` does (the same checks, the same messages),
 //! runs the library audit, and reports it as text or one JSON object, optionally with the
 //! per-target figures as a VTK unstructured grid (`--vtu`, points with point data, which ParaView
-//! opens) and, for 2-D layouts, an SVG map of the moment defects and rcond (`--plot`).
+//! opens) and, for 2-D layouts, an SVG map of the moment defects, rcond and the amplification
+//! indicator Λ̂ (`--plot`). Λ̂ per target comes from the library's evaluate path with no field
+//! (`Evaluation::lambda`, the same number `ksph approx` writes in its `lambda` column).
 
 use super::csv_input::{ParticleFile, read_targets};
 use super::plot::{self, MapPanel};
@@ -47,6 +49,8 @@ pub struct AuditArgs {
     pub neighbours: Option<usize>,
     #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::rcond_min_help())]
     pub rcond_min: Option<f64>,
+    #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::lambda_max_help())]
+    pub lambda_max: Option<f64>,
     /// Also run monomials up to this degree; those above the order are not reproduced by design
     /// and are reported as the method's truncation constants, never as failures.
     #[arg(long, value_name = "D")]
@@ -61,13 +65,13 @@ pub struct AuditArgs {
     /// Write the per-target figures as a VTK unstructured grid (.vtu).
     #[arg(long, value_name = "out.vtu")]
     pub vtu: Option<PathBuf>,
-    /// 2-D only: write an SVG map of the moment defects and rcond.
+    /// 2-D only: write an SVG map of the moment defects, rcond and Λ̂.
     #[arg(long, value_name = "map.svg")]
     pub plot: Option<PathBuf>,
     /// Exit with status 1 also when some target is not ok.
     #[arg(long)]
     pub strict: bool,
-    /// How many of the worst-conditioned targets to list.
+    /// How many of the worst-conditioned targets, and of the targets with the largest Λ̂, to list.
     #[arg(long, value_name = "N", default_value_t = 5)]
     pub worst: usize,
 }
@@ -77,14 +81,17 @@ For every monomial y^β of degree ≤ K in each target's scaled coordinates y = 
 audit evaluates the value and every derivative up to order K, on both the evaluate path and the
 stencil path, and measures the scaled error |H^|α| D^α − β! δ_αβ| / max_j |y_j^β|. A target that
 is ok passes when every such error is at most C·ε·κ₁(Â) (docs/method.md §3). It also reports the
-distribution of rcond = 1/κ₁(Â), the statuses, and the discrete moment defects of the uncorrected
+distribution of rcond = 1/κ₁(Â), the distribution of the amplification indicator
+Λ̂ = max_α H^|α| Σ_j |φ_αj| (docs/method.md §10; min, median, 99th percentile by nearest rank, max,
+over the targets whose weights were formed) with the targets of largest Λ̂, the statuses
+(unstable_stencil: Λ̂ above --lambda-max), and the discrete moment defects of the uncorrected
 kernel: |Σ K ΔΩ − 1|, |Σ (x_j − x) K ΔΩ| / h and max |m₂ − μ₂ I| / μ₂ with m₂ the second moments
 in units of h² and μ₂ their continuum value. Targets are numbered from 0 in file order.
 
 The .vtu file has one vertex per target with the point data status (0 ok, 1 too_few_neighbors,
-2 ill_conditioned, 3 non_finite), rcond, neighbours, scale, max_scaled_error,
-observed_constant (error / (ε κ)), failed (0 or 1), moment0_defect, moment1_defect and
-moment2_defect.
+2 ill_conditioned, 3 unstable_stencil, 4 non_finite), rcond, lambda (0 where no weights were
+formed), neighbours, scale, max_scaled_error, observed_constant (error / (ε κ)), failed (0 or 1),
+moment0_defect, moment1_defect and moment2_defect.
 
 Only a target whose status is ok can be checked: a target that is not ok has no numbers. The
 verdict line says PASSED when every target is ok and passes; \"PASSED on N of T targets; U could
@@ -95,8 +102,9 @@ targets\" when no target is ok, which never passes.
 JSON keys: passed (some target was checked and none failed), verdict (passed, passed_partly,
 failed or nothing_checked), targets, checked_targets (the ok targets), failed_targets (ok targets
 that failed the check), not_ok_targets (those that could not be checked), statuses,
-max_scaled_error, max_observed_constant, tolerance, rcond {min, median, max, worst}, per_monomial,
-moments, failures, and the request (dim, kernel, order, degree, unknowns, smoothing).
+max_scaled_error, max_observed_constant, tolerance, rcond {min, median, max, worst}, lambda {min,
+median, p99, max, threshold, worst}, per_monomial, moments, failures, and the request (dim, kernel,
+order, degree, unknowns, smoothing).
 
 Exit status: 0 when every ok target passes and at least one target is ok (PASSED, or PASSED on
 N of T targets); 1 when reproduction fails at some ok target, when no target is ok (NOT CHECKED:
@@ -117,9 +125,71 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         out: None,
         plain: false,
         rcond_min: args.rcond_min,
+        lambda_max: args.lambda_max,
         strict: false,
-        refine: false,
+        refine: None,
+        support: None,
         fallback: None,
+    }
+}
+
+/// The amplification indicator `Λ̂` of every target (docs/method.md §10) and the threshold above
+/// which a target is unstable_stencil.
+struct Amplification {
+    /// `None` where no weights were formed (too few neighbours, a singular or ill-conditioned
+    /// system).
+    values: Vec<Option<f64>>,
+    threshold: f64,
+}
+
+/// Min, median, 99th percentile (nearest rank) and max.
+#[derive(Clone, Copy, Debug)]
+struct Quantiles {
+    spread: Spread,
+    p99: f64,
+}
+
+impl Amplification {
+    /// `Evaluation::lambda` of each target, from the evaluate path with no field.
+    fn of(approx: &Approximator<'_>, targets: &[f64]) -> Result<Amplification, Failure> {
+        let eval = approx.evaluate(targets, &[]).map_err(|e| Failure(e.to_string()))?;
+        Ok(Amplification {
+            values: (0..eval.len()).map(|t| eval.lambda(t)).collect(),
+            threshold: approx.spec().lambda_max,
+        })
+    }
+
+    /// The value of target `t`, if finite.
+    fn at(&self, t: usize) -> Option<f64> {
+        self.values[t].filter(|v| v.is_finite())
+    }
+
+    fn finite(&self) -> Vec<f64> {
+        (0..self.values.len()).filter_map(|t| self.at(t)).collect()
+    }
+
+    /// Over the targets that have a value; `None` when none has.
+    fn quantiles(&self) -> Option<Quantiles> {
+        let mut v = self.finite();
+        let spread = Spread::of(v.iter().copied())?;
+        v.sort_by(f64::total_cmp);
+        // Nearest rank: the smallest value with at least 99 % of the values at or below it.
+        let rank = (99 * v.len()).div_ceil(100).max(1);
+        Some(Quantiles {
+            spread,
+            p99: v[rank - 1],
+        })
+    }
+
+    /// The `n` targets with the largest `Λ̂`, largest first (ties in target order).
+    fn largest(&self, n: usize) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.values.len()).filter(|&t| self.at(t).is_some()).collect();
+        order.sort_by(|&a, &b| {
+            let (x, y) = (self.at(a).unwrap_or(0.0), self.at(b).unwrap_or(0.0));
+            y.total_cmp(&x).then(a.cmp(&b))
+        });
+        order.truncate(n);
+        order
     }
 }
 
@@ -184,7 +254,7 @@ fn constant_text(a: &Audit) -> String {
     }
 }
 
-fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
+fn json_report(a: &Audit, lambda: &Amplification, smoothing: Smoothing, worst: usize) -> Value {
     let statuses: Map<String, Value> = a
         .status_counts()
         .into_iter()
@@ -228,6 +298,15 @@ fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
         })
         .collect();
     let rcond = a.rcond();
+    let q = lambda.quantiles();
+    let lambda_worst: Vec<Value> = lambda
+        .largest(worst)
+        .into_iter()
+        .map(|t| {
+            let r = &a.targets[t];
+            json!({ "target": t, "position": &r.position[..a.dim], "lambda": lambda.at(t), "status": r.status.name(), "neighbours": r.neighbours })
+        })
+        .collect();
     json!({
         "passed": a.passed(),
         "verdict": a.verdict().name(),
@@ -246,6 +325,12 @@ fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
         "rcond": {
             "min": rcond.map(|s| s.min), "median": rcond.map(|s| s.median), "max": rcond.map(|s| s.max),
             "worst": worst_list,
+        },
+        "lambda": {
+            "min": q.map(|q| q.spread.min), "median": q.map(|q| q.spread.median), "p99": q.map(|q| q.p99),
+            "max": q.map(|q| q.spread.max),
+            "threshold": if lambda.threshold.is_finite() { json!(lambda.threshold) } else { json!("inf") },
+            "worst": lambda_worst,
         },
         "per_monomial": per_monomial,
         "monomials": "y^beta with y = (x - x_t)/H, the target's scaled coordinates",
@@ -267,6 +352,7 @@ fn json_report(a: &Audit, smoothing: Smoothing, worst: usize) -> Value {
 
 fn text_report(
     a: &Audit,
+    lambda: &Amplification,
     smoothing: Smoothing,
     source: &str,
     worst: usize,
@@ -395,6 +481,33 @@ fn text_report(
             r.neighbours
         )?;
     }
+    let threshold = if lambda.threshold.is_finite() {
+        sci(Some(lambda.threshold))
+    } else {
+        "inf".into()
+    };
+    match lambda.quantiles() {
+        Some(q) => writeln!(
+            out,
+            "\nΛ̂ = max_α H^|α| Σ_j |φ_αj| (amplification; unstable_stencil above {threshold}): min {}, median {}, 99 % {}, max {}",
+            sci(Some(q.spread.min)),
+            sci(Some(q.spread.median)),
+            sci(Some(q.p99)),
+            sci(Some(q.spread.max))
+        )?,
+        None => writeln!(out, "\nΛ̂: no target formed weights")?,
+    }
+    for t in lambda.largest(worst) {
+        let r = &a.targets[t];
+        writeln!(
+            out,
+            "  target {t} at {}: Λ̂ {}, {}, {} neighbours",
+            position(&r.position, a.dim),
+            sci(lambda.at(t)),
+            r.status,
+            r.neighbours
+        )?;
+    }
     writeln!(
         out,
         "\nmoment defects of the uncorrected kernel over the targets (continuum values 1, 0, μ₂ = {:.6} h²)",
@@ -483,13 +596,14 @@ impl VtkArray {
 
 /// The per-target figures as a VTK XML unstructured grid (`.vtu`) of vertices: one vertex cell
 /// per target, the figures as point data (status as the active scalars), inline binary arrays.
-fn vtu_xml<W: Write>(a: &Audit, out: W) -> std::io::Result<W> {
+fn vtu_xml<W: Write>(a: &Audit, lambda: &Amplification, out: W) -> std::io::Result<W> {
     use quick_xml::events::{BytesDecl, Event};
     let t = &a.targets;
     let n = t.len();
     let point_data = [
         VtkArray::i32s("status", t.iter().map(|r| status_code(r.status))),
         VtkArray::f64s(Some("rcond"), 1, t.iter().map(|r| r.rcond)),
+        VtkArray::f64s(Some("lambda"), 1, (0..n).map(|i| lambda.at(i).unwrap_or(0.0))),
         VtkArray::i32s("neighbours", t.iter().map(|r| r.neighbours as i32)),
         VtkArray::f64s(Some("scale"), 1, t.iter().map(|r| r.scale)),
         VtkArray::f64s(Some("max_scaled_error"), 1, t.iter().map(|r| r.max_scaled_error)),
@@ -544,31 +658,36 @@ fn vtu_xml<W: Write>(a: &Audit, out: W) -> std::io::Result<W> {
     Ok(out)
 }
 
-fn write_vtu(a: &Audit, path: &Path) -> Result<(), String> {
+fn write_vtu(a: &Audit, lambda: &Amplification, path: &Path) -> Result<(), String> {
     let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
-    vtu_xml(a, std::io::BufWriter::new(file))
+    vtu_xml(a, lambda, std::io::BufWriter::new(file))
         .and_then(|mut w| w.flush())
         .map_err(|e| e.to_string())
 }
 
-fn map_svg(a: &Audit, source: &str) -> Result<String, String> {
-    let xy = |r: &audit::TargetReport| (r.position[0], r.position[1]);
-    let panel = |title: &str, value: &dyn Fn(&audit::TargetReport) -> Option<f64>| MapPanel {
+fn map_svg(a: &Audit, lambda: &Amplification, source: &str) -> Result<String, String> {
+    let panel = |title: &str, value: &dyn Fn(usize, &audit::TargetReport) -> Option<f64>| MapPanel {
         title: title.into(),
-        points: a.targets.iter().map(|r| (xy(r).0, xy(r).1, value(r))).collect(),
+        points: a
+            .targets
+            .iter()
+            .enumerate()
+            .map(|(t, r)| (r.position[0], r.position[1], value(t, r)))
+            .collect(),
     };
     let panels = [
-        panel("|Σ K ΔΩ − 1|", &|r| Some(r.moments.zeroth_defect())),
-        panel("|Σ (x_j − x) K ΔΩ| / h", &|r| Some(r.moments.first_defect())),
-        panel("max |m₂ − μ₂ I| / μ₂", &|r| {
+        panel("|Σ K ΔΩ − 1|", &|_, r| Some(r.moments.zeroth_defect())),
+        panel("|Σ (x_j − x) K ΔΩ| / h", &|_, r| Some(r.moments.first_defect())),
+        panel("max |m₂ − μ₂ I| / μ₂", &|_, r| {
             Some(r.moments.second_defect(a.mu2, a.dim))
         }),
-        panel("rcond = 1/κ₁(Â)", &|r| (r.rcond > 0.0).then_some(r.rcond)),
+        panel("rcond = 1/κ₁(Â)", &|_, r| (r.rcond > 0.0).then_some(r.rcond)),
+        panel("Λ̂ = max_α H^|α| Σ_j |φ_αj|", &|t, _| lambda.at(t)),
     ];
     plot::map_figure(
         &format!("ksph audit: {source}, {} kernel, order {}", a.kernel, a.order),
         &panels,
-        "colour: log10 of the value per target; grey: no system formed",
+        "colour: log10 of the value per target; grey: no system (rcond) or no weights (Λ̂) formed",
     )
 }
 
@@ -615,6 +734,9 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
+    if let Some(x) = args.lambda_max {
+        config = config.lambda_max(x);
+    }
     let approximator = Approximator::new(&particles, config).map_err(|e| approx::config_failure(&shared, e))?;
     let target_coords;
     let (targets, source): (&[f64], String) = match &args.targets {
@@ -639,23 +761,24 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     let progress = Progress::new(targets.len() / file.dim * 4);
     let report = audit::audit_with_progress(&approximator, targets, &options, &|done| progress.update(done * 4))
         .map_err(|e| Failure(e.to_string()))?;
+    let lambda = Amplification::of(&approximator, targets)?;
     progress.finish();
 
     let stdout = std::io::stdout();
     let mut so = stdout.lock();
     let io = |e: std::io::Error| Failure(format!("cannot write to stdout: {e}"));
     if args.json {
-        let v = json_report(&report, smoothing, args.worst);
+        let v = json_report(&report, &lambda, smoothing, args.worst);
         serde_json::to_writer_pretty(&mut so, &v).map_err(|e| Failure(format!("cannot write to stdout: {e}")))?;
         writeln!(so).map_err(io)?;
     } else {
-        text_report(&report, smoothing, &source, args.worst, &mut so).map_err(io)?;
+        text_report(&report, &lambda, smoothing, &source, args.worst, &mut so).map_err(io)?;
     }
     if let Some(path) = &args.vtu {
-        write_vtu(&report, path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+        write_vtu(&report, &lambda, path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
     }
     if let Some(path) = &args.plot {
-        let svg = map_svg(&report, &source).map_err(Failure)?;
+        let svg = map_svg(&report, &lambda, &source).map_err(Failure)?;
         std::fs::write(path, svg).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
     }
     // 0 only when something was checked and nothing failed; --strict also wants every target ok.

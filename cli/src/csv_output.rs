@@ -1,19 +1,37 @@
 //! Writing the results as CSV: the column names of docs/method.md §6, numbers in shortest
 //! round-trip form (so that they parse back to the same `f64`), and empty cells wherever there
-//! is no trustworthy number: a failed target's derivatives, plain SPH's rcond. Nothing here ever
-//! writes `nan` or `inf` (docs/method.md §9).
+//! is no trustworthy number: a failed target's derivatives, plain SPH's rcond, the lambda of a
+//! target whose weights were never formed. Nothing here ever writes `nan` or `inf` (docs/method.md
+//! §9).
 
 use super::csv_input::AXES;
 use ksph::{Column, Evaluation, MultiIndex};
 use std::io::{self, Write};
 
-/// The output header: coordinates, each field's columns, `rcond`, `status`.
-pub fn header(dim: usize, field_names: &[String], columns: &[Column]) -> Vec<String> {
+/// The columns that only some runs have, between `lambda` and `status`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Extra {
+    /// `h_used` (`--support adaptive`): the smoothing length of each target's result.
+    pub h_used: bool,
+    /// `order_used` (`--fallback lower-order`): the order of each target's result.
+    pub order_used: bool,
+}
+
+/// The output header: coordinates, each field's columns, `rcond`, `lambda`, `h_used` and
+/// `order_used` when `extra` asks for them, `status`.
+pub fn header(dim: usize, field_names: &[String], columns: &[Column], extra: Extra) -> Vec<String> {
     let mut names: Vec<String> = AXES[..dim].iter().map(|a| a.to_string()).collect();
     for field in field_names {
         names.extend(columns.iter().map(|c| c.name(field)));
     }
     names.push("rcond".into());
+    names.push("lambda".into());
+    if extra.h_used {
+        names.push("h_used".into());
+    }
+    if extra.order_used {
+        names.push("order_used".into());
+    }
     names.push("status".into());
     names
 }
@@ -36,6 +54,14 @@ fn number<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: f64) 
     }
 }
 
+/// [`number`] of `v`, or an empty cell for `None`.
+fn optional<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: Option<f64>) -> csv::Result<()> {
+    match v {
+        Some(v) => number(out, buffer, v),
+        None => out.write_field(""),
+    }
+}
+
 /// Where each column's parts are in an evaluation's rows (every part is kept: the request
 /// asked for them).
 fn positions(dim: usize, columns: &[Column], kept: &[MultiIndex]) -> Vec<Vec<usize>> {
@@ -52,8 +78,8 @@ fn positions(dim: usize, columns: &[Column], kept: &[MultiIndex]) -> Vec<Vec<usi
 
 /// Writes the header and one row per target: for each field, `columns` (a derivative as
 /// computed; the Laplacian as the sum of its parts in [`Column::parts`] order, as
-/// [`Column::value`] sums them), then `rcond`, an `order_used` cell when `order_used` (the
-/// header having that column) and `status`.
+/// [`Column::value`] sums them), then `rcond`, `lambda`, the cells `extra` asks for (the header
+/// having those columns) and `status`.
 pub fn write<W: Write>(
     out: W,
     header: &[String],
@@ -61,7 +87,7 @@ pub fn write<W: Write>(
     columns: &[Column],
     targets: &[f64],
     evaluation: &Evaluation,
-    order_used: bool,
+    extra: Extra,
 ) -> io::Result<()> {
     let mut out = csv::WriterBuilder::new().from_writer(out);
     let mut buffer = ryu::Buffer::new();
@@ -78,17 +104,15 @@ pub fn write<W: Write>(
                 for &i in &parts[1..] {
                     v = v.zip(evaluation.get(t, field, i)).map(|(a, b)| a + b);
                 }
-                match v {
-                    Some(v) => number(&mut out, &mut buffer, v)?,
-                    None => out.write_field("")?,
-                }
+                optional(&mut out, &mut buffer, v)?;
             }
         }
-        match evaluation.rcond(t) {
-            Some(r) => number(&mut out, &mut buffer, r)?,
-            None => out.write_field("")?,
+        optional(&mut out, &mut buffer, evaluation.rcond(t))?;
+        optional(&mut out, &mut buffer, evaluation.lambda(t))?;
+        if extra.h_used {
+            number(&mut out, &mut buffer, evaluation.scale(t))?;
         }
-        if order_used {
+        if extra.order_used {
             out.write_field(evaluation.order_used(t).to_string())?;
         }
         out.write_field(evaluation.status(t).name())?;

@@ -36,8 +36,9 @@ enum Command {
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
     /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `order_used`
-    /// (only with --fallback lower-order) and `status`.
+    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `lambda`,
+    /// `h_used` (only with --support adaptive), `order_used` (only with --fallback lower-order)
+    /// and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
@@ -61,21 +62,63 @@ enum Command {
 
 const APPROX_AFTER_HELP: &str = "\
 --derivs keeps only the rows of each system that the listed derivatives need (docs/method.md §5):
-`--derivs gradient --order 2` writes F_x, F_y equal to those of a full order-2 run; without
---order the order is the highest one listed (1 for the gradient), which solves smaller systems
-but is less accurate (error O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
+`--derivs gradient --order 2` writes F_x, F_y equal to those of a full order-2 run (lambda and
+its default threshold are taken over the derivatives kept, so a target near the threshold can be
+unstable_stencil in one run and not in the other); without --order the order is the highest one
+listed (1 for the gradient), which solves smaller systems but is less accurate (error
+O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
 
-A target that is not ok (too_few_neighbors, ill_conditioned, non_finite) has empty derivative
-cells; its rcond is still given (0 where no system was formed). Numbers are written in shortest
-round-trip form; nan and inf are never written. A one-line summary of the statuses goes to stderr.
+A target that is not ok (too_few_neighbors, ill_conditioned, unstable_stencil, non_finite) has
+empty derivative cells; its rcond is still given (0 where no system was formed). Numbers are
+written in shortest round-trip form; nan and inf are never written. A one-line summary of the
+statuses goes to stderr.
 
-With --fallback lower-order, a column order_used (between rcond and status) gives the order each
+lambda is the amplification indicator Λ̂ = max_α H^|α| Σ_j |φ_αj| of the target's stencil over
+the written derivatives (docs/method.md §10): how much the weights can amplify errors in the data
+and the truncation error, about 1-10 for a healthy stencil. A target whose Λ̂ is above --lambda-max
+is unstable_stencil: its system was solved (rcond and lambda are given) but its numbers are not
+trusted. lambda is empty where no weights were formed (too_few_neighbors, ill_conditioned).
+
+With --support adaptive, a target that is too_few_neighbors, ill_conditioned or unstable_stencil
+is solved again with larger smoothing lengths (the steps are in --support's help) and keeps the
+first that is ok; a column h_used (after lambda) gives the h each target's numbers, status, rcond
+and lambda come from. A wider support costs accuracy (the truncation error grows like
+h^(k+1-|α|)), which is why it is opt-in.
+
+--refine (or --refine system) refines the solve of each target's assembled system (the residual in
+twice the working precision); --refine data refines the fit to the data instead (the residual of
+the fit at the neighbours, projected like the data), which also corrects the rounding of the
+assembly and brings minimal stencils to the accuracy of a QR solve of the same fit.
+
+With --fallback lower-order, a column order_used (just before status) gives the order each
 target was solved at; a target rescued at a lower order is ok, with its rcond at that order and
 empty cells for the derivatives above it, and the summary says how many were. A target that
 fails at every order keeps its status, rcond and order_used at --order.
 
 Exit status: 0 when the run completed (even if some targets are not ok), 1 with --strict when
-any target is not ok (targets rescued by --fallback count as ok), 2 for bad input or usage (one message on stderr, nothing on stdout).";
+any target is not ok (targets rescued by --fallback or --support adaptive count as ok), 2 for bad input or usage (one message on stderr, nothing on stdout).";
+
+fn lambda_max_help() -> String {
+    format!(
+        "Targets whose amplification indicator Λ̂ (the lambda column) is above X are unstable_stencil \
+         (X > 0, inf: never; corrected method only; default 10^(m+1) with m the highest derivative order computed: {} at order 1, {} at order 2)",
+        ksph::system::default_lambda_max(1),
+        ksph::system::default_lambda_max(2)
+    )
+}
+
+fn support_help() -> String {
+    let (growth, max_factor) = match ksph::Support::adaptive() {
+        ksph::Support::Adaptive { growth, max_factor } => (growth, max_factor),
+        // `Support` may grow (it is non-exhaustive); `adaptive()` is documented as this variant.
+        _ => (f64::NAN, f64::NAN),
+    };
+    format!(
+        "fixed (default): one h per target, as --h, --neighbors or the h column give it. adaptive: retry \
+         too_few_neighbors, ill_conditioned and unstable_stencil targets with h grown by {growth} per step up to \
+         {max_factor} times its own (needs --h or --neighbors); adds an h_used column"
+    )
+}
 
 fn rcond_min_help() -> String {
     format!(
@@ -129,13 +172,30 @@ pub struct ApproxArgs {
     // The default is the library's, so the help text is built from it.
     #[arg(long, value_name = "X", allow_hyphen_values = true, help = rcond_min_help())]
     pub rcond_min: Option<f64>,
-    /// Exit with status 1 when any target is not ok.
+    // Values starting with '-' reach the "must be > 0" check; "inf" is a number to clap and Rust.
+    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "plain", help = lambda_max_help())]
+    pub lambda_max: Option<f64>,
+    /// Exit with status 1 when any target is not ok (too_few_neighbors, ill_conditioned,
+    /// unstable_stencil, non_finite).
     #[arg(long)]
     pub strict: bool,
-    /// One step of iterative refinement per target: the residual b̂ − Âĉ in twice the working
-    /// precision, solved with the same LU factors, added to the solution.
-    #[arg(long, conflicts_with = "plain")]
-    pub refine: bool,
+    /// One step of iterative refinement per target. system (also --refine alone): the residual
+    /// b̂ − Âĉ of the assembled system in twice the working precision, solved with the same LU
+    /// factors, added to the solution. data: the residual of the fit at the neighbours,
+    /// f_j − Σ_α ĉ_α y_j^α/α!, projected like the data; on minimal stencils it reaches the
+    /// accuracy of a QR solve of the same fit.
+    #[arg(
+        long,
+        value_name = "MODE",
+        num_args = 0..=1,
+        default_missing_value = "system",
+        conflicts_with = "plain",
+        value_parser = ["system", "data"]
+    )]
+    pub refine: Option<String>,
+    // The steps are the library's, so the help text is built from them.
+    #[arg(long, value_name = "MODE", conflicts_with = "plain", value_parser = ["fixed", "adaptive"], help = support_help())]
+    pub support: Option<String>,
     /// none (default): report failed targets. lower-order: retry ill_conditioned and
     /// too_few_neighbors targets at orders K−1, …, 0; adds an order_used column.
     #[arg(long, value_name = "MODE", conflicts_with = "plain", value_parser = ["none", "lower-order"])]

@@ -12,7 +12,8 @@
 //! Timing uses only the public API: search is [`Approximator::neighbourhood`] for every target
 //! (in parallel, as the library does it), assembly + solve is [`Approximator::stencils`] minus the
 //! search, apply is [`ksph::Stencils::apply`] for one field. The errors are those of the applied
-//! stencils.
+//! stencils; the amplification indicator Λ̂ (median and max per configuration) is the stencils' own
+//! (`Stencils::lambda`), and every status is counted.
 
 use super::Failure;
 use super::plot::{self, Marker, Panel, Series};
@@ -24,7 +25,7 @@ use ksph::multi_index;
 use ksph::request::Quantity;
 use ksph::scene::{self, Layout, TestFunction};
 use ksph::{
-    Approximator, Config, Error, Evaluation, Kernel, KernelKind, Method, MultiIndex, Neighbourhood, ParticleSet,
+    Approximator, Config, Error, Evaluation, Kernel, KernelKind, Method, MultiIndex, Neighbourhood, ParticleSet, Status,
 };
 use ksph::{Smoothing, Stencils};
 use rayon::prelude::*;
@@ -100,6 +101,13 @@ target that is not ok counts as failed. ∇f is the Euclidean norm of the gradie
 Frobenius norm of the Hessian's, Δf the Laplacian's absolute error. The boundary band holds the
 targets closer to the boundary of the unit cube than their support radius R·h; the others are the
 interior. Times are wall-clock microseconds per target with all worker threads.
+
+Λ̂ med and Λ̂ max are the median and the maximum over the targets of the amplification indicator
+Λ̂ = max_α H^|α| Σ_j |φ_αj| of each target's stencil (docs/method.md §10), over the targets whose
+weights were formed (ok and unstable_stencil); a target whose Λ̂ is above the library's default
+threshold 10^(m+1) (m the order) is unstable_stencil. Under each timing table, the configurations
+with targets that are not ok list them by status; the CSV has one column per status (the
+statuses other than ok) and lambda_median, lambda_max, the JSON keys statuses and lambda.
 
 --want is met by a configuration whose maximum error over all targets is within the tolerance and
 whose every target is ok; the cheapest is the one with the least total time (per-target time ×
@@ -479,6 +487,10 @@ pub struct Measurement {
     /// Targets per region (failed ones included) and failed targets per region.
     targets: BTreeMap<Region, usize>,
     failed: BTreeMap<Region, usize>,
+    /// Targets per status, every status of [`Status::ALL`] present.
+    statuses: BTreeMap<Status, usize>,
+    /// Median and max of `Λ̂` over the targets that have one.
+    lambda: Option<(f64, f64)>,
     errors: BTreeMap<(Region, Quantity), Stat>,
 }
 
@@ -640,8 +652,11 @@ fn measure(
         times: [0.0; 3],
         targets: Region::ALL.iter().map(|&r| (r, 0)).collect(),
         failed: Region::ALL.iter().map(|&r| (r, 0)).collect(),
+        statuses: Status::ALL.iter().map(|&s| (s, 0)).collect(),
+        lambda: None,
         errors: BTreeMap::new(),
     };
+    let mut lambdas = Vec::new();
     let mut passes: Vec<[f64; 3]> = Vec::with_capacity(repeat);
     let mut sum_h = 0.0;
     let mut sum_nb = 0usize;
@@ -657,6 +672,16 @@ fn measure(
             let t2 = Instant::now();
             let eval = stencils.apply(&fields).map_err(lib)?;
             let t3 = Instant::now();
+            if pass + 1 == repeat {
+                lambdas.extend(
+                    (0..stencils.len())
+                        .filter_map(|i| stencils.lambda(i))
+                        .filter(|l| l.is_finite()),
+                );
+                for i in 0..stencils.len() {
+                    *m.statuses.entry(stencils.outcome(i).status).or_default() += 1;
+                }
+            }
             drop(stencils);
             let search_s = (t1 - t0).as_secs_f64();
             t[0] += search_s;
@@ -679,6 +704,10 @@ fn measure(
     }
     m.h = sum_h / n as f64;
     m.neighbours = sum_nb as f64 / n as f64;
+    if !lambdas.is_empty() {
+        let max = lambdas.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        m.lambda = Some((median(lambdas), max));
+    }
     Ok(m)
 }
 
@@ -852,6 +881,8 @@ fn print_tables(req: &Request, all: &[Measurement], out: &mut dyn Write) -> std:
             "apply",
             "total",
             "failed",
+            "Λ̂ med",
+            "Λ̂ max",
         ]);
         for m in &rows {
             t.row([
@@ -863,9 +894,16 @@ fn print_tables(req: &Request, all: &[Measurement], out: &mut dyn Write) -> std:
                 fixed(Some(m.times[2]), 2),
                 fixed(Some(m.total()), 2),
                 format!("{}/{}", m.failed[&Region::Interior], m.failed[&Region::Boundary]),
+                sci(m.lambda.map(|l| l.0)),
+                sci(m.lambda.map(|l| l.1)),
             ]);
         }
         write!(out, "{}", t.render())?;
+        for m in &rows {
+            if let Some(list) = not_ok(m) {
+                writeln!(out, "not ok: {}: {list}", m.variant.label())?;
+            }
+        }
         for region in [Region::Interior, Region::Boundary] {
             let mut header = vec![format!(
                 "errors, {}",
@@ -921,6 +959,23 @@ fn print_tables(req: &Request, all: &[Measurement], out: &mut dyn Write) -> std:
     Ok(())
 }
 
+/// `12 unstable_stencil, 3 ill_conditioned`: the statuses of the targets that are not ok, in
+/// [`Status::ALL`] order; `None` when every target is ok.
+fn not_ok(m: &Measurement) -> Option<String> {
+    let parts: Vec<String> = m
+        .statuses
+        .iter()
+        .filter(|&(s, &n)| !s.is_ok() && n > 0)
+        .map(|(s, n)| format!("{n} {}", s.name()))
+        .collect();
+    (!parts.is_empty()).then(|| parts.join(", "))
+}
+
+/// The statuses other than ok, the CSV's status columns.
+fn failure_statuses() -> impl Iterator<Item = Status> {
+    Status::ALL.into_iter().filter(|s| !s.is_ok())
+}
+
 fn stat_json(s: Option<&Stat>) -> Value {
     match s {
         Some(s) => json!({ "rms": s.rms(), "max": s.max(), "count": s.count }),
@@ -968,6 +1023,8 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
                 "neighbours": m.neighbours,
                 "targets": Region::ALL.iter().map(|r| (r.name().to_string(), json!(m.targets[r]))).collect::<Map<_, _>>(),
                 "failed": Region::ALL.iter().map(|r| (r.name().to_string(), json!(m.failed[r]))).collect::<Map<_, _>>(),
+                "statuses": m.statuses.iter().map(|(s, &n)| (s.name().to_string(), json!(n))).collect::<Map<_, _>>(),
+                "lambda": { "median": m.lambda.map(|l| l.0), "max": m.lambda.map(|l| l.1) },
                 "time_us_per_target": { "search": m.times[0], "assembly": m.times[1], "apply": m.times[2], "total": m.total() },
                 "errors": errors,
                 "pareto": on_front,
@@ -1048,6 +1105,8 @@ fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), 
             header.push(format!("{}_{}_max", q.label(), region.name()));
         }
     }
+    header.extend(failure_statuses().map(|s| s.name().to_string()));
+    header.extend(["lambda_median".to_string(), "lambda_max".to_string()]);
     w.write_record(&header)?;
     let num = |v: Option<f64>| {
         v.filter(|x| x.is_finite())
@@ -1086,6 +1145,9 @@ fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), 
                 row.push(num(s.and_then(Stat::max)));
             }
         }
+        row.extend(failure_statuses().map(|s| m.statuses[&s].to_string()));
+        row.push(num(m.lambda.map(|l| l.0)));
+        row.push(num(m.lambda.map(|l| l.1)));
         w.write_record(&row)?;
     }
     w.flush()?;
@@ -1293,7 +1355,8 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
         "ksph tradeoff: {} on N = {} {} points in [0, 1]^{}, volumes 1/N, targets = particles; {} worker threads.\n\
          {}; boundary band: targets within R·h of the boundary.\n\
          Absolute errors over the ok targets; ∇f: Euclidean norm, H: Frobenius norm, Δf: Laplacian of the error.\n\
-         failed = targets not ok, interior/boundary.",
+         failed = targets not ok, interior/boundary; Λ̂ = amplification indicator of the stencils \
+         (docs/method.md §10), median and max over the targets.",
         req.function.name(),
         req.n.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", "),
         req.layout.name(),

@@ -47,7 +47,9 @@ fn refined_reproduction(d: usize, k: u32, backend: Backend) {
             let bound = c_reproduction(nb.len(), m) * EPS * kappa * fmax;
             let mut sys = SystemSpec::new(kernel, k);
             sys.backend = backend;
+            // Every system the κ filter above keeps is solved: neither threshold judges it.
             sys.rcond_min = 0.0;
+            sys.lambda_max = f64::INFINITY;
             let mut plain = vec![0.0; m];
             let mut ws = Workspace::default();
             prop_assert!(system::solve(&nb, &sys, &[&f], &mut ws, &mut plain).status.is_ok());
@@ -137,6 +139,9 @@ fn refinement_reduces_the_error_of_ill_conditioned_systems_to_rounding() {
         let cmax = exact.iter().map(|v| highprec::to_f64(v).abs()).fold(0.0, f64::max);
         let mut spec = SystemSpec::new(kernel.clone(), 2);
         spec.backend = Backend::Reference;
+        // These squashed systems are meant to be solved (their rcond is in the range above): the
+        // amplification threshold, which flags such stencils, does not judge them here.
+        spec.lambda_max = f64::INFINITY;
         let m = alphas.len();
         let measure = |how: Refinement| -> (f64, f64) {
             let mut s = spec.clone();
@@ -405,7 +410,9 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
     let t = Table::parse(&run.stdout);
     assert_eq!(
         t.header,
-        ["x", "y", "f", "f_x", "f_y", "f_xx", "f_xy", "f_yy", "rcond", "status"]
+        [
+            "x", "y", "f", "f_x", "f_y", "f_xx", "f_xy", "f_yy", "rcond", "lambda", "status"
+        ]
     );
     assert_eq!(t.status(1), "too_few_neighbors");
     assert!(run.stderr.contains("1 ok, 1 too_few_neighbors"), "{}", run.stderr);
@@ -426,6 +433,7 @@ fn cli_fallback_adds_order_used_and_leaves_higher_derivatives_empty() {
             "f_xy",
             "f_yy",
             "rcond",
+            "lambda",
             "order_used",
             "status"
         ]

@@ -72,6 +72,7 @@ fn expected_header(coords: &[&str], fields: &[&str], suffixes: &[&str]) -> Vec<S
         h.extend(suffixes.iter().map(|s| format!("{f}{s}")));
     }
     h.push("rcond".into());
+    h.push("lambda".into());
     h.push("status".into());
     h
 }
@@ -146,7 +147,7 @@ fn no_field_gives_coordinates_rcond_and_status() {
         "--h",
         &fmt(1.5 * dx),
     ]);
-    assert_eq!(t.header, ["x", "y", "rcond", "status"]);
+    assert_eq!(t.header, ["x", "y", "rcond", "lambda", "status"]);
     assert!(t.rows.iter().enumerate().all(|(r, _)| t.status(r) == "ok"));
 }
 
@@ -902,7 +903,7 @@ fn cells_are_trimmed_and_blank_lines_skipped() {
     let dir = Dir::new("trim");
     let p = dir.write("p.csv", " x , f \n0.0, 1\n\n 0.1 ,1.1\n0.2 , 1.2\n0.3,1.3 \n");
     let (t, _) = approx_ok(&["--particles", &p, "--order", "1", "--kernel", "gaussian", "--h", "0.1"]);
-    assert_eq!(t.header, ["x", "f", "f_x", "rcond", "status"]);
+    assert_eq!(t.header, ["x", "f", "f_x", "rcond", "lambda", "status"]);
     assert_eq!(t.rows.len(), 4);
     assert_eq!(t.num(1, "x"), 0.1);
     // A bad cell is reported at its real line, whatever blank lines, line endings and quoted
@@ -943,7 +944,8 @@ fn cells_are_trimmed_and_blank_lines_skipped() {
         "--h",
         "0.1",
     ]);
-    assert_eq!((t.header.len(), t.rows.len()), (4, 2));
+    assert_eq!(t.header, ["x", "f", "rcond", "lambda", "status"]);
+    assert_eq!(t.rows.len(), 2);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1488,15 +1490,60 @@ fn approx_derivs(p: &str, dx: f64, flags: &[&str]) -> Table {
     approx_gaussian(p, &args)
 }
 
-/// Every column of `part` is the same text, cell for cell, as in `full`.
+/// Every column of `part` but `lambda` is the same text, cell for cell, as in `full`; `lambda`,
+/// the largest amplification over the derivatives kept (docs/method.md §10), is the maximum over
+/// some of the rows of the same weights, so at most `full`'s, and present where `full`'s is.
 #[track_caller]
 fn assert_same_cells(part: &Table, full: &Table) {
     assert_eq!(part.rows.len(), full.rows.len());
     for name in &part.header {
         for r in 0..part.rows.len() {
+            if name == "lambda" {
+                let (a, b) = (part.cell(r, name), full.cell(r, name));
+                assert_eq!(a.is_empty(), b.is_empty(), "row {r} lambda: {a:?} vs {b:?}");
+                if !a.is_empty() {
+                    assert!(part.num(r, name) <= full.num(r, name), "row {r} lambda: {a} > {b}");
+                }
+                continue;
+            }
             assert_eq!(part.cell(r, name), full.cell(r, name), "row {r} column {name}");
         }
     }
+}
+
+/// Rows `r` where `part` and `full` differ only in that one of them is unstable_stencil, each
+/// explained by its own `lambda` and default threshold `10^(m+1)` (`m`: the highest order kept):
+/// the threshold on Λ̂ is taken over the derivatives kept, so a run that keeps fewer can judge a
+/// target otherwise (`--lambda-max inf` makes the runs agree). The other rows are
+/// [`assert_same_cells`].
+#[track_caller]
+fn assert_same_cells_but_thresholds(part: &Table, full: &Table, (m_part, m_full): (u32, u32)) -> usize {
+    let judged = |t: &Table, r: usize, m: u32| {
+        let threshold = ksph::system::default_lambda_max(m);
+        let unstable = t.num(r, "lambda") > threshold;
+        assert_eq!(t.status(r) == "unstable_stencil", unstable, "row {r}: {:?}", t.rows[r]);
+    };
+    let mut differ = 0;
+    let mut same = Table {
+        header: part.header.clone(),
+        rows: Vec::new(),
+    };
+    let mut same_full = Table {
+        header: full.header.clone(),
+        rows: Vec::new(),
+    };
+    for r in 0..part.rows.len() {
+        if part.status(r) == full.status(r) {
+            same.rows.push(part.rows[r].clone());
+            same_full.rows.push(full.rows[r].clone());
+            continue;
+        }
+        differ += 1;
+        judged(part, r, m_part);
+        judged(full, r, m_full);
+    }
+    assert_same_cells(&same, &same_full);
+    differ
 }
 
 #[test]
@@ -1506,12 +1553,14 @@ fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
     // The fused pipeline (--h), the per-target path (--neighbors), plain SPH, and the
     // reference path (order 5 is not generated in 2-D), each against its own full run: the
     // same systems with fewer rows of the solution kept, so the same bits.
+    // `--lambda-max inf`: no target is judged by the amplification threshold, which depends on
+    // the derivatives kept (checked below with the default threshold); plain SPH has none.
     let h = fmt(1.5 * dx);
     for flags in [
-        vec!["--order", "2", "--h", &h],
-        vec!["--order", "2", "--neighbors", "20"],
+        vec!["--order", "2", "--h", &h, "--lambda-max", "inf"],
+        vec!["--order", "2", "--neighbors", "20", "--lambda-max", "inf"],
         vec!["--order", "2", "--h", &h, "--plain"],
-        vec!["--order", "5", "--h", &h],
+        vec!["--order", "5", "--h", &h, "--lambda-max", "inf"],
     ] {
         let run = |extra: &[&str]| {
             let mut all = flags.clone();
@@ -1522,7 +1571,7 @@ fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
         let grad = run(&["--derivs", "gradient"]);
         assert_eq!(
             grad.header,
-            ["x", "y", "f_x", "f_y", "g_x", "g_y", "rcond", "status"],
+            ["x", "y", "f_x", "f_y", "g_x", "g_y", "rcond", "lambda", "status"],
             "{flags:?}"
         );
         assert_same_cells(&grad, &full);
@@ -1530,7 +1579,9 @@ fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
         let some = run(&["--derivs", " yy,f,f_xy ,yx,value"]);
         assert_eq!(
             some.header,
-            ["x", "y", "f", "f_xy", "f_yy", "g", "g_xy", "g_yy", "rcond", "status"],
+            [
+                "x", "y", "f", "f_xy", "f_yy", "g", "g_xy", "g_yy", "rcond", "lambda", "status"
+            ],
             "{flags:?}"
         );
         assert_same_cells(&some, &full);
@@ -1546,16 +1597,19 @@ fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
                 "g_xx",
                 "g_laplacian",
                 "rcond",
+                "lambda",
                 "status"
             ]
         );
         assert_same_cells(
             &Table {
-                header: ["x", "y", "f_xx", "g_xx", "rcond", "status"].map(String::from).to_vec(),
+                header: ["x", "y", "f_xx", "g_xx", "rcond", "lambda", "status"]
+                    .map(String::from)
+                    .to_vec(),
                 rows: lap
                     .rows
                     .iter()
-                    .map(|r| [0, 1, 2, 4, 6, 7].map(|i| r[i].clone()).to_vec())
+                    .map(|r| [0, 1, 2, 4, 6, 7, 8].map(|i| r[i].clone()).to_vec())
                     .collect(),
             },
             &full,
@@ -1571,6 +1625,26 @@ fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
             }
         }
     }
+    // With the default threshold, 10^(m+1) for the highest order m kept: the gradient of an
+    // order-k run is judged against 100, the full run against 10^(k+1); where that makes the
+    // statuses differ, each run's lambda explains its own. At order 5 some targets do differ.
+    let mut differ = 0;
+    for (flags, k) in [
+        (vec!["--order", "2", "--h", &h], 2),
+        (vec!["--order", "2", "--neighbors", "20"], 2),
+        (vec!["--order", "5", "--h", &h], 5),
+    ] {
+        let run = |extra: &[&str]| {
+            let mut all = flags.clone();
+            all.extend_from_slice(extra);
+            approx_gaussian(&p, &all)
+        };
+        differ += assert_same_cells_but_thresholds(&run(&["--derivs", "gradient"]), &run(&[]), (1, k));
+    }
+    assert!(
+        differ > 0,
+        "no target is judged otherwise: the check above checked nothing"
+    );
 }
 
 #[test]
@@ -1586,7 +1660,7 @@ fn derivs_without_order_runs_at_the_least_order_that_covers_them() {
         let part = approx_derivs(&p, dx, &["--derivs", list]);
         let mut want = vec!["x", "y"];
         want.extend(header);
-        want.extend(["rcond", "status"]);
+        want.extend(["rcond", "lambda", "status"]);
         assert_eq!(part.header, want, "{list}");
         assert_same_cells(&part, &approx_derivs(&p, dx, &["--order", order]));
     }

@@ -285,6 +285,7 @@ fn json_report_has_the_keys_and_the_library_numbers() {
         "targets",
         "failed_targets",
         "rcond",
+        "lambda",
         "per_monomial",
         "statuses",
         "moments",
@@ -734,7 +735,7 @@ fn vtu_file_parses_back_with_the_per_target_figures() {
     );
     assert!(i32s("status").iter().all(|&s| s == 0.0));
     assert!(i32s("failed").iter().all(|&s| s == 0.0));
-    // The point data is exactly these ten arrays, in this order.
+    // The point data is exactly these eleven arrays, in this order (lambda: tests/trust.rs).
     let names: Vec<&str> = vtu
         .arrays
         .iter()
@@ -746,6 +747,7 @@ fn vtu_file_parses_back_with_the_per_target_figures() {
         [
             "status",
             "rcond",
+            "lambda",
             "neighbours",
             "scale",
             "max_scaled_error",
@@ -845,11 +847,12 @@ fn svg_map_for_2d_layouts_only() {
         "|Σ (x_j − x) K ΔΩ| / h",
         "max |m₂ − μ₂ I| / μ₂",
         "rcond = 1/κ₁(Â)",
+        "Λ̂ = max_α H^|α| Σ_j |φ_αj|",
     ] {
         assert!(text.contains(title), "{title:?} missing");
     }
     // One square per target per panel, at least.
-    assert!(text.matches("<rect").count() >= 4 * 121);
+    assert!(text.matches("<rect").count() >= 5 * 121);
     let p1 = dir.write("p1.csv", "x,vol\n0,0.1\n0.1,0.1\n0.2,0.1\n0.3,0.1\n");
     let run = ksph(&[
         "audit",

@@ -133,7 +133,8 @@ fn an_overflowing_laplacian_is_non_finite_with_no_numbers() {
             assert_eq!(eval.row(t, field), None);
         }
     }
-    assert_eq!(eval.status_counts()[3], (Status::NonFinite, coords.len() / 2));
+    let non_finite = eval.status_counts().into_iter().find(|&(s, _)| s == Status::NonFinite);
+    assert_eq!(non_finite, Some((Status::NonFinite, coords.len() / 2)));
 }
 
 #[test]

@@ -1,8 +1,9 @@
 //! The `ksph` command line's tests, run as a user runs it (the built binary on files in a
 //! temporary folder): one binary, a module per subcommand (`approx`, `demo`, `tradeoff`,
 //! `audit`), `general` for what holds whatever the subcommand, `laplacian` for `--derivs laplacian`, `accuracy_helpers` for
-//! `--refine` and `--fallback` with the library calls behind them, and one process runner with
-//! the shared CSV and neighbourhood helpers (`util`).
+//! `--refine` and `--fallback` with the library calls behind them, `trust` for the amplification
+//! indicator, `--lambda-max`, `--support adaptive` and `--refine data` (issue 10) in every
+//! subcommand, and one process runner with the shared CSV and neighbourhood helpers (`util`).
 
 mod accuracy_helpers;
 mod approx;
@@ -13,4 +14,5 @@ mod demo;
 mod general;
 mod laplacian;
 mod tradeoff;
+mod trust;
 mod util;
