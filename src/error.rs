@@ -61,7 +61,9 @@ pub enum Error {
     OrderBelowRequest { order: u32, needed: u32, name: String },
     #[error("the rcond threshold {value} must be in [0, 1)")]
     BadThreshold { value: f64 },
-    #[error("an adaptive support needs a growth factor above 1 and a finite limit at least as large, got growth {growth} and limit {max_factor}")]
+    #[error(
+        "an adaptive support needs a growth factor above 1 and a finite limit at least as large, got growth {growth} and limit {max_factor}"
+    )]
     BadSupportGrowth { growth: f64, max_factor: f64 },
     #[error("the amplification threshold (lambda_max) must be positive, got {value}")]
     BadLambdaThreshold { value: f64 },

@@ -81,7 +81,9 @@ fn main() {
         let t1 = std::time::Instant::now();
         let approx = Approximator::new(
             &particles,
-            Config::new(kind, k, Smoothing::Fixed(hdx * dx)).method(method).amplification(lambda),
+            Config::new(kind, k, Smoothing::Fixed(hdx * dx))
+                .method(method)
+                .amplification(lambda),
         )
         .unwrap();
         let eval = approx.evaluate(&coords, &[&f]).unwrap();

@@ -177,7 +177,12 @@ fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourh
     let alphas = multi_index::up_to(d, k);
     let mut out = vec![0.0; alphas.len()];
     let o = system::solve(nb, &spec, &[&s.f], ws, &mut out);
-    let fmax = nb.index.iter().map(|&j| s.f[j as usize].abs()).fold(0.0, f64::max).max(1e-300);
+    let fmax = nb
+        .index
+        .iter()
+        .map(|&j| s.f[j as usize].abs())
+        .fold(0.0, f64::max)
+        .max(1e-300);
     let exact: Vec<f64> = alphas
         .iter()
         .map(|&a| TestFunction::Franke.derivative(a, x, d) * nb.scale.powi(a.degree() as i32))
@@ -187,12 +192,20 @@ fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourh
             .iter()
             .enumerate()
             .map(|(i, a)| {
-                let v = if unscaled { c[i] * nb.scale.powi(a.degree() as i32) } else { c[i] };
+                let v = if unscaled {
+                    c[i] * nb.scale.powi(a.degree() as i32)
+                } else {
+                    c[i]
+                };
                 (v - exact[i]).abs() / fmax
             })
             .fold(0.0, f64::max)
     };
-    let err = if o.status.is_ok() { scaled_err(&out, true) } else { f64::NAN };
+    let err = if o.status.is_ok() {
+        scaled_err(&out, true)
+    } else {
+        f64::NAN
+    };
     let values: Vec<f64> = nb.index.iter().map(|&j| s.f[j as usize]).collect();
     let support = approx.spec().kernel.support_radius();
     let wls = least_squares::fit(nb, k, support, &values).map_or(f64::NAN, |c| scaled_err(&c, false));
@@ -232,7 +245,13 @@ fn ordinary(quick: bool) {
     for d in [2usize, 3] {
         for k in 1..=4u32 {
             for layout in [Layout::Lattice, Layout::Jittered, Layout::Halton, Layout::Random] {
-                let side = if d == 2 { if quick { 16 } else { 24 } } else if quick { 8 } else { 11 };
+                let side = if d == 2 {
+                    if quick { 16 } else { 24 }
+                } else if quick {
+                    8
+                } else {
+                    11
+                };
                 let s = scene(layout, d, side, 7);
                 let (mut all, mut worst, mut at) = (Vec::new(), 0.0f64, String::new());
                 for kind in kernels_for(k) {
@@ -286,7 +305,13 @@ fn near_boundary(quick: bool) {
     for d in [2usize, 3] {
         for k in 1..=4u32 {
             for layout in [Layout::Lattice, Layout::Jittered, Layout::Halton] {
-                let side = if d == 2 { if quick { 20 } else { 30 } } else if quick { 12 } else { 16 };
+                let side = if d == 2 {
+                    if quick { 20 } else { 30 }
+                } else if quick {
+                    12
+                } else {
+                    16
+                };
                 let s = scene(layout, d, side, 11);
                 let mut rng = SplitMix64::new(5 + k as u64);
                 let targets = near_boundary_targets(&s, d, &mut rng);
@@ -307,8 +332,14 @@ fn near_boundary(quick: bool) {
                             let smoothing = match choice {
                                 Choice::Neighbours => {
                                     let r = kind.support_radius() * hdx;
-                                    let ball = if d == 2 { std::f64::consts::PI * r * r } else { 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) };
-                                    Smoothing::Adaptive { neighbours: (ball.round() as usize).max(m) }
+                                    let ball = if d == 2 {
+                                        std::f64::consts::PI * r * r
+                                    } else {
+                                        4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
+                                    };
+                                    Smoothing::Adaptive {
+                                        neighbours: (ball.round() as usize).max(m),
+                                    }
                                 }
                                 _ => Smoothing::Fixed(hdx * s.dx),
                             };
@@ -318,7 +349,9 @@ fn near_boundary(quick: bool) {
                                 let windowed;
                                 let approx = if let Choice::Window(mult) = choice {
                                     let h = window_h(&s, x, m, mult, kind.support_radius());
-                                    windowed = Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
+                                    windowed =
+                                        Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h)))
+                                            .unwrap();
                                     &windowed
                                 } else {
                                     &approx
@@ -330,7 +363,11 @@ fn near_boundary(quick: bool) {
                                     cure.0 += 1;
                                     let h0 = nb.scale;
                                     for f in [1.25, 1.5625, 1.953125] {
-                                        let wider = Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h0 * f))).unwrap();
+                                        let wider = Approximator::new(
+                                            &s.particles,
+                                            Config::new(kind, k, Smoothing::Fixed(h0 * f)),
+                                        )
+                                        .unwrap();
                                         let c = judge(&wider, &s, x, &mut nb, &mut ws);
                                         if c.ok_under(10.0) {
                                             cure.1 += 1;

@@ -8,7 +8,9 @@ use ksph::multi_index;
 use ksph::reference;
 use ksph::scene::{self, Layout, SplitMix64, TestFunction};
 use ksph::system::{self, Backend, SystemSpec, Workspace};
-use ksph::{Approximator, Config, Error, KernelKind, Neighbourhood, ParticleSet, Refinement, Smoothing, Status, Support};
+use ksph::{
+    Approximator, Config, Error, KernelKind, Neighbourhood, ParticleSet, Refinement, Smoothing, Status, Support,
+};
 
 /// A lattice (cell-centred, `side^d` points in the unit box) with Franke's function on it.
 fn lattice(d: usize, side: usize) -> (ParticleSet, Vec<f64>, f64) {
@@ -99,8 +101,11 @@ fn near_face_targets_with_large_errors_are_not_ok() {
                         premise += 1;
                     }
                     // The default threshold, through the Approximator as users call it.
-                    let judged =
-                        Approximator::new(&particles, Config::new(kind, k, Smoothing::Fixed(h)).amplification(true)).unwrap();
+                    let judged = Approximator::new(
+                        &particles,
+                        Config::new(kind, k, Smoothing::Fixed(h)).amplification(true),
+                    )
+                    .unwrap();
                     let eval = judged.evaluate(&x[..3], &[&f]).unwrap();
                     let what = format!("{kind} δ={delta} ×{multiplier} at {x:?}: error {err:e}, least squares {wls:e}");
                     if eval.status(0).is_ok() {
@@ -113,7 +118,10 @@ fn near_face_targets_with_large_errors_are_not_ok() {
             }
         }
     }
-    assert!(premise >= 3, "only {premise} wrong targets reported ok without a threshold");
+    assert!(
+        premise >= 3,
+        "only {premise} wrong targets reported ok without a threshold"
+    );
     assert!(checked > 50, "{checked} targets checked");
 }
 
@@ -150,7 +158,12 @@ fn lambda_is_the_sum_of_absolute_weights() {
                 let from_weights = degrees
                     .iter()
                     .enumerate()
-                    .map(|(i, &deg)| w[i * n..(i + 1) * n].iter().map(|v| (v * h.powi(deg)).abs()).sum::<f64>())
+                    .map(|(i, &deg)| {
+                        w[i * n..(i + 1) * n]
+                            .iter()
+                            .map(|v| (v * h.powi(deg)).abs())
+                            .sum::<f64>()
+                    })
                     .fold(0.0, f64::max);
                 let what = format!("d={d} k={k} {backend:?} target {t}");
                 assert_eq!(st.lambda(t).map(f64::to_bits), Some(from_weights.to_bits()), "{what}");
@@ -195,10 +208,17 @@ fn adaptive_support_recovers_flagged_targets() {
     let (mut flagged, mut recovered, mut untouched) = (0, 0, 0);
     for delta in [0.01, 0.05, 0.1, 0.3] {
         for _ in 0..6 {
-            let x = [0.5 * dx + delta * dx, 0.35 + 0.3 * rng.uniform(), 0.35 + 0.3 * rng.uniform()];
+            let x = [
+                0.5 * dx + delta * dx,
+                0.35 + 0.3 * rng.uniform(),
+                0.35 + 0.3 * rng.uniform(),
+            ];
             let h = window_h(&particles, &x, m, 1.5, kind.support_radius());
             let config = Config::new(kind, k, Smoothing::Fixed(h)).amplification(true);
-            let before = Approximator::new(&particles, config.clone()).unwrap().evaluate(&x, &[&f]).unwrap();
+            let before = Approximator::new(&particles, config.clone())
+                .unwrap()
+                .evaluate(&x, &[&f])
+                .unwrap();
             let cured = Approximator::new(&particles, config.support(Support::adaptive()))
                 .unwrap()
                 .evaluate(&x, &[&f])
@@ -213,12 +233,18 @@ fn adaptive_support_recovers_flagged_targets() {
             if cured.status(0).is_ok() {
                 recovered += 1;
                 let used = cured.scale(0);
-                assert!(used > h && used <= 2.0 * h * (1.0 + 1e-12), "{x:?}: h used {used} for {h}");
+                assert!(
+                    used > h && used <= 2.0 * h * (1.0 + 1e-12),
+                    "{x:?}: h used {used} for {h}"
+                );
                 assert!(cured.lambda(0).unwrap() <= system::default_lambda_max(k));
             }
         }
     }
-    assert!(flagged >= 3 && untouched >= 1, "flagged {flagged}, untouched {untouched}");
+    assert!(
+        flagged >= 3 && untouched >= 1,
+        "flagged {flagged}, untouched {untouched}"
+    );
     assert_eq!(recovered, flagged, "the cure recovered {recovered} of {flagged}");
 }
 
@@ -254,7 +280,11 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
                     nb.scale = h;
                     for j in 0..n {
                         // The first M − 1 well inside, the rest just inside the edge.
-                        let radius = if j + 1 < m { 0.3 + 0.9 * rng.uniform() } else { support * (1.0 - 0.05 * (1.0 - rng.uniform())) };
+                        let radius = if j + 1 < m {
+                            0.3 + 0.9 * rng.uniform()
+                        } else {
+                            support * (1.0 - 0.05 * (1.0 - rng.uniform()))
+                        };
                         let mut dir = [0.0; 3];
                         for c in dir.iter_mut().take(d) {
                             *c = rng.uniform() - 0.5;
@@ -275,10 +305,18 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
                     let f: Vec<f64> = nb
                         .offset
                         .iter()
-                        .map(|o| alphas.iter().zip(&coef).map(|(a, c)| c * a.monomial(o) / a.factorial()).sum())
+                        .map(|o| {
+                            alphas
+                                .iter()
+                                .zip(&coef)
+                                .map(|(a, c)| c * a.monomial(o) / a.factorial())
+                                .sum()
+                        })
                         .collect();
                     let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                    let Some(qr) = least_squares::fit(&nb, k, support, &f) else { continue };
+                    let Some(qr) = least_squares::fit(&nb, k, support, &f) else {
+                        continue;
+                    };
                     for backend in [Backend::Auto, Backend::Reference] {
                         let mut spec = SystemSpec::new(kernel.clone(), k);
                         // The default rcond threshold: what ksph calls ok.
@@ -298,7 +336,13 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
                         let t_max = nb
                             .offset
                             .iter()
-                            .map(|o| alphas.iter().zip(&coef).map(|(a, c)| (c * a.monomial(o) / a.factorial()).abs()).sum::<f64>())
+                            .map(|o| {
+                                alphas
+                                    .iter()
+                                    .zip(&coef)
+                                    .map(|(a, c)| (c * a.monomial(o) / a.factorial()).abs())
+                                    .sum::<f64>()
+                            })
                             .fold(0.0, f64::max);
                         let floor = (m + 2) as f64 * EPS * lambda * t_max;
                         // Value and gradient (degrees 0 and 1; h = 1, so no unscaling).
@@ -333,13 +377,28 @@ fn bad_thresholds_are_refused() {
     let particles = ParticleSet::new(1, &[0.0, 1.0, 2.0, 3.0]).unwrap();
     for bad in [0.0, -1.0, f64::NAN] {
         let config = Config::new(KernelKind::Gaussian, 1, Smoothing::Fixed(1.0)).lambda_max(bad);
-        assert!(matches!(Approximator::new(&particles, config), Err(Error::BadLambdaThreshold { .. })), "{bad}");
-    }
-    for (growth, max_factor) in [(1.0, 2.0), (0.5, 2.0), (1.5, 1.2), (f64::NAN, 2.0), (1.5, f64::INFINITY)] {
-        let config =
-            Config::new(KernelKind::Gaussian, 1, Smoothing::Fixed(1.0)).support(Support::Adaptive { growth, max_factor });
         assert!(
-            matches!(Approximator::new(&particles, config), Err(Error::BadSupportGrowth { .. })),
+            matches!(
+                Approximator::new(&particles, config),
+                Err(Error::BadLambdaThreshold { .. })
+            ),
+            "{bad}"
+        );
+    }
+    for (growth, max_factor) in [
+        (1.0, 2.0),
+        (0.5, 2.0),
+        (1.5, 1.2),
+        (f64::NAN, 2.0),
+        (1.5, f64::INFINITY),
+    ] {
+        let config = Config::new(KernelKind::Gaussian, 1, Smoothing::Fixed(1.0))
+            .support(Support::Adaptive { growth, max_factor });
+        assert!(
+            matches!(
+                Approximator::new(&particles, config),
+                Err(Error::BadSupportGrowth { .. })
+            ),
             "{growth} {max_factor}"
         );
     }

@@ -181,6 +181,9 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
+    if args.lambda {
+        config = config.amplification(true);
+    }
     if let Some(x) = args.lambda_max {
         config = config.lambda_max(x);
     }

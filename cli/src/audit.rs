@@ -125,6 +125,7 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         out: None,
         plain: false,
         rcond_min: args.rcond_min,
+        lambda: true,
         lambda_max: args.lambda_max,
         strict: false,
         refine: None,
@@ -730,7 +731,8 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     }
     let particles = file.particle_set()?;
     let (smoothing, note) = approx::smoothing(&shared, file.has_smoothing_lengths())?;
-    let mut config = Config::new(kernel, args.order, smoothing);
+    // The audit always reports Λ̂: its cost does not matter for a diagnosis.
+    let mut config = Config::new(kernel, args.order, smoothing).amplification(true);
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }

@@ -73,11 +73,14 @@ empty derivative cells; its rcond is still given (0 where no system was formed).
 written in shortest round-trip form; nan and inf are never written. A one-line summary of the
 statuses goes to stderr.
 
-lambda is the amplification indicator Λ̂ = max_α H^|α| Σ_j |φ_αj| of the target's stencil over
-the written derivatives (docs/method.md §10): how much the weights can amplify errors in the data
-and the truncation error, about 1-10 for a healthy stencil. A target whose Λ̂ is above --lambda-max
-is unstable_stencil: its system was solved (rcond and lambda are given) but its numbers are not
-trusted. lambda is empty where no weights were formed (too_few_neighbors, ill_conditioned).
+With --lambda (or --lambda-max X), lambda is the amplification indicator Λ̂ = max_α H^|α| Σ_j
+|φ_αj| of the target's stencil over the written derivatives (docs/method.md §10): how much the
+weights can amplify errors in the data and the truncation error, about 1-10 for a healthy value
+stencil and growing like 10^m for m-th derivatives. A target whose Λ̂ is above the threshold
+(--lambda-max, default 10^(m+1) for a highest written order m) is unstable_stencil: its system was
+solved (rcond and lambda are given) but its numbers are not trusted. It costs about half an
+evaluation again, so it is off by default and the lambda column is empty; it is also empty where
+no weights were formed (too_few_neighbors, ill_conditioned).
 
 With --support adaptive, a target that is too_few_neighbors, ill_conditioned or unstable_stencil
 is solved again with larger smoothing lengths (the steps are in --support's help) and keeps the
@@ -172,6 +175,11 @@ pub struct ApproxArgs {
     // The default is the library's, so the help text is built from it.
     #[arg(long, value_name = "X", allow_hyphen_values = true, help = rcond_min_help())]
     pub rcond_min: Option<f64>,
+    /// Compute the amplification indicator Λ̂ (the lambda column) and judge every target by it,
+    /// with the default threshold 10^(m+1) unless --lambda-max says otherwise. Costs about half
+    /// an evaluation again (docs/performance.md).
+    #[arg(long, conflicts_with = "plain")]
+    pub lambda: bool,
     // Values starting with '-' reach the "must be > 0" check; "inf" is a number to clap and Rust.
     #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "plain", help = lambda_max_help())]
     pub lambda_max: Option<f64>,

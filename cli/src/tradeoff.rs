@@ -631,7 +631,12 @@ fn measure(
     progress: &dyn Fn(usize),
 ) -> Result<Measurement, Failure> {
     let smoothing = smoothing_for(req, variant.kernel, scene.dx);
-    let config = Config::new(variant.kernel, variant.order, smoothing).method(variant.method);
+    // Λ̂ is one of the figures the trade-off reports; it is not judged here (no threshold), so the
+    // accuracy figures cover the same targets as without it. The stencils have their weights
+    // anyway, so Λ̂ costs them one sum.
+    let config = Config::new(variant.kernel, variant.order, smoothing)
+        .method(variant.method)
+        .lambda_max(f64::INFINITY);
     let approx = Approximator::new(&scene.particles, config).map_err(|e| library_failure("", e))?;
     let n = scene.len();
     let dim = scene.dim;

@@ -339,7 +339,10 @@ fn amplification_plain<I: Isa>(w: &[f64], stride: usize, rows: &[usize]) -> f64 
 
 /// The largest of `sums`, or NaN if any is NaN (an overflowed inverse must not pass a threshold).
 pub(crate) fn worst(sums: impl Iterator<Item = f64>) -> f64 {
-    sums.fold(0.0, |m: f64, s| if s.is_nan() || m.is_nan() { f64::NAN } else { m.max(s) })
+    sums.fold(
+        0.0,
+        |m: f64, s| if s.is_nan() || m.is_nan() { f64::NAN } else { m.max(s) },
+    )
 }
 
 /// `y^α/α!` for every unknown `α` at one scaled offset.

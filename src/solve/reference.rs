@@ -94,7 +94,11 @@ fn amplification_check(spec: &SystemSpec, a: &DMatrix<f64>, w: &DMatrix<f64>) ->
         Some(inv) => amplification(&(inv * w), &spec.rows),
         None => f64::NAN,
     };
-    if lambda <= spec.lambda_max { Ok(Some(lambda)) } else { Err(Some(lambda)) }
+    if lambda <= spec.lambda_max {
+        Ok(Some(lambda))
+    } else {
+        Err(Some(lambda))
+    }
 }
 
 /// `y^α/α!` of every neighbour and unknown: the `n × M` matrix `V` of docs/method.md §3.
