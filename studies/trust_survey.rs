@@ -116,8 +116,8 @@ fn near_boundary_targets(s: &Scene, d: usize, rng: &mut SplitMix64) -> Vec<([f64
         for &(name, near) in places {
             for _ in 0..3 {
                 let mut x = [0.0; 3];
-                for i in 0..d {
-                    x[i] = if i < near {
+                for (i, xi) in x.iter_mut().enumerate().take(d) {
+                    *xi = if i < near {
                         s.lo[i] + delta * s.dx
                     } else {
                         let u = 0.35 + 0.3 * rng.uniform();

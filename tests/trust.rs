@@ -275,9 +275,11 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
                 for _ in 0..20 {
                     let n = m + extra;
                     let h = 1.0;
-                    let mut nb = Neighbourhood::default();
-                    nb.dim = d;
-                    nb.scale = h;
+                    let mut nb = Neighbourhood {
+                        dim: d,
+                        scale: h,
+                        ..Default::default()
+                    };
                     for j in 0..n {
                         // The first M − 1 well inside, the rest just inside the edge.
                         let radius = if j + 1 < m {

@@ -316,7 +316,7 @@ impl<'p> Approximator<'p> {
             return Err(Error::BadSupportGrowth { growth, max_factor });
         }
         if let Some(value) = config.lambda_max
-            && !(value > 0.0)
+            && (value.is_nan() || value <= 0.0)
         {
             return Err(Error::BadLambdaThreshold { value });
         }

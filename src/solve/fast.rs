@@ -405,7 +405,7 @@ fn correct_against_data<const D: usize, const G: usize, const M: usize, P: Pair<
         P::lu_solve(&fac.lu, &fac.piv, &mut d);
         let size = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         // A correction that no longer shrinks is rounding noise: stop before adding it.
-        if !(size < last) {
+        if size.is_nan() || size >= last {
             break;
         }
         for (x, dx) in c.iter_mut().zip(d) {
@@ -455,7 +455,7 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
         .amplification
         .then(|| amplification::<I, M>(&fac.inverse, extra.w, src.padded(), &spec.rows));
     if let Some(l) = lambda
-        && !(l <= spec.lambda_max)
+        && (l.is_nan() || l > spec.lambda_max)
     {
         return Outcome {
             status: Status::UnstableStencil,
@@ -564,7 +564,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
     }
     let lambda = spec.amplification.then_some(lambda);
     if let Some(l) = lambda
-        && !(l <= spec.lambda_max)
+        && (l.is_nan() || l > spec.lambda_max)
     {
         return Outcome {
             status: Status::UnstableStencil,

@@ -181,7 +181,7 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
                 );
                 let Some(d) = lu.solve(&(&w * r)) else { break };
                 let size = d.amax();
-                if !(size < last) {
+                if size.is_nan() || size >= last {
                     break;
                 }
                 c += d;
@@ -233,7 +233,7 @@ pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]
     let phi = inv * w;
     let lambda = spec.amplification.then(|| amplification(&phi, &spec.rows));
     if let Some(l) = lambda
-        && !(l <= spec.lambda_max)
+        && (l.is_nan() || l > spec.lambda_max)
     {
         return Outcome {
             status: Status::UnstableStencil,

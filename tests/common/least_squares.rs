@@ -35,7 +35,8 @@ pub fn fit(nb: &Neighbourhood, order: u32, support: f64, values: &[f64]) -> Opti
     let qr = b.col_piv_qr();
     let r = qr.r();
     let first = r[(0, 0)].abs();
-    if (0..m).any(|i| !(r[(i, i)].abs() > n as f64 * f64::EPSILON * first)) {
+    let tolerance = n as f64 * f64::EPSILON * first;
+    if (0..m).any(|i| r[(i, i)].abs().is_nan() || r[(i, i)].abs() <= tolerance) {
         return None;
     }
     qr.q_tr_mul(&mut rhs);
