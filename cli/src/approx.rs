@@ -2,14 +2,16 @@
 //! files, builds a `ParticleSet`, a `Config` and an `Approximator` (whose errors get the flag or
 //! file they come from), evaluates, writes, and sums the statuses up on stderr.
 
-use super::csv_input::{ParticleFile, read_targets};
+use super::csv_input::read_targets;
 use super::csv_output;
+use super::grid::Grid;
+use super::image;
+use super::output::{Destination, Results, RunInfo};
 use super::progress::Progress;
+use super::snapshot::{self, HConvention, Snapshot};
 use super::{ApproxArgs, Failure};
 use ksph::approximator::MAX_ORDER;
 use ksph::{Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Request, Smoothing};
-use std::fs::File;
-use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
 /// What the flags ask for, checked before any file is read.
@@ -122,9 +124,11 @@ fn summary(evaluation: &Evaluation, fallback: bool) -> String {
 
 pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let flags = check_flags(args)?;
-    let file = ParticleFile::read(&args.particles)?;
-    let particles = file.particle_set()?;
-    let (smoothing, note) = smoothing(args, file.has_smoothing_lengths())?;
+    let mut input = snapshot::read(&args.particles, &args.input)?;
+    let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
+    let grid = Grid::from_args(&args.grid, &input)?;
+    let particles = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
+    let dim = input.dim;
     let method = if args.plain {
         Method::PlainSph
     } else {
@@ -135,8 +139,8 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let columns = match &flags.request {
         Some(request) => {
             let failure = |e| Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()));
-            let derivatives = request.derivatives(file.dim).map_err(failure)?;
-            let columns = request.columns(file.dim).map_err(failure)?;
+            let derivatives = request.derivatives(dim).map_err(failure)?;
+            let columns = request.columns(dim).map_err(failure)?;
             // The library checks the columns it is told of: an overflowing Laplacian is non_finite.
             config = config.derivatives(derivatives).columns(columns.clone());
             Some(columns)
@@ -154,65 +158,234 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         Approximator::new(&particles, config.refine(args.refine)).map_err(|e| config_failure(args, e))?;
 
     let columns = columns.unwrap_or_else(|| approximator.derivatives().into_iter().map(Column::Derivative).collect());
-    let mut header = csv_output::header(file.dim, &file.field_names, &columns);
+    let field_names = input.field_names();
+    let mut header = csv_output::header(dim, &field_names, &columns);
     if fallback {
         header.insert(header.len() - 1, "order_used".into());
     }
     if let Some(name) = csv_output::repeated_name(&header) {
+        let at = match input.header_line {
+            Some(line) => format!("{}, line {line}", args.particles.display()),
+            None => input.describe(),
+        };
         return Err(Failure(format!(
-            "{}, line {}: the output would have two columns named {name:?} (a field is named like a \
-             coordinate, rcond, order_used, status or another field's derivative); rename the field",
-            args.particles.display(),
-            file.header_line
+            "{at}: the output would have two columns named {name:?} (a field is named like a \
+             coordinate, rcond, order_used, status or another field's derivative); rename the field"
         )));
     }
+    let quantities: Vec<String> = field_names
+        .iter()
+        .flat_map(|f| columns.iter().map(move |c| c.name(f)))
+        .collect();
+    let shown = image_quantity(args, grid.as_ref(), &quantities)?;
     let target_coords;
-    let targets: &[f64] = match &args.targets {
-        Some(path) => {
-            target_coords = read_targets(path, file.dim, &args.particles)?;
+    let targets: &[f64] = match (&args.targets, &grid) {
+        (Some(path), _) => {
+            target_coords = read_target_file(path, dim, &args.particles)?;
             &target_coords
         }
-        None => &file.coords,
+        (None, Some(g)) => {
+            target_coords = g.targets();
+            &target_coords
+        }
+        (None, None) => &input.coords,
     };
     // Opened before the work, so that an unwritable path fails at once.
-    let (mut out, out_name): (Box<dyn Write>, String) = match &args.out {
-        Some(path) => {
-            let f = File::create(path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
-            (Box::new(BufWriter::new(f)), path.display().to_string())
-        }
-        None => (Box::new(BufWriter::new(io::stdout().lock())), "to stdout".into()),
-    };
+    let destination = Destination::open(args.out.as_deref(), grid.is_some())?;
+    destination.check(&quantities)?;
     if let Some(note) = note {
         eprintln!("{note}");
+    }
+    if let Some(h) = &input.smoothing
+        && matches!(approximator.config().smoothing, Smoothing::PerParticle)
+        && h.convention != HConvention::Ksph
+    {
+        eprintln!(
+            "ksph: note: {} of {}: {}",
+            h.source,
+            input.describe(),
+            h.convention.describe(flags.kernel, dim)
+        );
     }
     if !approximator.uses_generated_code() {
         eprintln!(
             "note: (d={}, k={}) is not generated in this build; using the reference path (slower)",
-            file.dim,
+            dim,
             approximator.config().order
         );
     }
 
-    let fields: Vec<&[f64]> = file.fields.iter().map(Vec::as_slice).collect();
-    let progress = Progress::new(targets.len() / file.dim);
+    let fields: Vec<&[f64]> = input.fields.iter().map(|f| f.values.as_slice()).collect();
+    let progress = Progress::new(targets.len() / dim);
     let evaluation = approximator
         .evaluate_with_progress(targets, &fields, &|done| progress.update(done))
         .map_err(|e| Failure(e.to_string()))?;
     progress.finish();
 
-    match csv_output::write(&mut out, &header, file.dim, &columns, targets, &evaluation, fallback)
-        .and_then(|()| out.flush())
-    {
-        Ok(()) => {}
-        // The reader went away (`ksph approx … | head`): not an error of ours.
-        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => {}
-        Err(e) => return Err(Failure(format!("cannot write {out_name}: {e}"))),
+    let summary = summary(&evaluation, fallback);
+    let results = Results {
+        dim,
+        snapshot: &input,
+        field_names: &field_names,
+        columns: &columns,
+        header: &header,
+        targets,
+        grid: grid.as_ref(),
+        at_particles: args.targets.is_none() && grid.is_none(),
+        evaluation: &evaluation,
+        order_used: fallback,
+        info: run_info(args, &input, &approximator, &summary),
+    };
+    if let (Some(path), Some(grid), Some(shown)) = (&args.grid.image, &grid, shown) {
+        render_image(path, grid, &results, shown)?;
     }
-    eprintln!("{}", summary(&evaluation, fallback));
+    destination.write(&results)?;
+    eprintln!("{summary}");
     let all_ok = evaluation.status_counts().iter().all(|&(s, n)| s.is_ok() || n == 0);
     Ok(if args.strict && !all_ok {
         ExitCode::FAILURE
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Target coordinates from `--targets`: `.npy`/`.npz` by extension, else CSV.
+fn read_target_file(path: &std::path::Path, dim: usize, particles: &std::path::Path) -> Result<Vec<f64>, Failure> {
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("npy" | "npz") => snapshot::read_npy_targets(path, dim, particles),
+        _ => read_targets(path, dim, particles),
+    }
+}
+
+/// The quantity `--image` draws (checked before the work): `--show`, or the first output column.
+/// `rcond` may be shown too.
+fn image_quantity<'q>(
+    args: &ApproxArgs,
+    grid: Option<&Grid>,
+    quantities: &'q [String],
+) -> Result<Option<&'q str>, Failure> {
+    let (Some(path), Some(grid)) = (&args.grid.image, grid) else {
+        return Ok(None);
+    };
+    if grid.axes.len() != 2 {
+        return Err(Failure(format!(
+            "--image {}: a map needs a grid over two axes (this one has {}; slice a 3-D box with --slice)",
+            path.display(),
+            grid.axes.len()
+        )));
+    }
+    const RCOND: &str = "rcond";
+    match args.grid.show.as_deref() {
+        None => Ok(quantities.first().map(String::as_str)),
+        Some(RCOND) => Ok(Some(RCOND)),
+        Some(name) => match quantities.iter().find(|q| *q == name) {
+            Some(q) => Ok(Some(q.as_str())),
+            None => Err(Failure(format!(
+                "--show {name}: not an output column of this run (they are {}, and rcond)",
+                quantities.join(", ")
+            ))),
+        },
+    }
+}
+
+/// Draws the map of `shown` over the grid.
+fn render_image(path: &std::path::Path, grid: &Grid, r: &Results, shown: &str) -> Result<(), Failure> {
+    let values: Vec<f64> = if shown == "rcond" {
+        (0..r.evaluation.len())
+            .map(|t| r.evaluation.rcond(t).unwrap_or(f64::NAN))
+            .collect()
+    } else {
+        r.data().find(|c| c.name == shown).map(|c| c.values).unwrap_or_default()
+    };
+    let axes = ["x", "y", "z"];
+    let slice = grid.slice_text();
+    let config = &r.info;
+    let get = |k: &str| {
+        config
+            .pairs
+            .iter()
+            .find(|(n, _)| *n == k)
+            .map(|(_, v)| v.as_str())
+            .unwrap_or("")
+    };
+    let title = format!(
+        "{shown} from {}{}{}  (order {}, {})",
+        r.snapshot.describe(),
+        if slice.is_empty() { "" } else { " at " },
+        slice,
+        get("order"),
+        get("kernel"),
+    );
+    let map = image::Map {
+        grid,
+        values: &values,
+        title,
+        label: shown.to_string(),
+        axis_labels: [axes[grid.axes[0]].to_string(), axes[grid.axes[1]].to_string()],
+    };
+    image::render(path, &map)
+}
+
+/// The run's attributes for the array formats.
+fn run_info(args: &ApproxArgs, input: &Snapshot, approximator: &Approximator, summary: &str) -> RunInfo {
+    let c = approximator.config();
+    let mut pairs: Vec<(&'static str, String)> = vec![
+        ("ksph_version", env!("CARGO_PKG_VERSION").to_string()),
+        ("kernel", c.kernel.name().to_string()),
+        ("order", c.order.to_string()),
+        (
+            "method",
+            if args.plain {
+                "plain SPH"
+            } else {
+                "corrected (docs/method.md §3)"
+            }
+            .to_string(),
+        ),
+        ("smoothing", describe_smoothing(c.smoothing)),
+        (
+            "h_convention",
+            match (&input.smoothing, c.smoothing) {
+                (Some(h), Smoothing::PerParticle) => {
+                    format!("{}: {}", h.source, h.convention.describe(c.kernel, input.dim))
+                }
+                _ => "not used (one h, or a neighbour count, from the flags)".to_string(),
+            },
+        ),
+        ("source", input.path.display().to_string()),
+        ("source_format", input.format.name().to_string()),
+        ("status_counts", summary.trim_start_matches("ksph: ").to_string()),
+    ];
+    if let Some(g) = &input.group {
+        pairs.push(("particle_type", g.clone()));
+    }
+    if let Some(b) = &input.box_size {
+        pairs.push((
+            "box_size",
+            b.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", "),
+        ));
+    }
+    pairs.push((
+        "periodic",
+        match input.periodic {
+            Some(true) => "yes (the header says so; the evaluation treats the box as open)",
+            Some(false) => "no",
+            None => "not stated in the file",
+        }
+        .to_string(),
+    ));
+    if let Some(t) = input.time {
+        pairs.push(("time", t.to_string()));
+    }
+    RunInfo { pairs }
+}
+
+fn describe_smoothing(s: Smoothing) -> String {
+    match s {
+        Smoothing::Fixed(h) => format!("one h = {h} for every particle and target"),
+        Smoothing::PerParticle => "per particle (each particle's kernel uses its own h)".into(),
+        Smoothing::Adaptive { neighbours } => format!("per target, the {neighbours} nearest particles"),
+        _ => format!("{s:?}"),
+    }
 }

@@ -8,8 +8,8 @@ use super::csv_input::{ParticleFile, read_targets};
 use super::plot::{self, MapPanel};
 use super::progress::Progress;
 use super::table::{Table, sci};
+use super::vtk::VtkArray;
 use super::{ApproxArgs, Failure, approx};
-use base64::prelude::{BASE64_STANDARD, Engine as _};
 use clap::Args;
 use ksph::approximator::MAX_ORDER;
 use ksph::audit::{self, Audit, AuditOptions, Spread, Verdict};
@@ -109,6 +109,8 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
     ApproxArgs {
         particles: args.particles.clone(),
         targets: args.targets.clone(),
+        input: Default::default(),
+        grid: Default::default(),
         order: Some(args.order),
         derivs: None,
         kernel: args.kernel.clone(),
@@ -415,70 +417,6 @@ fn text_report(
     }
     write!(out, "{}", t.render())?;
     Ok(())
-}
-
-/// One `DataArray` of a VTK XML file: its type name, its name (none for the points), its
-/// components and its values as little-endian bytes.
-struct VtkArray {
-    kind: &'static str,
-    name: Option<&'static str>,
-    components: usize,
-    bytes: Vec<u8>,
-}
-
-impl VtkArray {
-    fn f64s(name: Option<&'static str>, components: usize, values: impl IntoIterator<Item = f64>) -> VtkArray {
-        VtkArray {
-            kind: "Float64",
-            name,
-            components,
-            bytes: values.into_iter().flat_map(f64::to_le_bytes).collect(),
-        }
-    }
-
-    fn i32s(name: &'static str, values: impl IntoIterator<Item = i32>) -> VtkArray {
-        VtkArray {
-            kind: "Int32",
-            name: Some(name),
-            components: 1,
-            bytes: values.into_iter().flat_map(i32::to_le_bytes).collect(),
-        }
-    }
-
-    fn u64s(name: &'static str, values: impl IntoIterator<Item = u64>) -> VtkArray {
-        VtkArray {
-            kind: "UInt64",
-            name: Some(name),
-            components: 1,
-            bytes: values.into_iter().flat_map(u64::to_le_bytes).collect(),
-        }
-    }
-
-    fn u8s(name: &'static str, values: Vec<u8>) -> VtkArray {
-        VtkArray {
-            kind: "UInt8",
-            name: Some(name),
-            components: 1,
-            bytes: values,
-        }
-    }
-
-    /// `<DataArray … format="binary">`: inline binary data, base64 of the byte count (a UInt64,
-    /// the file's `header_type`) followed by the bytes.
-    fn write<W: Write>(&self, xml: &mut quick_xml::Writer<W>) -> std::io::Result<()> {
-        let components = self.components.to_string();
-        let mut attributes = vec![("type", self.kind)];
-        if let Some(name) = self.name {
-            attributes.push(("Name", name));
-        }
-        attributes.extend([("format", "binary"), ("NumberOfComponents", components.as_str())]);
-        let mut data = (self.bytes.len() as u64).to_le_bytes().to_vec();
-        data.extend_from_slice(&self.bytes);
-        xml.create_element("DataArray")
-            .with_attributes(attributes)
-            .write_text_content(quick_xml::events::BytesText::new(&BASE64_STANDARD.encode(&data)))?;
-        Ok(())
-    }
 }
 
 /// The per-target figures as a VTK XML unstructured grid (`.vtu`) of vertices: one vertex cell

@@ -253,6 +253,12 @@ fn interleave(table: &mut Table, axes: &[usize]) -> Vec<f64> {
         .collect()
 }
 
+/// The `vol` and `h` columns of a particle file, checked.
+pub struct CheckedColumns {
+    pub volumes: Option<Vec<f64>>,
+    pub smoothing_lengths: Option<Vec<f64>>,
+}
+
 /// The contents of a particle file.
 pub struct ParticleFile<'a> {
     file: &'a Path,
@@ -310,6 +316,34 @@ impl<'a> ParticleFile<'a> {
 
     pub fn has_smoothing_lengths(&self) -> bool {
         self.smoothing_lengths.is_some()
+    }
+
+    /// Takes the `vol` and `h` columns out, checked with the library's rules (each `> 0`; the
+    /// cells were finite when parsed) and its messages, at the file's line and column: the
+    /// snapshot path's form of [`ParticleFile::particle_set`].
+    pub fn checked_columns(&mut self) -> Result<CheckedColumns, Failure> {
+        let check = |column: &Option<(usize, Vec<f64>)>, error: fn(usize, f64) -> Error| {
+            if let Some((c, values)) = column
+                && let Some(index) = values.iter().position(|&v| v <= 0.0)
+            {
+                let e = error(index, values[index]);
+                return Err(fail(
+                    self.file,
+                    self.lines.get(index).copied(),
+                    Some((*c, &self.names[*c])),
+                    &e,
+                ));
+            }
+            Ok(())
+        };
+        check(&self.volumes, |index, value| Error::NonPositiveVolume { index, value })?;
+        check(&self.smoothing_lengths, |index, value| {
+            Error::NonPositiveSmoothingLength { index, value }
+        })?;
+        Ok(CheckedColumns {
+            volumes: self.volumes.take().map(|(_, v)| v),
+            smoothing_lengths: self.smoothing_lengths.take().map(|(_, h)| h),
+        })
     }
 
     /// The library's particle set. The library validates volumes and smoothing lengths; its

@@ -12,10 +12,16 @@ mod audit;
 mod csv_input;
 mod csv_output;
 mod demo;
+mod fonts;
+mod grid;
+mod image;
+mod output;
 mod plot;
 mod progress;
+mod snapshot;
 mod table;
 mod tradeoff;
+mod vtk;
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -87,12 +93,19 @@ fn rcond_min_help() -> String {
 /// The options of `ksph approx`.
 #[derive(Args, Debug)]
 pub struct ApproxArgs {
-    /// Particle CSV: coordinates, optional `vol` and `h`, fields.
+    /// Particles: a CSV (coordinates, optional `vol` and `h`, fields), a .npz of the same arrays,
+    /// or an HDF5 snapshot of SWIFT, GADGET or PySPH (volumes m/ρ, smoothing lengths converted to
+    /// ksph's h: docs/formats.md).
     #[arg(long, value_name = "P.csv")]
     pub particles: PathBuf,
-    /// Target CSV: its coordinate columns are read, other columns ignored (default: the particles).
+    /// Targets: a CSV (its coordinate columns are read, other columns ignored), a .npy of n × d
+    /// coordinates, or a .npz with x[,y[,z]] or coords (default: the particles).
     #[arg(long, value_name = "T.csv")]
     pub targets: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: snapshot::InputArgs,
+    #[command(flatten)]
+    pub grid: grid::GridArgs,
     /// Highest derivative order k (optional with --derivs, which sets the least order that
     /// covers the requested derivatives; a higher K buys accuracy, a lower one is an error).
     #[arg(long, value_name = "K", required_unless_present = "derivs")]
@@ -120,7 +133,9 @@ pub struct ApproxArgs {
     /// A per-target smoothing length that takes the N nearest particles.
     #[arg(long = "neighbors", value_name = "N", visible_alias = "neighbours")]
     pub neighbours: Option<usize>,
-    /// Write the output here instead of stdout.
+    /// Write the output here instead of stdout, in the format of its extension: .csv, .npz,
+    /// .npy (one quantity), .h5/.hdf5, .vti (with --grid); written under a temporary name and
+    /// renamed when complete.
     #[arg(long, value_name = "O.csv")]
     pub out: Option<PathBuf>,
     /// Plain (uncorrected) SPH sums instead of the corrected method.

@@ -1,6 +1,6 @@
 //! SVG figures for `tradeoff` and `audit`, drawn with plotters' SVG backend. Text is written as
-//! SVG `<text>` elements, so nothing here needs system fonts, and the figures are plain text files
-//! that review and version control can show.
+//! SVG `<text>` elements, laid out with the embedded DejaVu Sans (`fonts`), so nothing here needs
+//! system fonts, and the figures are plain text files that review and version control can show.
 //!
 //! Two kinds of figure: grids of log-log panels (error against time, error against h) with a
 //! legend column, and colour maps of per-target numbers over a 2-D particle layout.
@@ -264,6 +264,7 @@ pub fn tradeoff_figure(
     legend: &[(String, Rgb, Option<Marker>)],
     note: &str,
 ) -> Result<String> {
+    crate::fonts::register();
     let cols = bottom.iter().map(Vec::len).chain([top.len()]).max().unwrap_or(1).max(1) as u32;
     let rows = 1 + bottom.len() as u32;
     let (w, h) = (cols * PANEL_W + LEGEND_W, TITLE_H + rows * PANEL_H + NOTE_H);
@@ -312,7 +313,7 @@ pub struct MapPanel {
 }
 
 /// A perceptually ordered colour map (viridis, by linear interpolation between five stops).
-fn viridis(t: f64) -> Rgb {
+pub fn viridis(t: f64) -> Rgb {
     const STOPS: [(f64, f64, f64); 5] = [
         (68.0, 1.0, 84.0),
         (59.0, 82.0, 139.0),
@@ -417,6 +418,7 @@ fn map_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &MapPanel) ->
 
 /// A grid of colour maps, two per row.
 pub fn map_figure(title: &str, panels: &[MapPanel], note: &str) -> Result<String> {
+    crate::fonts::register();
     let cols = 2u32.min(panels.len().max(1) as u32);
     let rows = (panels.len() as u32).div_ceil(cols).max(1);
     let (w, h) = (cols * PANEL_W, TITLE_H + rows * PANEL_H + NOTE_H);

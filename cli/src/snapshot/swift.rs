@@ -1,0 +1,70 @@
+//! SWIFT snapshots (docs/formats.md, SWIFT's documentation "Snapshots" and src/kernel_hydro.h):
+//! `/Header` (`BoxSize` of three sides, `Dimension`, `Time`, `Code` = "SWIFT"), `/Units`,
+//! `/Parameters` (`InitialConditions:periodic`), and per particle type `/PartTypeN` with
+//! `Coordinates` (always n × 3), `Masses`, `Densities` and `SmoothingLengths`, which SWIFT
+//! defines as twice the kernel's standard deviation (Dehnen & Aly 2012), not its support.
+
+use super::hdf5::{H5, attributes, group_attributes, numbers};
+use super::{Format, HConvention, Masses, SmoothingLengths, Snapshot};
+use crate::Failure;
+use std::path::Path;
+
+pub fn read(path: &Path, particle_type: Option<&str>, fields: Option<&[String]>) -> Result<Snapshot, Failure> {
+    let h5 = H5::open(path)?;
+    let header = group_attributes(&h5.file, "Header");
+    let dim = match numbers(&header, "Dimension").as_deref() {
+        None => 3,
+        Some([d]) if [1.0, 2.0, 3.0].contains(d) => *d as usize,
+        Some(d) => {
+            return Err(Failure(format!(
+                "{}, /Header attribute Dimension: {d:?} is not 1, 2 or 3",
+                path.display()
+            )));
+        }
+    };
+    let group_name = particle_type.unwrap_or("PartType0");
+    let group = h5.group(group_name)?;
+    let mut s = Snapshot::new(path, Format::Swift, dim);
+    s.group = Some(group_name.to_string());
+    s.empty_hint = format!("the group /{group_name} has no particles");
+
+    let coordinates = h5.dataset(&group, "Coordinates")?;
+    s.coords = h5.read_coordinates(&coordinates, dim)?;
+    s.coordinate_units = attributes(&coordinates);
+    let n = s.len();
+
+    let masses = h5.read_vector_of(&group, "Masses", "masses", n)?;
+    let densities = h5.read_vector_of(&group, "Densities", "densities", n)?;
+    let (m, rho) = (
+        format!("dataset /{group_name}/Masses"),
+        format!("dataset /{group_name}/Densities"),
+    );
+    s.volumes = Some(super::volumes_from(
+        path,
+        Masses::PerParticle(&masses),
+        &m,
+        &densities,
+        &rho,
+    )?);
+    drop((masses, densities));
+
+    if H5::has(&group, "SmoothingLengths") {
+        let what = format!("dataset /{group_name}/SmoothingLengths");
+        let values = h5.read_vector_of(&group, "SmoothingLengths", "smoothing lengths", n)?;
+        super::check_smoothing_lengths(path, &values, &what)?;
+        s.smoothing = Some(SmoothingLengths {
+            values,
+            convention: HConvention::TwiceSigma,
+            source: what,
+        });
+    }
+    h5.read_fields(&mut s, &group, fields)?;
+
+    s.box_size = numbers(&header, "BoxSize").map(|b| b.iter().copied().take(dim).collect());
+    let parameters = group_attributes(&h5.file, "Parameters");
+    s.periodic = numbers(&parameters, "InitialConditions:periodic").and_then(|p| p.first().map(|&v| v != 0.0));
+    s.time = numbers(&header, "Time").and_then(|t| t.first().copied());
+    s.units = group_attributes(&h5.file, "Units");
+    s.header = header;
+    Ok(s)
+}
