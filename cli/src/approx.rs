@@ -2,13 +2,12 @@
 //! files, builds a `ParticleSet`, a `Config` and an `Approximator` (whose errors get the flag or
 //! file they come from), evaluates, writes, and sums the statuses up on stderr.
 
-use super::csv_input::read_targets;
 use super::csv_output;
 use super::grid::Grid;
 use super::image;
 use super::output::{Destination, Results, RunInfo};
 use super::progress::Progress;
-use super::snapshot::{self, HConvention, Snapshot};
+use super::snapshot::{self, HConvention};
 use super::{ApproxArgs, Failure};
 use ksph::approximator::MAX_ORDER;
 use ksph::{Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Request, Smoothing};
@@ -177,11 +176,11 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         .iter()
         .flat_map(|f| columns.iter().map(move |c| c.name(f)))
         .collect();
-    let shown = image_quantity(args, grid.as_ref(), &quantities)?;
+    let shown = image::quantity(&args.grid, grid.as_ref(), &quantities)?;
     let target_coords;
     let targets: &[f64] = match (&args.targets, &grid) {
         (Some(path), _) => {
-            target_coords = read_target_file(path, dim, &args.particles)?;
+            target_coords = snapshot::read_targets(path, dim, &args.particles)?;
             &target_coords
         }
         (None, Some(g)) => {
@@ -234,10 +233,10 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         at_particles: args.targets.is_none() && grid.is_none(),
         evaluation: &evaluation,
         order_used: fallback,
-        info: run_info(args, &input, &approximator, &summary),
+        info: RunInfo::new(args.plain, &input, approximator.config(), &summary),
     };
     if let (Some(path), Some(grid), Some(shown)) = (&args.grid.image, &grid, shown) {
-        render_image(path, grid, &results, shown)?;
+        image::render_results(path, grid, &results, shown)?;
     }
     destination.write(&results)?;
     eprintln!("{summary}");
@@ -247,145 +246,4 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     } else {
         ExitCode::SUCCESS
     })
-}
-
-/// Target coordinates from `--targets`: `.npy`/`.npz` by extension, else CSV.
-fn read_target_file(path: &std::path::Path, dim: usize, particles: &std::path::Path) -> Result<Vec<f64>, Failure> {
-    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match extension.as_deref() {
-        Some("npy" | "npz") => snapshot::read_npy_targets(path, dim, particles),
-        _ => read_targets(path, dim, particles),
-    }
-}
-
-/// The quantity `--image` draws (checked before the work): `--show`, or the first output column.
-/// `rcond` may be shown too.
-fn image_quantity<'q>(
-    args: &ApproxArgs,
-    grid: Option<&Grid>,
-    quantities: &'q [String],
-) -> Result<Option<&'q str>, Failure> {
-    let (Some(path), Some(grid)) = (&args.grid.image, grid) else {
-        return Ok(None);
-    };
-    if grid.axes.len() != 2 {
-        return Err(Failure(format!(
-            "--image {}: a map needs a grid over two axes (this one has {}; slice a 3-D box with --slice)",
-            path.display(),
-            grid.axes.len()
-        )));
-    }
-    const RCOND: &str = "rcond";
-    match args.grid.show.as_deref() {
-        None => Ok(quantities.first().map(String::as_str)),
-        Some(RCOND) => Ok(Some(RCOND)),
-        Some(name) => match quantities.iter().find(|q| *q == name) {
-            Some(q) => Ok(Some(q.as_str())),
-            None => Err(Failure(format!(
-                "--show {name}: not an output column of this run (they are {}, and rcond)",
-                quantities.join(", ")
-            ))),
-        },
-    }
-}
-
-/// Draws the map of `shown` over the grid.
-fn render_image(path: &std::path::Path, grid: &Grid, r: &Results, shown: &str) -> Result<(), Failure> {
-    let values: Vec<f64> = if shown == "rcond" {
-        (0..r.evaluation.len())
-            .map(|t| r.evaluation.rcond(t).unwrap_or(f64::NAN))
-            .collect()
-    } else {
-        r.data().find(|c| c.name == shown).map(|c| c.values).unwrap_or_default()
-    };
-    let axes = ["x", "y", "z"];
-    let slice = grid.slice_text();
-    let config = &r.info;
-    let get = |k: &str| {
-        config
-            .pairs
-            .iter()
-            .find(|(n, _)| *n == k)
-            .map(|(_, v)| v.as_str())
-            .unwrap_or("")
-    };
-    let title = format!(
-        "{shown} from {}{}{}  (order {}, {})",
-        r.snapshot.describe(),
-        if slice.is_empty() { "" } else { " at " },
-        slice,
-        get("order"),
-        get("kernel"),
-    );
-    let map = image::Map {
-        grid,
-        values: &values,
-        title,
-        label: shown.to_string(),
-        axis_labels: [axes[grid.axes[0]].to_string(), axes[grid.axes[1]].to_string()],
-    };
-    image::render(path, &map)
-}
-
-/// The run's attributes for the array formats.
-fn run_info(args: &ApproxArgs, input: &Snapshot, approximator: &Approximator, summary: &str) -> RunInfo {
-    let c = approximator.config();
-    let mut pairs: Vec<(&'static str, String)> = vec![
-        ("ksph_version", env!("CARGO_PKG_VERSION").to_string()),
-        ("kernel", c.kernel.name().to_string()),
-        ("order", c.order.to_string()),
-        (
-            "method",
-            if args.plain {
-                "plain SPH"
-            } else {
-                "corrected (docs/method.md §3)"
-            }
-            .to_string(),
-        ),
-        ("smoothing", describe_smoothing(c.smoothing)),
-        (
-            "h_convention",
-            match (&input.smoothing, c.smoothing) {
-                (Some(h), Smoothing::PerParticle) => {
-                    format!("{}: {}", h.source, h.convention.describe(c.kernel, input.dim))
-                }
-                _ => "not used (one h, or a neighbour count, from the flags)".to_string(),
-            },
-        ),
-        ("source", input.path.display().to_string()),
-        ("source_format", input.format.name().to_string()),
-        ("status_counts", summary.trim_start_matches("ksph: ").to_string()),
-    ];
-    if let Some(g) = &input.group {
-        pairs.push(("particle_type", g.clone()));
-    }
-    if let Some(b) = &input.box_size {
-        pairs.push((
-            "box_size",
-            b.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", "),
-        ));
-    }
-    pairs.push((
-        "periodic",
-        match input.periodic {
-            Some(true) => "yes (the header says so; the evaluation treats the box as open)",
-            Some(false) => "no",
-            None => "not stated in the file",
-        }
-        .to_string(),
-    ));
-    if let Some(t) = input.time {
-        pairs.push(("time", t.to_string()));
-    }
-    RunInfo { pairs }
-}
-
-fn describe_smoothing(s: Smoothing) -> String {
-    match s {
-        Smoothing::Fixed(h) => format!("one h = {h} for every particle and target"),
-        Smoothing::PerParticle => "per particle (each particle's kernel uses its own h)".into(),
-        Smoothing::Adaptive { neighbours } => format!("per target, the {neighbours} nearest particles"),
-        _ => format!("{s:?}"),
-    }
 }

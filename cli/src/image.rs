@@ -10,8 +10,8 @@
 //! not become 262 144 rectangles.
 
 use super::Failure;
-use super::grid::Grid;
-use super::output::Atomic;
+use super::grid::{Grid, GridArgs};
+use super::output::{Atomic, Results};
 use super::plot::viridis;
 use base64::prelude::{BASE64_STANDARD, Engine as _};
 use plotters::coord::Shift;
@@ -344,4 +344,73 @@ pub fn render(path: &Path, map: &Map) -> Result<(), Failure> {
         atomic.file().write_all(&png).map_err(|e| cannot(&e))?;
     }
     atomic.commit()
+}
+
+/// The quantity `--image` draws (checked before the work): `--show`, or the first output column.
+/// `rcond` may be shown too.
+pub fn quantity<'q>(
+    args: &GridArgs,
+    grid: Option<&Grid>,
+    quantities: &'q [String],
+) -> Result<Option<&'q str>, Failure> {
+    let (Some(path), Some(grid)) = (&args.image, grid) else {
+        return Ok(None);
+    };
+    if grid.axes.len() != 2 {
+        return Err(Failure(format!(
+            "--image {}: a map needs a grid over two axes (this one has {}; slice a 3-D box with --slice)",
+            path.display(),
+            grid.axes.len()
+        )));
+    }
+    const RCOND: &str = "rcond";
+    match args.show.as_deref() {
+        None => Ok(quantities.first().map(String::as_str)),
+        Some(RCOND) => Ok(Some(RCOND)),
+        Some(name) => match quantities.iter().find(|q| *q == name) {
+            Some(q) => Ok(Some(q.as_str())),
+            None => Err(Failure(format!(
+                "--show {name}: not an output column of this run (they are {}, and rcond)",
+                quantities.join(", ")
+            ))),
+        },
+    }
+}
+
+/// Draws the map of `shown` over the grid.
+pub fn render_results(path: &Path, grid: &Grid, r: &Results, shown: &str) -> Result<(), Failure> {
+    let values: Vec<f64> = if shown == "rcond" {
+        (0..r.evaluation.len())
+            .map(|t| r.evaluation.rcond(t).unwrap_or(f64::NAN))
+            .collect()
+    } else {
+        r.data().find(|c| c.name == shown).map(|c| c.values).unwrap_or_default()
+    };
+    let axes = ["x", "y", "z"];
+    let slice = grid.slice_text();
+    let config = &r.info;
+    let get = |k: &str| {
+        config
+            .pairs
+            .iter()
+            .find(|(n, _)| *n == k)
+            .map(|(_, v)| v.as_str())
+            .unwrap_or("")
+    };
+    let title = format!(
+        "{shown} from {}{}{}  (order {}, {})",
+        r.snapshot.describe(),
+        if slice.is_empty() { "" } else { " at " },
+        slice,
+        get("order"),
+        get("kernel"),
+    );
+    let map = Map {
+        grid,
+        values: &values,
+        title,
+        label: shown.to_string(),
+        axis_labels: [axes[grid.axes[0]].to_string(), axes[grid.axes[1]].to_string()],
+    };
+    render(path, &map)
 }

@@ -12,5 +12,7 @@ mod common;
 mod demo;
 mod general;
 mod laplacian;
+#[cfg(feature = "hdf5")]
+mod snapshots;
 mod tradeoff;
 mod util;

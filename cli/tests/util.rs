@@ -76,6 +76,10 @@ impl Ksph {
     pub fn run(self) -> Run {
         let out = Command::new(env!("CARGO_BIN_EXE_ksph"))
             .args(&self.args)
+            // A child spawned while another test thread holds an HDF5 file open inherits that
+            // file's descriptor and its lock (HDF5 opens without close-on-exec), and a ksph run
+            // on that file would then find it locked: the tests' children do not lock.
+            .env("HDF5_USE_FILE_LOCKING", "FALSE")
             .stdin(std::process::Stdio::null())
             .output()
             .expect("the ksph binary runs");

@@ -46,8 +46,8 @@ fn is_factor(name: &str) -> bool {
 /// The unit attributes of a derivative of degree `degree` of a field with attributes `field`,
 /// with respect to coordinates with attributes `coords`. Degree 0 keeps the field's unit
 /// attributes as they are. Attributes that are not units are dropped (the output describes its
-/// datasets itself), and so, for degree > 0, is a unit attribute that the coordinates lack (its
-/// power cannot be known).
+/// datasets itself), and so, for degree > 0, is a conversion factor that the coordinates lack;
+/// an exponent they lack is 0 for them.
 pub fn derivative_units(field: &Attrs, coords: &Attrs, degree: u32) -> Attrs {
     if degree == 0 {
         return field
@@ -65,18 +65,23 @@ pub fn derivative_units(field: &Attrs, coords: &Attrs, degree: u32) -> Attrs {
     };
     let mut out = Vec::new();
     for (name, value) in field {
-        let (Some(f), Some(c)) = (first(value), coordinate(name).and_then(first)) else {
-            if name == "Expression for physical CGS units"
-                && let (AttrValue::Text(f), Some(AttrValue::Text(c))) = (value, coordinate(name))
-            {
-                out.push((name.clone(), AttrValue::Text(format!("({f}) / ({c})^{degree}"))));
+        let own = first(value);
+        let of_coordinates = coordinate(name).and_then(first);
+        match (own, of_coordinates) {
+            // An exponent the coordinates do not list is 0 for them (GADGET-4 lists only some).
+            (Some(f), c) if is_exponent(name) => {
+                out.push((name.clone(), AttrValue::Float(vec![f - k * c.unwrap_or(0.0)])))
             }
-            continue;
-        };
-        if is_exponent(name) {
-            out.push((name.clone(), AttrValue::Float(vec![f - k * c])));
-        } else if is_factor(name) {
-            out.push((name.clone(), AttrValue::Float(vec![f / c.powi(degree as i32)])));
+            (Some(f), Some(c)) if is_factor(name) => {
+                out.push((name.clone(), AttrValue::Float(vec![f / c.powi(degree as i32)])))
+            }
+            _ => {
+                if name == "Expression for physical CGS units"
+                    && let (AttrValue::Text(f), Some(AttrValue::Text(c))) = (value, coordinate(name))
+                {
+                    out.push((name.clone(), AttrValue::Text(format!("({f}) / ({c})^{degree}"))));
+                }
+            }
         }
     }
     out

@@ -9,6 +9,7 @@
 mod columns;
 #[cfg(feature = "hdf5")]
 mod hdf5;
+mod info;
 mod npz;
 mod vti;
 
@@ -137,7 +138,14 @@ impl Atomic {
             use std::os::unix::fs::PermissionsExt;
             builder.permissions(std::fs::Permissions::from_mode(0o644));
         }
-        let temp = builder.tempfile_in(folder).map_err(|e| cannot(&e))?;
+        if !folder.is_dir() {
+            return Err(cannot(&format_args!("the folder {} does not exist", folder.display())));
+        }
+        // tempfile's message ends with the temporary name, which the user never asked for.
+        let temp = builder.tempfile_in(folder).map_err(|e| {
+            let message = e.to_string();
+            cannot(&message.split(" at path ").next().unwrap_or_default())
+        })?;
         Ok(Atomic {
             temp,
             path: path.to_path_buf(),

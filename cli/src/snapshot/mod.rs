@@ -18,7 +18,6 @@ mod pysph;
 mod swift;
 
 pub use args::InputArgs;
-pub use numpy::read_targets as read_npy_targets;
 
 use super::Failure;
 use super::csv_input::ParticleFile;
@@ -283,6 +282,15 @@ pub fn read(path: &Path, args: &InputArgs) -> Result<Snapshot, Failure> {
         )));
     }
     Ok(snapshot)
+}
+
+/// Target coordinates from `--targets`: `.npy`/`.npz` by extension, else CSV.
+pub fn read_targets(path: &Path, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("npy" | "npz") => numpy::read_targets(path, dim, particles),
+        _ => super::csv_input::read_targets(path, dim, particles),
+    }
 }
 
 /// Keeps only the listed fields of a CSV file, in the order listed.

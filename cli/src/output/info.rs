@@ -1,0 +1,70 @@
+//! The attributes every array output carries about its run: the kernel, order, method,
+//! smoothing, the h convention of the file, the source, the status counts, the box.
+
+use super::RunInfo;
+use crate::snapshot::Snapshot;
+use ksph::{Config, Smoothing};
+
+impl RunInfo {
+    /// The attributes of a run of `config` on `input` with the status summary `summary`.
+    pub fn new(plain: bool, input: &Snapshot, c: &Config, summary: &str) -> RunInfo {
+        let mut pairs: Vec<(&'static str, String)> = vec![
+            ("ksph_version", env!("CARGO_PKG_VERSION").to_string()),
+            ("kernel", c.kernel.name().to_string()),
+            ("order", c.order.to_string()),
+            (
+                "method",
+                if plain {
+                    "plain SPH"
+                } else {
+                    "corrected (docs/method.md §3)"
+                }
+                .to_string(),
+            ),
+            ("smoothing", describe_smoothing(c.smoothing)),
+            (
+                "h_convention",
+                match (&input.smoothing, c.smoothing) {
+                    (Some(h), Smoothing::PerParticle) => {
+                        format!("{}: {}", h.source, h.convention.describe(c.kernel, input.dim))
+                    }
+                    _ => "not used (one h, or a neighbour count, from the flags)".to_string(),
+                },
+            ),
+            ("source", input.path.display().to_string()),
+            ("source_format", input.format.name().to_string()),
+            ("status_counts", summary.trim_start_matches("ksph: ").to_string()),
+        ];
+        if let Some(g) = &input.group {
+            pairs.push(("particle_type", g.clone()));
+        }
+        if let Some(b) = &input.box_size {
+            pairs.push((
+                "box_size",
+                b.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", "),
+            ));
+        }
+        pairs.push((
+            "periodic",
+            match input.periodic {
+                Some(true) => "yes (the header says so; the evaluation treats the box as open)",
+                Some(false) => "no",
+                None => "not stated in the file",
+            }
+            .to_string(),
+        ));
+        if let Some(t) = input.time {
+            pairs.push(("time", t.to_string()));
+        }
+        RunInfo { pairs }
+    }
+}
+
+fn describe_smoothing(s: Smoothing) -> String {
+    match s {
+        Smoothing::Fixed(h) => format!("one h = {h} for every particle and target"),
+        Smoothing::PerParticle => "per particle (each particle's kernel uses its own h)".into(),
+        Smoothing::Adaptive { neighbours } => format!("per target, the {neighbours} nearest particles"),
+        _ => format!("{s:?}"),
+    }
+}
