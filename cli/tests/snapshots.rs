@@ -615,7 +615,9 @@ fn npy_and_npz_targets() {
 fn bad_snapshots_are_refused_with_the_dataset_and_row() {
     let dir = Dir::new("bad-swift");
     let good = Swift::new(2, 100);
-    let cases: Vec<(&str, Box<dyn Fn(&mut Swift)>, Vec<&str>, &str)> = vec![
+    /// A name, how to spoil the snapshot, what the message must say, the fields asked for.
+    type Case = (&'static str, Box<dyn Fn(&mut Swift)>, Vec<&'static str>, &'static str);
+    let cases: Vec<Case> = vec![
         (
             "no-densities",
             Box::new(|s: &mut Swift| s.skip = Some("Densities")),
