@@ -13,6 +13,8 @@ mod demo;
 mod general;
 mod laplacian;
 #[cfg(feature = "hdf5")]
+mod real_snapshot;
+#[cfg(feature = "hdf5")]
 mod snapshots;
 mod tradeoff;
 mod util;
