@@ -11,6 +11,7 @@ mod audit;
 mod common;
 mod demo;
 mod general;
+mod grid;
 mod laplacian;
 #[cfg(feature = "hdf5")]
 mod real_snapshot;
