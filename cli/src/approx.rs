@@ -1,6 +1,8 @@
 //! `ksph approx`: the thin layer between files and the library. It checks the flags, reads the
-//! files, builds a `ParticleSet`, a `Config` and an `Approximator` (whose errors get the flag or
-//! file they come from), evaluates, writes, and sums the statuses up on stderr.
+//! files (`snapshot`: CSV, .npz, HDF5), builds a `ParticleSet`, a `Config` and an `Approximator`
+//! (whose errors get the flag or file they come from), evaluates at the targets (a file, a
+//! `grid`, or the particles), writes (`output`, and `image` for a map), and sums the statuses up
+//! on stderr.
 
 use super::csv_output;
 use super::grid::Grid;
@@ -8,6 +10,7 @@ use super::image;
 use super::output::{Destination, Results, RunInfo};
 use super::progress::Progress;
 use super::snapshot::{self, HConvention};
+use super::timings::Timings;
 use super::{ApproxArgs, Failure};
 use ksph::approximator::MAX_ORDER;
 use ksph::{Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Request, Smoothing};
@@ -123,10 +126,12 @@ fn summary(evaluation: &Evaluation, fallback: bool) -> String {
 
 pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let flags = check_flags(args)?;
+    let mut timings = Timings::start();
     let mut input = snapshot::read(&args.particles, &args.input)?;
     let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
     let grid = Grid::from_args(&args.grid, &input)?;
     let particles = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
+    // Hook for periodic boxes (issue 12): `input.box_size` and `input.periodic` are the header's.
     let dim = input.dim;
     let method = if args.plain {
         Method::PlainSph
@@ -214,12 +219,14 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         );
     }
 
+    timings.mark("read");
     let fields: Vec<&[f64]> = input.fields.iter().map(|f| f.values.as_slice()).collect();
     let progress = Progress::new(targets.len() / dim);
     let evaluation = approximator
         .evaluate_with_progress(targets, &fields, &|done| progress.update(done))
         .map_err(|e| Failure(e.to_string()))?;
     progress.finish();
+    timings.mark("evaluate");
 
     let summary = summary(&evaluation, fallback);
     let results = Results {
@@ -239,7 +246,9 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         image::render_results(path, grid, &results, shown)?;
     }
     destination.write(&results)?;
+    timings.mark("write");
     eprintln!("{summary}");
+    timings.report();
     let all_ok = evaluation.status_counts().iter().all(|&(s, n)| s.is_ok() || n == 0);
     Ok(if args.strict && !all_ok {
         ExitCode::FAILURE

@@ -20,6 +20,7 @@ mod plot;
 mod progress;
 mod snapshot;
 mod table;
+mod timings;
 mod tradeoff;
 mod vtk;
 
@@ -37,13 +38,15 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Evaluate the fields of a particle CSV and their derivatives at targets.
+    /// Evaluate the fields of a particle file and their derivatives at targets.
     ///
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
-    /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `order_used`
-    /// (only with --fallback lower-order) and `status`.
+    /// a field. A .npz holds the same arrays; an HDF5 snapshot of SWIFT, GADGET or PySPH gives
+    /// volumes m/ρ, its smoothing lengths converted to ksph's h, and the --fields datasets
+    /// (docs/formats.md). The output has the target coordinates, for each field F the columns F,
+    /// F_x, F_y, F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`,
+    /// `order_used` (only with --fallback lower-order) and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
@@ -73,7 +76,9 @@ but is less accurate (error O(h^(k+1-|α|))). --derivs laplacian writes one colu
 
 A target that is not ok (too_few_neighbors, ill_conditioned, non_finite) has empty derivative
 cells; its rcond is still given (0 where no system was formed). Numbers are written in shortest
-round-trip form; nan and inf are never written. A one-line summary of the statuses goes to stderr.
+round-trip form; nan and inf are never written. (In .npz, .npy, HDF5 and .vti output, whose arrays
+have no empty cells, a target that is not ok holds NaN, the arrays' no-data value, and its status says
+why.) A one-line summary of the statuses goes to stderr.
 
 With --fallback lower-order, a column order_used (between rcond and status) gives the order each
 target was solved at; a target rescued at a lower order is ok, with its rcond at that order and

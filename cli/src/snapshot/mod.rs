@@ -491,32 +491,40 @@ mod tests {
     use super::*;
 
     /// SWIFT's `kernel_gamma = H/h` (support radius over its smoothing length, src/kernel_hydro.h,
-    /// from Dehnen & Aly 2012, Table 1, printed to 7 digits): with `h = 2σ` this is `R/(2√μ₂)`
-    /// for ksph's kernel of the same shape, an independent check of the second moment and of
-    /// the convention. SWIFT's values are single-precision, rounded to 6 decimals.
+    /// from Dehnen & Aly 2012, Table 1): with `h = 2σ` it is `R/(2√μ₂)` for ksph's kernel of the
+    /// same shape, an independent check of the second moment and of the convention. The exact
+    /// values, `R/(2√μ₂)` with `μ₂ = ∫q^{d+1}w / (d ∫q^{d−1}w)` integrated piecewise by SymPy
+    /// (12 digits; e.g. √3, √(10/3), √6 in closed form), must be matched to rounding (the
+    /// quadrature is exact for the polynomial pieces); SWIFT's printed constants agree with them
+    /// to 1.6e-6 (its 2-D quintic 2.158131 against 2.1581298, Wendland C4 2.171239 against
+    /// 2.1712406), which bounds how closely SWIFT's own files can be matched.
     #[test]
     fn twice_sigma_matches_swift_kernel_gamma() {
         let table = [
-            (KernelKind::CubicSpline, 1, 1.732051),
-            (KernelKind::CubicSpline, 2, 1.778002),
-            (KernelKind::CubicSpline, 3, 1.825742),
-            (KernelKind::QuinticSpline, 1, 2.121321),
-            (KernelKind::QuinticSpline, 2, 2.158131),
-            (KernelKind::QuinticSpline, 3, 2.195775),
-            (KernelKind::WendlandC2, 2, 1.897367),
-            (KernelKind::WendlandC2, 3, 1.936492),
-            (KernelKind::WendlandC4, 2, 2.171239),
-            (KernelKind::WendlandC4, 3, 2.207940),
-            (KernelKind::WendlandC6, 2, 2.415230),
-            (KernelKind::WendlandC6, 3, 2.449490),
+            (KernelKind::CubicSpline, 1, 1.732051, 1.73205080757),
+            (KernelKind::CubicSpline, 2, 1.778002, 1.77800177800),
+            (KernelKind::CubicSpline, 3, 1.825742, 1.82574185835),
+            (KernelKind::QuinticSpline, 1, 2.121321, 2.12132034356),
+            (KernelKind::QuinticSpline, 2, 2.158131, 2.15812982914),
+            (KernelKind::QuinticSpline, 3, 2.195775, 2.19577516413),
+            (KernelKind::WendlandC2, 2, 1.897367, 1.89736659610),
+            (KernelKind::WendlandC2, 3, 1.936492, 1.93649167310),
+            (KernelKind::WendlandC4, 2, 2.171239, 2.17124059337),
+            (KernelKind::WendlandC4, 3, 2.207940, 2.20794021658),
+            (KernelKind::WendlandC6, 2, 2.415230, 2.41522945770),
+            (KernelKind::WendlandC6, 3, 2.449490, 2.44948974278),
         ];
-        for (kernel, dim, gamma) in table {
+        for (kernel, dim, swift, exact) in table {
             // ksph h = factor × SWIFT h, support R h = H, so H/h_SWIFT = R · factor.
             let ours = kernel.support_radius() * HConvention::TwiceSigma.factor(kernel, dim).unwrap();
-            // 6 printed decimals, and the f32 the constant was stored in (relative 6e-8).
+            // The exact values are printed to 12 digits (half a unit: 5e-12).
             assert!(
-                (ours - gamma).abs() <= 0.5e-6 + 1e-7 * gamma,
-                "{kernel:?} d={dim}: {ours} vs {gamma}"
+                (ours - exact).abs() <= 5e-12 + 1e-13 * exact,
+                "{kernel:?} d={dim}: {ours} vs {exact}"
+            );
+            assert!(
+                (ours - swift).abs() <= 2e-6,
+                "{kernel:?} d={dim}: {ours} vs SWIFT's {swift}"
             );
         }
     }
