@@ -4,15 +4,16 @@
 //! derivative of the field at every particle, written back as HDF5 and CSV) with
 //! `KSPH_TIMINGS=1`, and prints the read / evaluate / write split and the peak resident memory
 //! against the budget: the input arrays (coordinates, m, ρ, h, the field: 56 B per particle),
-//! the output arrays (10 derivatives, rcond, status: 89 B) and 200 B per particle.
+//! the output arrays (10 derivatives, rcond, status: 89 B) and 200 B per particle. The process's
+//! fixed memory (binary, HDF5 library, threads), measured on 10³ particles, is set aside.
 //!
 //! ```sh
 //! cargo bench -p ksph-cli --bench snapshot_scale                 # N = 10⁷ (about 8 GB free disk)
 //! cargo bench -p ksph-cli --bench snapshot_scale -- 100000 /tmp/s  # a quick check
 //! ```
 //!
-//! Arguments: N, then the folder for the files (default `/tmp/ksph-scale`, removed at the end
-//! unless `KSPH_KEEP=1`). Timings from a loaded machine are not worth publishing.
+//! Arguments: N, then the folder for the files (default `/tmp/ksph-scale`; the files are removed
+//! at the end unless `KSPH_KEEP=1`). Timings from a loaded machine are not worth publishing.
 
 use ksph::KernelKind;
 use ksph::scene::SplitMix64;
@@ -150,11 +151,10 @@ fn peak(line: &str) -> f64 {
     line[at..].trim_end_matches(" MB").parse().unwrap()
 }
 
-fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
-    let n: usize = args.first().map_or(10_000_000, |a| a.parse().expect("N"));
-    let folder = std::path::PathBuf::from(args.get(1).map_or("/tmp/ksph-scale", String::as_str));
-    std::fs::create_dir_all(&folder).unwrap();
+/// Writes `n` particles to `folder`, runs ksph on the HDF5 and the CSV copy, and returns the
+/// particle count and the two timings lines.
+fn study(n: usize, folder: &Path, keep: bool) -> (usize, [(String, f64); 2]) {
+    std::fs::create_dir_all(folder).unwrap();
     let t = Instant::now();
     let p = particles(n);
     let n = p.masses.len();
@@ -169,11 +169,10 @@ fn main() {
         folder.display(),
         t.elapsed().as_secs_f64()
     );
-
     let common = ["--order", "2", "--kernel", "wendland-c4"];
     let out_h5 = folder.join("out.h5");
     let out_csv = folder.join("out.csv");
-    let (h5_line, h5_wall) = run(&[
+    let h5 = run(&[
         &[
             "approx",
             "--particles",
@@ -186,7 +185,7 @@ fn main() {
         &common,
     ]
     .concat());
-    let (csv_line, csv_wall) = run(&[
+    let csv_run = run(&[
         &[
             "approx",
             "--particles",
@@ -197,23 +196,38 @@ fn main() {
         &common,
     ]
     .concat());
-    let budget = n as f64 * (INPUT_BYTES + OUTPUT_BYTES + ALLOWANCE) / 1e6;
-    println!("budget: input {INPUT_BYTES} B + output {OUTPUT_BYTES} B + {ALLOWANCE} B per particle = {budget:.1} MB");
-    for (name, line, wall) in [("HDF5", &h5_line, h5_wall), ("CSV", &csv_line, csv_wall)] {
-        let mb = peak(line);
+    if !keep {
+        for f in [&snap, &csv, &out_h5, &out_csv] {
+            let _ = std::fs::remove_file(f);
+        }
+    }
+    (n, [h5, csv_run])
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
+    let n: usize = args.first().map_or(10_000_000, |a| a.parse().expect("N"));
+    let folder = std::path::PathBuf::from(args.get(1).map_or("/tmp/ksph-scale", String::as_str));
+    let keep = std::env::var_os("KSPH_KEEP").is_some();
+    // The process's fixed memory (the binary, the HDF5 library, thread stacks) is not per
+    // particle: it is measured on 10³ particles and set aside.
+    let (n0, base) = study(1000, &folder.join("baseline"), false);
+    let (n, big) = study(n, &folder, keep);
+    println!(
+        "budget per particle: input {INPUT_BYTES} B + output {OUTPUT_BYTES} B + {ALLOWANCE} B = {} B",
+        INPUT_BYTES + OUTPUT_BYTES + ALLOWANCE
+    );
+    for (i, name) in ["HDF5", "CSV"].iter().enumerate() {
+        let (line, wall) = &big[i];
+        let (p0, p) = (peak(&base[i].0), peak(line));
+        let per = (p - p0) * 1e6 / (n - n0) as f64;
         println!(
-            "{name:<5} {line}; wall {wall:.3} s; {:.1} B per particle; {}",
-            mb * 1e6 / n as f64,
-            if mb <= budget {
+            "{name:<5} {line}; wall {wall:.3} s; fixed {p0:.1} MB at {n0} particles; {per:.1} B per particle beyond it: {}",
+            if per <= INPUT_BYTES + OUTPUT_BYTES + ALLOWANCE {
                 "within the budget"
             } else {
                 "OVER the budget"
             }
         );
-    }
-    if std::env::var_os("KSPH_KEEP").is_none() {
-        for f in [&snap, &csv, &out_h5, &out_csv] {
-            let _ = std::fs::remove_file(f);
-        }
     }
 }

@@ -6,6 +6,10 @@
 //! In the array formats a target that is not ok has no numbers: its cells hold NaN, the arrays'
 //! "no data" value, and its `status` entry says why (docs/formats.md).
 
+// Without the `hdf5` feature the parts that only the HDF5 layouts use (unit attributes, header
+// copies, the smoothing-length conventions of SWIFT and GADGET) are unused, not wrong.
+#![cfg_attr(not(feature = "hdf5"), allow(dead_code, unused_imports))]
+
 mod columns;
 #[cfg(feature = "hdf5")]
 mod hdf5;

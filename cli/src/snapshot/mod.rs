@@ -6,6 +6,10 @@
 //! file happens here, so that a bad value is reported once with the file, the dataset and the
 //! first bad row (docs/formats.md lists every convention and its source).
 
+// Without the `hdf5` feature the parts that only the HDF5 layouts use (unit attributes, header
+// copies, the smoothing-length conventions of SWIFT and GADGET) are unused, not wrong.
+#![cfg_attr(not(feature = "hdf5"), allow(dead_code, unused_imports))]
+
 pub mod args;
 #[cfg(feature = "hdf5")]
 mod gadget;
