@@ -1,8 +1,10 @@
 //! The `ksph` command line's tests, run as a user runs it (the built binary on files in a
 //! temporary folder): one binary, a module per subcommand (`approx`, `demo`, `tradeoff`,
 //! `audit`), `general` for what holds whatever the subcommand, `laplacian` for `--derivs laplacian`, `accuracy_helpers` for
-//! `--refine` and `--fallback` with the library calls behind them, and one process runner with
-//! the shared CSV and neighbourhood helpers (`util`).
+//! `--refine` and `--fallback` with the library calls behind them, `snapshots` (HDF5 layouts
+//! written here, `.npz`, bad snapshots) and `real_snapshot` (PySPH's output, `tests/data/`) with
+//! the `hdf5` feature, `grid` (grids, slices, arrays, maps), `inputs` (`--fields`, `--type`), and
+//! one process runner with the shared CSV and neighbourhood helpers (`util`).
 
 mod accuracy_helpers;
 mod approx;
@@ -12,6 +14,7 @@ mod common;
 mod demo;
 mod general;
 mod grid;
+mod inputs;
 mod laplacian;
 #[cfg(feature = "hdf5")]
 mod real_snapshot;

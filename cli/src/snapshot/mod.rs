@@ -255,6 +255,13 @@ impl Snapshot {
 /// Reads the particle file `path` as `args` say (`--format`, `--type`, `--fields`).
 pub fn read(path: &Path, args: &InputArgs) -> Result<Snapshot, Failure> {
     let format = args.format(path)?;
+    if args.particle_type.is_some() && !format.is_hdf5() {
+        return Err(Failure(format!(
+            "--type {}: {} is not an HDF5 snapshot (only those have particle types)",
+            args.particle_type.as_deref().unwrap_or_default(),
+            path.display()
+        )));
+    }
     let fields = args.field_list();
     let mut snapshot = match format {
         Format::Csv => from_csv(path)?,
@@ -277,13 +284,6 @@ pub fn read(path: &Path, args: &InputArgs) -> Result<Snapshot, Failure> {
         && let Some(names) = &fields
     {
         select_fields(&mut snapshot, names)?;
-    }
-    if format != Format::Csv && args.particle_type.is_some() && !format.is_hdf5() {
-        return Err(Failure(format!(
-            "--type {}: {} is not an HDF5 snapshot (only those have particle types)",
-            args.particle_type.as_deref().unwrap_or_default(),
-            path.display()
-        )));
     }
     Ok(snapshot)
 }
