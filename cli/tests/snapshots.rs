@@ -292,6 +292,82 @@ fn attr_text(at: &hdf5::Location, name: &str) -> String {
         .to_string()
 }
 
+/// SWIFT's filters: the lossy scale-offset filter (`DScale` with 3 decimal digits, as SWIFT's
+/// `DScale3` compression writes it), shuffle, deflate, and the Fletcher-32 checksum.
+#[test]
+fn swift_compressed_datasets_are_decoded() {
+    let dir = Dir::new("swift-filters");
+    let s = Swift::new(2, 400);
+    let snap = dir.path("snap.hdf5");
+    s.write(&snap);
+    {
+        // Rewrite the densities and the energies compressed, in double precision.
+        let f = hdf5::File::open_rw(&snap).unwrap();
+        let g = f.group("PartType0").unwrap();
+        g.unlink("Densities").unwrap();
+        g.new_dataset_builder()
+            .with_data(s.densities.as_slice())
+            .chunk(100)
+            .scale_offset(hdf5::filters::ScaleOffset::FloatDScale(3))
+            .shuffle()
+            .deflate(4)
+            .create("Densities")
+            .unwrap();
+        // (The crate refuses a checksum after a lossy filter, so the lossless one gets it.)
+        g.unlink("InternalEnergies").unwrap();
+        g.new_dataset_builder()
+            .with_data(s.energies.as_slice())
+            .chunk(100)
+            .shuffle()
+            .deflate(4)
+            .fletcher32()
+            .create("InternalEnergies")
+            .unwrap();
+    }
+    // What the library decodes, read back by the test itself.
+    let f = hdf5::File::open(&snap).unwrap();
+    let rho = read_f64(&f, "PartType0/Densities");
+    let u = read_f64(&f, "PartType0/InternalEnergies");
+    let filters = f.dataset("PartType0/Densities").unwrap().filters();
+    assert_eq!(filters.len(), 3, "{filters:?}");
+    assert_eq!(f.dataset("PartType0/InternalEnergies").unwrap().filters().len(), 3);
+    assert!(
+        rho.iter().zip(&s.densities).any(|(a, b)| a != b),
+        "lossy: the values changed"
+    );
+    assert!(
+        rho.iter()
+            .zip(&s.densities)
+            .all(|(a, b)| (a - b).abs() <= 0.5e-3 + 1e-12),
+        "to 3 decimals"
+    );
+    drop(f);
+    let mut decoded = s.clone();
+    decoded.densities = rho;
+    decoded.energies = u;
+    let kernel = KernelKind::WendlandC4;
+    // The CSV of the decoded values (float32 masses and h; the decoded doubles as they are).
+    let csv = decoded.csv(swift_factor(kernel, 2), &["InternalEnergies"]);
+    let f32s = |v: f64| v as f32 as f64;
+    let fixed: String = {
+        let mut lines = csv.lines();
+        let mut out = lines.next().unwrap().to_string() + "\n";
+        for (i, line) in lines.enumerate() {
+            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+            cells[2] = fmt(f32s(decoded.masses[i]) / decoded.densities[i]);
+            cells[4] = fmt(decoded.energies[i]);
+            out += &(cells.join(",") + "\n");
+        }
+        out
+    };
+    let csv = dir.write("p.csv", fixed);
+    let common = ["--order", "2", "--kernel", "wendland-c4"];
+    let a = approx_out(&[&["--particles", &snap, "--fields", "InternalEnergies"][..], &common].concat());
+    let b = approx_out(&[&["--particles", &csv][..], &common].concat());
+    assert_eq!(a.code, Some(0), "{}", a.stderr);
+    assert_eq!(a.stdout, b.stdout);
+}
+
 /// The files in `dir`, sorted.
 fn listing(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
