@@ -104,7 +104,7 @@ pub struct ApproxArgs {
     #[arg(long, value_name = "P.csv")]
     pub particles: PathBuf,
     /// Targets: a CSV (its coordinate columns are read, other columns ignored), a .npy of n × d
-    /// coordinates, or a .npz with x[,y[,z]] or coords (default: the particles).
+    /// coordinates, or a .npz with `x[,y[,z]]` or coords (default: the particles).
     #[arg(long, value_name = "T.csv")]
     pub targets: Option<PathBuf>,
     #[command(flatten)]

@@ -79,7 +79,7 @@ pub struct Results<'a> {
     pub snapshot: &'a Snapshot,
     pub field_names: &'a [String],
     pub columns: &'a [Column],
-    /// The CSV header (coordinates, columns, rcond, [order_used,] status).
+    /// The CSV header (coordinates, columns, rcond, `order_used` with the fallback, status).
     pub header: &'a [String],
     /// Row-major `n × dim`.
     pub targets: &'a [f64],
