@@ -8,7 +8,7 @@
 //! fixed memory (binary, HDF5 library, threads), measured on 10³ particles, is set aside.
 //!
 //! ```sh
-//! cargo bench -p ksph-cli --bench snapshot_scale                 # N = 10⁷ (about 8 GB free disk)
+//! cargo bench -p ksph-cli --bench snapshot_scale                 # N = 10⁷ (about 6 GB of files in /tmp)
 //! cargo bench -p ksph-cli --bench snapshot_scale -- 100000 /tmp/s  # a quick check
 //! ```
 //!
