@@ -1,18 +1,22 @@
 //! `ksph approx`: the thin layer between files and the library. It checks the flags, reads the
-//! files, builds a `ParticleSet`, a `Config` and an `Approximator` (whose errors get the flag or
-//! file they come from), evaluates, writes, and sums the statuses up on stderr.
+//! files (`snapshot`: CSV, .npz, HDF5), builds a `ParticleSet`, a `Config` and an `Approximator`
+//! (whose errors get the flag or file they come from), evaluates at the targets (a file, a
+//! `grid`, or the particles), writes (`output`, and `image` for a map), and sums the statuses up
+//! on stderr.
 
-use super::csv_input::{ParticleFile, read_targets};
 use super::csv_output;
+use super::grid::Grid;
+use super::image;
+use super::output::{Destination, Results, RunInfo};
 use super::progress::Progress;
+use super::snapshot::{self, HConvention};
+use super::timings::Timings;
 use super::{ApproxArgs, Failure};
 use ksph::approximator::MAX_ORDER;
 use ksph::{
     Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Refinement, Request,
     Smoothing, Support,
 };
-use std::fs::File;
-use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
 /// What the flags ask for, checked before any file is read.
@@ -157,9 +161,13 @@ fn summary(evaluation: &Evaluation, fallback: bool) -> String {
 
 pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let flags = check_flags(args)?;
-    let file = ParticleFile::read(&args.particles)?;
-    let particles = file.particle_set()?;
-    let (smoothing, note) = smoothing(args, file.has_smoothing_lengths())?;
+    let mut timings = Timings::start();
+    let mut input = snapshot::read(&args.particles, &args.input)?;
+    let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
+    let grid = Grid::from_args(&args.grid, &input)?;
+    let particles = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
+    // Hook for periodic boxes (issue 12): `input.box_size` and `input.periodic` are the header's.
+    let dim = input.dim;
     let method = if args.plain {
         Method::PlainSph
     } else {
@@ -170,8 +178,8 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let columns = match &flags.request {
         Some(request) => {
             let failure = |e| Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()));
-            let derivatives = request.derivatives(file.dim).map_err(failure)?;
-            let columns = request.columns(file.dim).map_err(failure)?;
+            let derivatives = request.derivatives(dim).map_err(failure)?;
+            let columns = request.columns(dim).map_err(failure)?;
             // The library checks the columns it is told of: an overflowing Laplacian is non_finite.
             config = config.derivatives(derivatives).columns(columns.clone());
             Some(columns)
@@ -198,62 +206,94 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         Approximator::new(&particles, config.refine(flags.refine)).map_err(|e| config_failure(args, e))?;
 
     let columns = columns.unwrap_or_else(|| approximator.derivatives().into_iter().map(Column::Derivative).collect());
+    let field_names = input.field_names();
     let extra = csv_output::Extra {
         h_used: flags.adaptive_support,
         order_used: fallback,
     };
-    let header = csv_output::header(file.dim, &file.field_names, &columns, extra);
+    let header = csv_output::header(dim, &field_names, &columns, extra);
     if let Some(name) = csv_output::repeated_name(&header) {
+        let at = match input.header_line {
+            Some(line) => format!("{}, line {line}", args.particles.display()),
+            None => input.describe(),
+        };
         return Err(Failure(format!(
-            "{}, line {}: the output would have two columns named {name:?} (a field is named like a \
-             coordinate, rcond, lambda, h_used, order_used, status or another field's derivative); rename the field",
-            args.particles.display(),
-            file.header_line
+            "{at}: the output would have two columns named {name:?} (a field is named like a \
+             coordinate, rcond, lambda, h_used, order_used, status or another field's derivative); rename the field"
         )));
     }
+    let quantities: Vec<String> = field_names
+        .iter()
+        .flat_map(|f| columns.iter().map(move |c| c.name(f)))
+        .collect();
+    let shown = image::quantity(&args.grid, grid.as_ref(), &quantities)?;
     let target_coords;
-    let targets: &[f64] = match &args.targets {
-        Some(path) => {
-            target_coords = read_targets(path, file.dim, &args.particles)?;
+    let targets: &[f64] = match (&args.targets, &grid) {
+        (Some(path), _) => {
+            target_coords = snapshot::read_targets(path, dim, &args.particles)?;
             &target_coords
         }
-        None => &file.coords,
+        (None, Some(g)) => {
+            target_coords = g.targets();
+            &target_coords
+        }
+        (None, None) => &input.coords,
     };
     // Opened before the work, so that an unwritable path fails at once.
-    let (mut out, out_name): (Box<dyn Write>, String) = match &args.out {
-        Some(path) => {
-            let f = File::create(path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
-            (Box::new(BufWriter::new(f)), path.display().to_string())
-        }
-        None => (Box::new(BufWriter::new(io::stdout().lock())), "to stdout".into()),
-    };
+    let destination = Destination::open(args.out.as_deref(), grid.is_some())?;
+    destination.check(&quantities)?;
     if let Some(note) = note {
         eprintln!("{note}");
+    }
+    if let Some(h) = &input.smoothing
+        && matches!(approximator.config().smoothing, Smoothing::PerParticle)
+        && h.convention != HConvention::Ksph
+    {
+        eprintln!(
+            "ksph: note: {} of {}: {}",
+            h.source,
+            input.describe(),
+            h.convention.describe(flags.kernel, dim)
+        );
     }
     if !approximator.uses_generated_code() {
         eprintln!(
             "note: (d={}, k={}) is not generated in this build; using the reference path (slower)",
-            file.dim,
+            dim,
             approximator.config().order
         );
     }
 
-    let fields: Vec<&[f64]> = file.fields.iter().map(Vec::as_slice).collect();
-    let progress = Progress::new(targets.len() / file.dim);
+    timings.mark("read");
+    let fields: Vec<&[f64]> = input.fields.iter().map(|f| f.values.as_slice()).collect();
+    let progress = Progress::new(targets.len() / dim);
     let evaluation = approximator
         .evaluate_with_progress(targets, &fields, &|done| progress.update(done))
         .map_err(|e| Failure(e.to_string()))?;
     progress.finish();
+    timings.mark("evaluate");
 
-    match csv_output::write(&mut out, &header, file.dim, &columns, targets, &evaluation, extra)
-        .and_then(|()| out.flush())
-    {
-        Ok(()) => {}
-        // The reader went away (`ksph approx … | head`): not an error of ours.
-        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => {}
-        Err(e) => return Err(Failure(format!("cannot write {out_name}: {e}"))),
+    let summary = summary(&evaluation, fallback);
+    let results = Results {
+        dim,
+        snapshot: &input,
+        field_names: &field_names,
+        columns: &columns,
+        header: &header,
+        targets,
+        grid: grid.as_ref(),
+        at_particles: args.targets.is_none() && grid.is_none(),
+        evaluation: &evaluation,
+        extra,
+        info: RunInfo::new(args.plain, &input, approximator.config(), &summary),
+    };
+    if let (Some(path), Some(grid), Some(shown)) = (&args.grid.image, &grid, shown) {
+        image::render_results(path, grid, &results, shown)?;
     }
-    eprintln!("{}", summary(&evaluation, fallback));
+    destination.write(&results)?;
+    timings.mark("write");
+    eprintln!("{summary}");
+    timings.report();
     let all_ok = evaluation.status_counts().iter().all(|&(s, n)| s.is_ok() || n == 0);
     Ok(if args.strict && !all_ok {
         ExitCode::FAILURE

@@ -12,10 +12,17 @@ mod audit;
 mod csv_input;
 mod csv_output;
 mod demo;
+mod fonts;
+mod grid;
+mod image;
+mod output;
 mod plot;
 mod progress;
+mod snapshot;
 mod table;
+mod timings;
 mod tradeoff;
+mod vtk;
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -31,14 +38,16 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Evaluate the fields of a particle CSV and their derivatives at targets.
+    /// Evaluate the fields of a particle file and their derivatives at targets.
     ///
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
-    /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `lambda`,
-    /// `h_used` (only with --support adaptive), `order_used` (only with --fallback lower-order)
-    /// and `status`.
+    /// a field. A .npz holds the same arrays; an HDF5 snapshot of SWIFT, GADGET or PySPH gives
+    /// volumes m/ρ, its smoothing lengths converted to ksph's h, and the --fields datasets
+    /// (docs/formats.md). The output has the target coordinates, for each field F the columns F,
+    /// F_x, F_y, F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`,
+    /// `lambda`, `h_used` (only with --support adaptive), `order_used` (only with --fallback
+    /// lower-order) and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
@@ -70,8 +79,9 @@ O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
 
 A target that is not ok (too_few_neighbors, ill_conditioned, unstable_stencil, non_finite) has
 empty derivative cells; its rcond is still given (0 where no system was formed). Numbers are
-written in shortest round-trip form; nan and inf are never written. A one-line summary of the
-statuses goes to stderr.
+written in shortest round-trip form; nan and inf are never written. (In .npz, .npy, HDF5 and .vti
+output, whose arrays have no empty cells, a target that is not ok holds NaN, the arrays' no-data
+value, and its status says why.) A one-line summary of the statuses goes to stderr.
 
 With --lambda (or --lambda-max X), lambda is the amplification indicator Λ̂ = max_α H^|α| Σ_j
 |φ_αj| of the target's stencil over the written derivatives (docs/method.md §10): how much the
@@ -133,12 +143,19 @@ fn rcond_min_help() -> String {
 /// The options of `ksph approx`.
 #[derive(Args, Debug)]
 pub struct ApproxArgs {
-    /// Particle CSV: coordinates, optional `vol` and `h`, fields.
+    /// Particles: a CSV (coordinates, optional `vol` and `h`, fields), a .npz of the same arrays,
+    /// or an HDF5 snapshot of SWIFT, GADGET or PySPH (volumes m/ρ, smoothing lengths converted to
+    /// ksph's h: docs/formats.md).
     #[arg(long, value_name = "P.csv")]
     pub particles: PathBuf,
-    /// Target CSV: its coordinate columns are read, other columns ignored (default: the particles).
+    /// Targets: a CSV (its coordinate columns are read, other columns ignored), a .npy of n × d
+    /// coordinates, or a .npz with `x[,y[,z]]` or coords (default: the particles).
     #[arg(long, value_name = "T.csv")]
     pub targets: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: snapshot::InputArgs,
+    #[command(flatten)]
+    pub grid: grid::GridArgs,
     /// Highest derivative order k (optional with --derivs, which sets the least order that
     /// covers the requested derivatives; a higher K buys accuracy, a lower one is an error).
     #[arg(long, value_name = "K", required_unless_present = "derivs")]
@@ -166,7 +183,9 @@ pub struct ApproxArgs {
     /// A per-target smoothing length that takes the N nearest particles.
     #[arg(long = "neighbors", value_name = "N", visible_alias = "neighbours")]
     pub neighbours: Option<usize>,
-    /// Write the output here instead of stdout.
+    /// Write the output here instead of stdout, in the format of its extension: .csv, .npz,
+    /// .npy (one quantity), .h5/.hdf5, .vti (with --grid); written under a temporary name and
+    /// renamed when complete.
     #[arg(long, value_name = "O.csv")]
     pub out: Option<PathBuf>,
     /// Plain (uncorrected) SPH sums instead of the corrected method.

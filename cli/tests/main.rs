@@ -3,7 +3,10 @@
 //! `audit`), `general` for what holds whatever the subcommand, `laplacian` for `--derivs laplacian`, `accuracy_helpers` for
 //! `--refine` and `--fallback` with the library calls behind them, `trust` for the amplification
 //! indicator, `--lambda-max`, `--support adaptive` and `--refine data` (issue 10) in every
-//! subcommand, and one process runner with the shared CSV and neighbourhood helpers (`util`).
+//! subcommand, `snapshots` (HDF5 layouts written here, `.npz`, bad snapshots) and `real_snapshot`
+//! (PySPH's output, `tests/data/`) with the `hdf5` feature, `grid` (grids, slices, arrays, maps),
+//! `inputs` (`--fields`, `--type`), and one process runner with the shared CSV and neighbourhood
+//! helpers (`util`).
 
 mod accuracy_helpers;
 mod approx;
@@ -12,7 +15,13 @@ mod audit;
 mod common;
 mod demo;
 mod general;
+mod grid;
+mod inputs;
 mod laplacian;
+#[cfg(feature = "hdf5")]
+mod real_snapshot;
+#[cfg(feature = "hdf5")]
+mod snapshots;
 mod tradeoff;
 mod trust;
 mod util;
