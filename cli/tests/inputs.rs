@@ -29,7 +29,7 @@ fn fields_select_and_order_csv_columns() {
     let names: Vec<&str> = some.header.iter().map(String::as_str).collect();
     assert_eq!(
         names,
-        ["x", "y", "c", "c_x", "c_y", "a", "a_x", "a_y", "rcond", "status"]
+        ["x", "y", "c", "c_x", "c_y", "a", "a_x", "a_y", "rcond", "lambda", "status"]
     );
     for r in 0..rows.len() {
         for col in ["c", "c_y", "a_x"] {
