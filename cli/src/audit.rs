@@ -4,7 +4,8 @@
 //! per-target figures as a VTK unstructured grid (`--vtu`, points with point data, which ParaView
 //! opens) and, for 2-D layouts, an SVG map of the moment defects, rcond and the amplification
 //! indicator Λ̂ (`--plot`). Λ̂ per target comes from the library's evaluate path with no field
-//! (`Evaluation::lambda`, the same number `ksph approx` writes in its `lambda` column).
+//! (`Evaluation::lambda`, the same number `ksph approx --lambda` writes in its `lambda` column);
+//! the audit always computes it, whatever it costs, and judges it like `approx --lambda`.
 
 use super::csv_input::{ParticleFile, read_targets};
 use super::plot::{self, MapPanel};
@@ -49,7 +50,7 @@ pub struct AuditArgs {
     pub neighbours: Option<usize>,
     #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::rcond_min_help())]
     pub rcond_min: Option<f64>,
-    #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::lambda_max_help())]
+    #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::lambda_max_help("; the audit always computes Λ̂"))]
     pub lambda_max: Option<f64>,
     /// Also run monomials up to this degree; those above the order are not reproduced by design
     /// and are reported as the method's truncation constants, never as failures.
@@ -79,14 +80,16 @@ pub struct AuditArgs {
 pub const AFTER_HELP: &str = "\
 For every monomial y^β of degree ≤ K in each target's scaled coordinates y = (x − x_t)/H, the
 audit evaluates the value and every derivative up to order K, on both the evaluate path and the
-stencil path, and measures the scaled error |H^|α| D^α − β! δ_αβ| / max_j |y_j^β|. A target that
-is ok passes when every such error is at most C·ε·κ₁(Â) (docs/method.md §3). It also reports the
+stencil path, and measures the scaled error |H^|α| D^α − β! δ_αβ| / max_j |y_j^β|. A target that is
+ok passes when every such error is at most C·ε·κ₁(Â) (docs/method.md §3). It also reports the
 distribution of rcond = 1/κ₁(Â), the distribution of the amplification indicator
 Λ̂ = max_α H^|α| Σ_j |φ_αj| (docs/method.md §10; min, median, 99th percentile by nearest rank, max,
 over the targets whose weights were formed) with the targets of largest Λ̂, the statuses
-(unstable_stencil: Λ̂ above --lambda-max), and the discrete moment defects of the uncorrected
-kernel: |Σ K ΔΩ − 1|, |Σ (x_j − x) K ΔΩ| / h and max |m₂ − μ₂ I| / μ₂ with m₂ the second moments
-in units of h² and μ₂ their continuum value. Targets are numbered from 0 in file order.
+(unstable_stencil: Λ̂ above --lambda-max or its default; unlike ksph approx, which computes Λ̂ only
+with --lambda, the audit always computes and judges it), and the discrete moment defects of the
+uncorrected kernel: |Σ K ΔΩ − 1|, |Σ (x_j − x) K ΔΩ| / h and max |m₂ − μ₂ I| / μ₂ with m₂ the
+second moments in units of h² and μ₂ their continuum value. Targets are numbered from 0 in file
+order.
 
 The .vtu file has one vertex per target with the point data status (0 ok, 1 too_few_neighbors,
 2 ill_conditioned, 3 unstable_stencil, 4 non_finite), rcond, lambda (0 where no weights were

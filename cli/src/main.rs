@@ -36,9 +36,9 @@ enum Command {
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
     /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `lambda`,
-    /// `h_used` (only with --support adaptive), `order_used` (only with --fallback lower-order)
-    /// and `status`.
+    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `lambda`
+    /// (empty unless --lambda or --lambda-max), `h_used` (only with --support adaptive),
+    /// `order_used` (only with --fallback lower-order) and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
@@ -62,30 +62,32 @@ enum Command {
 
 const APPROX_AFTER_HELP: &str = "\
 --derivs keeps only the rows of each system that the listed derivatives need (docs/method.md §5):
-`--derivs gradient --order 2` writes F_x, F_y equal to those of a full order-2 run (lambda and
-its default threshold are taken over the derivatives kept, so a target near the threshold can be
-unstable_stencil in one run and not in the other); without --order the order is the highest one
-listed (1 for the gradient), which solves smaller systems but is less accurate (error
-O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
+`--derivs gradient --order 2` writes F_x, F_y equal to those of a full order-2 run (with --lambda,
+lambda and its default threshold are taken over the derivatives kept, so a target near the
+threshold can be unstable_stencil in one run and not in the other); without --order the order is
+the highest one listed (1 for the gradient), which solves smaller systems but is less accurate
+(error O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
 
 A target that is not ok (too_few_neighbors, ill_conditioned, unstable_stencil, non_finite) has
 empty derivative cells; its rcond is still given (0 where no system was formed). Numbers are
 written in shortest round-trip form; nan and inf are never written. A one-line summary of the
 statuses goes to stderr.
 
-With --lambda (or --lambda-max X), lambda is the amplification indicator Λ̂ = max_α H^|α| Σ_j
-|φ_αj| of the target's stencil over the written derivatives (docs/method.md §10): how much the
-weights can amplify errors in the data and the truncation error, about 1-10 for a healthy value
-stencil and growing like 10^m for m-th derivatives. A target whose Λ̂ is above the threshold
-(--lambda-max, default 10^(m+1) for a highest written order m) is unstable_stencil: its system was
-solved (rcond and lambda are given) but its numbers are not trusted. It costs about half an
-evaluation again, so it is off by default and the lambda column is empty; it is also empty where
-no weights were formed (too_few_neighbors, ill_conditioned).
+With --lambda (or --lambda-max X; corrected method only), lambda is the amplification indicator
+Λ̂ = max_α H^|α| Σ_j |φ_αj| of the target's stencil over the written derivatives (docs/method.md
+§10): how much the weights can amplify errors in the data and the truncation error, about 1-10 for
+a healthy value stencil and growing like 10^m for m-th derivatives. A target whose Λ̂ is above the
+threshold (--lambda-max, default 10^(m+1) for a highest written order m) is unstable_stencil: its
+system was solved (rcond and lambda are given) but its numbers are not trusted. It costs about half
+an evaluation again, so it is off by default: without either flag the lambda column is empty and no
+target is unstable_stencil. The column is also empty where no weights were formed
+(too_few_neighbors, ill_conditioned). ksph audit always computes Λ̂; ksph tradeoff reports it
+without judging it.
 
-With --support adaptive, a target that is too_few_neighbors, ill_conditioned or unstable_stencil
-is solved again with larger smoothing lengths (the steps are in --support's help) and keeps the
-first that is ok; a column h_used (after lambda) gives the h each target's numbers, status, rcond
-and lambda come from. A wider support costs accuracy (the truncation error grows like
+With --support adaptive, a target that is too_few_neighbors, ill_conditioned or (with --lambda)
+unstable_stencil is solved again with larger smoothing lengths (the steps are in --support's help)
+and keeps the first that is ok; a column h_used (after lambda) gives the h each target's numbers,
+status, rcond and lambda come from. A wider support costs accuracy (the truncation error grows like
 h^(k+1-|α|)), which is why it is opt-in.
 
 --refine (or --refine system) refines the solve of each target's assembled system (the residual in
@@ -101,10 +103,12 @@ fails at every order keeps its status, rcond and order_used at --order.
 Exit status: 0 when the run completed (even if some targets are not ok), 1 with --strict when
 any target is not ok (targets rescued by --fallback or --support adaptive count as ok), 2 for bad input or usage (one message on stderr, nothing on stdout).";
 
-fn lambda_max_help() -> String {
+/// The help of `--lambda-max`, shared by `approx` and `audit`; `then` ends it (what the flag
+/// does besides, in that subcommand).
+fn lambda_max_help(then: &str) -> String {
     format!(
         "Targets whose amplification indicator Λ̂ (the lambda column) is above X are unstable_stencil \
-         (X > 0, inf: never; corrected method only; default 10^(m+1) with m the highest derivative order computed: {} at order 1, {} at order 2)",
+         (X > 0, inf: never; corrected method only; default 10^(m+1) with m the highest derivative order computed: {} at order 1, {} at order 2){then}",
         ksph::system::default_lambda_max(1),
         ksph::system::default_lambda_max(2)
     )
@@ -118,7 +122,7 @@ fn support_help() -> String {
     };
     format!(
         "fixed (default): one h per target, as --h, --neighbors or the h column give it. adaptive: retry \
-         too_few_neighbors, ill_conditioned and unstable_stencil targets with h grown by {growth} per step up to \
+         too_few_neighbors, ill_conditioned and (with --lambda) unstable_stencil targets with h grown by {growth} per step up to \
          {max_factor} times its own (needs --h or --neighbors); adds an h_used column"
     )
 }
@@ -176,12 +180,12 @@ pub struct ApproxArgs {
     #[arg(long, value_name = "X", allow_hyphen_values = true, help = rcond_min_help())]
     pub rcond_min: Option<f64>,
     /// Compute the amplification indicator Λ̂ (the lambda column) and judge every target by it,
-    /// with the default threshold 10^(m+1) unless --lambda-max says otherwise. Costs about half
-    /// an evaluation again (docs/performance.md).
+    /// with the default threshold 10^(m+1) unless --lambda-max says otherwise (corrected method
+    /// only). Costs about half an evaluation again (docs/performance.md); off by default.
     #[arg(long, conflicts_with = "plain")]
     pub lambda: bool,
     // Values starting with '-' reach the "must be > 0" check; "inf" is a number to clap and Rust.
-    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "plain", help = lambda_max_help())]
+    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "plain", help = lambda_max_help("; computes Λ̂ as --lambda does"))]
     pub lambda_max: Option<f64>,
     /// Exit with status 1 when any target is not ok (too_few_neighbors, ill_conditioned,
     /// unstable_stencil, non_finite).

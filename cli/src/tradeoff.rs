@@ -13,7 +13,8 @@
 //! (in parallel, as the library does it), assembly + solve is [`Approximator::stencils`] minus the
 //! search, apply is [`ksph::Stencils::apply`] for one field. The errors are those of the applied
 //! stencils; the amplification indicator Λ̂ (median and max per configuration) is the stencils' own
-//! (`Stencils::lambda`), and every status is counted.
+//! (`Stencils::lambda`, computed with no threshold: reported, never judged), and every status is
+//! counted.
 
 use super::Failure;
 use super::plot::{self, Marker, Panel, Series};
@@ -104,10 +105,11 @@ interior. Times are wall-clock microseconds per target with all worker threads.
 
 Λ̂ med and Λ̂ max are the median and the maximum over the targets of the amplification indicator
 Λ̂ = max_α H^|α| Σ_j |φ_αj| of each target's stencil (docs/method.md §10), over the targets whose
-weights were formed (ok and unstable_stencil); a target whose Λ̂ is above the library's default
-threshold 10^(m+1) (m the order) is unstable_stencil. Under each timing table, the configurations
-with targets that are not ok list them by status; the CSV has one column per status (the
-statuses other than ok) and lambda_median, lambda_max, the JSON keys statuses and lambda.
+weights were formed. Λ̂ is reported, not judged: no target is unstable_stencil here, so the errors
+cover the same targets as without Λ̂ (ksph approx --lambda judges it, by default against 10^(m+1)
+with m the order). Under each timing table, the configurations with targets that are not ok list
+them by status; the CSV has one column per status (the statuses other than ok) and lambda_median,
+lambda_max, the JSON keys statuses and lambda.
 
 --want is met by a configuration whose maximum error over all targets is within the tolerance and
 whose every target is ok; the cheapest is the one with the least total time (per-target time ×

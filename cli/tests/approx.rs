@@ -1550,13 +1550,15 @@ fn assert_same_cells_but_thresholds(part: &Table, full: &Table, (m_part, m_full)
 fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
     let dir = Dir::new("derivs");
     let (p, _, dx) = particles_2d(&dir);
-    // The fused pipeline (--h), the per-target path (--neighbors), plain SPH, and the
-    // reference path (order 5 is not generated in 2-D), each against its own full run: the
-    // same systems with fewer rows of the solution kept, so the same bits.
-    // `--lambda-max inf`: no target is judged by the amplification threshold, which depends on
-    // the derivatives kept (checked below with the default threshold); plain SPH has none.
+    // The fused pipeline (--h, without Λ̂ and with it), the per-target path (--neighbors), plain
+    // SPH, and the reference path (order 5 is not generated in 2-D), each against its own full
+    // run: the same systems with fewer rows of the solution kept, so the same bits.
+    // `--lambda-max inf`: Λ̂ is computed (so its column is compared too) and no target is judged
+    // by the amplification threshold, which depends on the derivatives kept (checked below with
+    // `--lambda` and the default threshold); plain SPH has none, and no Λ̂ without `--lambda`.
     let h = fmt(1.5 * dx);
     for flags in [
+        vec!["--order", "2", "--h", &h],
         vec!["--order", "2", "--h", &h, "--lambda-max", "inf"],
         vec!["--order", "2", "--neighbors", "20", "--lambda-max", "inf"],
         vec!["--order", "2", "--h", &h, "--plain"],
@@ -1625,14 +1627,15 @@ fn derivs_writes_only_the_requested_columns_with_the_full_runs_numbers() {
             }
         }
     }
-    // With the default threshold, 10^(m+1) for the highest order m kept: the gradient of an
-    // order-k run is judged against 100, the full run against 10^(k+1); where that makes the
-    // statuses differ, each run's lambda explains its own. At order 5 some targets do differ.
+    // With `--lambda` and the default threshold, 10^(m+1) for the highest order m kept: the
+    // gradient of an order-k run is judged against 100, the full run against 10^(k+1); where that
+    // makes the statuses differ, each run's lambda explains its own. At order 5 some targets do
+    // differ.
     let mut differ = 0;
     for (flags, k) in [
-        (vec!["--order", "2", "--h", &h], 2),
-        (vec!["--order", "2", "--neighbors", "20"], 2),
-        (vec!["--order", "5", "--h", &h], 5),
+        (vec!["--order", "2", "--h", &h, "--lambda"], 2),
+        (vec!["--order", "2", "--neighbors", "20", "--lambda"], 2),
+        (vec!["--order", "5", "--h", &h, "--lambda"], 5),
     ] {
         let run = |extra: &[&str]| {
             let mut all = flags.clone();

@@ -8,6 +8,8 @@
 mod accuracy_helpers;
 mod approx;
 mod audit;
+// The library's shared test helpers: this crate uses only some of them.
+#[allow(dead_code)]
 #[path = "../../tests/common/mod.rs"]
 mod common;
 mod demo;

@@ -105,12 +105,15 @@ fn approx_run(args: &[&str], code: i32) -> (Table, String) {
 // ---------------------------------------------------------------------------------------------
 // The lambda column
 
-/// The `lambda` column is `Evaluation::lambda` to the bit on every path the command can take:
-/// the fused pipeline (`--h`), the per-target path (`--neighbors`), plain SPH, the reference path
-/// (order 5 is not generated in 2-D by default) and a `--derivs` subset. Where the value is kept,
-/// Λ̂ ≥ Σ_j |φ_0j| ≥ |Σ_j φ_0j| = 1 up to the reproduction error of the constant 1, which is at
-/// most (n + 4M) ε κ₁ (docs/method.md §3, κ₁ = 1/rcond): a lambda below that is wrong whatever the
-/// library says.
+/// With `--lambda`, the `lambda` column is `Evaluation::lambda` of `Config::amplification(true)`
+/// to the bit on every corrected path the command can take: the fused pipeline (`--h`), the
+/// per-target path (`--neighbors`), the reference path (order 5 is not generated in 2-D by
+/// default) and a `--derivs` subset. Where the value is kept, Λ̂ ≥ Σ_j |φ_0j| ≥ |Σ_j φ_0j| = 1 up
+/// to the reproduction error of the constant 1, which is at most (n + 4M) ε κ₁ (docs/method.md
+/// §3, κ₁ = 1/rcond): a lambda below that is wrong whatever the library says. Without `--lambda`
+/// (and always with plain SPH, which `--lambda` does not take) the whole table is the library's
+/// default evaluation, which computes no Λ̂: the column is empty and the other cells are those of
+/// the `--lambda` run wherever that run is ok.
 #[test]
 fn lambda_column_is_the_librarys_on_every_path() {
     let dir = Dir::new("lambda");
@@ -158,10 +161,33 @@ fn lambda_column_is_the_librarys_on_every_path() {
     for (flags, config, value_kept) in cases {
         let mut args = vec!["--particles", s.path.as_str()];
         args.extend_from_slice(&flags);
-        let (t, _) = approx_run(&args, 0);
-        let eval = s.evaluate(config.clone());
         let what = format!("{flags:?}");
+        let (off, _) = approx_run(&args, 0);
+        assert_table_is(&off, &s.evaluate(config.clone()), &["f", "g"], &what);
+        assert!(
+            (0..off.rows.len()).all(|r| off.cell(r, "lambda").is_empty() && off.status(r) != "unstable_stencil"),
+            "{what}: Λ̂ without --lambda"
+        );
+        if config.method == Method::PlainSph {
+            continue;
+        }
+        args.push("--lambda");
+        let (t, _) = approx_run(&args, 0);
+        let config = config.amplification(true);
+        let eval = s.evaluate(config.clone());
+        let what = format!("{what} --lambda");
         assert_table_is(&t, &eval, &["f", "g"], &what);
+        // Λ̂ only adds its column and its judgement: a target it passes keeps every other cell.
+        let lambda = t.col("lambda");
+        for r in 0..t.rows.len() {
+            if t.status(r) == "unstable_stencil" {
+                assert_eq!(off.status(r), "ok", "{what}: row {r}");
+                continue;
+            }
+            let mut without = t.rows[r].clone();
+            without[lambda].clear();
+            assert_eq!(without, off.rows[r], "{what}: row {r}");
+        }
         let with_lambda = (0..eval.len()).filter(|&r| !t.cell(r, "lambda").is_empty()).count();
         assert!(
             with_lambda > eval.len() / 2,
@@ -185,10 +211,12 @@ fn lambda_column_is_the_librarys_on_every_path() {
 // ---------------------------------------------------------------------------------------------
 // --lambda-max
 
-/// A threshold at the median Λ̂ of a run: the targets above it are unstable_stencil with their
-/// rcond and lambda and no numbers, the others are untouched; the threshold is "above", so the
-/// largest Λ̂ itself as threshold flags nothing and the next smaller `f64` flags that target. The
-/// library with the same `Config::lambda_max` writes the same table; `inf` judges nothing.
+/// A threshold at the median Λ̂ of a `--lambda` run (which the default threshold keeps whole):
+/// the targets above it are unstable_stencil with their rcond and lambda and no numbers, the
+/// others are untouched; the threshold is "above", so the largest Λ̂ itself as threshold flags
+/// nothing and the next smaller `f64` flags that target. `--lambda-max` turns Λ̂ on by itself
+/// (with `--lambda` too it is the same run), and the library with the same `Config::lambda_max`
+/// writes the same table; `inf` judges nothing.
 #[test]
 fn lambda_max_flags_unstable_stencils_with_empty_cells() {
     let dir = Dir::new("lambda-max");
@@ -210,20 +238,20 @@ fn lambda_max_flags_unstable_stencils_with_empty_cells() {
         args.extend_from_slice(extra);
         approx_run(&args, code)
     };
-    let (plain, _) = with(&[], 0);
-    let n = plain.rows.len();
+    let (judged, _) = with(&["--lambda"], 0);
+    let n = judged.rows.len();
     assert!(
-        (0..n).all(|r| plain.status(r) == "ok"),
+        (0..n).all(|r| judged.status(r) == "ok"),
         "the default threshold keeps this scene"
     );
-    let lambdas: Vec<f64> = (0..n).map(|r| plain.num(r, "lambda")).collect();
+    let lambdas: Vec<f64> = (0..n).map(|r| judged.num(r, "lambda")).collect();
     let mut sorted = lambdas.clone();
     sorted.sort_by(f64::total_cmp);
     let x = sorted[n / 2];
     let xs = fmt(x);
 
     let (t, stderr) = with(&["--lambda-max", &xs], 0);
-    assert_eq!(t.header, plain.header);
+    assert_eq!(t.header, judged.header);
     let mut unstable = 0;
     for (r, &lambda) in lambdas.iter().enumerate() {
         if lambda > x {
@@ -238,10 +266,10 @@ fn lambda_max_flags_unstable_stencils_with_empty_cells() {
                 );
             }
             // The system was solved: rcond and lambda are the ones that judged it.
-            assert_eq!(t.cell(r, "rcond"), plain.cell(r, "rcond"), "row {r}");
-            assert_eq!(t.cell(r, "lambda"), plain.cell(r, "lambda"), "row {r}");
+            assert_eq!(t.cell(r, "rcond"), judged.cell(r, "rcond"), "row {r}");
+            assert_eq!(t.cell(r, "lambda"), judged.cell(r, "lambda"), "row {r}");
         } else {
-            assert_eq!(t.rows[r], plain.rows[r], "row {r}: lambda {lambda} ≤ {x}");
+            assert_eq!(t.rows[r], judged.rows[r], "row {r}: lambda {lambda} ≤ {x}");
         }
     }
     assert!(unstable > 0 && unstable < n, "{unstable} of {n} unstable");
@@ -260,13 +288,14 @@ fn lambda_max_flags_unstable_stencils_with_empty_cells() {
         .unwrap()
     };
     assert_table_is(&t, &library(x), &["f", "g"], "--lambda-max median");
+    assert_eq!(with(&["--lambda", "--lambda-max", &xs], 0).0.rows, t.rows);
     with(&["--lambda-max", &xs, "--strict"], 1);
 
     // At the largest Λ̂ nothing is above; just below it, that target is.
     let top = sorted[n - 1];
     let worst = lambdas.iter().position(|&l| l == top).unwrap();
     let (t, _) = with(&["--lambda-max", &fmt(top), "--strict"], 0);
-    assert_eq!(t.rows, plain.rows);
+    assert_eq!(t.rows, judged.rows);
     let below = f64::from_bits(top.to_bits() - 1);
     let (t, _) = with(&["--lambda-max", &fmt(below)], 0);
     assert_eq!(t.status(worst), "unstable_stencil");
@@ -275,37 +304,89 @@ fn lambda_max_flags_unstable_stencils_with_empty_cells() {
     // inf: nothing is judged, everything reported.
     for spelling in ["inf", "infinity", "Inf"] {
         let (t, _) = with(&["--lambda-max", spelling, "--strict"], 0);
-        assert_eq!(t.rows, plain.rows, "{spelling}");
+        assert_eq!(t.rows, judged.rows, "{spelling}");
         assert_table_is(&t, &library(f64::INFINITY), &["f", "g"], spelling);
     }
 }
 
-/// A target the default threshold flags is reported with its lambda above 10^(m+1), and
-/// `--lambda-max inf` gives it its numbers: the library's, bit for bit.
+/// Wendland C4 at h = Δx on 300 jittered points (seed 0) in the unit square, volumes 1/N, field
+/// `f` (Franke): at order 2 some stencil of this scene is above the default threshold 10³ (found
+/// with `ksph tradeoff`, whose test below runs the same scene), as a file and as the library's
+/// particle set.
+struct Sparse {
+    path: String,
+    pts: Vec<[f64; 3]>,
+    hs: String,
+    set: ParticleSet,
+    coords: Vec<f64>,
+    f: Vec<f64>,
+    dx: f64,
+}
+
+impl Sparse {
+    fn new(dir: &Dir) -> Sparse {
+        let (pts, dx) = scene::layout(Layout::Jittered, 2, 300, 0);
+        let n = pts.len();
+        let rows: Vec<Vec<f64>> = pts
+            .iter()
+            .map(|p| vec![p[0], p[1], 1.0 / n as f64, TestFunction::Franke.value(p, 2)])
+            .collect();
+        let coords: Vec<f64> = pts.iter().flat_map(|p| [p[0], p[1]]).collect();
+        let set = ParticleSet::new(2, &coords)
+            .unwrap()
+            .with_volumes(vec![1.0 / n as f64; n])
+            .unwrap();
+        Sparse {
+            path: dir.write("p.csv", csv_text(&["x", "y", "vol", "f"], &rows)),
+            pts,
+            hs: fmt(dx),
+            set,
+            coords,
+            f: rows.iter().map(|r| r[3]).collect(),
+            dx,
+        }
+    }
+
+    /// `ksph approx` at order 2 with Wendland C4 at h = Δx, then `extra`: the table and stderr.
+    fn approx(&self, extra: &[&str]) -> (Table, String) {
+        let mut args = vec![
+            "--particles",
+            self.path.as_str(),
+            "--order",
+            "2",
+            "--kernel",
+            "wendland-c4",
+            "--h",
+            self.hs.as_str(),
+        ];
+        args.extend_from_slice(extra);
+        approx_run(&args, 0)
+    }
+
+    /// The library's configuration of [`Sparse::approx`] without flags.
+    fn config(&self) -> Config {
+        Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(self.dx))
+    }
+
+    fn evaluate(&self, config: Config) -> Evaluation {
+        Approximator::new(&self.set, config)
+            .unwrap()
+            .evaluate(&self.coords, &[&self.f])
+            .unwrap()
+    }
+}
+
+/// With `--lambda`, a target the default threshold flags is reported with its lambda above
+/// 10^(m+1) and its rcond at or above the rcond threshold, and an ok target has its lambda at
+/// most that: the whole table is the library's `Config::amplification(true)`, bit for bit.
+/// `--lambda-max inf` gives the flagged targets their numbers: the library's `lambda_max(inf)`,
+/// bit for bit.
 #[test]
 fn the_default_threshold_is_the_librarys() {
     let dir = Dir::new("lambda-default");
-    // Wendland C4 at h = Δx on a jittered layout of 300 points has a stencil above 10³ at order 2
-    // (found with `ksph tradeoff`; the test below counts it there too).
-    let (pts, dx) = scene::layout(Layout::Jittered, 2, 300, 0);
-    let n = pts.len();
-    let rows: Vec<Vec<f64>> = pts
-        .iter()
-        .map(|p| vec![p[0], p[1], 1.0 / n as f64, TestFunction::Franke.value(p, 2)])
-        .collect();
-    let p = dir.write("p.csv", csv_text(&["x", "y", "vol", "f"], &rows));
-    let hs = fmt(dx);
-    let base = [
-        "--particles",
-        p.as_str(),
-        "--order",
-        "2",
-        "--kernel",
-        "wendland-c4",
-        "--h",
-        &hs,
-    ];
-    let (t, stderr) = approx_run(&base, 0);
+    let s = Sparse::new(&dir);
+    let n = s.f.len();
+    let (t, stderr) = s.approx(&["--lambda"]);
     let flagged: Vec<usize> = (0..n).filter(|&r| t.status(r) == "unstable_stencil").collect();
     assert!(!flagged.is_empty(), "no unstable stencil in this scene: {stderr}");
     assert!(
@@ -322,24 +403,61 @@ fn the_default_threshold_is_the_librarys() {
     for r in (0..n).filter(|&r| t.status(r) == "ok") {
         assert!(t.num(r, "lambda") <= default_lambda_max(2), "row {r}");
     }
-    let mut args = base.to_vec();
-    args.extend_from_slice(&["--lambda-max", "inf"]);
-    let (all, _) = approx_run(&args, 0);
-    let coords: Vec<f64> = pts.iter().flat_map(|p| [p[0], p[1]]).collect();
-    let set = ParticleSet::new(2, &coords)
-        .unwrap()
-        .with_volumes(vec![1.0 / n as f64; n])
-        .unwrap();
-    let f: Vec<f64> = rows.iter().map(|r| r[3]).collect();
-    let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(dx)).lambda_max(f64::INFINITY);
-    let eval = Approximator::new(&set, config)
-        .unwrap()
-        .evaluate(&coords, &[&f])
-        .unwrap();
-    assert_table_is(&all, &eval, &["f"], "--lambda-max inf");
+    assert_table_is(&t, &s.evaluate(s.config().amplification(true)), &["f"], "--lambda");
+    let (all, _) = s.approx(&["--lambda-max", "inf"]);
+    assert_table_is(
+        &all,
+        &s.evaluate(s.config().lambda_max(f64::INFINITY)),
+        &["f"],
+        "--lambda-max inf",
+    );
     for &r in &flagged {
         assert_eq!(all.status(r), "ok");
         assert_eq!(all.cell(r, "lambda"), t.cell(r, "lambda"));
+    }
+}
+
+/// Λ̂ is opt-in: on the scene above, without `--lambda` the lambda column is empty everywhere, no
+/// target is unstable_stencil (nor does the summary name one), and the table is the library's
+/// default evaluation, bit for bit, which computes no Λ̂ (`Evaluation::lambda` is `None`). The
+/// targets `--lambda` flags are exactly those the library's `amplification(true)` flags, and
+/// without `--lambda` they are ok with the numbers `--lambda-max inf` gives them: every cell but
+/// lambda of the two runs is the same text.
+#[test]
+fn without_lambda_the_column_is_empty_and_nothing_is_unstable() {
+    let dir = Dir::new("lambda-off");
+    let s = Sparse::new(&dir);
+    let n = s.f.len();
+    let (off, stderr) = s.approx(&[]);
+    assert!(!stderr.contains("unstable_stencil"), "{stderr}");
+    for r in 0..n {
+        assert_eq!(off.cell(r, "lambda"), "", "row {r}: Λ̂ without --lambda");
+        assert_ne!(off.status(r), "unstable_stencil", "row {r}");
+    }
+    let library = s.evaluate(s.config());
+    assert!((0..n).all(|r| library.lambda(r).is_none()), "the library computed Λ̂");
+    assert_table_is(&off, &library, &["f"], "no --lambda");
+
+    let judged = s.evaluate(s.config().amplification(true));
+    let want: Vec<usize> = (0..n)
+        .filter(|&r| judged.status(r) == ksph::Status::UnstableStencil)
+        .collect();
+    assert!(!want.is_empty(), "the scene was chosen to have an unstable stencil");
+    let (on, _) = s.approx(&["--lambda"]);
+    let flagged: Vec<usize> = (0..n).filter(|&r| on.status(r) == "unstable_stencil").collect();
+    assert_eq!(flagged, want, "--lambda flags what amplification(true) flags");
+    for &r in &flagged {
+        assert_eq!(off.status(r), "ok", "row {r}");
+    }
+
+    let (all, _) = s.approx(&["--lambda-max", "inf"]);
+    let lambda = all.col("lambda");
+    assert_eq!(all.header, off.header);
+    for r in 0..n {
+        assert!(!all.cell(r, "lambda").is_empty() || all.status(r) != "ok", "row {r}");
+        let mut without = all.rows[r].clone();
+        without[lambda].clear();
+        assert_eq!(without, off.rows[r], "row {r}");
     }
 }
 
@@ -369,19 +487,23 @@ fn bad_lambda_max_exits_2_naming_the_flag() {
         args[0] = "approx";
         assert_eq!(audit.stderr, ksph(&args).stderr, "{bad}");
     }
-    // Not a number, no value, or with plain SPH (which has no threshold): clap's usage errors.
+    // Not a number, no value, or with plain SPH (which has no threshold), also `--lambda`, which
+    // judges by one, and a value for `--lambda`, which takes none: clap's usage errors.
     for extra in [
         &["--lambda-max", "abc"][..],
         &["--lambda-max", ""],
         &["--lambda-max"],
         &["--lambda-max", "10", "--plain"],
+        &["--lambda", "--plain"],
+        &["--lambda=10"],
     ] {
         let mut args = base.to_vec();
         args.extend_from_slice(extra);
         let run = ksph(&args);
         assert_eq!(run.code, Some(2), "{extra:?}: {}", run.stderr);
         assert!(run.stdout.is_empty(), "{extra:?}");
-        assert!(run.stderr.contains("--lambda-max"), "{extra:?}: {}", run.stderr);
+        let flag = extra[0].split('=').next().unwrap();
+        assert!(run.stderr.contains(flag), "{extra:?}: {}", run.stderr);
     }
 }
 
@@ -635,10 +757,11 @@ fn nearest_rank(sorted: &[f64], p: usize) -> f64 {
     sorted[(p * sorted.len()).div_ceil(100).max(1) - 1]
 }
 
-/// `ksph audit --json`'s `lambda` is the distribution of `Evaluation::lambda` over the targets
-/// (min, median, nearest-rank 99th percentile, max), the threshold the library uses, and the
-/// targets of largest Λ̂; its max is the largest value of `ksph approx`'s lambda column on the
-/// same file. The text report prints the same; with a threshold inside the distribution the
+/// `ksph audit` computes Λ̂ without being asked (it has no `--lambda`): its `--json` `lambda` is
+/// the distribution of the library's `Evaluation::lambda` with `Config::amplification(true)` over
+/// the targets (min, median, nearest-rank 99th percentile, max), the default threshold the
+/// library uses, and the targets of largest Λ̂; its max is the largest value of
+/// `ksph approx --lambda`'s lambda column on the same file. The text report prints the same; with a threshold inside the distribution the
 /// statuses count the targets above it as unstable_stencil, the `.vtu` file has them as status 3
 /// with their lambda (0 where none), and the map has a Λ̂ panel.
 #[test]
@@ -658,7 +781,8 @@ fn audit_reports_the_distribution_of_lambda_and_maps_it() {
         "--h",
         &hs,
     ];
-    let approx = Approximator::new(&s.set, Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(h))).unwrap();
+    let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(h)).amplification(true);
+    let approx = Approximator::new(&s.set, config).unwrap();
     let eval = approx.evaluate(&s.coords, &[]).unwrap();
     let lambdas: Vec<Option<f64>> = (0..eval.len()).map(|t| eval.lambda(t)).collect();
     let mut sorted: Vec<f64> = lambdas.iter().flatten().copied().collect();
@@ -708,6 +832,7 @@ fn audit_reports_the_distribution_of_lambda_and_maps_it() {
             "wendland-c4",
             "--h",
             &hs,
+            "--lambda",
         ],
         0,
     );
@@ -798,12 +923,17 @@ fn audit_reports_the_distribution_of_lambda_and_maps_it() {
 // ---------------------------------------------------------------------------------------------
 // ksph tradeoff
 
-/// `ksph tradeoff`'s Λ̂ median and max and its status counts are those of the library's stencils
-/// on the same scene, bit for bit, in the JSON and the CSV; the scene (Wendland C4 at h = Δx on
-/// 300 jittered points) has an unstable stencil at order 2, which the text names under the
-/// timing table.
+/// `ksph tradeoff` reports Λ̂ and judges nothing by it. Its Λ̂ median and max are those of the
+/// library's stencils with `Config::lambda_max(inf)` (computed, never judged) on the same scene,
+/// bit for bit, in the JSON and the CSV; every status count is the library's, and no target is
+/// unstable_stencil although the scene ([`Sparse`]: Wendland C4 at h = Δx on 300 jittered
+/// points) has a stencil above the default threshold at order 2, so the text names only the
+/// other statuses under the timing table. Computing Λ̂ changes nothing else: the stencils are
+/// those of the library's default configuration (no Λ̂), status for status and weight for
+/// weight, and the largest error of every derivative over all targets is that of those stencils
+/// applied to the field, bit for bit.
 #[test]
-fn tradeoff_reports_lambda_and_counts_unstable_stencils() {
+fn tradeoff_reports_lambda_and_judges_nothing() {
     let dir = Dir::new("tradeoff-lambda");
     let json = dir.path("t.json");
     let csv_path = dir.path("t.csv");
@@ -832,6 +962,7 @@ fn tradeoff_reports_lambda_and_counts_unstable_stencils() {
         "{}",
         run.stdout
     );
+    assert!(!run.stdout.contains("unstable_stencil"), "{}", run.stdout);
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let mut reader = csv::Reader::from_path(&csv_path).unwrap();
     let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
@@ -843,16 +974,16 @@ fn tradeoff_reports_lambda_and_counts_unstable_stencils() {
             .unwrap_or_else(|| panic!("no column {name}"))
     };
 
-    let (pts, dx) = scene::layout(Layout::Jittered, 2, 300, 0);
-    let n = pts.len();
-    let coords: Vec<f64> = pts.iter().flat_map(|p| [p[0], p[1]]).collect();
-    let set = ParticleSet::new(2, &coords)
-        .unwrap()
-        .with_volumes(vec![1.0 / n as f64; n])
-        .unwrap();
+    let s = Sparse::new(&dir);
+    let n = s.f.len();
+    let judged = s.evaluate(s.config().amplification(true));
+    assert!(
+        (0..n).any(|t| judged.status(t) == ksph::Status::UnstableStencil),
+        "the scene was chosen to have an unstable stencil at the default threshold"
+    );
     let ms = v["measurements"].as_array().unwrap();
     assert_eq!(ms.len(), rows.len());
-    let mut unstable_seen = 0;
+    let mut maxima_checked = 0;
     for (m, row) in ms.iter().zip(&rows) {
         let label = m["label"].as_str().unwrap();
         let method = if m["method"] == "plain" {
@@ -861,14 +992,17 @@ fn tradeoff_reports_lambda_and_counts_unstable_stencils() {
             Method::Corrected
         };
         let order = m["order"].as_u64().unwrap() as u32;
-        let config = Config::new(KernelKind::WendlandC4, order, Smoothing::Fixed(dx)).method(method);
-        let stencils: Stencils = Approximator::new(&set, config).unwrap().stencils(&coords).unwrap();
+        let config = Config::new(KernelKind::WendlandC4, order, Smoothing::Fixed(s.dx)).method(method);
+        let stencils =
+            |config: Config| -> Stencils { Approximator::new(&s.set, config).unwrap().stencils(&s.coords).unwrap() };
+        let reported = stencils(config.clone().lambda_max(f64::INFINITY));
         let mut lambdas: Vec<f64> = (0..n)
-            .filter_map(|t| stencils.lambda(t))
+            .filter_map(|t| reported.lambda(t))
             .filter(|l| l.is_finite())
             .collect();
         lambdas.sort_by(f64::total_cmp);
         let k = lambdas.len();
+        assert!(k > n / 2, "{label}: only {k} targets have a Λ̂");
         let median = if k % 2 == 1 {
             lambdas[k / 2]
         } else {
@@ -884,7 +1018,7 @@ fn tradeoff_reports_lambda_and_counts_unstable_stencils() {
         );
         let mut not_ok = Vec::new();
         for status in ksph::Status::ALL {
-            let count = (0..n).filter(|&t| stencils.outcome(t).status == status).count();
+            let count = (0..n).filter(|&t| reported.outcome(t).status == status).count();
             assert_eq!(
                 m["statuses"][status.name()].as_u64(),
                 Some(count as u64),
@@ -901,11 +1035,12 @@ fn tradeoff_reports_lambda_and_counts_unstable_stencils() {
                 }
             }
         }
+        assert_eq!(m["statuses"]["unstable_stencil"].as_u64(), Some(0), "{label}");
+        assert_eq!(row[col("unstable_stencil")].parse::<usize>().unwrap(), 0, "{label}");
         assert_eq!(
             m["failed"]["all"].as_u64(),
             Some((n - m["statuses"]["ok"].as_u64().unwrap() as usize) as u64)
         );
-        unstable_seen += m["statuses"]["unstable_stencil"].as_u64().unwrap();
         let line = format!("not ok: {label}: {}", not_ok.join(", "));
         assert_eq!(
             run.stdout.contains(&line),
@@ -913,6 +1048,29 @@ fn tradeoff_reports_lambda_and_counts_unstable_stencils() {
             "{line:?} in:\n{}",
             run.stdout
         );
+
+        // Without Λ̂: the same stencils, so the same errors.
+        let plain = stencils(config);
+        for t in 0..n {
+            assert_eq!(
+                plain.outcome(t).status,
+                reported.outcome(t).status,
+                "{label}: target {t}"
+            );
+            assert_eq!(plain.lambda(t), None, "{label}: target {t}");
+            assert_eq!(plain.weights(t), reported.weights(t), "{label}: target {t}");
+        }
+        let eval = plain.apply(&[&s.f]).unwrap();
+        for &alpha in eval.derivatives() {
+            let name = alpha.column_name("f");
+            let max = (0..n)
+                .filter_map(|t| {
+                    Some((eval.derivative(t, 0, alpha)? - TestFunction::Franke.derivative(alpha, &s.pts[t], 2)).abs())
+                })
+                .fold(0.0, f64::max);
+            assert_eq!(m["errors"]["all"][&name]["max"].as_f64(), Some(max), "{label} {name}");
+            maxima_checked += 1;
+        }
     }
-    assert!(unstable_seen > 0, "the scene was chosen to have an unstable stencil");
+    assert!(maxima_checked >= 10, "only {maxima_checked} maxima checked");
 }
