@@ -36,9 +36,9 @@ enum Command {
     /// P.csv has a header with coordinate columns x (1-D), x,y (2-D) or x,y,z (3-D), an optional
     /// `vol` (volumes, default 1) and `h` (per-particle smoothing lengths); every other column is
     /// a field. The output has the target coordinates, for each field F the columns F, F_x, F_y,
-    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `lambda`
-    /// (empty unless --lambda or --lambda-max), `h_used` (only with --support adaptive),
-    /// `order_used` (only with --fallback lower-order) and `status`.
+    /// F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`, `lambda`,
+    /// `h_used` (only with --support adaptive), `order_used` (only with --fallback lower-order)
+    /// and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
     Approx(ApproxArgs),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
