@@ -61,4 +61,38 @@ pub enum Error {
     OrderBelowRequest { order: u32, needed: u32, name: String },
     #[error("the rcond threshold {value} must be in [0, 1)")]
     BadThreshold { value: f64 },
+    #[error("the periodic box is invalid: {what}")]
+    BadBox { what: String },
+    #[error("particle {index} has {axis} = {value}, outside the periodic box [{lo}, {hi}] along {axis}")]
+    /// A particle outside the closed box along a periodic axis (`PeriodicBox::wrap` moves data
+    /// that drifted out back in).
+    OutsideBox {
+        index: usize,
+        axis: char,
+        value: f64,
+        lo: f64,
+        hi: f64,
+    },
+    #[error(
+        "{what} h = {h} gives a kernel support R·h = {radius}, more than half the periodic box length along {axis} (L = {length}): a particle would be seen twice, directly and through the boundary (docs/method.md §11)"
+    )]
+    SupportExceedsBox {
+        /// Which smoothing length: `the smoothing length`, `the smoothing length of particle 4`,
+        /// `the adaptive smoothing length of target 7 (20 neighbours)`.
+        what: String,
+        /// The particle or target it belongs to (`("particle", 4)`), when there is one.
+        item: Option<(&'static str, usize)>,
+        h: f64,
+        /// `R·h`.
+        radius: f64,
+        axis: char,
+        length: f64,
+    },
+    #[error("vector {name}: {what}")]
+    BadVector { name: String, what: String },
+    #[error("{name} is an operator on vector fields, and no vector field was given")]
+    /// A vector operator (`divergence`, `curl`, …) asked for with no `Vector` to apply it to.
+    NeedsVector { name: String },
+    #[error("the curl is not defined in {dim}-D (it is a scalar, the vorticity, in 2-D and a vector in 3-D)")]
+    CurlDimension { dim: usize },
 }

@@ -59,7 +59,7 @@ pub use audit::scene;
 #[cfg(feature = "proptest")]
 pub use audit::testing;
 pub use eval::{approximator, evaluation, request, stencil};
-pub use search::{neighbourhood, particles};
+pub use search::{neighbourhood, particles, periodic};
 pub use solve::{reference, refine, system};
 
 /// Which (d, k) pairs have generated code in this build (the `d{d}k{k}` cargo features); every
@@ -81,8 +81,9 @@ pub use kernel::{Kernel, KernelKind};
 pub use multi_index::MultiIndex;
 pub use neighbourhood::{Neighbourhood, Smoothing};
 pub use particles::ParticleSet;
+pub use periodic::PeriodicBox;
 pub use refine::Refinement;
-pub use request::{Column, Quantity, Request};
+pub use request::{Column, Quantity, Request, Vector, VectorColumn};
 pub use status::Status;
 pub use stencil::Stencils;
 pub use system::{Backend, Method};

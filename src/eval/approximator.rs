@@ -3,7 +3,7 @@
 
 use crate::error::Error;
 use crate::eval::evaluation::Evaluation;
-use crate::eval::request::Column;
+use crate::eval::request::{Column, Vector, VectorColumn};
 use crate::eval::stencil::Stencils;
 use crate::kernel::{Kernel, KernelKind};
 use crate::multi_index::{self, MultiIndex};
@@ -49,6 +49,15 @@ pub struct Config {
     /// [`Status::NonFinite`] and has no numbers (docs/method.md §9). Every part of every column must
     /// be kept.
     pub columns: Option<Vec<Column>>,
+    /// The vector fields among the fields (docs/method.md §11): each names `dim` fields of an
+    /// evaluation, its components in axis order. Checked when the `Approximator` is built (one
+    /// component per axis, no field twice) and at evaluation (every component among the fields).
+    pub vectors: Vec<Vector>,
+    /// The columns the caller reads per vector ([`crate::Request::vector_columns`],
+    /// [`VectorColumn::value`]): where one overflows `f64` though every term is finite, the
+    /// target is [`Status::NonFinite`], as for [`Config::columns`](struct.Config.html#structfield.columns).
+    /// Every term must be kept; a vector column needs at least one vector.
+    pub vector_columns: Vec<VectorColumn>,
     /// One step of iterative refinement per solve, the residual accumulated in twice the working
     /// precision ([`Refinement::Compensated`]); off by default. Applies to
     /// [`Approximator::evaluate`], not to stencils; plain SPH has no system to refine.
@@ -86,6 +95,8 @@ impl Config {
             rcond_min: DEFAULT_RCOND_MIN,
             derivatives: None,
             columns: None,
+            vectors: Vec::new(),
+            vector_columns: Vec::new(),
             refine: false,
             fallback: Fallback::None,
         }
@@ -114,6 +125,14 @@ impl Config {
     /// See [`Config::columns`](struct.Config.html#structfield.columns).
     pub fn columns(mut self, columns: Vec<Column>) -> Config {
         self.columns = Some(columns);
+        self
+    }
+
+    /// See [`Config::vectors`](struct.Config.html#structfield.vectors) and
+    /// [`Config::vector_columns`](struct.Config.html#structfield.vector_columns).
+    pub fn vectors(mut self, vectors: Vec<Vector>, columns: Vec<VectorColumn>) -> Config {
+        self.vectors = vectors;
+        self.vector_columns = columns;
         self
     }
 
@@ -218,6 +237,28 @@ impl<'p> Approximator<'p> {
                 value: config.rcond_min,
             });
         }
+        if let Some(b) = particles.periodic_box() {
+            let support = kernel.support_radius();
+            match config.smoothing {
+                Smoothing::Fixed(h) => b.check_support(|| "the smoothing length".into(), None, h, support * h)?,
+                Smoothing::PerParticle => {
+                    let hs = particles.smoothing_lengths().expect("checked above");
+                    let (j, &h) = hs
+                        .iter()
+                        .enumerate()
+                        .max_by(|a, b| a.1.total_cmp(b.1))
+                        .expect("a particle set is not empty");
+                    b.check_support(
+                        || format!("the smoothing length of particle {j}"),
+                        Some(("particle", j)),
+                        h,
+                        support * h,
+                    )?;
+                }
+                // Per target, at evaluation (`check_adaptive_support`).
+                _ => {}
+            }
+        }
         let all = multi_index::up_to(dim, config.order);
         let rows = match &config.derivatives {
             None => (0..all.len()).collect(),
@@ -249,6 +290,30 @@ impl<'p> Approximator<'p> {
                         dim,
                     });
                 }
+            }
+        }
+        for v in &config.vectors {
+            v.check(dim, None)?;
+        }
+        if let Some(column) = config.vector_columns.first()
+            && config.vectors.is_empty()
+        {
+            return Err(Error::NeedsVector {
+                name: column.operator().into(),
+            });
+        }
+        for column in &config.vector_columns {
+            column.check(dim)?;
+            let kept: Vec<MultiIndex> = rows.iter().map(|&r| all[r]).collect();
+            if let Some((_, alpha, _)) = column.terms(dim).into_iter().find(|t| !kept.contains(&t.1)) {
+                return Err(Error::BadDerivative {
+                    name: format!(
+                        "{} (column {} needs it and it is not kept)",
+                        alpha.letters(),
+                        column.name(config.vectors[0].name(), dim)
+                    ),
+                    dim,
+                });
             }
         }
         let mut spec = SystemSpec::new(kernel, config.order);
@@ -290,7 +355,11 @@ impl<'p> Approximator<'p> {
     }
 
     fn check_fields(&self, fields: &[&[f64]]) -> Result<(), Error> {
-        check_fields(fields, self.particles.len())
+        check_fields(fields, self.particles.len())?;
+        for v in &self.config.vectors {
+            v.check(self.particles.dim(), Some(fields.len()))?;
+        }
+        Ok(())
     }
 
     pub(crate) fn targets(&self, targets: &[f64]) -> Result<Vec<[f64; 3]>, Error> {
@@ -301,7 +370,34 @@ impl<'p> Approximator<'p> {
                 found: targets.len() % dim,
             });
         }
-        particles::points(dim, targets, "target")
+        let mut points = particles::points(dim, targets, "target")?;
+        if let Some(b) = self.particles.periodic_box() {
+            // A target stands for its images; the searches want the one in the box.
+            points.iter_mut().for_each(|x| b.wrap_point(x));
+        }
+        Ok(points)
+    }
+
+    /// In a periodic box with adaptive smoothing, refuses the first target whose support
+    /// `R h` came out above half a period (docs/method.md §11), naming it. `scale(t)` is the
+    /// target's `h`; a target that saw no particle formed no sum and is not refused.
+    pub(crate) fn check_adaptive_support(&self, scales: impl Iterator<Item = (f64, usize)>) -> Result<(), Error> {
+        let (Some(b), Smoothing::Adaptive { neighbours }) = (self.particles.periodic_box(), self.config.smoothing)
+        else {
+            return Ok(());
+        };
+        let support = self.spec.kernel.support_radius();
+        for (t, (h, seen)) in scales.enumerate() {
+            if seen > 0 {
+                b.check_support(
+                    || format!("the adaptive smoothing length of target {t} ({neighbours} neighbours)"),
+                    Some(("target", t)),
+                    h,
+                    support * h,
+                )?;
+            }
+        }
+        Ok(())
     }
 
     /// Gathers the neighbourhood of `x` into `nb`.
@@ -353,6 +449,7 @@ impl<'p> Approximator<'p> {
             _ => None,
         }
         .unwrap_or_else(|| self.evaluate_per_target(&targets, fields, progress));
+        self.check_adaptive_support((0..eval.len()).map(|t| (eval.scale(t), eval.neighbour_count(t))))?;
         if self.config.fallback == Fallback::LowerOrder && self.config.method == Method::Corrected {
             self.lower_order(&mut eval, &targets, fields);
         }
@@ -363,15 +460,18 @@ impl<'p> Approximator<'p> {
     /// Makes [`Status::NonFinite`] every ok target at which a column that sums derivatives
     /// ([`Config::columns`](struct.Config.html#structfield.columns), the Laplacian) is not
     /// finite for some field, though each part is: the sum is a number the caller reads
-    /// ([`Column::value`]), and an overflowing result has no numbers (docs/method.md §9). The
-    /// target keeps its rcond, as any overflow found after the solve does.
+    /// ([`Column::value`]), and an overflowing result has no numbers (docs/method.md §9); the same
+    /// for the columns of each vector ([`Config::vector_columns`](struct.Config.html#structfield.vector_columns),
+    /// docs/method.md §11). The target keeps its rcond, as any overflow found after the solve does.
     fn check_columns(&self, eval: &mut Evaluation) {
         let dim = self.particles.dim();
         let sums: Vec<Column> = match &self.config.columns {
             Some(columns) => columns.iter().copied().filter(|c| c.parts(dim).len() > 1).collect(),
-            None => return,
+            None => Vec::new(),
         };
-        if sums.is_empty() {
+        let vectors = &self.config.vectors;
+        let vector_columns = &self.config.vector_columns;
+        if sums.is_empty() && (vectors.is_empty() || vector_columns.is_empty()) {
             return;
         }
         let overflowing: Vec<usize> = (0..eval.len())
@@ -380,6 +480,10 @@ impl<'p> Approximator<'p> {
                 (0..eval.n_fields()).any(|f| {
                     sums.iter()
                         .any(|c| c.value(eval, dim, t, f).is_some_and(|v| !v.is_finite()))
+                }) || vectors.iter().any(|v| {
+                    vector_columns
+                        .iter()
+                        .any(|c| c.sum(eval, dim, t, v).is_some_and(|x| !x.is_finite()))
                 })
             })
             .collect();
@@ -542,7 +646,9 @@ impl<'p> Approximator<'p> {
     /// Stencil weights (docs/method.md §5) at each target, for the kept derivatives.
     pub fn stencils(&self, targets: &[f64]) -> Result<Stencils, Error> {
         let targets = self.targets(targets)?;
-        Ok(Stencils::build(self, &targets))
+        let stencils = Stencils::build(self, &targets);
+        self.check_adaptive_support((0..stencils.len()).map(|t| (stencils.scale(t), stencils.neighbour_count(t))))?;
+        Ok(stencils)
     }
 
     /// [`Approximator::stencils`] with the targets at the particles.

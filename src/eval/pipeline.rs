@@ -2,7 +2,9 @@
 //! cell list, targets grouped by cell, and for each group one contiguous buffer of candidate
 //! neighbours shared by all its targets. Each target's offsets and kernel values are computed
 //! lane by lane inside the generated accumulation loop, with candidates outside the support
-//! weighted by zero, so no per-target neighbour list is ever built (docs/method.md §3–§4).
+//! weighted by zero, so no per-target neighbour list is ever built (docs/method.md §3–§4). In a
+//! periodic box each candidate also carries the periods `σ` its offset loses (`cells.rs`), and
+//! the offset is `(x_j − x) − σ`, the nearest image (§11).
 
 use crate::eval::approximator::Approximator;
 use crate::eval::evaluation::Evaluation;
@@ -21,6 +23,9 @@ use rayon::prelude::*;
 #[derive(Default)]
 struct Candidates {
     runs: Vec<(usize, usize)>,
+    /// Each run's periods `σ` (docs/method.md §11), and per candidate, in a periodic box only.
+    run_shifts: Vec<[f64; 3]>,
+    shift: Option<[Vec<f64>; 3]>,
     pos: [Vec<f64>; 3],
     weight: Vec<f64>,
     fields: Vec<Vec<f64>>,
@@ -40,6 +45,19 @@ impl Candidates {
                 self.pos[i].extend_from_slice(&sorted.pos[i][a..b]);
             }
             self.pos[i].resize(self.padded, 0.0);
+        }
+        if sorted.grid.is_periodic() {
+            let shift = self.shift.get_or_insert_with(Default::default);
+            for (i, dst) in shift.iter_mut().enumerate().take(dim) {
+                dst.clear();
+                for (run, sigma) in self.runs.iter().zip(&self.run_shifts) {
+                    let (a, b) = span(run);
+                    dst.resize(dst.len() + (b - a), sigma[i]);
+                }
+                dst.resize(self.padded, 0.0);
+            }
+        } else {
+            self.shift = None;
         }
         self.weight.clear();
         for (a, b) in self.runs.iter().map(span) {
@@ -90,6 +108,8 @@ fn squared_limit(radius: f64) -> f64 {
 #[derive(Default)]
 struct Inside {
     pos: [Vec<f64>; 3],
+    /// The candidates' periods `σ`, in a periodic box only.
+    shift: Option<[Vec<f64>; 3]>,
     weight: Vec<f64>,
     fields: Vec<Vec<f64>>,
     len: usize,
@@ -112,6 +132,13 @@ impl Inside {
         for p in &mut self.pos[..D] {
             at_least(p, room);
         }
+        if c.shift.is_some() {
+            for p in &mut self.shift.get_or_insert_with(Default::default)[..D] {
+                at_least(p, room);
+            }
+        } else {
+            self.shift = None;
+        }
         at_least(&mut self.weight, room);
         self.fields.resize_with(c.fields.len(), Vec::new);
         for f in &mut self.fields {
@@ -122,10 +149,16 @@ impl Inside {
         for at in (0..c.padded).step_by(LANES) {
             let mut d2 = L::ZERO;
             let mut p = [L::ZERO; D];
+            let mut s = [L::ZERO; D];
             for (i, pi) in p.iter_mut().enumerate() {
                 *pi = L::load(&c.pos[i][at..]);
-                // x_j − x in full precision, as the k-d tree path computes it.
-                let d = *pi - x[i];
+                // x_j − x in full precision, as the k-d tree path computes it (and its nearest
+                // image, exactly, in a periodic box).
+                let mut d = *pi - x[i];
+                if let Some(shift) = &c.shift {
+                    s[i] = L::load(&shift[i][at..]);
+                    d = d - s[i];
+                }
                 d2 = d2 + d * d;
             }
             let w = L::load(&c.weight[at..]);
@@ -134,6 +167,11 @@ impl Inside {
             let keep = d2.lt_mask(limit) & !w.lt_mask(tiny);
             for (i, pi) in p.iter().enumerate() {
                 pi.compress_store(keep, &mut self.pos[i][k..]);
+            }
+            if let Some(shift) = &mut self.shift {
+                for (i, si) in s.iter().enumerate() {
+                    si.compress_store(keep, &mut shift[i][k..]);
+                }
             }
             w.compress_store(keep, &mut self.weight[k..]);
             for (dst, src) in self.fields.iter_mut().zip(&c.fields) {
@@ -146,6 +184,11 @@ impl Inside {
         for (p, &xi) in self.pos[..D].iter_mut().zip(x) {
             p[k..self.padded].fill(xi);
         }
+        if let Some(shift) = &mut self.shift {
+            for p in &mut shift[..D] {
+                p[k..self.padded].fill(0.0);
+            }
+        }
         self.weight[k..self.padded].fill(0.0);
         for f in &mut self.fields {
             f[k..self.padded].fill(0.0);
@@ -157,6 +200,8 @@ impl Inside {
 /// its compacted [`Inside`] set, or its group's [`Candidates`] screened lane by lane.
 struct Around<'a> {
     pos: [&'a [f64]; 3],
+    /// The periods `σ` each offset loses, in a periodic box.
+    shift: Option<[&'a [f64]; 3]>,
     weight: &'a [f64],
     fields: &'a [Vec<f64>],
     padded: usize,
@@ -173,6 +218,7 @@ impl<'a> Around<'a> {
     fn compacted(near: &'a Inside, x: [f64; 3], inv_h: f64, kernel: &'a Kernel) -> Around<'a> {
         Around {
             pos: [&near.pos[0], &near.pos[1], &near.pos[2]],
+            shift: near.shift.as_ref().map(|s| [&s[0][..], &s[1][..], &s[2][..]]),
             weight: &near.weight,
             fields: &near.fields,
             padded: near.padded,
@@ -187,6 +233,7 @@ impl<'a> Around<'a> {
     fn screened(c: &'a Candidates, x: [f64; 3], inv_h: f64, kernel: &'a Kernel, limit: f64) -> Around<'a> {
         Around {
             pos: [&c.pos[0], &c.pos[1], &c.pos[2]],
+            shift: c.shift.as_ref().map(|s| [&s[0][..], &s[1][..], &s[2][..]]),
             weight: &c.weight,
             fields: &c.fields,
             padded: c.padded,
@@ -210,8 +257,12 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
         let (mut r2, mut d2) = (I::V::ZERO, I::V::ZERO);
         let mut y = [I::V::ZERO; D];
         for (i, yi) in y.iter_mut().enumerate() {
-            // x_j − x first, in full precision, then scaled (docs/method.md §4).
-            let d = I::V::load(&self.pos[i][c..]) - self.x[i];
+            // x_j − x first, in full precision (its nearest image in a periodic box, §11), then
+            // scaled (docs/method.md §4).
+            let mut d = I::V::load(&self.pos[i][c..]) - self.x[i];
+            if let Some(shift) = &self.shift {
+                d = d - I::V::load(&shift[i][c..]);
+            }
             let v = d * self.inv_h;
             d2 = d2 + d * d;
             r2 = r2 + v * v;
@@ -332,7 +383,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     let nf = ctx.fields.len();
     let width = nf * spec.rows.len();
     let cand = &mut scratch.candidates;
-    ctx.sorted.runs(cell, &mut cand.runs);
+    ctx.sorted.runs(cell, &mut cand.runs, &mut cand.run_shifts);
     cand.fill(ctx, D);
     scratch.b.resize(nf * M, 0.0);
     let proportional = spec.kernel.kind() == KernelKind::Gaussian;

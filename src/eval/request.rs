@@ -1,7 +1,10 @@
 //! A request for named derivatives (issue 5): `value`, `gradient`, `hessian`, `laplacian` or a
-//! derivative's letters (`x`, `xy`, `yyz`, docs/method.md §6 without the field prefix). It fixes the
-//! minimal order (the highest `|α|` asked for), the rows of the system to keep (docs/method.md §5:
-//! "keep only the rows `α` the caller asked for") and the output columns.
+//! derivative's letters (`x`, `xy`, `yyz`, docs/method.md §6 without the field prefix), and the
+//! operators on vector fields (issue 12, docs/method.md §11): `divergence`, `curl` (the scalar
+//! vorticity in 2-D), `gradient-tensor` and `strain-rate`, each a sum of first derivatives of
+//! the components. It fixes the minimal order (the highest `|α|` asked for), the rows of the
+//! system to keep (docs/method.md §5: "keep only the rows `α` the caller asked for") and the
+//! output columns: [`Column`]s per field, [`VectorColumn`]s per [`Vector`].
 //!
 //! ```
 //! use ksph::request::{Column, Request};
@@ -26,7 +29,8 @@ use std::str::FromStr;
 
 /// The valid names, for error messages and help texts.
 pub const VALID_NAMES: &str = "value (or f), gradient, hessian, laplacian, or a derivative's letters among x, y, z \
-     such as x, y, xy, xxz (also written f_x, f_xy, …)";
+     such as x, y, xy, xxz (also written f_x, f_xy, …); for vector fields divergence, curl (or vorticity), \
+     gradient-tensor, strain-rate";
 
 /// One item of a request.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -40,6 +44,17 @@ pub enum Quantity {
     Hessian,
     /// `f_xx + f_yy + f_zz`, written as one column `F_laplacian`.
     Laplacian,
+    /// Of a vector field `u`: `Σ_i ∂u_i/∂x_i`, one column `U_divergence`.
+    Divergence,
+    /// Of a vector field: `∇ × u`, columns `U_curl_x`, `U_curl_y`, `U_curl_z` in 3-D; in 2-D the
+    /// scalar vorticity `∂u_y/∂x − ∂u_x/∂y`, one column `U_curl`. Not defined in 1-D.
+    Curl,
+    /// Of a vector field: the gradient tensor `G_ij = ∂u_i/∂x_j` (the velocity gradient), columns
+    /// `U_grad_xx`, `U_grad_xy`, … row by row.
+    GradientTensor,
+    /// Of a vector field: the symmetric part of the gradient tensor, `(G_ij + G_ji)/2` for
+    /// `i ≤ j` (the strain-rate tensor of a velocity), columns `U_strain_xx`, `U_strain_xy`, ….
+    StrainRate,
 }
 
 impl Quantity {
@@ -47,7 +62,11 @@ impl Quantity {
     pub fn degree(self) -> u32 {
         match self {
             Quantity::Derivative(a) => a.degree(),
-            Quantity::Gradient => 1,
+            Quantity::Gradient
+            | Quantity::Divergence
+            | Quantity::Curl
+            | Quantity::GradientTensor
+            | Quantity::StrainRate => 1,
             Quantity::Hessian | Quantity::Laplacian => 2,
         }
     }
@@ -60,7 +79,46 @@ impl Quantity {
             Quantity::Gradient => "gradient".into(),
             Quantity::Hessian => "hessian".into(),
             Quantity::Laplacian => "laplacian".into(),
+            Quantity::Divergence => "divergence".into(),
+            Quantity::Curl => "curl".into(),
+            Quantity::GradientTensor => "gradient-tensor".into(),
+            Quantity::StrainRate => "strain-rate".into(),
         }
+    }
+
+    /// Whether it is an operator on vector fields ([`VectorColumn`]s, no per-field column).
+    pub fn is_vector_operator(self) -> bool {
+        matches!(
+            self,
+            Quantity::Divergence | Quantity::Curl | Quantity::GradientTensor | Quantity::StrainRate
+        )
+    }
+
+    /// The vector columns it stands for in `dim` dimensions (none for a per-field quantity).
+    fn vector_columns(self, dim: usize) -> Result<Vec<VectorColumn>, Error> {
+        let pairs = |upper: bool| -> Vec<(usize, usize)> {
+            (0..dim)
+                .flat_map(|i| (0..dim).map(move |j| (i, j)))
+                .filter(|&(i, j)| !upper || i <= j)
+                .collect()
+        };
+        Ok(match self {
+            Quantity::Divergence => vec![VectorColumn::Divergence],
+            Quantity::Curl => match dim {
+                3 => (0..3).map(VectorColumn::Curl).collect(),
+                2 => vec![VectorColumn::Curl(2)],
+                _ => return Err(Error::CurlDimension { dim }),
+            },
+            Quantity::GradientTensor => pairs(false)
+                .into_iter()
+                .map(|(i, j)| VectorColumn::Gradient(i, j))
+                .collect(),
+            Quantity::StrainRate => pairs(true)
+                .into_iter()
+                .map(|(i, j)| VectorColumn::StrainRate(i, j))
+                .collect(),
+            _ => Vec::new(),
+        })
     }
 
     /// The columns it stands for in `dim` dimensions; an error if it names an axis the
@@ -83,6 +141,8 @@ impl Quantity {
             Quantity::Gradient => of_degree(1),
             Quantity::Hessian => of_degree(2),
             Quantity::Laplacian => vec![Column::Laplacian],
+            // Vector operators have columns per vector, not per field.
+            _ => Vec::new(),
         })
     }
 }
@@ -91,7 +151,8 @@ impl FromStr for Quantity {
     type Err = Error;
 
     /// `value` or `f`, `gradient`, `hessian`, `laplacian`, or letters among `x`, `y`, `z`
-    /// (`xy`, `f_xy`; the letters may come in any order, `yx` is `xy`).
+    /// (`xy`, `f_xy`; the letters may come in any order, `yx` is `xy`); `divergence`, `curl`
+    /// (or `vorticity`), `gradient-tensor`, `strain-rate`.
     fn from_str(s: &str) -> Result<Quantity, Error> {
         let name = s.trim();
         let unknown = || Error::UnknownQuantity {
@@ -103,6 +164,10 @@ impl FromStr for Quantity {
             "gradient" => return Ok(Quantity::Gradient),
             "hessian" => return Ok(Quantity::Hessian),
             "laplacian" => return Ok(Quantity::Laplacian),
+            "divergence" => return Ok(Quantity::Divergence),
+            "curl" | "vorticity" => return Ok(Quantity::Curl),
+            "gradient-tensor" => return Ok(Quantity::GradientTensor),
+            "strain-rate" => return Ok(Quantity::StrainRate),
             _ => {}
         }
         let letters = name.strip_prefix("f_").unwrap_or(name);
@@ -156,6 +221,181 @@ impl Column {
         let mut parts = self.parts(dim).into_iter();
         let first = eval.derivative(target, field, parts.next()?)?;
         parts.try_fold(first, |s, a| Some(s + eval.derivative(target, field, a)?))
+    }
+}
+
+/// A vector field: `dim` of the fields passed to one evaluation, its components along x, y, z
+/// in that order (docs/method.md §11). The components are ordinary fields: each has its own
+/// derivatives, and they share each target's factored system.
+///
+/// ```
+/// use ksph::{Vector, VectorColumn};
+/// // Fields 1 and 2 of an evaluation (say `rho, u, v`) are the velocity.
+/// let vel = Vector::new("vel", &[1, 2]);
+/// assert_eq!(VectorColumn::Curl(2).name(vel.name(), 2), "vel_curl");
+/// assert_eq!(VectorColumn::Gradient(0, 1).name(vel.name(), 2), "vel_grad_xy");
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Vector {
+    name: String,
+    components: Vec<usize>,
+}
+
+impl Vector {
+    /// The vector `name` whose component along axis `i` is field `components[i]`.
+    pub fn new(name: impl Into<String>, components: &[usize]) -> Vector {
+        Vector {
+            name: name.into(),
+            components: components.to_vec(),
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The field of each component, in axis order.
+    pub fn components(&self) -> &[usize] {
+        &self.components
+    }
+
+    /// One component per axis, no field twice, and (when the count is known) every component
+    /// among the `fields` given.
+    pub(crate) fn check(&self, dim: usize, fields: Option<usize>) -> Result<(), Error> {
+        let bad = |what: String| Error::BadVector {
+            name: self.name.clone(),
+            what,
+        };
+        if self.components.len() != dim {
+            let n = self.components.len();
+            return Err(bad(format!(
+                "it has {n} component{}, but a vector in {dim}-D has {dim} (one per axis)",
+                if n == 1 { "" } else { "s" }
+            )));
+        }
+        for (i, &c) in self.components.iter().enumerate() {
+            if let Some(first) = self.components[..i].iter().position(|&o| o == c) {
+                return Err(bad(format!(
+                    "field {c} is its component along {} and along {}",
+                    AXES[first], AXES[i]
+                )));
+            }
+            if let Some(n) = fields
+                && c >= n
+            {
+                return Err(bad(format!(
+                    "its component along {} is field {c}, but {n} field{} given",
+                    AXES[i],
+                    if n == 1 { " was" } else { "s were" }
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The axis letters.
+const AXES: [char; 3] = ['x', 'y', 'z'];
+
+/// An output column per vector field: a sum of first derivatives of its components
+/// ([`VectorColumn::terms`]), docs/method.md §11.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum VectorColumn {
+    /// `Σ_i ∂u_i/∂x_i`.
+    Divergence,
+    /// Component `a` of `∇ × u` in 3-D (`(∂u_z/∂y − ∂u_y/∂z, ∂u_x/∂z − ∂u_z/∂x, ∂u_y/∂x − ∂u_x/∂y)`);
+    /// in 2-D only `Curl(2)`, the scalar vorticity `∂u_y/∂x − ∂u_x/∂y`.
+    Curl(usize),
+    /// `G_ij = ∂u_i/∂x_j`.
+    Gradient(usize, usize),
+    /// `(G_ij + G_ji)/2`, for `i ≤ j`.
+    StrainRate(usize, usize),
+}
+
+impl VectorColumn {
+    /// The column's name for the vector `vector`: `vel_divergence`, `vel_curl` (2-D),
+    /// `vel_curl_x` (3-D), `vel_grad_xy` (`∂vel_x/∂y`), `vel_strain_xy`.
+    pub fn name(self, vector: &str, dim: usize) -> String {
+        match self {
+            VectorColumn::Divergence => format!("{vector}_divergence"),
+            VectorColumn::Curl(_) if dim == 2 => format!("{vector}_curl"),
+            VectorColumn::Curl(a) => format!("{vector}_curl_{}", AXES[a.min(2)]),
+            VectorColumn::Gradient(i, j) => format!("{vector}_grad_{}{}", AXES[i.min(2)], AXES[j.min(2)]),
+            VectorColumn::StrainRate(i, j) => format!("{vector}_strain_{}{}", AXES[i.min(2)], AXES[j.min(2)]),
+        }
+    }
+
+    /// Whether it exists in `dim` dimensions: axes below `dim`, the curl's as in
+    /// [`VectorColumn::Curl`], the strain rate's with `i ≤ j`.
+    pub(crate) fn check(self, dim: usize) -> Result<(), Error> {
+        let ok = match self {
+            VectorColumn::Divergence => true,
+            VectorColumn::Curl(a) => match dim {
+                1 => return Err(Error::CurlDimension { dim }),
+                2 => a == 2,
+                _ => a < 3,
+            },
+            VectorColumn::Gradient(i, j) => i < dim && j < dim,
+            VectorColumn::StrainRate(i, j) => i <= j && j < dim,
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::BadDerivative {
+                name: format!("{self:?} (no such vector column)"),
+                dim,
+            })
+        }
+    }
+
+    /// The terms `(component, α, coefficient)` it sums, in the order they are summed:
+    /// `Σ c · D^α u_component`. Coefficients are ±1 or ½, so each product is exact.
+    pub fn terms(self, dim: usize) -> Vec<(usize, MultiIndex, f64)> {
+        let e = |i: usize| {
+            let mut a = [0u8; 3];
+            a[i] = 1;
+            MultiIndex(a)
+        };
+        match self {
+            VectorColumn::Divergence => (0..dim).map(|i| (i, e(i), 1.0)).collect(),
+            VectorColumn::Curl(a) => {
+                let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+                vec![(c, e(b), 1.0), (b, e(c), -1.0)]
+            }
+            VectorColumn::Gradient(i, j) => vec![(i, e(j), 1.0)],
+            VectorColumn::StrainRate(i, j) if i == j => vec![(i, e(i), 1.0)],
+            VectorColumn::StrainRate(i, j) => vec![(i, e(j), 0.5), (j, e(i), 0.5)],
+        }
+    }
+
+    /// The request name of the operator it belongs to: `divergence`, `curl`, ….
+    pub fn operator(self) -> &'static str {
+        match self {
+            VectorColumn::Divergence => "divergence",
+            VectorColumn::Curl(_) => "curl",
+            VectorColumn::Gradient(..) => "gradient-tensor",
+            VectorColumn::StrainRate(..) => "strain-rate",
+        }
+    }
+
+    /// The sum as computed, in [`VectorColumn::terms`] order; `None` if the target failed or a
+    /// term is not available.
+    pub(crate) fn sum(self, eval: &Evaluation, dim: usize, target: usize, vector: &Vector) -> Option<f64> {
+        let term = |&(c, alpha, coefficient): &(usize, MultiIndex, f64)| {
+            Some(coefficient * eval.derivative(target, *vector.components.get(c)?, alpha)?)
+        };
+        let terms = self.terms(dim);
+        let (first, rest) = terms.split_first()?;
+        rest.iter().try_fold(term(first)?, |s, t| Some(s + term(t)?))
+    }
+
+    /// The column's number for `vector` at `target` of an evaluation in `dim` dimensions, or
+    /// `None` if the target failed, a term was not kept or the sum is not finite (an evaluation
+    /// made with the column in [`Config::vector_columns`](crate::Config#structfield.vector_columns)
+    /// has no such target: it is `non_finite` instead).
+    pub fn value(self, eval: &Evaluation, dim: usize, target: usize, vector: &Vector) -> Option<f64> {
+        self.sum(eval, dim, target, vector).filter(|v| v.is_finite())
     }
 }
 
@@ -240,10 +480,35 @@ impl Request {
         Ok(columns)
     }
 
+    /// The columns per vector field: divergence, then the curl, the gradient tensor and the
+    /// strain rate, each once, whatever the order asked in (empty without a vector operator).
+    pub fn vector_columns(&self, dim: usize) -> Result<Vec<VectorColumn>, Error> {
+        let mut columns = Vec::new();
+        for q in [
+            Quantity::Divergence,
+            Quantity::Curl,
+            Quantity::GradientTensor,
+            Quantity::StrainRate,
+        ] {
+            if self.quantities.contains(&q) {
+                columns.extend(q.vector_columns(dim)?);
+            }
+        }
+        Ok(columns)
+    }
+
+    /// The first vector operator asked for, if any.
+    pub fn vector_operator(&self) -> Option<Quantity> {
+        self.quantities.iter().copied().find(|q| q.is_vector_operator())
+    }
+
     /// The derivatives to keep (the rows of the system), docs/method.md §6 order, each once: the
-    /// columns' parts.
+    /// columns' parts and the vector columns' terms.
     pub fn derivatives(&self, dim: usize) -> Result<Vec<MultiIndex>, Error> {
-        let parts: Vec<MultiIndex> = self.columns(dim)?.into_iter().flat_map(|c| c.parts(dim)).collect();
+        let mut parts: Vec<MultiIndex> = self.columns(dim)?.into_iter().flat_map(|c| c.parts(dim)).collect();
+        for column in self.vector_columns(dim)? {
+            parts.extend(column.terms(dim).into_iter().map(|(_, alpha, _)| alpha));
+        }
         Ok(multi_index::up_to(dim, self.order())
             .into_iter()
             .filter(|a| parts.contains(a))
@@ -252,7 +517,8 @@ impl Request {
 
     /// A [`Config`] that keeps only the requested rows, at [`Request::order_with`]`(order)`, and
     /// knows the columns: a target whose Laplacian overflows `f64` is `non_finite`
-    /// ([`Config::columns`](crate::Config#structfield.columns)).
+    /// ([`Config::columns`](crate::Config#structfield.columns)). A request with a vector operator
+    /// needs its vectors: [`Request::config_with_vectors`].
     pub fn config(
         &self,
         kernel: KernelKind,
@@ -260,10 +526,45 @@ impl Request {
         smoothing: Smoothing,
         dim: usize,
     ) -> Result<Config, Error> {
+        self.config_with_vectors(kernel, order, smoothing, dim, Vec::new())
+    }
+
+    /// [`Request::config`] for fields among which `vectors` are vector fields: the vector
+    /// operators asked for get columns per vector, and a target where one overflows `f64` is
+    /// `non_finite` ([`Config::vector_columns`](crate::Config#structfield.vector_columns)). A
+    /// vector operator without any vector is an [`Error::NeedsVector`]; vectors without a vector
+    /// operator are only checked.
+    ///
+    /// ```
+    /// use ksph::{KernelKind, Request, Smoothing, Vector};
+    /// let r: Request = "divergence,curl".parse()?;
+    /// let vel = Vector::new("vel", &[0, 1]);
+    /// let config = r.config_with_vectors(KernelKind::WendlandC4, None, Smoothing::Fixed(0.1), 2, vec![vel])?;
+    /// assert_eq!(config.order, 1);
+    /// let names: Vec<String> = config.vector_columns.iter().map(|c| c.name("vel", 2)).collect();
+    /// assert_eq!(names, ["vel_divergence", "vel_curl"]);
+    /// # Ok::<(), ksph::Error>(())
+    /// ```
+    pub fn config_with_vectors(
+        &self,
+        kernel: KernelKind,
+        order: Option<u32>,
+        smoothing: Smoothing,
+        dim: usize,
+        vectors: Vec<Vector>,
+    ) -> Result<Config, Error> {
         let order = self.order_with(order)?;
+        let vector_columns = self.vector_columns(dim)?;
+        if let (Some(q), true) = (self.vector_operator(), vectors.is_empty()) {
+            return Err(Error::NeedsVector { name: q.name() });
+        }
+        for v in &vectors {
+            v.check(dim, None)?;
+        }
         Ok(Config::new(kernel, order, smoothing)
             .derivatives(self.derivatives(dim)?)
-            .columns(self.columns(dim)?))
+            .columns(self.columns(dim)?)
+            .vectors(vectors, vector_columns))
     }
 }
 

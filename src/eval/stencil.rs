@@ -122,6 +122,16 @@ impl Stencils {
         Some((&self.neighbours[a..b], &self.weights[a * rows..b * rows]))
     }
 
+    /// The scaling length `H` of the target's system (`h` for fixed or adaptive smoothing).
+    pub fn scale(&self, target: usize) -> f64 {
+        self.scales[target]
+    }
+
+    /// How many particles the target's kernel saw.
+    pub fn neighbour_count(&self, target: usize) -> usize {
+        self.offsets[target + 1] - self.offsets[target]
+    }
+
     /// Total number of stored weights (memory is 12 bytes each, neighbours included).
     pub fn stored_weights(&self) -> usize {
         self.weights.len()

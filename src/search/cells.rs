@@ -5,6 +5,12 @@
 //! Cells are `R h / 2` wide: the support ball of any target lies in the `5^d` cells around its
 //! own, and along x those cells are adjacent in memory, so a target's candidates are `5^{d−1}`
 //! contiguous runs. The k-d tree (`neighbours.rs`) serves every other smoothing mode.
+//!
+//! In a periodic box (docs/method.md §11) the grid spans the box along each periodic axis, with
+//! a whole number of cells at least `R h / 2` wide, and the `5^d` cells around a target wrap
+//! around: a run that comes through a face carries the period `σ_i = ±L_i` its particles' offsets
+//! must lose, `x_j − x − σ`, the nearest image for every particle inside the support (the same
+//! exact subtraction as `PeriodicBox::nearest`).
 
 use crate::search::particles::ParticleSet;
 use rayon::prelude::*;
@@ -17,8 +23,12 @@ pub(crate) const REACH: usize = 2;
 pub(crate) struct Grid {
     pub dim: usize,
     origin: [f64; 3],
-    inv_size: f64,
+    /// Cells per unit length, per axis (they differ along periodic axes, where a whole number
+    /// of cells fills the period).
+    inv_size: [f64; 3],
     pub counts: [usize; 3],
+    /// The period of each periodic axis.
+    period: [Option<f64>; 3],
 }
 
 impl Grid {
@@ -28,7 +38,7 @@ impl Grid {
     pub fn cell_of(&self, x: &[f64; 3]) -> [usize; 3] {
         let mut c = [0; 3];
         for i in 0..self.dim {
-            let v = ((x[i] - self.origin[i]) * self.inv_size).floor();
+            let v = ((x[i] - self.origin[i]) * self.inv_size[i]).floor();
             c[i] = if v.is_finite() && v > 0.0 {
                 (v as usize).min(self.counts[i] - 1)
             } else {
@@ -45,6 +55,44 @@ impl Grid {
 
     pub fn cells(&self) -> usize {
         self.counts[..self.dim].iter().product()
+    }
+
+    /// Whether any axis is periodic.
+    pub fn is_periodic(&self) -> bool {
+        self.period.iter().any(Option::is_some)
+    }
+
+    /// The cells within [`REACH`] of cell `c` along `axis`, as up to two segments
+    /// `(first, last, σ)` of consecutive cells whose particles' offsets lose `σ` (`±L` for cells
+    /// reached through a periodic face, else 0), in the order of the unwrapped axis.
+    fn window(&self, axis: usize, c: usize) -> ([(usize, usize, f64); 2], usize) {
+        let n = self.counts[axis];
+        let mut out = [(0, 0, 0.0); 2];
+        match self.period[axis] {
+            Some(l) if axis < self.dim => {
+                // Unwrapped cells c − REACH ..= c + REACH; n ≥ 2 REACH (checked by `build`), so
+                // they cross at most one face.
+                let (lo, hi) = (c as isize - REACH as isize, (c + REACH) as isize);
+                let n = n as isize;
+                let mut len = 0;
+                let mut start = lo;
+                while start <= hi {
+                    let wraps = start.div_euclid(n);
+                    let end = hi.min((wraps + 1) * n - 1);
+                    let first = (start - wraps * n) as usize;
+                    let last = (end - wraps * n) as usize;
+                    out[len] = (first, last, (-wraps) as f64 * l);
+                    len += 1;
+                    start = end + 1;
+                }
+                (out, len)
+            }
+            _ if axis < self.dim => {
+                out[0] = (c.saturating_sub(REACH), (c + REACH).min(n - 1), 0.0);
+                (out, 1)
+            }
+            _ => (out, 1),
+        }
     }
 }
 
@@ -79,10 +127,26 @@ impl SortedParticles {
                 .fold(f64::NEG_INFINITY, f64::max);
         }
         let mut counts = [1usize; 3];
+        let mut inv_size = [1.0 / size; 3];
+        let mut period = [None; 3];
         let limit = 8 * particles.len() + 1024;
         let mut total = 1.0f64;
         for i in 0..dim {
-            let n = ((hi[i] - lo[i]) / size).floor() + 1.0;
+            let n = match particles.periodic_box().and_then(|b| b.length(i)) {
+                Some(l) => {
+                    // Whole cells at least `size` wide fill the period; `R h ≤ L/2` gives
+                    // at least four, and the window needs that many to cross one face only.
+                    let n = (l / size).floor();
+                    if !(n.is_finite() && n >= 2.0 * REACH as f64) {
+                        return None;
+                    }
+                    lo[i] = particles.periodic_box().expect("periodic").origin()[i];
+                    inv_size[i] = n / l;
+                    period[i] = Some(l);
+                    n
+                }
+                None => ((hi[i] - lo[i]) / size).floor() + 1.0,
+            };
             if !n.is_finite() {
                 return None;
             }
@@ -95,8 +159,9 @@ impl SortedParticles {
         let grid = Grid {
             dim,
             origin: lo,
-            inv_size: 1.0 / size,
+            inv_size,
             counts,
+            period,
         };
         // The maps over all particles run on every worker; the counting sort is serial.
         let cells: Vec<usize> = particles
@@ -149,25 +214,27 @@ impl SortedParticles {
     }
 
     /// The contiguous runs of cells (linear indices `lo..=hi`) in the `5^d` cells around cell
-    /// `c`; their particles are `start[lo]..start[hi + 1]`.
-    pub fn runs(&self, c: [usize; 3], out: &mut Vec<(usize, usize)>) {
+    /// `c`; their particles are `start[lo]..start[hi + 1]`. `shifts` gets each run's periods
+    /// `σ` (docs/method.md §11; zero in an open box): its particles' offsets are `x_j − x − σ`.
+    pub fn runs(&self, c: [usize; 3], out: &mut Vec<(usize, usize)>, shifts: &mut Vec<[f64; 3]>) {
         out.clear();
+        shifts.clear();
         let g = &self.grid;
-        let span = |i: usize| {
-            if i < g.dim {
-                (c[i].saturating_sub(REACH), (c[i] + REACH).min(g.counts[i] - 1))
-            } else {
-                (0, 0)
-            }
-        };
-        let (x0, x1) = span(0);
-        let (y0, y1) = span(1);
-        let (z0, z1) = span(2);
-        for z in z0..=z1 {
-            for y in y0..=y1 {
-                let (lo, hi) = (g.linear([x0, y, z]), g.linear([x1, y, z]));
-                if self.start[hi + 1] > self.start[lo] {
-                    out.push((lo, hi));
+        let (xs, nx) = g.window(0, c[0]);
+        let (ys, ny) = g.window(1, c[1]);
+        let (zs, nz) = g.window(2, c[2]);
+        for &(z0, z1, sz) in &zs[..nz] {
+            for z in z0..=z1 {
+                for &(y0, y1, sy) in &ys[..ny] {
+                    for y in y0..=y1 {
+                        for &(x0, x1, sx) in &xs[..nx] {
+                            let (lo, hi) = (g.linear([x0, y, z]), g.linear([x1, y, z]));
+                            if self.start[hi + 1] > self.start[lo] {
+                                out.push((lo, hi));
+                                shifts.push([sx, sy, sz]);
+                            }
+                        }
+                    }
                 }
             }
         }

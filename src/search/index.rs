@@ -1,6 +1,10 @@
 //! Fixed-radius and nearest-neighbour queries on kiddo's immutable k-d tree, for 1, 2 or 3
-//! dimensions behind one type.
+//! dimensions behind one type, in an open or a periodic box. kiddo has no periodic mode, so a
+//! periodic query asks the plain tree at each image of the target that can reach a particle
+//! (`PeriodicBox::images`) and keeps each particle from the image its nearest-image offset
+//! belongs to: every particle is found once, with the exact offset of docs/method.md §11.
 
+use crate::search::periodic::PeriodicBox;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use std::num::NonZero;
 
@@ -61,6 +65,54 @@ impl SpatialIndex {
         }
     }
 
+    /// Calls `f(index, offset)` once for every particle whose nearest-image offset
+    /// `x_j − x` (docs/method.md §11) may lie within `radius` of `x` (in the box): a superset
+    /// that the caller narrows by testing the offset it is given.
+    pub(crate) fn for_each_within_periodic(
+        &self,
+        positions: &[[f64; 3]],
+        periodic: &PeriodicBox,
+        x: &[f64; 3],
+        radius: f64,
+        mut f: impl FnMut(u32, [f64; 3]),
+    ) {
+        let query = periodic.query_radius(x, radius);
+        for s in periodic.images(x, query).iter() {
+            let image = periodic.image(x, s);
+            self.for_each_within(&image, query, |j, _| {
+                let (offset, owner) = periodic.nearest(difference(&positions[j as usize], x, periodic.dim()));
+                if owner == s {
+                    f(j, offset);
+                }
+            });
+        }
+    }
+
+    /// The `n` nearest particles to `x` (in the box) by nearest-image distance, as
+    /// `(squared distance of the offset, index)`, nearest first (ties by index). A particle's
+    /// nearest image is never farther than the particle itself, so the `n` nearest by
+    /// nearest-image distance all lie within the plain `n`-th nearest distance: one plain
+    /// nearest-neighbour query bounds the radius, one periodic radius query finds every
+    /// particle within it, and the exact offsets sort them (ties cannot hide one).
+    pub(crate) fn nearest_periodic(
+        &self,
+        positions: &[[f64; 3]],
+        periodic: &PeriodicBox,
+        x: &[f64; 3],
+        n: usize,
+        scratch: &mut Vec<(f64, u32)>,
+        out: &mut Vec<(f64, u32)>,
+    ) {
+        out.clear();
+        self.nearest(x, n, scratch);
+        let Some(&(far, _)) = scratch.last() else { return };
+        self.for_each_within_periodic(positions, periodic, x, far.sqrt(), |j, offset| {
+            out.push((offset[0] * offset[0] + offset[1] * offset[1] + offset[2] * offset[2], j));
+        });
+        out.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        out.truncate(n);
+    }
+
     /// The `n` nearest particles to `x` as `(squared distance, index)`, nearest first.
     pub fn nearest(&self, x: &[f64; 3], n: usize, out: &mut Vec<(f64, u32)>) {
         out.clear();
@@ -82,6 +134,16 @@ impl SpatialIndex {
             SpatialIndex::D3(t) => run!(t, 3),
         }
     }
+}
+
+/// `p − x` in the first `dim` components (the others are 0 whatever `x` holds there).
+#[inline]
+fn difference(p: &[f64; 3], x: &[f64; 3], dim: usize) -> [f64; 3] {
+    let mut d = [0.0; 3];
+    for i in 0..dim {
+        d[i] = p[i] - x[i];
+    }
+    d
 }
 
 #[cfg(test)]

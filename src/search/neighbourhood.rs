@@ -31,7 +31,8 @@ pub struct Neighbourhood {
     pub scale: f64,
     /// Particle indices.
     pub index: Vec<u32>,
-    /// `x_j − x`, computed in full precision before any scaling.
+    /// `x_j − x`, computed in full precision before any scaling; in a periodic box, the nearest
+    /// image (docs/method.md §11).
     pub offset: Vec<[f64; 3]>,
     /// The smoothing length of each neighbour's kernel.
     pub h: Vec<f64>,
@@ -69,6 +70,8 @@ impl Neighbourhood {
 #[derive(Default)]
 pub(crate) struct GatherScratch {
     nearest: Vec<(f64, u32)>,
+    /// The periodic nearest-neighbour query's per-image results.
+    images: Vec<(f64, u32)>,
 }
 
 /// `p − x` in the first `dim` components (the others are 0 whatever `x` holds there).
@@ -84,7 +87,21 @@ fn norm2(d: &[f64; 3]) -> f64 {
     d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
 }
 
-/// Fills `nb` with the particles whose kernel (support radius `support · h`) covers `x`.
+/// Calls `f(j, x_j − x)` for a superset of the particles within `radius` of `x`, the offset the
+/// nearest image in a periodic box (docs/method.md §11).
+fn within(particles: &ParticleSet, x: &[f64; 3], radius: f64, mut f: impl FnMut(u32, [f64; 3])) {
+    let positions = particles.positions();
+    let dim = particles.dim();
+    match particles.periodic_box() {
+        None => particles
+            .index()
+            .for_each_within(x, radius, |j, _| f(j, offset(&positions[j as usize], x, dim))),
+        Some(b) => particles.index().for_each_within_periodic(positions, b, x, radius, f),
+    }
+}
+
+/// Fills `nb` with the particles whose kernel (support radius `support · h`) covers `x`; in a
+/// periodic box, `x` stands for its image inside the box and the offsets are nearest images.
 /// `Smoothing` has been validated by the caller.
 pub(crate) fn gather(
     particles: &ParticleSet,
@@ -96,13 +113,16 @@ pub(crate) fn gather(
 ) {
     let dim = particles.dim();
     nb.clear(dim);
-    let positions = particles.positions();
+    let mut wrapped = *x;
+    if let Some(b) = particles.periodic_box() {
+        b.wrap_point(&mut wrapped);
+    }
+    let x = &wrapped;
     let volumes = particles.volumes();
     match smoothing {
         Smoothing::Fixed(h) => {
             let radius = support * h;
-            particles.index().for_each_within(x, radius, |j, _| {
-                let d = offset(&positions[j as usize], x, dim);
+            within(particles, x, radius, |j, d| {
                 if norm2(&d).sqrt() < radius {
                     nb.push(j, d, h, volumes[j as usize]);
                 }
@@ -111,26 +131,28 @@ pub(crate) fn gather(
         }
         Smoothing::PerParticle => {
             let hs = particles.smoothing_lengths().expect("validated by the caller");
-            particles
-                .index()
-                .for_each_within(x, support * particles.max_smoothing_length(), |j, _| {
-                    let d = offset(&positions[j as usize], x, dim);
-                    let hj = hs[j as usize];
-                    if norm2(&d).sqrt() < support * hj {
-                        nb.push(j, d, hj, volumes[j as usize]);
-                    }
-                });
+            within(particles, x, support * particles.max_smoothing_length(), |j, d| {
+                let hj = hs[j as usize];
+                if norm2(&d).sqrt() < support * hj {
+                    nb.push(j, d, hj, volumes[j as usize]);
+                }
+            });
             if !nb.is_empty() {
                 nb.scale = nb.h.iter().sum::<f64>() / nb.len() as f64;
             }
         }
         Smoothing::Adaptive { neighbours } => {
+            let positions = particles.positions();
             let near = &mut scratch.nearest;
             // More neighbours than particles means all of them.
             let neighbours = neighbours.min(particles.len());
-            particles
-                .index()
-                .nearest(x, neighbours.saturating_add(1).min(particles.len()), near);
+            let wanted = neighbours.saturating_add(1).min(particles.len());
+            match particles.periodic_box() {
+                None => particles.index().nearest(x, wanted, near),
+                Some(b) => particles
+                    .index()
+                    .nearest_periodic(positions, b, x, wanted, &mut scratch.images, near),
+            }
             let dist = |i: usize| near[i].0.sqrt();
             let radius = if near.len() > neighbours {
                 0.5 * (dist(neighbours - 1) + dist(neighbours))
@@ -141,6 +163,10 @@ pub(crate) fn gather(
                 let h = radius / support;
                 for &(_, j) in near.iter() {
                     let d = offset(&positions[j as usize], x, dim);
+                    let d = match particles.periodic_box() {
+                        None => d,
+                        Some(b) => b.nearest(d).0,
+                    };
                     if norm2(&d).sqrt() < radius {
                         nb.push(j, d, h, volumes[j as usize]);
                     }

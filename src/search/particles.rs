@@ -1,10 +1,11 @@
 //! The particle set: positions, volumes, optional smoothing lengths, and the spatial index built
 //! over them on first use (the fused pipeline for one fixed `h` never needs it: it sorts the
-//! particles into a cell list of its own). Everything is validated here, so later stages never
-//! see bad input.
+//! particles into a cell list of its own), and an optional periodic box. Everything is validated
+//! here, so later stages never see bad input.
 
 use crate::error::Error;
 use crate::search::index::SpatialIndex;
+use crate::search::periodic::PeriodicBox;
 
 /// Particles `x_j` with volumes `ΔΩ_j > 0` and, optionally, their own smoothing lengths `h_j`.
 #[derive(Debug)]
@@ -14,6 +15,7 @@ pub struct ParticleSet {
     volumes: Vec<f64>,
     smoothing_lengths: Option<Vec<f64>>,
     max_smoothing_length: f64,
+    periodic: Option<PeriodicBox>,
     index: std::sync::OnceLock<SpatialIndex>,
 }
 
@@ -75,6 +77,7 @@ impl ParticleSet {
             positions,
             smoothing_lengths: None,
             max_smoothing_length: 0.0,
+            periodic: None,
             index: std::sync::OnceLock::new(),
         })
     }
@@ -119,6 +122,41 @@ impl ParticleSet {
         self.max_smoothing_length = h.iter().copied().fold(0.0, f64::max);
         self.smoothing_lengths = Some(h);
         Ok(self)
+    }
+
+    /// Makes the particles live in a periodic box (docs/method.md §11): every search then wraps
+    /// around the box's periodic axes, every offset is the nearest image, and a support `R h`
+    /// above half a period is refused when the `Approximator` is built (or, for adaptive `h`, at
+    /// evaluation). The box must have the particles' dimension, and every particle must lie in
+    /// the closed box along each periodic axis: the first that does not is an
+    /// [`Error::OutsideBox`] naming it and the axis ([`PeriodicBox::wrap`] moves data that drifted
+    /// out back in). Targets may lie anywhere: each stands for its image inside the box.
+    ///
+    /// ```
+    /// use ksph::{ParticleSet, PeriodicBox};
+    /// let b = PeriodicBox::new(&[0.0], &[1.0])?;
+    /// let p = ParticleSet::new(1, &[0.0, 0.25, 0.5, 0.75])?.with_periodic_box(b.clone())?;
+    /// assert_eq!(p.periodic_box(), Some(&b));
+    /// # Ok::<(), ksph::Error>(())
+    /// ```
+    pub fn with_periodic_box(mut self, periodic: PeriodicBox) -> Result<ParticleSet, Error> {
+        if periodic.dim() != self.dim {
+            return Err(Error::BadBox {
+                what: format!(
+                    "it is {}-dimensional but the particles are {}-dimensional",
+                    periodic.dim(),
+                    self.dim
+                ),
+            });
+        }
+        periodic.check_positions(&self.positions)?;
+        self.periodic = Some(periodic);
+        Ok(self)
+    }
+
+    /// The periodic box, if the particles have one.
+    pub fn periodic_box(&self) -> Option<&PeriodicBox> {
+        self.periodic.as_ref()
     }
 
     fn check_len(&self, what: &str, found: usize) -> Result<(), Error> {
