@@ -7,6 +7,8 @@ mod extremes;
 mod fuzz;
 mod kernels;
 mod layers;
+mod periodic;
 mod reproduction;
 mod request;
 mod sympy_values;
+mod vector;
