@@ -22,9 +22,10 @@ const ORDER: [&str; 9] = [
 fn reexported(name: &str) -> Option<&'static str> {
     Some(match name {
         "Approximator" | "Config" | "Fallback" | "Evaluation" | "Column" | "Quantity" | "Request" | "Stencils"
-        | "approximator" | "evaluation" | "request" | "stencil" => "eval",
+        | "Vector" | "VectorColumn" | "approximator" | "evaluation" | "request" | "stencil" => "eval",
         "Kernel" | "KernelKind" => "kernel",
-        "Neighbourhood" | "Smoothing" | "ParticleSet" | "neighbourhood" | "particles" | "neighbours" => "search",
+        "Neighbourhood" | "Smoothing" | "ParticleSet" | "PeriodicBox" | "neighbourhood" | "particles" | "periodic"
+        | "neighbours" => "search",
         "Refinement" | "Backend" | "Method" | "is_generated" | "reference" | "refine" | "system" | "generated" => {
             "solve"
         }

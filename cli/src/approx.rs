@@ -3,9 +3,10 @@
 //! file they come from), evaluates, writes, and sums the statuses up on stderr.
 
 use super::csv_input::{ParticleFile, read_targets};
-use super::csv_output;
+use super::csv_output::{self, VectorOutput};
 use super::progress::Progress;
 use super::{ApproxArgs, Failure};
+use super::{box_flags, vector_flags};
 use ksph::approximator::MAX_ORDER;
 use ksph::{Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Request, Smoothing};
 use std::fs::File;
@@ -97,7 +98,14 @@ pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
         Error::TooFewNeighboursRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
         Error::BadThreshold { value } => Failure(format!("--rcond-min {value}: {e}")),
         Error::BadSmoothingLength { value } => Failure(format!("--h {value}: {e}")),
-        Error::BadDerivative { .. } => Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default())),
+        Error::BadDerivative { .. } | Error::CurlDimension { .. } => {
+            Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()))
+        }
+        Error::NeedsVector { .. } => Failure(format!(
+            "--derivs {}: {e}; name the component columns of one with --vector U,V[,W]",
+            args.derivs.as_deref().unwrap_or_default()
+        )),
+        Error::BadVector { .. } => Failure(format!("--vector: {e}")),
         Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => {
             Failure(format!("{} --kernel {}: {e}", order_flag(args), args.kernel))
         }
@@ -123,7 +131,11 @@ fn summary(evaluation: &Evaluation, fallback: bool) -> String {
 pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let flags = check_flags(args)?;
     let file = ParticleFile::read(&args.particles)?;
-    let particles = file.particle_set()?;
+    let periodic = box_flags::parse(args, file.dim)?;
+    let vectors = vector_flags::parse(args, &file)?;
+    let particles = box_flags::apply(args, &file, file.particle_set()?, periodic)?;
+    // The library's errors, with the flag or file line they come from.
+    let failure_of = |e: Error| box_flags::support_failure(args, &file, &e).unwrap_or_else(|| config_failure(args, e));
     let (smoothing, note) = smoothing(args, file.has_smoothing_lengths())?;
     let method = if args.plain {
         Method::PlainSph
@@ -132,17 +144,21 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     };
     let mut config = Config::new(flags.kernel, flags.order, smoothing).method(method);
     // Only the requested rows are kept; `columns` says what is written per field.
+    let mut vector_columns = Vec::new();
     let columns = match &flags.request {
         Some(request) => {
             let failure = |e| Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()));
             let derivatives = request.derivatives(file.dim).map_err(failure)?;
             let columns = request.columns(file.dim).map_err(failure)?;
-            // The library checks the columns it is told of: an overflowing Laplacian is non_finite.
+            vector_columns = request.vector_columns(file.dim).map_err(failure)?;
+            // The library checks the columns it is told of: an overflowing Laplacian (or
+            // divergence, curl, …) is non_finite.
             config = config.derivatives(derivatives).columns(columns.clone());
             Some(columns)
         }
         None => None,
     };
+    config = config.vectors(vectors.clone(), vector_columns.clone());
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
@@ -150,18 +166,21 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if fallback {
         config = config.fallback(Fallback::LowerOrder);
     }
-    let approximator =
-        Approximator::new(&particles, config.refine(args.refine)).map_err(|e| config_failure(args, e))?;
+    let approximator = Approximator::new(&particles, config.refine(args.refine)).map_err(failure_of)?;
 
     let columns = columns.unwrap_or_else(|| approximator.derivatives().into_iter().map(Column::Derivative).collect());
-    let mut header = csv_output::header(file.dim, &file.field_names, &columns);
+    let vector_output = VectorOutput {
+        vectors: &vectors,
+        columns: &vector_columns,
+    };
+    let mut header = csv_output::header(file.dim, &file.field_names, &columns, &vector_output);
     if fallback {
         header.insert(header.len() - 1, "order_used".into());
     }
     if let Some(name) = csv_output::repeated_name(&header) {
         return Err(Failure(format!(
-            "{}, line {}: the output would have two columns named {name:?} (a field is named like a \
-             coordinate, rcond, order_used, status or another field's derivative); rename the field",
+            "{}, line {}: the output would have two columns named {name:?} (a field or vector is named \
+             like a coordinate, rcond, order_used, status or another field's derivative); rename it",
             args.particles.display(),
             file.header_line
         )));
@@ -197,11 +216,20 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let progress = Progress::new(targets.len() / file.dim);
     let evaluation = approximator
         .evaluate_with_progress(targets, &fields, &|done| progress.update(done))
-        .map_err(|e| Failure(e.to_string()))?;
+        .map_err(failure_of)?;
     progress.finish();
 
-    match csv_output::write(&mut out, &header, file.dim, &columns, targets, &evaluation, fallback)
-        .and_then(|()| out.flush())
+    match csv_output::write(
+        &mut out,
+        &header,
+        file.dim,
+        &columns,
+        &vector_output,
+        targets,
+        &evaluation,
+        fallback,
+    )
+    .and_then(|()| out.flush())
     {
         Ok(()) => {}
         // The reader went away (`ksph approx … | head`): not an error of ours.

@@ -120,6 +120,10 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         strict: false,
         refine: false,
         fallback: None,
+        // The audit works in an open box on scalar fields.
+        periodic: None,
+        periodic_box: None,
+        vectors: Vec::new(),
     }
 }
 

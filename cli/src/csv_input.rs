@@ -308,6 +308,17 @@ impl<'a> ParticleFile<'a> {
         })
     }
 
+    /// A failure about particle `index`'s cell in the column `name` (a coordinate, `vol`, `h`),
+    /// located by file, line and column.
+    pub fn at_cell(&self, index: usize, name: &str, what: impl fmt::Display) -> Failure {
+        let column = self
+            .names
+            .iter()
+            .position(|n| n == name)
+            .map(|c| (c, self.names[c].as_str()));
+        fail(self.file, self.lines.get(index).copied(), column, what)
+    }
+
     pub fn has_smoothing_lengths(&self) -> bool {
         self.smoothing_lengths.is_some()
     }

@@ -4,14 +4,24 @@
 //! writes `nan` or `inf` (docs/method.md §9).
 
 use super::csv_input::AXES;
-use ksph::{Column, Evaluation, MultiIndex};
+use ksph::{Column, Evaluation, MultiIndex, Vector, VectorColumn};
 use std::io::{self, Write};
 
-/// The output header: coordinates, each field's columns, `rcond`, `status`.
-pub fn header(dim: usize, field_names: &[String], columns: &[Column]) -> Vec<String> {
+/// The vector fields and the columns each gets (docs/method.md §11).
+pub struct VectorOutput<'a> {
+    pub vectors: &'a [Vector],
+    pub columns: &'a [VectorColumn],
+}
+
+/// The output header: coordinates, each field's columns, each vector's columns, `rcond`,
+/// `status`.
+pub fn header(dim: usize, field_names: &[String], columns: &[Column], vectors: &VectorOutput) -> Vec<String> {
     let mut names: Vec<String> = AXES[..dim].iter().map(|a| a.to_string()).collect();
     for field in field_names {
         names.extend(columns.iter().map(|c| c.name(field)));
+    }
+    for v in vectors.vectors {
+        names.extend(vectors.columns.iter().map(|c| c.name(v.name(), dim)));
     }
     names.push("rcond".into());
     names.push("status".into());
@@ -52,13 +62,16 @@ fn positions(dim: usize, columns: &[Column], kept: &[MultiIndex]) -> Vec<Vec<usi
 
 /// Writes the header and one row per target: for each field, `columns` (a derivative as
 /// computed; the Laplacian as the sum of its parts in [`Column::parts`] order, as
-/// [`Column::value`] sums them), then `rcond`, an `order_used` cell when `order_used` (the
-/// header having that column) and `status`.
+/// [`Column::value`] sums them), then each vector's columns ([`VectorColumn::value`], empty
+/// where the target failed), then `rcond`, an `order_used` cell when `order_used` (the header
+/// having that column) and `status`.
+#[allow(clippy::too_many_arguments)]
 pub fn write<W: Write>(
     out: W,
     header: &[String],
     dim: usize,
     columns: &[Column],
+    vectors: &VectorOutput,
     targets: &[f64],
     evaluation: &Evaluation,
     order_used: bool,
@@ -80,6 +93,14 @@ pub fn write<W: Write>(
                 }
                 match v {
                     Some(v) => number(&mut out, &mut buffer, v)?,
+                    None => out.write_field("")?,
+                }
+            }
+        }
+        for v in vectors.vectors {
+            for c in vectors.columns {
+                match c.value(evaluation, dim, t, v) {
+                    Some(x) => number(&mut out, &mut buffer, x)?,
                     None => out.write_field("")?,
                 }
             }

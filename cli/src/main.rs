@@ -9,6 +9,7 @@
 
 mod approx;
 mod audit;
+mod box_flags;
 mod csv_input;
 mod csv_output;
 mod demo;
@@ -16,6 +17,7 @@ mod plot;
 mod progress;
 mod table;
 mod tradeoff;
+mod vector_flags;
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -65,6 +67,16 @@ const APPROX_AFTER_HELP: &str = "\
 --order the order is the highest one listed (1 for the gradient), which solves smaller systems
 but is less accurate (error O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
 
+Vector fields (docs/method.md §11): `--vector vel=u,v --derivs divergence,curl` writes
+vel_divergence (u_x + v_y) and vel_curl (v_x − u_y; in 3-D vel_curl_x, vel_curl_y, vel_curl_z);
+gradient-tensor writes vel_grad_xx, vel_grad_xy (∂u/∂y), …, strain-rate vel_strain_xx,
+vel_strain_xy ((u_y + v_x)/2), … for i ≤ j. A target where such a sum overflows is non_finite.
+
+Periodic boxes (docs/method.md §11): `--periodic --box 0,0:1,1` makes the unit square periodic;
+every particle must lie in the box (a particle outside is an error naming its line), targets may
+lie anywhere (each stands for its image in the box). The kernel's support R·h must be at most
+half the box length along every periodic axis, else the run is refused.
+
 A target that is not ok (too_few_neighbors, ill_conditioned, non_finite) has empty derivative
 cells; its rcond is still given (0 where no system was formed). Numbers are written in shortest
 round-trip form; nan and inf are never written. A one-line summary of the statuses goes to stderr.
@@ -100,7 +112,9 @@ pub struct ApproxArgs {
     /// Compute and write only these derivatives of every field, comma-separated: value (or f),
     /// gradient, hessian, laplacian, or a derivative's letters without the field name (x, y,
     /// xy, xxz; f_x, f_xy are accepted too). Columns in docs/method.md §6 order, each once, then
-    /// F_laplacian (F_xx + F_yy + F_zz) if asked for.
+    /// F_laplacian (F_xx + F_yy + F_zz) if asked for. For the fields grouped by --vector:
+    /// divergence, curl (or vorticity; a scalar in 2-D), gradient-tensor (∂u_i/∂x_j),
+    /// strain-rate (its symmetric part), written per vector after every field's columns.
     #[arg(long, value_name = "LIST")]
     pub derivs: Option<String>,
     /// Kernel: gaussian, cubic-spline, quintic-spline, wendland-c2, wendland-c4, wendland-c6.
@@ -140,6 +154,26 @@ pub struct ApproxArgs {
     /// too_few_neighbors targets at orders K−1, …, 0; adds an order_used column.
     #[arg(long, value_name = "MODE", conflicts_with = "plain", value_parser = ["none", "lower-order"])]
     pub fallback: Option<String>,
+    /// The particles live in a periodic box (given by --box): searches wrap around it and
+    /// offsets are nearest images (docs/method.md §11). Alone, every axis is periodic; a list
+    /// names the periodic axes (`--periodic x` for a channel periodic along x only).
+    #[arg(long, value_name = "AXES", num_args = 0..=1, default_missing_value = "all", require_equals = false)]
+    pub periodic: Option<String>,
+    /// The periodic box as its lower and upper corners, one coordinate per axis:
+    /// `--box 0,0:1,1` is the unit square, `--box 0,0,0:2,1,1` a 3-D box twice as long along x.
+    #[arg(
+        long = "box",
+        value_name = "LO:HI",
+        requires = "periodic",
+        allow_hyphen_values = true
+    )]
+    pub periodic_box: Option<String>,
+    /// A vector field: its component columns in axis order, optionally named (`--vector u,v`,
+    /// `--vector vel=vx,vy,vz`; default name: the component names joined, `uv`). Repeatable.
+    /// Its operators are asked for in --derivs (divergence, curl, gradient-tensor, strain-rate);
+    /// the components also get the per-field columns like any field.
+    #[arg(long = "vector", value_name = "[NAME=]U,V[,W]")]
+    pub vectors: Vec<String>,
 }
 
 /// A request that cannot be carried out: bad input, a bad flag, an unwritable output. The

@@ -1,0 +1,275 @@
+//! `ksph approx --vector [NAME=]U,V[,W]` with the vector operators of `--derivs` (docs/method.md
+//! §11): the columns are named and ordered as documented and hold the library's numbers bit for
+//! bit, an overflowing divergence leaves a `non_finite` row with empty cells, and every bad
+//! vector is refused with one message naming the flag.
+
+use crate::util::*;
+use ksph::scene::{self, Layout};
+use ksph::{Approximator, KernelKind, ParticleSet, Request, Smoothing, Vector};
+
+/// A jittered lattice in 2-D or 3-D with volumes Δx² and fields `rho`, `u`, `v` (, `w`).
+fn scene(dir: &Dir, dim: usize) -> (String, Vec<[f64; 3]>, Vec<Vec<f64>>, f64) {
+    let (pts, dx) = scene::layout(Layout::Jittered, dim, if dim == 2 { 144 } else { 343 }, 5);
+    let fields: Vec<Vec<f64>> = (0..=dim)
+        .map(|i| {
+            pts.iter()
+                .map(|p| (1.0 + i as f64) * p[0] * p[1] + (p[(i + 1) % dim] * 3.0).sin() + p[2])
+                .collect()
+        })
+        .collect();
+    let names: Vec<&str> = ["x", "y", "z"][..dim]
+        .iter()
+        .copied()
+        .chain(["vol", "rho", "u", "v", "w"][..dim + 2].iter().copied())
+        .collect();
+    let rows: Vec<Vec<f64>> = (0..pts.len())
+        .map(|j| {
+            let mut r: Vec<f64> = pts[j][..dim].to_vec();
+            r.push(dx.powi(dim as i32));
+            r.extend(fields.iter().map(|f| f[j]));
+            r
+        })
+        .collect();
+    (dir.write("p.csv", csv_text(&names, &rows)), pts, fields, dx)
+}
+
+#[test]
+fn vector_columns_are_named_in_order_and_hold_the_librarys_numbers() {
+    let dir = Dir::new("vector-columns");
+    for dim in [2, 3] {
+        let (p, pts, fields, dx) = scene(&dir, dim);
+        let h = 1.6 * dx;
+        let hs = fmt(h);
+        let list = "value,divergence,curl,gradient-tensor,strain-rate";
+        let components = if dim == 2 { "vel=u,v" } else { "vel=u,v,w" };
+        let (table, _) = approx_ok(&[
+            "--particles",
+            &p,
+            "--kernel",
+            "wendland-c4",
+            "--h",
+            &hs,
+            "--derivs",
+            list,
+            "--vector",
+            components,
+        ]);
+        let axes = ["x", "y", "z"];
+        let mut want: Vec<String> = axes[..dim].iter().map(|a| a.to_string()).collect();
+        want.extend(["rho", "u", "v", "w"][..=dim].iter().map(|s| s.to_string()));
+        want.push("vel_divergence".into());
+        if dim == 2 {
+            want.push("vel_curl".into());
+        } else {
+            want.extend(axes.iter().map(|a| format!("vel_curl_{a}")));
+        }
+        for i in 0..dim {
+            for j in 0..dim {
+                want.push(format!("vel_grad_{}{}", axes[i], axes[j]));
+            }
+        }
+        for i in 0..dim {
+            for j in i..dim {
+                want.push(format!("vel_strain_{}{}", axes[i], axes[j]));
+            }
+        }
+        want.extend(["rcond".to_string(), "status".to_string()]);
+        assert_eq!(table.header, want, "{dim}-D");
+        // The library's numbers.
+        let coords: Vec<f64> = pts.iter().flat_map(|q| q[..dim].to_vec()).collect();
+        let set = ParticleSet::new(dim, &coords)
+            .unwrap()
+            .with_volumes(vec![dx.powi(dim as i32); pts.len()])
+            .unwrap();
+        let vel = Vector::new("vel", &(1..=dim).collect::<Vec<_>>());
+        let request: Request = list.parse().unwrap();
+        let config = request
+            .config_with_vectors(
+                KernelKind::WendlandC4,
+                None,
+                Smoothing::Fixed(h),
+                dim,
+                vec![vel.clone()],
+            )
+            .unwrap();
+        let refs: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
+        let eval = Approximator::new(&set, config)
+            .unwrap()
+            .evaluate(&coords, &refs)
+            .unwrap();
+        let mut ok = 0;
+        for t in 0..pts.len() {
+            assert_eq!(table.status(t), eval.status(t).name());
+            for c in request.vector_columns(dim).unwrap() {
+                let cell = table.cell(t, &c.name("vel", dim));
+                match c.value(&eval, dim, t, &vel) {
+                    Some(v) => assert_eq!(cell, fmt(v), "{dim}-D row {t} {c:?}"),
+                    None => assert_eq!(cell, "", "{dim}-D row {t} {c:?}"),
+                }
+            }
+            ok += usize::from(eval.status(t).is_ok());
+        }
+        assert!(ok > pts.len() / 2);
+        // The default name joins the components; the components get their own columns too.
+        let (table, _) = approx_ok(&[
+            "--particles",
+            &p,
+            "--kernel",
+            "wendland-c4",
+            "--h",
+            &hs,
+            "--derivs",
+            "x,divergence",
+            "--vector",
+            components.trim_start_matches("vel="),
+        ]);
+        let name = if dim == 2 { "uv" } else { "uvw" };
+        assert!(
+            table.header.contains(&format!("{name}_divergence")),
+            "{:?}",
+            table.header
+        );
+        assert!(table.header.contains(&"u_x".to_string()) && table.header.contains(&"rho_x".to_string()));
+    }
+}
+
+#[test]
+fn an_overflowing_divergence_leaves_a_non_finite_row() {
+    let dir = Dir::new("vector-overflow");
+    let n = 9;
+    let dx = 1.0 / (n - 1) as f64;
+    let a = 0.9e308;
+    let mut text = String::from("x,y,vol,u,v\n");
+    for i in 0..n * n {
+        let (x, y) = ((i % n) as f64 * dx, (i / n) as f64 * dx);
+        text += &format!("{},{},{},{},{}\n", fmt(x), fmt(y), fmt(dx * dx), fmt(a * x), fmt(a * y));
+    }
+    let p = dir.write("p.csv", text);
+    let h = fmt(1.6 * dx);
+    let (table, stderr) = approx_ok(&[
+        "--particles",
+        &p,
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        &h,
+        "--derivs",
+        "gradient,divergence",
+        "--vector",
+        "u,v",
+    ]);
+    for r in 0..table.rows.len() {
+        assert_eq!(table.status(r), "non_finite", "row {r}");
+        for name in ["u_x", "u_y", "v_x", "v_y", "uv_divergence"] {
+            assert_eq!(table.cell(r, name), "", "row {r} {name}");
+        }
+        assert!(table.num(r, "rcond") > 0.0, "the rcond is kept");
+    }
+    assert!(stderr.contains(&format!("{} non_finite", n * n)), "{stderr}");
+    // The curl does not overflow (v_x − u_y = 0).
+    let (table, _) = approx_ok(&[
+        "--particles",
+        &p,
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        &h,
+        "--derivs",
+        "curl",
+        "--vector",
+        "u,v",
+    ]);
+    assert!((0..table.rows.len()).all(|r| table.status(r) == "ok"));
+}
+
+#[test]
+fn bad_vectors_are_refused_by_name() {
+    let dir = Dir::new("vector-bad");
+    let (p, ..) = scene(&dir, 2);
+    let reject = |extra: &[&str], needles: &[&str]| {
+        let mut args = vec!["approx", "--particles", &p, "--kernel", "wendland-c4", "--h", "0.15"];
+        args.extend_from_slice(extra);
+        assert_rejected(&ksph(&args), needles);
+    };
+    let derivs = ["--derivs", "divergence"];
+    reject(
+        &[&derivs[..], &["--vector", "u"]].concat(),
+        &[
+            "--vector u: 1 component, but",
+            "is 2-D (x, y): give one column per axis",
+        ],
+    );
+    reject(
+        &[&derivs[..], &["--vector", "u,q"]].concat(),
+        &[
+            "--vector u,q:",
+            "has no field column \"q\" for the component along y (its fields are \"rho\", \"u\", \"v\")",
+        ],
+    );
+    reject(
+        &[&derivs[..], &["--vector", "x,y"]].concat(),
+        &["--vector x,y:", "no field column \"x\""],
+    );
+    reject(
+        &[&derivs[..], &["--vector", "u,u"]].concat(),
+        &["--vector u,u: the column \"u\" is the component along x and along y"],
+    );
+    reject(
+        &[&derivs[..], &["--vector", "=u,v"]].concat(),
+        &["--vector =u,v: the name before '=' is empty"],
+    );
+    reject(
+        &[&derivs[..], &["--vector", "a=u,v", "--vector", "a=v,u"]].concat(),
+        &["--vector a=v,u: a vector named \"a\" was given before"],
+    );
+    reject(
+        &derivs,
+        &[
+            "--derivs divergence: divergence is an operator on vector fields",
+            "--vector U,V[,W]",
+        ],
+    );
+    reject(
+        &["--derivs", "divergence,strain", "--vector", "u,v"],
+        &["--derivs divergence,strain: unknown derivative name \"strain\""],
+    );
+    // A vector column named like another column.
+    let pc = dir.write(
+        "pc.csv",
+        "x,y,u,v,vel_divergence\n0,0,1,2,3\n1,0,1,2,3\n0,1,1,2,3\n1,1,1,2,3\n",
+    );
+    assert_rejected(
+        &ksph(&[
+            "approx",
+            "--particles",
+            &pc,
+            "--kernel",
+            "wendland-c4",
+            "--h",
+            "1",
+            "--derivs",
+            "value,divergence",
+            "--vector",
+            "vel=u,v",
+        ]),
+        &["pc.csv, line 1: the output would have two columns named \"vel_divergence\""],
+    );
+    // The curl in 1-D.
+    let p1 = dir.write("p1.csv", "x,u\n0,1\n0.1,2\n0.2,3\n0.3,4\n");
+    assert_rejected(
+        &ksph(&[
+            "approx",
+            "--particles",
+            &p1,
+            "--kernel",
+            "wendland-c4",
+            "--h",
+            "0.15",
+            "--derivs",
+            "curl",
+            "--vector",
+            "u",
+        ]),
+        &["--derivs curl: the curl is not defined in 1-D"],
+    );
+}
