@@ -1,6 +1,8 @@
 //! Times the whole `Approximator::evaluate` (index, search, assembly, solve) on Franke's function
 //! at Halton points:
-//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain]`.
+//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--periodic]`.
+//! `--periodic` puts the particles in the periodic unit box (docs/method.md §11), to time the
+//! wrapped search; Franke's function is not periodic, so its errors near the faces are then large.
 //!
 //! Each repetition prints a human-readable line on stderr and one machine-readable line on
 //! stdout, `RESULT {json}`, with the phase times in seconds (`particle_set`: the particle set,
@@ -9,7 +11,7 @@
 //! number of ok targets and the mean and largest neighbour counts. `--points P.csv` writes the
 //! particles (`x,y[,z],vol,f`, shortest round-trip numbers) for peers to read the same scene.
 use ksph::scene::{Layout, TestFunction, layout};
-use ksph::{Approximator, Config, KernelKind, Method, MultiIndex, ParticleSet, Smoothing};
+use ksph::{Approximator, Config, KernelKind, Method, MultiIndex, ParticleSet, PeriodicBox, Smoothing};
 use std::io::Write;
 
 /// The unit multi-index along `axis`, times `times` (`e_x`, `2 e_y`, ...).
@@ -45,6 +47,7 @@ fn main() {
     let mut reps = 3usize;
     let mut points_path: Option<String> = None;
     let mut method = Method::Corrected;
+    let mut periodic = false;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
@@ -52,6 +55,7 @@ fn main() {
             "--points" => points_path = Some(args.next().expect("--points P.csv")),
             // Plain SPH (the uncorrected sums) on the same scene, for comparison.
             "--plain" => method = Method::PlainSph,
+            "--periodic" => periodic = true,
             _ => positional.push(arg),
         }
     }
@@ -71,10 +75,14 @@ fn main() {
     let exact = |alpha: MultiIndex, p: &[f64; 3]| TestFunction::Franke.derivative(alpha, p, dim);
     for rep in 0..reps {
         let t0 = std::time::Instant::now();
-        let particles = ParticleSet::new(dim, &coords)
+        let mut particles = ParticleSet::new(dim, &coords)
             .unwrap()
             .with_volumes(vec![vol; pts.len()])
             .unwrap();
+        if periodic {
+            let unit = PeriodicBox::new(&vec![0.0; dim], &vec![1.0; dim]).unwrap();
+            particles = particles.with_periodic_box(unit).unwrap();
+        }
         let t1 = std::time::Instant::now();
         let approx = Approximator::new(
             &particles,
