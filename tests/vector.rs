@@ -549,6 +549,19 @@ fn bad_vectors_are_refused_by_name() {
             .contains("vector u: its component along y is field 5, but 2 fields were given"),
         "{e}"
     );
+    // A vector read from an evaluation of fewer fields has no numbers.
+    let ok = new(vec![Vector::new("u", &[0, 1])], vec![VectorColumn::Divergence]).unwrap();
+    let eval = ok.evaluate(&coords, &[&f, &f]).unwrap();
+    let t = (0..eval.len()).find(|&t| eval.status(t).is_ok()).unwrap();
+    assert!(
+        VectorColumn::Divergence
+            .value(&eval, 2, t, &Vector::new("u", &[0, 1]))
+            .is_some()
+    );
+    assert_eq!(
+        VectorColumn::Divergence.value(&eval, 2, t, &Vector::new("u", &[0, 2])),
+        None
+    );
     // The terms must be kept.
     let x = MultiIndex::from_letters("x", 2).unwrap();
     let e = Approximator::new(

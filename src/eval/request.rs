@@ -383,7 +383,12 @@ impl VectorColumn {
     /// term is not available.
     pub(crate) fn sum(self, eval: &Evaluation, dim: usize, target: usize, vector: &Vector) -> Option<f64> {
         let term = |&(c, alpha, coefficient): &(usize, MultiIndex, f64)| {
-            Some(coefficient * eval.derivative(target, *vector.components.get(c)?, alpha)?)
+            let field = *vector.components.get(c)?;
+            // A component beyond the evaluation's fields has no number (not another's).
+            if field >= eval.n_fields() || target >= eval.len() {
+                return None;
+            }
+            Some(coefficient * eval.derivative(target, field, alpha)?)
         };
         let terms = self.terms(dim);
         let (first, rest) = terms.split_first()?;
@@ -391,7 +396,8 @@ impl VectorColumn {
     }
 
     /// The column's number for `vector` at `target` of an evaluation in `dim` dimensions, or
-    /// `None` if the target failed, a term was not kept or the sum is not finite (an evaluation
+    /// `None` if the target failed, a term was not kept, a component is not among the
+    /// evaluation's fields or the sum is not finite (an evaluation
     /// made with the column in [`Config::vector_columns`](crate::Config#structfield.vector_columns)
     /// has no such target: it is `non_finite` instead).
     pub fn value(self, eval: &Evaluation, dim: usize, target: usize, vector: &Vector) -> Option<f64> {
