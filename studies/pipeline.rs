@@ -1,7 +1,8 @@
 //! Times the whole `Approximator::evaluate` (index, search, assembly, solve) on Franke's function
 //! at Halton points:
-//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--lambda]`
-//! (`--lambda`: with the amplification indicator, to measure its cost).
+//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--lambda] [--periodic]`.
+//! `--lambda` computes the amplification indicator, to measure its cost; `--periodic` puts the particles in the periodic unit box (docs/method.md §11), to time the
+//! wrapped search; Franke's function is not periodic, so its errors near the faces are then large.
 //!
 //! Each repetition prints a human-readable line on stderr and one machine-readable line on
 //! stdout, `RESULT {json}`, with the phase times in seconds (`particle_set`: the particle set,
@@ -10,7 +11,7 @@
 //! number of ok targets and the mean and largest neighbour counts. `--points P.csv` writes the
 //! particles (`x,y[,z],vol,f`, shortest round-trip numbers) for peers to read the same scene.
 use ksph::scene::{Layout, TestFunction, layout};
-use ksph::{Approximator, Config, KernelKind, Method, MultiIndex, ParticleSet, Smoothing};
+use ksph::{Approximator, Config, KernelKind, Method, MultiIndex, ParticleSet, PeriodicBox, Smoothing};
 use std::io::Write;
 
 /// The unit multi-index along `axis`, times `times` (`e_x`, `2 e_y`, ...).
@@ -47,6 +48,7 @@ fn main() {
     let mut points_path: Option<String> = None;
     let mut method = Method::Corrected;
     let mut lambda = false;
+    let mut periodic = false;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
@@ -55,6 +57,7 @@ fn main() {
             // Plain SPH (the uncorrected sums) on the same scene, for comparison.
             "--plain" => method = Method::PlainSph,
             "--lambda" => lambda = true,
+            "--periodic" => periodic = true,
             _ => positional.push(arg),
         }
     }
@@ -74,10 +77,14 @@ fn main() {
     let exact = |alpha: MultiIndex, p: &[f64; 3]| TestFunction::Franke.derivative(alpha, p, dim);
     for rep in 0..reps {
         let t0 = std::time::Instant::now();
-        let particles = ParticleSet::new(dim, &coords)
+        let mut particles = ParticleSet::new(dim, &coords)
             .unwrap()
             .with_volumes(vec![vol; pts.len()])
             .unwrap();
+        if periodic {
+            let unit = PeriodicBox::new(&vec![0.0; dim], &vec![1.0; dim]).unwrap();
+            particles = particles.with_periodic_box(unit).unwrap();
+        }
         let t1 = std::time::Instant::now();
         let approx = Approximator::new(
             &particles,

@@ -4,7 +4,7 @@
 //! `grid`, or the particles), writes (`output`, and `image` for a map), and sums the statuses up
 //! on stderr.
 
-use super::csv_output;
+use super::csv_output::{self, VectorOutput};
 use super::grid::Grid;
 use super::image;
 use super::output::{Destination, Results, RunInfo};
@@ -12,6 +12,7 @@ use super::progress::Progress;
 use super::snapshot::{self, HConvention};
 use super::timings::Timings;
 use super::{ApproxArgs, Failure};
+use super::{box_flags, vector_flags};
 use ksph::approximator::MAX_ORDER;
 use ksph::{
     Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Refinement, Request,
@@ -136,7 +137,14 @@ pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
         Error::BadThreshold { value } => Failure(format!("--rcond-min {value}: {e}")),
         Error::BadLambdaThreshold { value } => Failure(format!("--lambda-max {value}: {e}")),
         Error::BadSmoothingLength { value } => Failure(format!("--h {value}: {e}")),
-        Error::BadDerivative { .. } => Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default())),
+        Error::BadDerivative { .. } | Error::CurlDimension { .. } => {
+            Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()))
+        }
+        Error::NeedsVector { .. } => Failure(format!(
+            "--derivs {}: {e}; name the component columns of one with --vector U,V[,W]",
+            args.derivs.as_deref().unwrap_or_default()
+        )),
+        Error::BadVector { .. } => Failure(format!("--vector: {e}")),
         Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => {
             Failure(format!("{} --kernel {}: {e}", order_flag(args), args.kernel))
         }
@@ -163,11 +171,17 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let flags = check_flags(args)?;
     let mut timings = Timings::start();
     let mut input = snapshot::read(&args.particles, &args.input)?;
+    let dim = input.dim;
+    let periodic = box_flags::parse(args, dim)?;
+    let vectors = vector_flags::parse(args, &input)?;
     let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
     let grid = Grid::from_args(&args.grid, &input)?;
-    let particles = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
-    // Hook for periodic boxes (issue 12): `input.box_size` and `input.periodic` are the header's.
-    let dim = input.dim;
+    let set = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
+    // The box from the flags (`--periodic --box`); a snapshot's own header box (`input.box_size`,
+    // `input.periodic`) is reported in the output but not applied unless the flags say so.
+    let particles = box_flags::apply(args, &input, set, periodic)?;
+    // The library's errors, with the flag or file line they come from.
+    let failure_of = |e: Error| box_flags::support_failure(args, &input, &e).unwrap_or_else(|| config_failure(args, e));
     let method = if args.plain {
         Method::PlainSph
     } else {
@@ -175,17 +189,21 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     };
     let mut config = Config::new(flags.kernel, flags.order, smoothing).method(method);
     // Only the requested rows are kept; `columns` says what is written per field.
+    let mut vector_columns = Vec::new();
     let columns = match &flags.request {
         Some(request) => {
             let failure = |e| Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()));
             let derivatives = request.derivatives(dim).map_err(failure)?;
             let columns = request.columns(dim).map_err(failure)?;
-            // The library checks the columns it is told of: an overflowing Laplacian is non_finite.
+            vector_columns = request.vector_columns(dim).map_err(failure)?;
+            // The library checks the columns it is told of: an overflowing Laplacian (or
+            // divergence, curl, …) is non_finite.
             config = config.derivatives(derivatives).columns(columns.clone());
             Some(columns)
         }
         None => None,
     };
+    config = config.vectors(vectors.clone(), vector_columns.clone());
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
@@ -202,24 +220,27 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if fallback {
         config = config.fallback(Fallback::LowerOrder);
     }
-    let approximator =
-        Approximator::new(&particles, config.refine(flags.refine)).map_err(|e| config_failure(args, e))?;
+    let approximator = Approximator::new(&particles, config.refine(flags.refine)).map_err(failure_of)?;
 
     let columns = columns.unwrap_or_else(|| approximator.derivatives().into_iter().map(Column::Derivative).collect());
     let field_names = input.field_names();
+    let vector_output = VectorOutput {
+        vectors: &vectors,
+        columns: &vector_columns,
+    };
     let extra = csv_output::Extra {
         h_used: flags.adaptive_support,
         order_used: fallback,
     };
-    let header = csv_output::header(dim, &field_names, &columns, extra);
+    let header = csv_output::header(dim, &field_names, &columns, &vector_output, extra);
     if let Some(name) = csv_output::repeated_name(&header) {
         let at = match input.header_line {
             Some(line) => format!("{}, line {line}", args.particles.display()),
             None => input.describe(),
         };
         return Err(Failure(format!(
-            "{at}: the output would have two columns named {name:?} (a field is named like a \
-             coordinate, rcond, lambda, h_used, order_used, status or another field's derivative); rename the field"
+            "{at}: the output would have two columns named {name:?} (a field or vector is named like a \
+             coordinate, rcond, lambda, h_used, order_used, status or another field's derivative); rename it"
         )));
     }
     let quantities: Vec<String> = field_names
@@ -269,7 +290,7 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let progress = Progress::new(targets.len() / dim);
     let evaluation = approximator
         .evaluate_with_progress(targets, &fields, &|done| progress.update(done))
-        .map_err(|e| Failure(e.to_string()))?;
+        .map_err(failure_of)?;
     progress.finish();
     timings.mark("evaluate");
 
@@ -284,6 +305,7 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         grid: grid.as_ref(),
         at_particles: args.targets.is_none() && grid.is_none(),
         evaluation: &evaluation,
+        vectors: &vector_output,
         extra,
         info: RunInfo::new(args.plain, &input, approximator.config(), &summary),
     };

@@ -136,6 +136,10 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         refine: None,
         support: None,
         fallback: None,
+        // The audit works in an open box on scalar fields.
+        periodic: None,
+        periodic_box: None,
+        vectors: Vec::new(),
     }
 }
 

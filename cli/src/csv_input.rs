@@ -259,6 +259,28 @@ pub struct CheckedColumns {
     pub smoothing_lengths: Option<Vec<f64>>,
 }
 
+/// Where each particle of a CSV file was: its line, and the column names (for messages that name
+/// a cell after the file's columns have been moved into a snapshot).
+#[derive(Clone, Debug)]
+pub struct Locator {
+    file: std::path::PathBuf,
+    lines: Vec<u64>,
+    names: Vec<String>,
+}
+
+impl Locator {
+    /// A failure about particle `index`'s cell in the column `name` (a coordinate, `vol`, `h`),
+    /// located by file, line and column.
+    pub fn at_cell(&self, index: usize, name: &str, what: impl fmt::Display) -> Failure {
+        let column = self
+            .names
+            .iter()
+            .position(|n| n == name)
+            .map(|c| (c, self.names[c].as_str()));
+        fail(&self.file, self.lines.get(index).copied(), column, what)
+    }
+}
+
 /// The contents of a particle file.
 pub struct ParticleFile<'a> {
     file: &'a Path,
@@ -312,6 +334,15 @@ impl<'a> ParticleFile<'a> {
             names: table.names,
             header_line: table.header_line,
         })
+    }
+
+    /// Where each particle was, kept after the columns are moved out ([`Locator::at_cell`]).
+    pub fn locator(&self) -> Locator {
+        Locator {
+            file: self.file.to_path_buf(),
+            lines: self.lines.clone(),
+            names: self.names.clone(),
+        }
     }
 
     pub fn has_smoothing_lengths(&self) -> bool {

@@ -5,7 +5,7 @@
 //! §9).
 
 use super::csv_input::AXES;
-use ksph::{Column, Evaluation, MultiIndex};
+use ksph::{Column, Evaluation, MultiIndex, Vector, VectorColumn};
 use std::io::{self, Write};
 
 /// The columns that only some runs have, between `lambda` and `status`.
@@ -17,12 +17,27 @@ pub struct Extra {
     pub order_used: bool,
 }
 
-/// The output header: coordinates, each field's columns, `rcond`, `lambda`, `h_used` and
-/// `order_used` when `extra` asks for them, `status`.
-pub fn header(dim: usize, field_names: &[String], columns: &[Column], extra: Extra) -> Vec<String> {
+/// The vector fields and the columns each gets (docs/method.md §11).
+pub struct VectorOutput<'a> {
+    pub vectors: &'a [Vector],
+    pub columns: &'a [VectorColumn],
+}
+
+/// The output header: coordinates, each field's columns, each vector's columns, `rcond`,
+/// `lambda`, `h_used` and `order_used` when `extra` asks for them, `status`.
+pub fn header(
+    dim: usize,
+    field_names: &[String],
+    columns: &[Column],
+    vectors: &VectorOutput,
+    extra: Extra,
+) -> Vec<String> {
     let mut names: Vec<String> = AXES[..dim].iter().map(|a| a.to_string()).collect();
     for field in field_names {
         names.extend(columns.iter().map(|c| c.name(field)));
+    }
+    for v in vectors.vectors {
+        names.extend(vectors.columns.iter().map(|c| c.name(v.name(), dim)));
     }
     names.push("rcond".into());
     names.push("lambda".into());
@@ -78,13 +93,16 @@ fn positions(dim: usize, columns: &[Column], kept: &[MultiIndex]) -> Vec<Vec<usi
 
 /// Writes the header and one row per target: for each field, `columns` (a derivative as
 /// computed; the Laplacian as the sum of its parts in [`Column::parts`] order, as
-/// [`Column::value`] sums them), then `rcond`, `lambda`, the cells `extra` asks for (the header
+/// [`Column::value`] sums them), then each vector's columns ([`VectorColumn::value`], empty
+/// where the target failed), then `rcond`, `lambda`, the cells `extra` asks for (the header
 /// having those columns) and `status`.
+#[allow(clippy::too_many_arguments)]
 pub fn write<W: Write>(
     out: W,
     header: &[String],
     dim: usize,
     columns: &[Column],
+    vectors: &VectorOutput,
     targets: &[f64],
     evaluation: &Evaluation,
     extra: Extra,
@@ -105,6 +123,14 @@ pub fn write<W: Write>(
                     v = v.zip(evaluation.get(t, field, i)).map(|(a, b)| a + b);
                 }
                 optional(&mut out, &mut buffer, v)?;
+            }
+        }
+        for v in vectors.vectors {
+            for c in vectors.columns {
+                match c.value(evaluation, dim, t, v) {
+                    Some(x) => number(&mut out, &mut buffer, x)?,
+                    None => out.write_field("")?,
+                }
             }
         }
         optional(&mut out, &mut buffer, evaluation.rcond(t))?;

@@ -5,7 +5,8 @@
 //! indicator, `--lambda-max`, `--support adaptive` and `--refine data` (issue 10) in every
 //! subcommand, `snapshots` (HDF5 layouts written here, `.npz`, bad snapshots) and `real_snapshot`
 //! (PySPH's output, `tests/data/`) with the `hdf5` feature, `grid` (grids, slices, arrays, maps),
-//! `inputs` (`--fields`, `--type`), and one process runner with the shared CSV and neighbourhood
+//! `inputs` (`--fields`, `--type`), `periodic` for `--periodic --box`, `vector`
+//! for `--vector` and the vector operators, and one process runner with the shared CSV and neighbourhood
 //! helpers (`util`).
 
 mod accuracy_helpers;
@@ -20,6 +21,7 @@ mod general;
 mod grid;
 mod inputs;
 mod laplacian;
+mod periodic;
 #[cfg(feature = "hdf5")]
 mod real_snapshot;
 #[cfg(feature = "hdf5")]
@@ -27,3 +29,4 @@ mod snapshots;
 mod tradeoff;
 mod trust;
 mod util;
+mod vector;

@@ -89,6 +89,8 @@ pub struct Results<'a> {
     /// The targets are the particles themselves.
     pub at_particles: bool,
     pub evaluation: &'a Evaluation,
+    /// The vector fields and their columns (docs/method.md §11).
+    pub vectors: &'a super::csv_output::VectorOutput<'a>,
     /// The optional columns (`h_used`, `order_used`).
     pub extra: super::csv_output::Extra,
     pub info: RunInfo,
@@ -106,13 +108,26 @@ impl Results<'_> {
         }
     }
 
-    /// Every output column (field × column) with its name and values (NaN: no data).
+    /// Every output column (field × column, then vector × vector column) with its name and
+    /// values (NaN: no data).
     pub fn data(&self) -> impl Iterator<Item = ColumnData> + '_ {
-        self.field_names.iter().enumerate().flat_map(move |(f, name)| {
+        let fields = self.field_names.iter().enumerate().flat_map(move |(f, name)| {
             self.columns
                 .iter()
                 .map(move |&c| column_data(self.evaluation, self.dim, f, name, c))
-        })
+        });
+        let vectors = self.vectors.vectors.iter().flat_map(move |v| {
+            self.vectors.columns.iter().map(move |&c| ColumnData {
+                name: c.name(v.name(), self.dim),
+                // The units of a vector column are those of its first component's derivative.
+                field: v.components()[0],
+                degree: 1,
+                values: (0..self.evaluation.len())
+                    .map(|t| c.value(self.evaluation, self.dim, t, v).unwrap_or(f64::NAN))
+                    .collect(),
+            })
+        });
+        fields.chain(vectors)
     }
 }
 
@@ -263,6 +278,15 @@ impl Destination {
 }
 
 fn write_csv<W: Write>(mut out: W, r: &Results) -> std::io::Result<()> {
-    super::csv_output::write(&mut out, r.header, r.dim, r.columns, r.targets, r.evaluation, r.extra)?;
+    super::csv_output::write(
+        &mut out,
+        r.header,
+        r.dim,
+        r.columns,
+        r.vectors,
+        r.targets,
+        r.evaluation,
+        r.extra,
+    )?;
     out.flush()
 }

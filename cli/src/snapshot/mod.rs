@@ -174,6 +174,8 @@ pub struct Snapshot {
     pub time: Option<f64>,
     /// The CSV header line (for the messages about output column names).
     pub header_line: Option<u64>,
+    /// For CSV, the line of each particle (messages that name a cell).
+    pub locator: Option<super::csv_input::Locator>,
     /// Said when the particle set is empty: where the rows would have been.
     empty_hint: String,
 }
@@ -198,6 +200,7 @@ impl Snapshot {
             coordinate_units: Vec::new(),
             time: None,
             header_line: None,
+            locator: None,
             empty_hint: String::new(),
         }
     }
@@ -212,6 +215,15 @@ impl Snapshot {
 
     pub fn has_smoothing_lengths(&self) -> bool {
         self.smoothing.is_some()
+    }
+
+    /// A message about particle `index`'s cell `name`: at its CSV line and column, or by row in
+    /// an array file.
+    pub fn at_cell(&self, index: usize, name: &str, what: impl std::fmt::Display) -> Failure {
+        match &self.locator {
+            Some(l) => l.at_cell(index, name, what),
+            None => Failure(format!("{}, row {index} ({name}): {what}", self.describe())),
+        }
     }
 
     /// `P.csv` or `snap.hdf5 (PartType0)`: the particles named in messages and notes.
@@ -324,6 +336,7 @@ fn from_csv(path: &Path) -> Result<Snapshot, Failure> {
     let checked = file.checked_columns()?;
     let mut s = Snapshot::new(path, Format::Csv, file.dim);
     s.header_line = Some(file.header_line);
+    s.locator = Some(file.locator());
     s.empty_hint = "the file has a header but no rows".into();
     s.volumes = checked.volumes;
     s.smoothing = checked.smoothing_lengths.map(|values| SmoothingLengths {
