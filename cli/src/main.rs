@@ -51,7 +51,7 @@ enum Command {
     /// `lambda`, `h_used` (only with --support adaptive), `order_used` (only with --fallback
     /// lower-order) and `status`.
     #[command(after_long_help = APPROX_AFTER_HELP)]
-    Approx(ApproxArgs),
+    Approx(Box<ApproxArgs>),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
     /// errors and timings (the default when no subcommand is given).
     Demo,
