@@ -73,7 +73,7 @@ fn vector_columns_are_named_in_order_and_hold_the_librarys_numbers() {
                 want.push(format!("vel_strain_{}{}", axes[i], axes[j]));
             }
         }
-        want.extend(["rcond".to_string(), "status".to_string()]);
+        want.extend(["rcond".to_string(), "lambda".to_string(), "status".to_string()]);
         assert_eq!(table.header, want, "{dim}-D");
         // The library's numbers.
         let coords: Vec<f64> = pts.iter().flat_map(|q| q[..dim].to_vec()).collect();
