@@ -9,7 +9,8 @@
 //! path serves every other pair and is the oracle in the tests.
 //!
 //! Start with [`ParticleSet`], [`Config`] and [`Approximator`]; [`Stencils`] reuse one
-//! factorisation for many fields; [`Request`] names the derivatives wanted (`gradient`, `xy`, …)
+//! factorisation for many fields (and, with the feature `sparse`, become CSR matrices:
+//! `Stencils::to_csr`); [`Request`] names the derivatives wanted (`gradient`, `xy`, …)
 //! and keeps only those; [`system`] exposes the per-target layer.
 //!
 //! Cargo features choose which (d, k) pairs are generated (`default`: d = 1, 2 with k ≤ 4 and
@@ -58,6 +59,8 @@ pub mod status;
 pub use audit::scene;
 #[cfg(feature = "proptest")]
 pub use audit::testing;
+#[cfg(feature = "sparse")]
+pub use eval::sparse;
 pub use eval::{approximator, evaluation, request, stencil};
 pub use search::{neighbourhood, particles};
 pub use solve::{reference, refine, system};

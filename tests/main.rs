@@ -9,4 +9,5 @@ mod kernels;
 mod layers;
 mod reproduction;
 mod request;
+mod sparse;
 mod sympy_values;

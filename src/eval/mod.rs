@@ -1,6 +1,7 @@
 //! Evaluation over many targets: the [`approximator`] (the public entry point, parallel over
 //! targets), the fused cell-list pipeline (`pipeline.rs`) for one fixed `h`, [`stencil`]s that reuse one
-//! factorisation for many fields, named derivative [`request`]s and the [`evaluation`] they fill.
+//! factorisation for many fields, named derivative [`request`]s and the [`evaluation`] they fill;
+//! with the cargo feature `sparse`, stencils as CSR matrices ([`sparse`], `Stencils::to_csr`).
 //!
 //! Imports every layer below it (foundation, SIMD, search, solve), never the audit.
 
@@ -8,4 +9,6 @@ pub mod approximator;
 pub mod evaluation;
 pub(crate) mod pipeline;
 pub mod request;
+#[cfg(feature = "sparse")]
+pub mod sparse;
 pub mod stencil;

@@ -127,6 +127,11 @@ impl Stencils {
         self.weights.len()
     }
 
+    /// The number of particles the weights refer to (the columns of [`Stencils::to_csr`]).
+    pub fn n_particles(&self) -> usize {
+        self.n_particles
+    }
+
     /// `D^α f` of every field at every target: one pass over the weights whatever the number of
     /// fields (the fields are interleaved first, so each neighbour's values are adjacent).
     pub fn apply(&self, fields: &[&[f64]]) -> Result<Evaluation, Error> {
