@@ -1,0 +1,285 @@
+//! `ksph._ksph.Approximator`: a validated particle set and configuration. Each call builds the
+//! library's `Approximator` over them (cheap: validation and the kernel's tables) with the
+//! derivatives the call asks for, and runs it with the GIL released.
+
+use crate::errors::{config_error, input_error, value_error};
+use crate::output::Columns;
+use crate::stencils::NativeStencils;
+use crate::threads::Threads;
+use ksph::{Approximator, Config, Fallback, KernelKind, Method, ParticleSet, Request, Smoothing};
+use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::time::Instant;
+
+/// A C-contiguous array's data (the Python half always hands such arrays over).
+pub fn contiguous<'a, D: numpy::ndarray::Dimension>(
+    name: &str,
+    a: &'a numpy::PyReadonlyArray<'_, f64, D>,
+) -> PyResult<&'a [f64]> {
+    a.as_slice()
+        .map_err(|_| PyTypeError::new_err(format!("{name}: expected a C-contiguous float64 array")))
+}
+
+/// The fields' data, one slice per field.
+pub fn field_slices<'a>(fields: &'a [PyReadonlyArray1<'_, f64>], names: &[String]) -> PyResult<Vec<&'a [f64]>> {
+    fields
+        .iter()
+        .enumerate()
+        .map(|(f, a)| contiguous(names.get(f).map_or("fields", String::as_str), a))
+        .collect()
+}
+
+/// A target array's data, checked to be `(t, dim)`.
+pub fn target_slice<'a>(targets: &'a Option<PyReadonlyArray2<'_, f64>>, dim: usize) -> PyResult<Option<&'a [f64]>> {
+    match targets {
+        None => Ok(None),
+        Some(t) => {
+            if t.shape()[1] != dim {
+                return Err(value_error(
+                    "targets",
+                    format!("expected shape (t, {dim}) for {dim}-D particles, got {:?}", t.shape()),
+                ));
+            }
+            contiguous("targets", t).map(Some)
+        }
+    }
+}
+
+#[pyclass(frozen, name = "Approximator", module = "ksph._ksph")]
+pub struct NativeApproximator {
+    particles: ParticleSet,
+    /// Every derivative up to the order; a call's `derivs` narrows it.
+    config: Config,
+    threads: Threads,
+}
+
+impl NativeApproximator {
+    /// The configuration of one call: the kept derivatives and columns of `derivs`
+    /// (comma-separated names, as `ksph approx --derivs`).
+    fn config(&self, derivs: Option<&str>) -> PyResult<Config> {
+        let Some(list) = derivs else {
+            return Ok(self.config.clone());
+        };
+        let dim = self.particles.dim();
+        let request: Request = list.parse().map_err(|e| config_error(&e))?;
+        let order = request
+            .order_with(Some(self.config.order))
+            .map_err(|e| config_error(&e))?;
+        debug_assert_eq!(order, self.config.order);
+        let derivatives = request.derivatives(dim).map_err(|e| config_error(&e))?;
+        let columns = request.columns(dim).map_err(|e| config_error(&e))?;
+        Ok(self.config.clone().derivatives(derivatives).columns(columns))
+    }
+
+    fn approximator(&self, derivs: Option<&str>) -> PyResult<Approximator<'_>> {
+        Approximator::new(&self.particles, self.config(derivs)?).map_err(|e| config_error(&e))
+    }
+
+    /// The particles' coordinates, row-major (the targets when none are given).
+    fn coordinates(&self) -> Vec<f64> {
+        let dim = self.particles.dim();
+        self.particles
+            .positions()
+            .iter()
+            .flat_map(|p| p[..dim].to_vec())
+            .collect()
+    }
+
+    pub fn threads(&self) -> &Threads {
+        &self.threads
+    }
+}
+
+#[pymethods]
+impl NativeApproximator {
+    #[new]
+    #[pyo3(signature = (positions, volumes, smoothing_lengths, kernel, order, h, neighbors, plain, rcond_min, refine, lower_order, threads))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        positions: PyReadonlyArray2<'_, f64>,
+        volumes: Option<PyReadonlyArray1<'_, f64>>,
+        smoothing_lengths: Option<PyReadonlyArray1<'_, f64>>,
+        kernel: &str,
+        order: u32,
+        h: Option<f64>,
+        neighbors: Option<usize>,
+        plain: bool,
+        rcond_min: Option<f64>,
+        refine: bool,
+        lower_order: bool,
+        threads: Option<usize>,
+    ) -> PyResult<NativeApproximator> {
+        let dim = positions.shape()[1];
+        let coords = contiguous("positions", &positions)?;
+        let volumes = volumes.as_ref().map(|v| contiguous("volumes", v)).transpose()?;
+        let hs = smoothing_lengths
+            .as_ref()
+            .map(|v| contiguous("smoothing_lengths", v))
+            .transpose()?;
+        let kind: KernelKind = kernel.parse().map_err(|e| config_error(&e))?;
+        // Validation reads every number: without the GIL for large sets.
+        let particles = py.detach(|| -> PyResult<ParticleSet> {
+            let mut set = ParticleSet::new(dim, coords).map_err(|e| value_error("positions", e))?;
+            if let Some(v) = volumes {
+                set = set.with_volumes(v.to_vec()).map_err(|e| value_error("volumes", e))?;
+            }
+            if let Some(hs) = hs {
+                set = set
+                    .with_smoothing_lengths(hs.to_vec())
+                    .map_err(|e| value_error("smoothing_lengths", e))?;
+            }
+            Ok(set)
+        })?;
+        let smoothing = match (h, neighbors, hs.is_some()) {
+            (Some(h), None, false) => Smoothing::Fixed(h),
+            (None, Some(n), false) => Smoothing::Adaptive { neighbours: n },
+            (None, None, true) => Smoothing::PerParticle,
+            _ => {
+                return Err(value_error(
+                    "h, neighbors, smoothing_lengths",
+                    "give exactly one of them",
+                ));
+            }
+        };
+        let method = if plain { Method::PlainSph } else { Method::Corrected };
+        let mut config = Config::new(kind, order, smoothing).method(method).refine(refine);
+        if let Some(x) = rcond_min {
+            config = config.rcond_min(x);
+        }
+        if lower_order {
+            config = config.fallback(Fallback::LowerOrder);
+        }
+        let native = NativeApproximator {
+            particles,
+            config,
+            threads: Threads::new(threads)?,
+        };
+        native.approximator(None)?;
+        Ok(native)
+    }
+
+    #[getter]
+    fn dim(&self) -> usize {
+        self.particles.dim()
+    }
+
+    #[getter]
+    fn n_particles(&self) -> usize {
+        self.particles.len()
+    }
+
+    #[getter]
+    fn order(&self) -> u32 {
+        self.config.order
+    }
+
+    #[getter]
+    fn kernel(&self) -> &'static str {
+        self.config.kernel.name()
+    }
+
+    #[getter]
+    fn threads_count(&self) -> Option<usize> {
+        self.threads.count()
+    }
+
+    /// The derivatives kept for `derivs` (all up to the order for `None`), docs/method.md §6 order.
+    #[pyo3(signature = (derivs=None))]
+    fn derivatives(&self, derivs: Option<&str>) -> PyResult<Vec<String>> {
+        Ok(crate::output::derivative_names(
+            &self.approximator(derivs)?.derivatives(),
+        ))
+    }
+
+    #[pyo3(signature = (derivs=None))]
+    fn uses_generated_code(&self, derivs: Option<&str>) -> PyResult<bool> {
+        Ok(self.approximator(derivs)?.uses_generated_code())
+    }
+
+    /// Evaluates `fields` (one C-contiguous float64 array per field, named `names` in messages) at
+    /// `targets` (`(t, dim)`, `None`: the particles).
+    #[pyo3(signature = (fields, names, targets=None, derivs=None))]
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        fields: Vec<PyReadonlyArray1<'py, f64>>,
+        names: Vec<String>,
+        targets: Option<PyReadonlyArray2<'py, f64>>,
+        derivs: Option<&str>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let approx = self.approximator(derivs)?;
+        let slices = field_slices(&fields, &names)?;
+        let targets = target_slice(&targets, self.particles.dim())?;
+        let columns = py.detach(|| {
+            self.threads.run(|| {
+                let owned;
+                let targets = match targets {
+                    Some(t) => t,
+                    None => {
+                        owned = self.coordinates();
+                        &owned
+                    }
+                };
+                let start = Instant::now();
+                let eval = approx.evaluate(targets, &slices)?;
+                let seconds = start.elapsed().as_secs_f64();
+                Ok(Columns::new(&eval, seconds))
+            })
+        });
+        columns.map_err(|e| input_error(&e, &names))?.into_dict(py)
+    }
+
+    /// Stencil weights at `targets` for the derivatives of `derivs`.
+    #[pyo3(signature = (targets=None, derivs=None))]
+    fn stencils(
+        &self,
+        py: Python<'_>,
+        targets: Option<PyReadonlyArray2<'_, f64>>,
+        derivs: Option<&str>,
+    ) -> PyResult<NativeStencils> {
+        let approx = self.approximator(derivs)?;
+        let targets = target_slice(&targets, self.particles.dim())?;
+        let stencils = py.detach(|| {
+            self.threads.run(|| match targets {
+                Some(t) => approx.stencils(t),
+                None => approx.stencils(&self.coordinates()),
+            })
+        });
+        let stencils = stencils.map_err(|e| input_error(&e, &[]))?;
+        Ok(NativeStencils::new(
+            stencils,
+            self.particles.dim(),
+            self.threads.clone(),
+        ))
+    }
+
+    /// The reproduction audit (`ksph::audit`) at `targets` as a dict.
+    #[pyo3(signature = (targets=None, degree=None, constant=None))]
+    fn audit<'py>(
+        &self,
+        py: Python<'py>,
+        targets: Option<PyReadonlyArray2<'py, f64>>,
+        degree: Option<u32>,
+        constant: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let approx = self.approximator(None)?;
+        let targets = target_slice(&targets, self.particles.dim())?;
+        if let Some(c) = constant
+            && !(c.is_finite() && c >= 0.0)
+        {
+            return Err(value_error("constant", format!("{c} must be finite and ≥ 0")));
+        }
+        let options = ksph::audit::AuditOptions { degree, constant };
+        let audit = py.detach(|| {
+            self.threads.run(|| match targets {
+                Some(t) => ksph::audit::audit(&approx, t, &options),
+                None => ksph::audit::audit(&approx, &self.coordinates(), &options),
+            })
+        });
+        let audit = audit.map_err(|e| input_error(&e, &[]))?;
+        crate::audit::to_dict(py, &audit)
+    }
+}

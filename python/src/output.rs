@@ -1,0 +1,84 @@
+//! An `Evaluation` as NumPy arrays: every kept derivative of every field at every target, NaN
+//! wherever the library has no number (a target that is not ok, a derivative above the order a
+//! fallback solved at), and per target the status code, rcond (NaN for plain SPH), order used,
+//! neighbour count and scaling length. The arrays are filled with the GIL released and handed to
+//! NumPy without a copy.
+
+use ksph::{Evaluation, Status};
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+
+/// The per-target arrays of one evaluation, in Rust memory.
+pub struct Columns {
+    targets: usize,
+    fields: usize,
+    derivatives: Vec<String>,
+    /// `values[(t · fields + f) · derivatives + i]`.
+    values: Vec<f64>,
+    status: Vec<u8>,
+    rcond: Vec<f64>,
+    order_used: Vec<i64>,
+    neighbours: Vec<i64>,
+    scale: Vec<f64>,
+    /// Seconds spent in the library call itself (for the overhead measurement of the benchmark).
+    seconds: f64,
+}
+
+/// The number of a status in `STATUS_NAMES` (`Status::ALL` order).
+pub fn status_code(s: Status) -> u8 {
+    Status::ALL.iter().position(|&a| a == s).unwrap_or(Status::ALL.len()) as u8
+}
+
+/// The name of a derivative as Python sees it: `value`, `x`, `xy`, …
+pub fn derivative_names(eval_derivatives: &[ksph::MultiIndex]) -> Vec<String> {
+    eval_derivatives.iter().map(|a| a.to_string()).collect()
+}
+
+impl Columns {
+    /// Copies out `eval` (in parallel, on the calling pool).
+    pub fn new(eval: &Evaluation, seconds: f64) -> Columns {
+        let (targets, fields) = (eval.len(), eval.n_fields());
+        let w = eval.derivatives().len();
+        let mut values = vec![f64::NAN; targets * fields * w];
+        if fields * w > 0 {
+            values.par_chunks_mut(fields * w).enumerate().for_each(|(t, out)| {
+                for f in 0..fields {
+                    for i in 0..w {
+                        if let Some(v) = eval.get(t, f, i) {
+                            out[f * w + i] = v;
+                        }
+                    }
+                }
+            });
+        }
+        Columns {
+            targets,
+            fields,
+            derivatives: derivative_names(eval.derivatives()),
+            values,
+            status: (0..targets).map(|t| status_code(eval.status(t))).collect(),
+            rcond: (0..targets).map(|t| eval.rcond(t).unwrap_or(f64::NAN)).collect(),
+            order_used: (0..targets).map(|t| i64::from(eval.order_used(t))).collect(),
+            neighbours: (0..targets).map(|t| eval.neighbour_count(t) as i64).collect(),
+            scale: (0..targets).map(|t| eval.scale(t)).collect(),
+            seconds,
+        }
+    }
+
+    /// The arrays as a dict (`values` of shape `(targets, fields, derivatives)`).
+    pub fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = PyDict::new(py);
+        let shape = [self.targets, self.fields, self.derivatives.len()];
+        d.set_item("values", PyArray1::from_vec(py, self.values).reshape(shape)?)?;
+        d.set_item("status", PyArray1::from_vec(py, self.status))?;
+        d.set_item("rcond", PyArray1::from_vec(py, self.rcond))?;
+        d.set_item("order_used", PyArray1::from_vec(py, self.order_used))?;
+        d.set_item("neighbors", PyArray1::from_vec(py, self.neighbours))?;
+        d.set_item("scale", PyArray1::from_vec(py, self.scale))?;
+        d.set_item("derivatives", self.derivatives)?;
+        d.set_item("seconds", self.seconds)?;
+        Ok(d)
+    }
+}
