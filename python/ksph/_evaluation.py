@@ -69,7 +69,8 @@ class Evaluation:
 
     Per-target arrays (shape ``(t,)``): ``status`` (``uint8`` codes, names in ``STATUS_NAMES``
     and ``status_names``), ``ok``, ``rcond`` (the reciprocal condition number ``1/κ₁(Â)`` of
-    the target's scaled system, 0 where none was formed, NaN for plain SPH), ``order_used``,
+    the target's scaled system; 0 where none was formed; NaN at the ok targets of plain SPH,
+    which solves no system), ``order_used``,
     ``neighbors`` (particles the kernel saw) and ``scale`` (the scaling length ``H``).
 
     A derivative that was not computed (not kept by ``derivs``, or above the order) raises
@@ -119,7 +120,7 @@ class Evaluation:
 
     @property
     def rcond(self) -> np.ndarray:
-        """``1/κ₁(Â)`` per target (0 where no system was formed; NaN for plain SPH)."""
+        """``1/κ₁(Â)`` per target (0 where no system was formed; NaN at plain SPH's ok targets)."""
         return self._raw["rcond"]
 
     @property

@@ -24,6 +24,8 @@ pub struct Columns {
     scale: Vec<f64>,
     /// Seconds spent in the library call itself (for the overhead measurement of the benchmark).
     seconds: f64,
+    /// The threads of the pool the call ran on (for the tests of `threads=`).
+    threads: usize,
 }
 
 /// The number of a status in `STATUS_NAMES` (`Status::ALL` order).
@@ -37,7 +39,7 @@ pub fn derivative_names(eval_derivatives: &[ksph::MultiIndex]) -> Vec<String> {
 }
 
 impl Columns {
-    /// Copies out `eval` (in parallel, on the calling pool).
+    /// Copies out `eval` (in parallel, on the calling pool: call it inside `Threads::run`).
     pub fn new(eval: &Evaluation, seconds: f64) -> Columns {
         let (targets, fields) = (eval.len(), eval.n_fields());
         let w = eval.derivatives().len();
@@ -64,6 +66,7 @@ impl Columns {
             neighbours: (0..targets).map(|t| eval.neighbour_count(t) as i64).collect(),
             scale: (0..targets).map(|t| eval.scale(t)).collect(),
             seconds,
+            threads: rayon::current_num_threads(),
         }
     }
 
@@ -79,6 +82,7 @@ impl Columns {
         d.set_item("scale", PyArray1::from_vec(py, self.scale))?;
         d.set_item("derivatives", self.derivatives)?;
         d.set_item("seconds", self.seconds)?;
+        d.set_item("threads", self.threads)?;
         Ok(d)
     }
 }
