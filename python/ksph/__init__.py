@@ -29,6 +29,11 @@ from ._evaluation import STATUS_NAMES, Evaluation
 
 __version__: str = _ksph.VERSION
 
+# help() and reprs name the public module, not the private one each is defined in.
+for _obj in (Approximator, Stencils, Evaluation, stencils, audit, kernel_smoothness):
+    _obj.__module__ = __name__
+del _obj
+
 #: The default threshold on ``1/κ₁(Â)`` below which a target is ``ill_conditioned``.
 DEFAULT_RCOND_MIN: float = _ksph.DEFAULT_RCOND_MIN
 #: The highest order accepted.

@@ -136,6 +136,14 @@ def test_contiguous_float64_arrays_are_read_in_place(approx):
     assert same_bits(a.evaluate(pair, targets).value[:, 1], a.evaluate(field, targets).value)
 
 
+def test_the_docstring_examples_run():
+    import doctest
+
+    result = doctest.testmod(ksph)  # the public classes belong to `ksph` (their __module__)
+    assert result.attempted >= 5 and result.failed == 0
+    assert ksph.Approximator.__module__ == "ksph"
+
+
 def test_help_texts_describe_the_api():
     text = pydoc.render_doc(ksph.Approximator, renderer=pydoc.plaintext)
     for words in ("positions", "volumes", "kernel", "order", "neighbors", "smoothing_lengths", "threads",
