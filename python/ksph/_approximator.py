@@ -59,7 +59,8 @@ class Approximator:
     fallback : None or "lower-order"
         Retry ``ill_conditioned`` and ``too_few_neighbors`` targets at orders ``k-1, …, 0``.
     threads : int, optional
-        Run on a pool of this many threads (default: every core, or ``RAYON_NUM_THREADS``).
+        Run on a pool of this many threads (default: every core, or ``RAYON_NUM_THREADS``). The
+        pool of each size is started once per process and shared.
 
     Every argument is checked here: a wrong shape, dtype, NaN or inf, a volume ≤ 0, an unknown
     kernel or an order above its smoothness raises ``ValueError`` or ``TypeError`` naming the

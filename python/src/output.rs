@@ -9,6 +9,7 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// The per-target arrays of one evaluation, in Rust memory.
 pub struct Columns {
@@ -24,6 +25,8 @@ pub struct Columns {
     scale: Vec<f64>,
     /// Seconds spent in the library call itself (for the overhead measurement of the benchmark).
     seconds: f64,
+    /// Seconds spent copying the evaluation out (part of the binding's overhead).
+    copy_seconds: f64,
     /// The threads of the pool the call ran on (for the tests of `threads=`).
     threads: usize,
 }
@@ -43,17 +46,28 @@ impl Columns {
     pub fn new(eval: &Evaluation, seconds: f64) -> Columns {
         let (targets, fields) = (eval.len(), eval.n_fields());
         let w = eval.derivatives().len();
+        let start = Instant::now();
         let mut values = vec![f64::NAN; targets * fields * w];
         if fields * w > 0 {
-            values.par_chunks_mut(fields * w).enumerate().for_each(|(t, out)| {
-                for f in 0..fields {
-                    for i in 0..w {
-                        if let Some(v) = eval.get(t, f, i) {
-                            out[f * w + i] = v;
+            values
+                .par_chunks_mut(fields * w)
+                .with_min_len(256)
+                .enumerate()
+                .for_each(|(t, out)| {
+                    for (f, dst) in out.chunks_exact_mut(w).enumerate() {
+                        match eval.row(t, f) {
+                            Some(row) => dst.copy_from_slice(row),
+                            // Failed, or solved at a lower order: only the numbers that exist.
+                            None => {
+                                for (i, d) in dst.iter_mut().enumerate() {
+                                    if let Some(v) = eval.get(t, f, i) {
+                                        *d = v;
+                                    }
+                                }
+                            }
                         }
                     }
-                }
-            });
+                });
         }
         Columns {
             targets,
@@ -66,8 +80,15 @@ impl Columns {
             neighbours: (0..targets).map(|t| eval.neighbour_count(t) as i64).collect(),
             scale: (0..targets).map(|t| eval.scale(t)).collect(),
             seconds,
+            copy_seconds: 0.0,
             threads: rayon::current_num_threads(),
         }
+        .copied_in(start)
+    }
+
+    fn copied_in(mut self, start: Instant) -> Columns {
+        self.copy_seconds = start.elapsed().as_secs_f64();
+        self
     }
 
     /// The arrays as a dict (`values` of shape `(targets, fields, derivatives)`).
@@ -82,6 +103,7 @@ impl Columns {
         d.set_item("scale", PyArray1::from_vec(py, self.scale))?;
         d.set_item("derivatives", self.derivatives)?;
         d.set_item("seconds", self.seconds)?;
+        d.set_item("copy_seconds", self.copy_seconds)?;
         d.set_item("threads", self.threads)?;
         Ok(d)
     }
