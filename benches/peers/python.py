@@ -70,7 +70,7 @@ def ksph_run(x, vol, f, order):
     r = approx.evaluate(f)
     value, fx, lap = r.value, r.gradient[:, 0], r.laplacian
     total = time.perf_counter() - t0
-    return total, r._raw["seconds"], (value, fx, lap), int(r.ok.sum())
+    return total, r._raw["seconds"], (value, fx, lap), int(r.ok.sum()), r._raw["copy_seconds"]
 
 
 def rust_study(dim, n, order, reps):
@@ -104,6 +104,7 @@ def run_case(dim, side, order, reps, with_compadre):
     out = {
         "name": name, "n": n, "dim": dim, "order": order,
         "ksph": k_total, "ksph_inside": k_inside, "overhead": overhead, "ok": ks[-1][3],
+        "copy": med(k[4] for k in ks),
         "ksph_err": [peer.rms(a, b) for a, b in zip(ks[-1][2], (f_exact, fx_exact, lap_exact))],
     }
     if with_compadre:
@@ -147,7 +148,8 @@ def table(cases, reps, rust):
         "",
         f"Python layer at {big['n']} targets ({big['name']}): the whole call from Python "
         f"{us(big['ksph'], big['n'])} µs/target, inside the library's evaluate {us(big['ksph_inside'], big['n'])} "
-        f"µs/target: overhead **{100 * big['overhead']:.1f} %** (median of the per-repetition ratios). "
+        f"µs/target: overhead **{100 * big['overhead']:.1f} %** (median of the per-repetition ratios; of it, "
+        f"copying the results into NumPy arrays {us(big['copy'], big['n'])} µs/target). "
         + (f"The Rust study on the same scene in this run (`studies/pipeline.rs`, Approximator::new + evaluate): "
            f"{us(rust[0], big['n'])} µs/target." if rust else ""),
         "",
