@@ -93,6 +93,11 @@ def run_case(dim, side, order, reps, with_compadre):
     f_exact, fx_exact, lap_exact = peer.exact(x)
     f = np.ascontiguousarray(f_exact)
     ks, cp = [], []
+    # One untimed pass each first: imports, ksph's one-thread pool (started once per process),
+    # Kokkos' first allocations.
+    ksph_run(x, vol, f, order)
+    if with_compadre:
+        peer.compadre_run(x, f, order)
     for _ in range(reps):
         # Alternated, so that a slow spell of the machine falls on both.
         ks.append(ksph_run(x, vol, f, order))
@@ -129,7 +134,7 @@ def table(cases, reps, rust):
         "",
         f"Machine: {peer.machine()}. Date: {datetime.datetime.now().astimezone():%Y-%m-%d %H:%M %Z}. ksph {commit} "
         f"(Python package from python/, release build){versions}. One thread (threads=1; OMP_NUM_THREADS=1); "
-        f"medians of {reps} repetitions, alternated in one process. Halton points, Franke's function, targets = "
+        f"medians of {reps} repetitions after one untimed pass each, alternated in one process. Halton points, Franke's function, targets = "
         f"particles; ksph Gaussian h = {H_OVER_DX} Δx; Compadre QR, epsilon multiplier {peer.EPSILON_MULTIPLIER}.",
         "",
         "| case | ksph from Python, µs/target | Compadre from Python, µs/target | Compadre / ksph | RMS error f, ∂f/∂x, Δf: ksph | Compadre |",
