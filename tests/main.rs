@@ -10,6 +10,7 @@ mod layers;
 mod periodic;
 mod reproduction;
 mod request;
+mod sparse;
 mod sympy_values;
 mod trust;
 mod vector;
