@@ -6,7 +6,7 @@
 // Rows W: per neighbour 3 mul + 1 add.
 // LU (`lu_3` in pairs.rs, shared by every pair with M = 3): 8 mul + 5 add + 2 div; each solve: 6 mul + 6 add + 3 div.
 
-use super::{Batch, Isa, LANES, Lanes, Pair, Source};
+use super::{Isa, LANES, Lanes, Pair, Source};
 
 /// Generated kernels for d = 1, k = 2: 3 unknowns, 3 radial functions per neighbour.
 pub struct Generated;
@@ -201,20 +201,18 @@ impl Pair<1, 3, 3> for Generated {
     }
 
     /// Writes the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` of every neighbour (row `r` at
-    /// `w[r * stride..]`), for stencils and plain SPH.
+    /// `w[r * stride..]`, `stride = src.padded()`), for stencils, plain SPH and the amplification
+    /// indicator.
     #[inline(always)]
-    fn weights<I: Isa>(batch: &Batch, w: &mut [f64]) {
-        let stride = batch.padded();
+    fn weights<I: Isa, S: Source<1, 3>>(src: &S, w: &mut [f64]) {
+        let stride = src.padded();
         debug_assert!(w.len() >= 3 * stride);
         let mut c = 0;
         while c < stride {
-            let p_x = I::V::load(&batch.y[0][c..]);
+            let ([p_x], [g_0, g_1, g_2]) = src.load::<I>(c);
             let monomials = monomials_to_k([p_x]);
             let [p_xx] = monomials;
             // Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (docs/method.md §7).
-            let g_0 = I::V::load(&batch.g[0][c..]);
-            let g_1 = I::V::load(&batch.g[1][c..]);
-            let g_2 = I::V::load(&batch.g[2][c..]);
             let w_0 = g_0;
             let w_x = p_x * g_1;
             let w_xx = g_1 + p_xx * g_2;

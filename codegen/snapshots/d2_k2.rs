@@ -6,7 +6,7 @@
 // Rows W: per neighbour 8 mul + 2 add.
 // LU (`lu_6` in pairs.rs, shared by every pair with M = 6): 70 mul + 55 add + 5 div; each solve: 30 mul + 30 add + 6 div.
 
-use super::{Batch, Isa, LANES, Lanes, Pair, Source};
+use super::{Isa, LANES, Lanes, Pair, Source};
 
 /// Generated kernels for d = 2, k = 2: 6 unknowns, 3 radial functions per neighbour.
 pub struct Generated;
@@ -400,21 +400,18 @@ impl Pair<2, 3, 6> for Generated {
     }
 
     /// Writes the kernel-derivative rows `W_r = Σ_m P_{r,m}(y) G_m` of every neighbour (row `r` at
-    /// `w[r * stride..]`), for stencils and plain SPH.
+    /// `w[r * stride..]`, `stride = src.padded()`), for stencils, plain SPH and the amplification
+    /// indicator.
     #[inline(always)]
-    fn weights<I: Isa>(batch: &Batch, w: &mut [f64]) {
-        let stride = batch.padded();
+    fn weights<I: Isa, S: Source<2, 3>>(src: &S, w: &mut [f64]) {
+        let stride = src.padded();
         debug_assert!(w.len() >= 6 * stride);
         let mut c = 0;
         while c < stride {
-            let p_x = I::V::load(&batch.y[0][c..]);
-            let p_y = I::V::load(&batch.y[1][c..]);
+            let ([p_x, p_y], [g_0, g_1, g_2]) = src.load::<I>(c);
             let monomials = monomials_to_k([p_x, p_y]);
             let [p_xx, p_xy, p_yy] = monomials;
             // Kernel-derivative rows W_r = sum_m P_{r,m}(y) G_m (docs/method.md §7).
-            let g_0 = I::V::load(&batch.g[0][c..]);
-            let g_1 = I::V::load(&batch.g[1][c..]);
-            let g_2 = I::V::load(&batch.g[2][c..]);
             let w_0 = g_0;
             let w_x = p_x * g_1;
             let w_y = p_y * g_1;

@@ -54,9 +54,11 @@ impl Evaluation {
 
     /// The amplification indicator `Λ̂ = max_α H^{|α|} Σ_j |φ_{αj}|` of the target's stencil over
     /// the kept derivatives (docs/method.md §10): how much its weights can amplify errors in the
-    /// data and the truncation error. Dimensionless, about 1–10 for a healthy stencil; above
+    /// data and the truncation error. Dimensionless; on healthy stencils below about `1.5 · 10^m`
+    /// for a highest kept order `m` (docs/stability.md); above
     /// [`crate::Config::lambda_max`] the target is [`Status::UnstableStencil`]. `None` where no
-    /// weights exist (too few neighbours, a singular or ill-conditioned system).
+    /// weights exist (too few neighbours, a singular or ill-conditioned system) and unless
+    /// [`crate::Config::amplification`](crate::Config#structfield.amplification) is on.
     pub fn lambda(&self, target: usize) -> Option<f64> {
         self.outcomes[target].lambda
     }
