@@ -68,6 +68,19 @@ impl NativeApproximator {
             .order_with(Some(self.config.order))
             .map_err(|e| config_error(&e))?;
         debug_assert_eq!(order, self.config.order);
+        // Vector operators (`divergence`, `curl`, …) need vector fields, which the package does
+        // not take yet: refused by name rather than silently dropped.
+        if !request.vector_columns(dim).map_err(|e| config_error(&e))?.is_empty() {
+            let name = list
+                .split(',')
+                .map(str::trim)
+                .find(|n| ["divergence", "curl", "vorticity", "gradient-tensor", "strain-rate"].contains(n))
+                .unwrap_or(list);
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "derivs: {name} is an operator on vector fields, which the Python package does not support \
+                 yet (ask for the components' derivatives, e.g. derivs=\"gradient\")"
+            )));
+        }
         let derivatives = request.derivatives(dim).map_err(|e| config_error(&e))?;
         let columns = request.columns(dim).map_err(|e| config_error(&e))?;
         Ok(self.config.clone().derivatives(derivatives).columns(columns))

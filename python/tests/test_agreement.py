@@ -79,9 +79,12 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
     if "order_used" in cli:
         assert np.array_equal(cli["order_used"], r.order_used)
         assert (r.order_used < options["order"]).any(), "the fallback rescued some target"
+    # The command line computes the amplification indicator only with --lambda, which these runs
+    # do not pass (the package does not expose it yet): its column is there and empty.
+    assert np.isnan(cli["lambda"]).all(), name
     compared = 0
     for col in cli:
-        if col in axes or col in ("vol", "rcond", "status", "order_used"):
+        if col in axes or col in ("vol", "rcond", "lambda", "status", "order_used"):
             continue
         field, _, d = col.partition("_")
         got = r[field][d or "value"]
