@@ -277,7 +277,7 @@ fn grid_in_hdf5_has_the_grid_shape() {
         "--out",
         &out,
     ]);
-    let f = hdf5::File::open(&out).unwrap();
+    let f = h5::open(&out);
     let d = f.dataset("Grid/f_x").unwrap();
     assert_eq!(d.shape(), vec![3, 5]);
     let v = d.read_raw::<f64>().unwrap();

@@ -47,7 +47,7 @@ struct Snapshot {
 
 impl Snapshot {
     fn read(nx: usize) -> Snapshot {
-        let f = hdf5::File::open(data(nx)).unwrap();
+        let f = h5::open(data(nx));
         let a = |name: &str| {
             f.dataset(&format!("particles/fluid/arrays/{name}"))
                 .unwrap()
@@ -137,7 +137,7 @@ fn measure(nx: usize) -> Measured {
         &out,
     ]);
     assert_eq!(run.code, Some(0), "{}", run.stderr);
-    let o = hdf5::File::open(&out).unwrap();
+    let o = h5::open(&out);
     let col = |name: &str| o.dataset(&format!("fluid/{name}")).unwrap().read_raw::<f64>().unwrap();
     let (u_x, u_y, v_x, v_y) = (col("u_x"), col("u_y"), col("v_x"), col("v_y"));
     let status = o.dataset("fluid/status").unwrap().read_raw::<u8>().unwrap();

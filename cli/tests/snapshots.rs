@@ -141,7 +141,7 @@ impl Swift {
     }
 
     pub fn write(&self, path: &str) {
-        let f = hdf5::File::create(path).unwrap();
+        let f = h5::create(path);
         let header = f.create_group("Header").unwrap();
         f64_attr(&header, "BoxSize", &self.box_size);
         // SWIFT writes the dimension as a double.
@@ -234,7 +234,7 @@ fn swift_factor(kernel: KernelKind, dim: usize) -> f64 {
 /// A GADGET-layout snapshot: cubic `BoxSize`, `MassTable` for type 0 and no `Masses` dataset,
 /// `Density`, `SmoothingLength` (the support radius), `/Config` with `PERIODIC`.
 fn write_gadget(path: &str, s: &Swift, mass: f64) {
-    let f = hdf5::File::create(path).unwrap();
+    let f = h5::create(path);
     let header = f.create_group("Header").unwrap();
     f64_attr(&header, "BoxSize", &[s.box_size[0]]);
     f64_attr(&header, "MassTable", &[mass, 0.0, 0.0, 0.0, 0.0, 0.0]);
@@ -302,7 +302,7 @@ fn swift_compressed_datasets_are_decoded() {
     s.write(&snap);
     {
         // Rewrite the densities and the energies compressed, in double precision.
-        let f = hdf5::File::open_rw(&snap).unwrap();
+        let f = h5::open_rw(&snap);
         let g = f.group("PartType0").unwrap();
         g.unlink("Densities").unwrap();
         g.new_dataset_builder()
@@ -325,7 +325,7 @@ fn swift_compressed_datasets_are_decoded() {
             .unwrap();
     }
     // What the library decodes, read back by the test itself.
-    let f = hdf5::File::open(&snap).unwrap();
+    let f = h5::open(&snap);
     let rho = read_f64(&f, "PartType0/Densities");
     let u = read_f64(&f, "PartType0/InternalEnergies");
     let filters = f.dataset("PartType0/Densities").unwrap().filters();
@@ -449,7 +449,7 @@ fn swift_hdf5_output_carries_header_units_and_run_attributes() {
     assert_eq!(run.code, Some(0), "{}", run.stderr);
     assert!(run.stdout.is_empty());
     assert_eq!(listing(&dir.0), ["o.h5", "snap.hdf5"], "no temporary file left");
-    let f = hdf5::File::open(&out).unwrap();
+    let f = h5::open(&out);
     assert_eq!(attr_text(&f, "kernel"), "wendland-c4");
     assert_eq!(attr_text(&f, "order"), "2");
     assert_eq!(attr_text(&f, "source_format"), "swift");
@@ -550,7 +550,7 @@ fn gadget_snapshot_uses_the_mass_table_and_h_as_the_support_radius() {
         .concat(),
     );
     assert_eq!(run.code, Some(0), "{}", run.stderr);
-    let f = hdf5::File::open(&out).unwrap();
+    let f = h5::open(&out);
     assert_eq!(attr_text(&f, "source_format"), "gadget");
     assert_eq!(attr_text(&f, "box_size"), "1, 1, 1");
     assert!(attr_text(&f, "periodic").starts_with("yes"));
@@ -796,7 +796,7 @@ fn unknown_formats_are_refused() {
     // An HDF5 file of no known layout.
     let path = dir.path("other.h5");
     {
-        let f = hdf5::File::create(&path).unwrap();
+        let f = h5::create(&path);
         f.create_group("Stuff").unwrap();
     }
     let run = approx_out(&[

@@ -39,6 +39,37 @@ impl Drop for Dir {
     }
 }
 
+/// HDF5 files the tests open themselves, always without HDF5's file lock. Why: the lock is an
+/// `flock` on a descriptor that HDF5 opens without close-on-exec, so a `ksph` child spawned by a
+/// parallel test while this one holds a file inherits the descriptor, and the lock with it, for
+/// as long as the child runs; this test's next open of that file then fails with EAGAIN ("unable
+/// to lock file, errno = 11", seen in CI). Descriptors without a lock pass nothing on.
+#[cfg(feature = "hdf5")]
+pub mod h5 {
+    use hdf5::File;
+
+    fn unlocked() -> hdf5::FileBuilder {
+        let mut builder = File::with_options();
+        builder.with_fapl(|p| p.file_locking(false));
+        builder
+    }
+
+    /// Opens `path` read-only.
+    pub fn open(path: impl AsRef<std::path::Path>) -> File {
+        unlocked().open(path).unwrap()
+    }
+
+    /// Opens `path` read-write.
+    pub fn open_rw(path: impl AsRef<std::path::Path>) -> File {
+        unlocked().open_rw(path).unwrap()
+    }
+
+    /// Creates (or truncates) `path`.
+    pub fn create(path: impl AsRef<std::path::Path>) -> File {
+        unlocked().create(path).unwrap()
+    }
+}
+
 /// What a `ksph` process returned.
 pub struct Run {
     pub code: Option<i32>,
