@@ -46,6 +46,8 @@
 //! instruction the running processor lacks.
 
 pub mod audit;
+#[cfg(feature = "mpi")]
+pub mod distributed;
 pub mod error;
 pub mod eval;
 pub mod kernel;

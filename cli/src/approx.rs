@@ -16,7 +16,7 @@ use super::{box_flags, vector_flags};
 use ksph::approximator::MAX_ORDER;
 use ksph::{
     Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Refinement, Request,
-    Smoothing, Support,
+    Smoothing, Status, Support, Vector, VectorColumn,
 };
 use std::process::ExitCode;
 
@@ -155,33 +155,46 @@ pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
 /// `ksph: 10000 targets: 9987 ok, 13 ill_conditioned` (ok always, other statuses when present;
 /// with the fallback, `9987 ok (12 at a lower order)`).
 fn summary(evaluation: &Evaluation, fallback: bool) -> String {
-    let parts: Vec<String> = evaluation
-        .status_counts()
-        .into_iter()
+    summary_of(
+        &evaluation.status_counts(),
+        evaluation.lower_order_count(),
+        evaluation.len(),
+        fallback,
+    )
+}
+
+/// [`summary`] from the counts (summed over MPI ranks, `distributed.rs`).
+pub(super) fn summary_of(counts: &[(Status, usize)], lower: usize, targets: usize, fallback: bool) -> String {
+    let parts: Vec<String> = counts
+        .iter()
+        .copied()
         .filter(|&(s, n)| s.is_ok() || n > 0)
         .map(|(s, n)| match (s.is_ok(), fallback) {
-            (true, true) => format!("{n} ok ({} at a lower order)", evaluation.lower_order_count()),
+            (true, true) => format!("{n} ok ({lower} at a lower order)"),
             _ => format!("{n} {}", s.name()),
         })
         .collect();
-    format!("ksph: {} targets: {}", evaluation.len(), parts.join(", "))
+    format!("ksph: {targets} targets: {}", parts.join(", "))
 }
 
-pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
-    let flags = check_flags(args)?;
-    let mut timings = Timings::start();
-    let mut input = snapshot::read(&args.particles, &args.input)?;
-    let dim = input.dim;
-    let periodic = box_flags::parse(args, dim)?;
-    let vectors = vector_flags::parse(args, &input)?;
-    let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
-    let grid = Grid::from_args(&args.grid, &input)?;
-    let set = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
-    // The box from the flags (`--periodic --box`); a snapshot's own header box (`input.box_size`,
-    // `input.periodic`) is reported in the output but not applied unless the flags say so.
-    let particles = box_flags::apply(args, &input, set, periodic)?;
-    // The library's errors, with the flag or file line they come from.
-    let failure_of = |e: Error| box_flags::support_failure(args, &input, &e).unwrap_or_else(|| config_failure(args, e));
+/// The library's configuration from the flags, and what the output gets from them.
+pub(super) struct Setup {
+    pub config: Config,
+    /// The requested columns (`--derivs`), or `None` for every derivative.
+    pub columns: Option<Vec<Column>>,
+    pub vector_columns: Vec<VectorColumn>,
+    /// `--fallback lower-order`.
+    pub fallback: bool,
+}
+
+/// [`Setup`] for particles of dimension `dim`.
+pub(super) fn setup(
+    args: &ApproxArgs,
+    flags: &Flags,
+    dim: usize,
+    smoothing: Smoothing,
+    vectors: &[Vector],
+) -> Result<Setup, Failure> {
     let method = if args.plain {
         Method::PlainSph
     } else {
@@ -203,7 +216,7 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         }
         None => None,
     };
-    config = config.vectors(vectors.clone(), vector_columns.clone());
+    config = config.vectors(vectors.to_vec(), vector_columns.clone());
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
@@ -220,7 +233,36 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     if fallback {
         config = config.fallback(Fallback::LowerOrder);
     }
-    let approximator = Approximator::new(&particles, config.refine(flags.refine)).map_err(failure_of)?;
+    Ok(Setup {
+        config: config.refine(flags.refine),
+        columns,
+        vector_columns,
+        fallback,
+    })
+}
+
+pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
+    let flags = check_flags(args)?;
+    let mut timings = Timings::start();
+    let mut input = snapshot::read(&args.particles, &args.input)?;
+    let dim = input.dim;
+    let periodic = box_flags::parse(args, dim)?;
+    let vectors = vector_flags::parse(args, &input)?;
+    let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
+    let grid = Grid::from_args(&args.grid, &input)?;
+    let set = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
+    // The box from the flags (`--periodic --box`); a snapshot's own header box (`input.box_size`,
+    // `input.periodic`) is reported in the output but not applied unless the flags say so.
+    let particles = box_flags::apply(args, &input, set, periodic)?;
+    // The library's errors, with the flag or file line they come from.
+    let failure_of = |e: Error| box_flags::support_failure(args, &input, &e).unwrap_or_else(|| config_failure(args, e));
+    let Setup {
+        config,
+        columns,
+        vector_columns,
+        fallback,
+    } = setup(args, &flags, dim, smoothing, &vectors)?;
+    let approximator = Approximator::new(&particles, config).map_err(failure_of)?;
 
     let columns = columns.unwrap_or_else(|| approximator.derivatives().into_iter().map(Column::Derivative).collect());
     let field_names = input.field_names();

@@ -70,6 +70,10 @@ struct Lines<'d> {
     data: &'d [u8],
     counted_to: usize,
     newlines: u64,
+    /// One MPI rank's share (`distributed.rs`): the bytes are the header and the share, and
+    /// `skipped` lines of the file lie between them, at byte `gap`.
+    gap: usize,
+    skipped: u64,
 }
 
 impl<'d> Lines<'d> {
@@ -78,6 +82,8 @@ impl<'d> Lines<'d> {
             data,
             counted_to: 0,
             newlines: 0,
+            gap: usize::MAX,
+            skipped: 0,
         }
     }
 
@@ -90,7 +96,7 @@ impl<'d> Lines<'d> {
             self.newlines += self.data[self.counted_to..b].iter().filter(|&&c| c == b'\n').count() as u64;
             self.counted_to = b;
         }
-        self.newlines + 1
+        self.newlines + 1 + if b >= self.gap { self.skipped } else { 0 }
     }
 }
 
@@ -130,7 +136,11 @@ fn read_table(file: &Path, wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failu
 
 /// [`read_table`] on bytes already read; `file` only names them in messages.
 fn parse_table(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool) -> Result<Table, Failure> {
-    let mut lines_of = Lines::new(data);
+    parse_share(file, data, wanted, Lines::new(data))
+}
+
+/// [`parse_table`] with the line numbers `lines_of` counts (a share's, `ParticleFile::share`).
+fn parse_share(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool, mut lines_of: Lines) -> Result<Table, Failure> {
     let mut reader = ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -307,6 +317,16 @@ impl<'a> ParticleFile<'a> {
     #[cfg(test)]
     pub fn parse(file: &'a Path, data: &[u8]) -> Result<ParticleFile<'a>, Failure> {
         Self::from_table(file, parse_table(file, data, &|_| true)?)
+    }
+
+    /// [`ParticleFile::read`] on one MPI rank's share of a file: `data` is the file's header
+    /// line, ending at byte `gap`, followed by the share's lines, and `skipped` lines of the file
+    /// lie between them (messages give the file's line numbers).
+    #[cfg(feature = "mpi")]
+    pub fn share(file: &'a Path, data: &[u8], gap: usize, skipped: u64) -> Result<ParticleFile<'a>, Failure> {
+        let mut lines = Lines::new(data);
+        (lines.gap, lines.skipped) = (gap, skipped);
+        Self::from_table(file, parse_share(file, data, &|_| true, lines)?)
     }
 
     fn from_table(file: &'a Path, mut table: Table) -> Result<ParticleFile<'a>, Failure> {

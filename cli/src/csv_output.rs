@@ -108,12 +108,39 @@ pub fn write<W: Write>(
     extra: Extra,
 ) -> io::Result<()> {
     let mut out = csv::WriterBuilder::new().from_writer(out);
+    out.write_record(header)?;
+    rows(&mut out, dim, columns, vectors, targets, evaluation, extra)
+}
+
+/// [`write`] without the header: one MPI rank's rows of the file (`distributed.rs`).
+#[cfg(feature = "mpi")]
+pub fn write_rows<W: Write>(
+    out: W,
+    dim: usize,
+    columns: &[Column],
+    vectors: &VectorOutput,
+    targets: &[f64],
+    evaluation: &Evaluation,
+    extra: Extra,
+) -> io::Result<()> {
+    let mut out = csv::WriterBuilder::new().from_writer(out);
+    rows(&mut out, dim, columns, vectors, targets, evaluation, extra)
+}
+
+fn rows<W: Write>(
+    out: &mut csv::Writer<W>,
+    dim: usize,
+    columns: &[Column],
+    vectors: &VectorOutput,
+    targets: &[f64],
+    evaluation: &Evaluation,
+    extra: Extra,
+) -> io::Result<()> {
     let mut buffer = ryu::Buffer::new();
     let positions = positions(dim, columns, evaluation.derivatives());
-    out.write_record(header)?;
     for (t, x) in targets.chunks_exact(dim).enumerate() {
         for &c in x {
-            number(&mut out, &mut buffer, c)?;
+            number(out, &mut buffer, c)?;
         }
         for field in 0..evaluation.n_fields() {
             // Empty where the target failed or a part is above the order used (`--fallback`).
@@ -122,21 +149,21 @@ pub fn write<W: Write>(
                 for &i in &parts[1..] {
                     v = v.zip(evaluation.get(t, field, i)).map(|(a, b)| a + b);
                 }
-                optional(&mut out, &mut buffer, v)?;
+                optional(out, &mut buffer, v)?;
             }
         }
         for v in vectors.vectors {
             for c in vectors.columns {
                 match c.value(evaluation, dim, t, v) {
-                    Some(x) => number(&mut out, &mut buffer, x)?,
+                    Some(x) => number(out, &mut buffer, x)?,
                     None => out.write_field("")?,
                 }
             }
         }
-        optional(&mut out, &mut buffer, evaluation.rcond(t))?;
-        optional(&mut out, &mut buffer, evaluation.lambda(t))?;
+        optional(out, &mut buffer, evaluation.rcond(t))?;
+        optional(out, &mut buffer, evaluation.lambda(t))?;
         if extra.h_used {
-            number(&mut out, &mut buffer, evaluation.scale(t))?;
+            number(out, &mut buffer, evaluation.scale(t))?;
         }
         if extra.order_used {
             out.write_field(evaluation.order_used(t).to_string())?;

@@ -13,6 +13,8 @@ mod box_flags;
 mod csv_input;
 mod csv_output;
 mod demo;
+#[cfg(feature = "mpi")]
+mod distributed;
 mod fonts;
 mod grid;
 mod image;
@@ -280,7 +282,14 @@ fn main() -> ExitCode {
     // `exit` prints clap's message and exits 2 for usage errors, 0 for --help and --version.
     let cli = Cli::try_parse().unwrap_or_else(|e| e.exit());
     let result = match cli.command {
-        Some(Command::Approx(args)) => approx::run(&args),
+        Some(Command::Approx(args)) => {
+            // Under `mpirun` (a build with the feature `mpi`): every rank runs its share.
+            #[cfg(feature = "mpi")]
+            if distributed::launched() {
+                return distributed::run(&args);
+            }
+            approx::run(&args)
+        }
         Some(Command::Demo) | None => demo::run(),
         Some(Command::Tradeoff(args)) => tradeoff::run(&args),
         Some(Command::Audit(args)) => audit::run(&args),

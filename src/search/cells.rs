@@ -13,6 +13,7 @@
 //! exact subtraction as `PeriodicBox::nearest`).
 
 use crate::search::particles::ParticleSet;
+use crate::search::periodic::PeriodicBox;
 use rayon::prelude::*;
 
 /// Cells per axis around a target's own cell on each side.
@@ -32,6 +33,69 @@ pub(crate) struct Grid {
 }
 
 impl Grid {
+    /// The grid for support radius `radius = R h` over particles with bounding box `lo..hi`
+    /// (`len` of them) in `periodic`, or `None` when it would need far more cells than there are
+    /// particles. Along a periodic axis the box decides and `lo`, `hi` are not read.
+    pub fn layout(
+        dim: usize,
+        radius: f64,
+        mut lo: [f64; 3],
+        hi: [f64; 3],
+        len: usize,
+        periodic: Option<&PeriodicBox>,
+    ) -> Option<Grid> {
+        let size = radius / REACH as f64;
+        let mut counts = [1usize; 3];
+        let mut inv_size = [1.0 / size; 3];
+        let mut period = [None; 3];
+        let limit = 8 * len + 1024;
+        let mut total = 1.0f64;
+        for i in 0..dim {
+            let n = match periodic.and_then(|b| b.length(i)) {
+                Some(l) => {
+                    // Whole cells at least `size` wide fill the period; `R h ≤ L/2` gives
+                    // at least four, and the window needs that many to cross one face only.
+                    let n = (l / size).floor();
+                    if !(n.is_finite() && n >= 2.0 * REACH as f64) {
+                        return None;
+                    }
+                    lo[i] = periodic.expect("periodic").origin()[i];
+                    inv_size[i] = n / l;
+                    period[i] = Some(l);
+                    n
+                }
+                None => ((hi[i] - lo[i]) / size).floor() + 1.0,
+            };
+            if !n.is_finite() {
+                return None;
+            }
+            total *= n;
+            if total > limit as f64 {
+                return None;
+            }
+            counts[i] = n as usize;
+        }
+        Some(Grid {
+            dim,
+            origin: lo,
+            inv_size,
+            counts,
+            period,
+        })
+    }
+
+    /// The period of each axis (`None`: open).
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn period(&self) -> [Option<f64>; 3] {
+        self.period
+    }
+
+    /// The narrowest cell width over the axes of the dimension.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn min_width(&self) -> f64 {
+        (0..self.dim).map(|i| 1.0 / self.inv_size[i]).fold(f64::INFINITY, f64::min)
+    }
+
     /// The cell of `x`, clamped into the grid (a target outside it is placed in the nearest cell;
     /// the distance test then finds what, if anything, is in reach).
     #[inline]
@@ -115,53 +179,22 @@ impl SortedParticles {
     /// where the k-d tree is the better index.
     pub fn build(particles: &ParticleSet, radius: f64) -> Option<SortedParticles> {
         let dim = particles.dim();
-        let size = radius / REACH as f64;
-        let mut lo = [0.0f64; 3];
-        let mut hi = [0.0f64; 3];
-        for i in 0..dim {
-            lo[i] = particles.positions().iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
-            hi[i] = particles
-                .positions()
-                .iter()
-                .map(|p| p[i])
-                .fold(f64::NEG_INFINITY, f64::max);
-        }
-        let mut counts = [1usize; 3];
-        let mut inv_size = [1.0 / size; 3];
-        let mut period = [None; 3];
-        let limit = 8 * particles.len() + 1024;
-        let mut total = 1.0f64;
-        for i in 0..dim {
-            let n = match particles.periodic_box().and_then(|b| b.length(i)) {
-                Some(l) => {
-                    // Whole cells at least `size` wide fill the period; `R h ≤ L/2` gives
-                    // at least four, and the window needs that many to cross one face only.
-                    let n = (l / size).floor();
-                    if !(n.is_finite() && n >= 2.0 * REACH as f64) {
-                        return None;
-                    }
-                    lo[i] = particles.periodic_box().expect("periodic").origin()[i];
-                    inv_size[i] = n / l;
-                    period[i] = Some(l);
-                    n
+        let grid = match particles.frame() {
+            // One rank's share of a larger set: the whole set's grid (`ksph::distributed`).
+            Some(f) => Grid::layout(dim, radius, f.lo, f.hi, f.len, particles.periodic_box())?,
+            None => {
+                let mut lo = [0.0f64; 3];
+                let mut hi = [0.0f64; 3];
+                for i in 0..dim {
+                    lo[i] = particles.positions().iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
+                    hi[i] = particles
+                        .positions()
+                        .iter()
+                        .map(|p| p[i])
+                        .fold(f64::NEG_INFINITY, f64::max);
                 }
-                None => ((hi[i] - lo[i]) / size).floor() + 1.0,
-            };
-            if !n.is_finite() {
-                return None;
+                Grid::layout(dim, radius, lo, hi, particles.len(), particles.periodic_box())?
             }
-            total *= n;
-            if total > limit as f64 {
-                return None;
-            }
-            counts[i] = n as usize;
-        }
-        let grid = Grid {
-            dim,
-            origin: lo,
-            inv_size,
-            counts,
-            period,
         };
         // The maps over all particles run on every worker; the counting sort is serial.
         let cells: Vec<usize> = particles

@@ -70,6 +70,8 @@ impl Neighbourhood {
 #[derive(Default)]
 pub(crate) struct GatherScratch {
     nearest: Vec<(f64, u32)>,
+    /// The particles found by a radius query, before they are put in index order.
+    found: Vec<(u32, [f64; 3])>,
     /// The periodic nearest-neighbour query's per-image results.
     images: Vec<(f64, u32)>,
 }
@@ -120,23 +122,38 @@ pub(crate) fn gather(
     let x = &wrapped;
     let volumes = particles.volumes();
     match smoothing {
+        // The k-d tree visits particles in an order that depends on the tree, that is on every
+        // particle of the set: the neighbours are put in index order, so that a target's sums
+        // depend on its neighbours alone, and a rank holding only part of the particles (in
+        // index order, `ksph::distributed`) sums in the same order as one process holding all.
         Smoothing::Fixed(h) => {
             let radius = support * h;
+            let found = &mut scratch.found;
+            found.clear();
             within(particles, x, radius, |j, d| {
                 if norm2(&d).sqrt() < radius {
-                    nb.push(j, d, h, volumes[j as usize]);
+                    found.push((j, d));
                 }
             });
+            found.sort_unstable_by_key(|&(j, _)| j);
+            for &(j, d) in found.iter() {
+                nb.push(j, d, h, volumes[j as usize]);
+            }
             nb.scale = h;
         }
         Smoothing::PerParticle => {
             let hs = particles.smoothing_lengths().expect("validated by the caller");
+            let found = &mut scratch.found;
+            found.clear();
             within(particles, x, support * particles.max_smoothing_length(), |j, d| {
-                let hj = hs[j as usize];
-                if norm2(&d).sqrt() < support * hj {
-                    nb.push(j, d, hj, volumes[j as usize]);
+                if norm2(&d).sqrt() < support * hs[j as usize] {
+                    found.push((j, d));
                 }
             });
+            found.sort_unstable_by_key(|&(j, _)| j);
+            for &(j, d) in found.iter() {
+                nb.push(j, d, hs[j as usize], volumes[j as usize]);
+            }
             if !nb.is_empty() {
                 nb.scale = nb.h.iter().sum::<f64>() / nb.len() as f64;
             }
@@ -148,7 +165,12 @@ pub(crate) fn gather(
             let neighbours = neighbours.min(particles.len());
             let wanted = neighbours.saturating_add(1).min(particles.len());
             match particles.periodic_box() {
-                None => particles.index().nearest(x, wanted, near),
+                // Ties in distance by index, as the periodic query breaks them: kiddo's order
+                // among equal distances depends on the tree.
+                None => {
+                    particles.index().nearest(x, wanted, near);
+                    near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                }
                 Some(b) => particles
                     .index()
                     .nearest_periodic(positions, b, x, wanted, &mut scratch.images, near),

@@ -16,7 +16,20 @@ pub struct ParticleSet {
     smoothing_lengths: Option<Vec<f64>>,
     max_smoothing_length: f64,
     periodic: Option<PeriodicBox>,
+    /// The frame the cell list is laid out in, when this set is one rank's share of a larger set
+    /// (`ksph::distributed`); `None`: this set's own bounding box and size.
+    frame: Option<Frame>,
     index: std::sync::OnceLock<SpatialIndex>,
+}
+
+/// The bounding box and particle count a cell list is laid out from (`cells.rs`): those of the
+/// whole particle set, on a rank that holds part of it, so that every rank's grid has the
+/// single-process grid's origin, cell size and cell count.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Frame {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    pub len: usize,
 }
 
 /// Checks a flat row-major `n × dim` coordinate array and returns padded points.
@@ -78,6 +91,7 @@ impl ParticleSet {
             smoothing_lengths: None,
             max_smoothing_length: 0.0,
             periodic: None,
+            frame: None,
             index: std::sync::OnceLock::new(),
         })
     }
@@ -152,6 +166,18 @@ impl ParticleSet {
         periodic.check_positions(&self.positions)?;
         self.periodic = Some(periodic);
         Ok(self)
+    }
+
+    /// Lays the cell list out in `frame` rather than in this set's own bounding box and size
+    /// (`ksph::distributed`: a rank's particles are part of a larger set).
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub(crate) fn with_frame(mut self, frame: Frame) -> ParticleSet {
+        self.frame = Some(frame);
+        self
+    }
+
+    pub(crate) fn frame(&self) -> Option<&Frame> {
+        self.frame.as_ref()
     }
 
     /// The periodic box, if the particles have one.

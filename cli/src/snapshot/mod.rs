@@ -332,7 +332,21 @@ fn select_fields(snapshot: &mut Snapshot, names: &[String]) -> Result<(), Failur
 /// A CSV particle file as a snapshot: the CSV reader's checks and messages (line and column),
 /// volumes and `h` checked here with the library's rules so that its messages stay the same.
 fn from_csv(path: &Path) -> Result<Snapshot, Failure> {
-    let mut file = ParticleFile::read(path)?;
+    from_particle_file(path, ParticleFile::read(path)?)
+}
+
+/// One MPI rank's share of a CSV particle file ([`ParticleFile::share`]), as a snapshot, with the
+/// fields `args` selects.
+#[cfg(feature = "mpi")]
+pub fn csv_share(path: &Path, args: &InputArgs, data: &[u8], gap: usize, skipped: u64) -> Result<Snapshot, Failure> {
+    let mut snapshot = from_particle_file(path, ParticleFile::share(path, data, gap, skipped)?)?;
+    if let Some(names) = &args.field_list() {
+        select_fields(&mut snapshot, names)?;
+    }
+    Ok(snapshot)
+}
+
+fn from_particle_file(path: &Path, mut file: ParticleFile) -> Result<Snapshot, Failure> {
     let checked = file.checked_columns()?;
     let mut s = Snapshot::new(path, Format::Csv, file.dim);
     s.header_line = Some(file.header_line);

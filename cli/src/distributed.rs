@@ -1,0 +1,441 @@
+//! `mpirun -np P ksph approx …` (feature `mpi`, docs/distributed.md): the same arguments and
+//! the same output file as one process. Each rank reads a contiguous share of the particle CSV
+//! (byte ranges cut at line starts), checks it as `approx` checks a file, hands it to
+//! `ksph::distributed` (which decomposes, exchanges and evaluates with the unchanged pipeline)
+//! and gets its share's results back; the ranks then write their rows in rank order, one at a
+//! time, into a temporary file that rank 0 renames once every rank has succeeded.
+//!
+//! Every step that can fail on one rank ends in an agreement: the lowest failing rank's message
+//! is printed once (by rank 0) and every rank exits non-zero. A panic aborts the whole job
+//! (`MPI_Abort`) after printing its message, so that no rank waits forever.
+
+use super::approx::{self, Setup};
+use super::csv_output::{self, VectorOutput};
+use super::output::Atomic;
+use super::snapshot::{self, Format};
+use super::{ApproxArgs, EXIT_BAD_INPUT, Failure};
+use super::{box_flags, vector_flags};
+use ksph::distributed::{DistributedError, Share, Stats};
+use ksph::{Error, Smoothing, Status};
+use mpi::collective::SystemOperation;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::{Communicator, CommunicatorCollectives, Root};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Whether this process was started by an MPI launcher (`mpirun`, `srun`): then `ksph approx`
+/// runs distributed, even with one rank.
+pub fn launched() -> bool {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some())
+}
+
+/// Runs `ksph approx` on every rank of the world.
+pub fn run(args: &ApproxArgs) -> ExitCode {
+    let Some(universe) = mpi::initialize() else {
+        eprintln!("ksph: error: MPI could not be initialised");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    };
+    let world = universe.world();
+    // A panic on one rank would leave the others waiting in a collective: print it, then end
+    // the whole job.
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        hook(info);
+        let rank = SimpleCommunicator::world().rank();
+        eprintln!("ksph: error: rank {rank} panicked; aborting the MPI job");
+        SimpleCommunicator::world().abort(101);
+    }));
+    // One rayon thread per rank unless RAYON_NUM_THREADS says otherwise: the ranks are the
+    // parallelism (P ranks × all cores each would oversubscribe the machine). The results do not
+    // depend on the thread count.
+    if world.size() > 1 && std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
+    }
+    let code = match run_on(args, &world) {
+        Ok(code) => code,
+        Err(Failure(message)) => {
+            if world.rank() == 0 {
+                eprintln!("ksph: error: {message}");
+            }
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    };
+    // Every rank has agreed on the outcome; MPI is finalised when `universe` drops.
+    drop(universe);
+    code
+}
+
+/// Agreement: if any rank failed, every rank returns the lowest failing rank's message.
+fn agree<T>(world: &SimpleCommunicator, r: Result<T, Failure>) -> Result<T, Failure> {
+    let size = world.size();
+    let mine = if r.is_err() { world.rank() } else { size };
+    let mut first = size;
+    world.all_reduce_into(&mine, &mut first, SystemOperation::min());
+    if first == size {
+        return r;
+    }
+    let root = world.process_at_rank(first);
+    let mut message = match &r {
+        Err(Failure(m)) if world.rank() == first => m.clone().into_bytes(),
+        _ => Vec::new(),
+    };
+    let mut len = message.len() as u64;
+    root.broadcast_into(&mut len);
+    message.resize(len as usize, 0);
+    root.broadcast_into(&mut message[..]);
+    let text = String::from_utf8_lossy(&message).into_owned();
+    let text = if world.size() > 1 {
+        format!("{text} (rank {first} of {})", world.size())
+    } else {
+        text
+    };
+    Err(Failure(text))
+}
+
+/// The flags and inputs the distributed run does not take yet, refused by name.
+fn unsupported(args: &ApproxArgs) -> Result<(), Failure> {
+    let refuse = |what: &str| {
+        Err(Failure(format!(
+            "{what} is not supported under MPI yet (docs/distributed.md); run ksph approx as one process"
+        )))
+    };
+    if args.targets.is_some() {
+        return refuse("--targets");
+    }
+    if args.grid.grid.is_some() || args.grid.image.is_some() {
+        return refuse("--grid");
+    }
+    match args.out.as_deref() {
+        None => return refuse("output to stdout (give --out O.csv)"),
+        Some(p) if super::output::OutputFormat::of(p) != super::output::OutputFormat::Csv => {
+            return refuse(&format!("--out {} (only .csv output)", p.display()));
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Line starts cut the file into `ranks` shares of about equal bytes after the header: the
+/// header (up to and including its newline), this rank's byte range and the number of lines
+/// before it that follow the header.
+struct ShareBytes {
+    data: Vec<u8>,
+    /// Where the header ends in `data`.
+    gap: usize,
+    /// Newlines in this share (for the line numbers of the ranks after it).
+    newlines: u64,
+}
+
+fn read_share(path: &Path, rank: usize, ranks: usize) -> std::io::Result<ShareBytes> {
+    let mut file = std::fs::File::open(path)?;
+    let len = file.metadata()?.len();
+    // The header: the first line.
+    let mut header = Vec::new();
+    let mut chunk = [0u8; 65536];
+    loop {
+        let n = file.read(&mut chunk)?;
+        if n == 0 {
+            break;
+        }
+        if let Some(i) = chunk[..n].iter().position(|&c| c == b'\n') {
+            header.extend_from_slice(&chunk[..=i]);
+            break;
+        }
+        header.extend_from_slice(&chunk[..n]);
+    }
+    let start = header.len() as u64;
+    // The first line start at or after byte `b`.
+    let mut line_start = |b: u64| -> std::io::Result<u64> {
+        if b <= start {
+            return Ok(start);
+        }
+        if b >= len {
+            return Ok(len);
+        }
+        file.seek(SeekFrom::Start(b - 1))?;
+        let mut at = b - 1;
+        loop {
+            let n = file.read(&mut chunk)?;
+            if n == 0 {
+                return Ok(len);
+            }
+            if let Some(i) = chunk[..n].iter().position(|&c| c == b'\n') {
+                return Ok(at + i as u64 + 1);
+            }
+            at += n as u64;
+        }
+    };
+    let body = len - start;
+    let nominal = |r: usize| start + (body as u128 * r as u128 / ranks as u128) as u64;
+    let (a, b) = (line_start(nominal(rank))?, line_start(nominal(rank + 1))?);
+    let mut data = header;
+    let gap = data.len();
+    data.resize(gap + (b - a) as usize, 0);
+    file.seek(SeekFrom::Start(a))?;
+    file.read_exact(&mut data[gap..])?;
+    let newlines = data[gap..].iter().filter(|&&c| c == b'\n').count() as u64;
+    Ok(ShareBytes { data, gap, newlines })
+}
+
+fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Failure> {
+    let rank = world.rank() as usize;
+    let ranks = world.size() as usize;
+    let root = world.process_at_rank(0);
+    let clock = Instant::now();
+    // The same checks on every rank: they agree without a word.
+    let flags = approx::check_flags(args)?;
+    unsupported(args)?;
+    let format = args.input.format(&args.particles)?;
+    if format != Format::Csv {
+        return Err(Failure(format!(
+            "{}: only CSV particle files are read under MPI yet ({} is not; docs/distributed.md)",
+            args.particles.display(),
+            format.name()
+        )));
+    }
+    // This rank's share, its line numbers counted from the ranks before it.
+    let bytes = agree(
+        world,
+        read_share(&args.particles, rank, ranks)
+            .map_err(|e| Failure(format!("cannot read {}: {e}", args.particles.display()))),
+    )?;
+    let mut before = 0u64;
+    world.exclusive_scan_into(&bytes.newlines, &mut before, SystemOperation::sum());
+    if rank == 0 {
+        before = 0;
+    }
+    let input = snapshot::csv_share(&args.particles, &args.input, &bytes.data, bytes.gap, before);
+    drop(bytes);
+    let mut input = agree(world, input)?;
+    let n = input.len();
+    let mut total = 0u64;
+    world.all_reduce_into(&(n as u64), &mut total, SystemOperation::sum());
+    let dim = input.dim;
+    let prepared = prepare(args, &flags, &mut input, n);
+    let (setup, particles) = agree(world, prepared)?;
+    if total == 0 {
+        return Err(Failure(format!(
+            "{}: {} (the file has a header but no rows)",
+            args.particles.display(),
+            Error::EmptyParticleSet
+        )));
+    }
+    let field_names = input.field_names();
+    let columns = setup
+        .columns
+        .clone()
+        .unwrap_or_else(|| ksph::multi_index::up_to(dim, flags.order).into_iter().map(ksph::Column::Derivative).collect());
+    let vectors = vector_flags::parse(args, &input)?;
+    let vector_output = VectorOutput {
+        vectors: &vectors,
+        columns: &setup.vector_columns,
+    };
+    let extra = csv_output::Extra {
+        h_used: flags.adaptive_support,
+        order_used: setup.fallback,
+    };
+    let header = csv_output::header(dim, &field_names, &columns, &vector_output, extra);
+    if let Some(name) = csv_output::repeated_name(&header) {
+        return Err(Failure(format!(
+            "{}, line {}: the output would have two columns named {name:?} (a field or vector is named like a \
+             coordinate, rcond, lambda, h_used, order_used, status or another field's derivative); rename it",
+            args.particles.display(),
+            input.header_line.unwrap_or(1)
+        )));
+    }
+    let out = args.out.as_deref().expect("checked by `unsupported`");
+    // Rank 0 opens the temporary file at once, so that an unwritable path fails before any work.
+    let atomic = agree(world, if rank == 0 { Atomic::create(out).map(Some) } else { Ok(None) })?;
+    let mut temp = atomic
+        .as_ref()
+        .map_or_else(Vec::new, |a| a.temp_path().as_os_str().as_encoded_bytes().to_vec());
+    let mut temp_len = temp.len() as u64;
+    root.broadcast_into(&mut temp_len);
+    temp.resize(temp_len as usize, 0);
+    root.broadcast_into(&mut temp[..]);
+    let temp_path = std::path::PathBuf::from(String::from_utf8_lossy(&temp).into_owned());
+    if rank == 0 {
+        if let Some(note) = note(args, &input) {
+            eprintln!("{note}");
+        }
+        if !ksph::is_generated(dim, flags.order) {
+            eprintln!(
+                "note: (d={dim}, k={}) is not generated in this build; using the reference path (slower)",
+                flags.order
+            );
+        }
+    }
+    let read = clock.elapsed().as_secs_f64();
+
+    // The distributed evaluation.
+    let fields: Vec<&[f64]> = input.fields.iter().map(|f| f.values.as_slice()).collect();
+    let share = Share {
+        dim,
+        coords: &input.coords,
+        volumes: Some(particles.volumes()),
+        smoothing_lengths: particles
+            .smoothing_lengths()
+            .filter(|_| matches!(setup.config.smoothing, Smoothing::PerParticle)),
+        fields: &fields,
+    };
+    let result = ksph::distributed::evaluate_at_particles(world, &share, particles.periodic_box(), &setup.config);
+    let (evaluation, stats) = agree(
+        world,
+        result.map_err(|e| match e {
+            DistributedError::Here(e) => box_flags::support_failure(args, &input, &e)
+                .unwrap_or_else(|| approx::config_failure(args, e)),
+            DistributedError::Elsewhere { rank } => Failure(format!("rank {rank} failed")),
+        }),
+    )?;
+
+    // The rows, rank after rank, into rank 0's temporary file.
+    let t = Instant::now();
+    for r in 0..ranks {
+        let mine = if r == rank {
+            write_rows(&temp_path, r == 0, &header, dim, &columns, &vector_output, &input.coords, &evaluation, extra)
+                .map_err(|e| Failure(format!("cannot write {}: {e}", out.display())))
+        } else {
+            Ok(())
+        };
+        agree(world, mine)?;
+    }
+    let write = t.elapsed().as_secs_f64();
+
+    // The summary over every rank.
+    let mut counts: Vec<u64> = evaluation.status_counts().iter().map(|&(_, n)| n as u64).collect();
+    counts.push(evaluation.lower_order_count() as u64);
+    let mut sums = vec![0u64; counts.len()];
+    world.all_reduce_into(&counts[..], &mut sums[..], SystemOperation::sum());
+    let by_status: Vec<(Status, usize)> = Status::ALL.iter().zip(&sums).map(|(&s, &n)| (s, n as usize)).collect();
+    let lower = sums[Status::ALL.len()] as usize;
+    let summary = approx::summary_of(&by_status, lower, total as usize, setup.fallback);
+    let committed = match atomic {
+        Some(a) => a.commit(),
+        None => Ok(()),
+    };
+    agree(world, committed)?;
+    report(world, read, write, &stats, summary.as_str());
+    let all_ok = by_status.iter().all(|&(s, n)| s.is_ok() || n == 0);
+    Ok(if args.strict && !all_ok {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// The share checked as `approx` checks a file: the box, the vectors, the smoothing, the
+/// particle set and the configuration (errors at the file's line and column).
+fn prepare(
+    args: &ApproxArgs,
+    flags: &approx::Flags,
+    input: &mut snapshot::Snapshot,
+    n: usize,
+) -> Result<(Setup, ksph::ParticleSet), Failure> {
+    let dim = input.dim;
+    let periodic = box_flags::parse(args, dim)?;
+    let vectors = vector_flags::parse(args, input)?;
+    let (smoothing, _) = approx::smoothing(args, input.has_smoothing_lengths())?;
+    let setup = approx::setup(args, flags, dim, smoothing, &vectors)?;
+    if n == 0 {
+        // A rank with no rows has nothing to check; it still takes part. The set is a stand-in
+        // (never evaluated) that carries the box.
+        let set = ksph::ParticleSet::new(dim, &vec![0.0; dim]).map_err(|e| Failure(e.to_string()))?;
+        let set = match periodic {
+            Some(b) => {
+                let origin = b.origin().to_vec();
+                ksph::ParticleSet::new(dim, &origin)
+                    .and_then(|s| s.with_periodic_box(b))
+                    .map_err(|e| Failure(e.to_string()))?
+            }
+            None => set,
+        };
+        return Ok((setup, set));
+    }
+    let set = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
+    let particles = box_flags::apply(args, input, set, periodic)?;
+    ksph::Approximator::new(&particles, setup.config.clone())
+        .map_err(|e| box_flags::support_failure(args, input, &e).unwrap_or_else(|| approx::config_failure(args, e)))?;
+    Ok((setup, particles))
+}
+
+/// The note `approx` prints when a flag overrides the file's `h` column.
+fn note(args: &ApproxArgs, input: &snapshot::Snapshot) -> Option<String> {
+    approx::smoothing(args, input.has_smoothing_lengths()).ok().and_then(|(_, n)| n)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_rows(
+    path: &Path,
+    first: bool,
+    header: &[String],
+    dim: usize,
+    columns: &[ksph::Column],
+    vectors: &VectorOutput,
+    targets: &[f64],
+    evaluation: &ksph::Evaluation,
+    extra: csv_output::Extra,
+) -> std::io::Result<()> {
+    let file = std::fs::OpenOptions::new().append(true).open(path)?;
+    let mut out = std::io::BufWriter::new(file);
+    if first {
+        csv_output::write(&mut out, header, dim, columns, vectors, targets, evaluation, extra)?;
+    } else {
+        csv_output::write_rows(&mut out, dim, columns, vectors, targets, evaluation, extra)?;
+    }
+    out.flush()?;
+    out.get_ref().sync_data()
+}
+
+/// The summary on rank 0, and with `KSPH_TIMINGS=1` the time split (the slowest rank's per
+/// phase) and each rank's owned particles, ghosts and bytes exchanged.
+fn report(world: &SimpleCommunicator, read: f64, write: f64, stats: &Stats, summary: &str) {
+    let on = std::env::var_os("KSPH_TIMINGS").is_some_and(|v| !v.is_empty() && v != "0");
+    let mine = [
+        read,
+        stats.decomposition,
+        stats.exchange,
+        stats.evaluate,
+        write,
+        stats.owned as f64,
+        stats.ghosts as f64,
+        stats.bytes_sent as f64,
+        stats.bytes_received as f64,
+        stats.ghost_exchanges as f64,
+    ];
+    let ranks = world.size() as usize;
+    let mut all = vec![0.0f64; mine.len() * ranks];
+    world.all_gather_into(&mine[..], &mut all[..]);
+    if world.rank() != 0 {
+        return;
+    }
+    eprintln!("{summary}");
+    if !on {
+        return;
+    }
+    let per: Vec<&[f64]> = all.chunks_exact(mine.len()).collect();
+    let max = |i: usize| per.iter().map(|r| r[i]).fold(0.0, f64::max);
+    eprintln!(
+        "ksph: timings ({ranks} ranks, slowest per phase): read {:.3} s, decomposition {:.3} s, exchange {:.3} s, \
+         evaluate {:.3} s, write {:.3} s",
+        max(0),
+        max(1),
+        max(2),
+        max(3),
+        max(4)
+    );
+    for (r, s) in per.iter().enumerate() {
+        eprintln!(
+            "ksph: rank {r}: {} owned, {} ghosts (ghost fraction {:.3}), sent {} B, received {} B, {} ghost exchange(s)",
+            s[5],
+            s[6],
+            if s[5] > 0.0 { s[6] / s[5] } else { 0.0 },
+            s[7],
+            s[8],
+            s[9]
+        );
+    }
+}
