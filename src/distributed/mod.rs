@@ -41,10 +41,14 @@ use mpi::traits::{Communicator, CommunicatorCollectives};
 use std::collections::HashMap;
 use std::time::Instant;
 
-/// Cells per block side: the unit of ownership. Large enough that most blocks' neighbours are
-/// owned by the same rank (their particles are then never looked at for ghosts), small enough
-/// (8^3 cells, about a thousand particles in 3-D) to balance work finely.
+/// Cells per block side at most: the unit of ownership. Large enough that most blocks'
+/// neighbours are owned by the same rank (their particles are then never looked at for ghosts),
+/// small enough (8^3 cells, about a thousand particles in 3-D) to balance work finely; smaller
+/// on small grids, so that every rank gets many blocks.
 const BLOCK: usize = 8;
+
+/// Blocks per rank at least, where the grid has that many cells.
+const BLOCKS_PER_RANK: usize = 64;
 
 /// Regular samples per rank for the splitters of the Morton order.
 const SAMPLES: usize = 1024;
@@ -245,6 +249,8 @@ fn morton(c: [u64; 3], dim: usize, bits: u32) -> u128 {
 struct Decomposition {
     grid: Grid,
     dim: usize,
+    /// Cells per block side.
+    block: usize,
     bits: u32,
     /// Blocks per axis.
     blocks: [usize; 3],
@@ -255,7 +261,7 @@ struct Decomposition {
 impl Decomposition {
     fn block_of(&self, p: &[f64; 3]) -> [usize; 3] {
         let c = self.grid.cell_of(p);
-        [c[0] / BLOCK, c[1] / BLOCK, c[2] / BLOCK]
+        [c[0] / self.block, c[1] / self.block, c[2] / self.block]
     }
 
     fn key(&self, b: [usize; 3]) -> u128 {
@@ -282,8 +288,9 @@ impl Decomposition {
             return;
         }
         let (lo, hi) = (c as isize - reach as isize, (c + reach) as isize);
+        let block = self.block;
         let mut push = |cell: usize| {
-            let b = cell / BLOCK;
+            let b = cell / block;
             if !out.contains(&b) {
                 out.push(b);
             }
@@ -295,14 +302,14 @@ impl Decomposition {
             while x <= hi {
                 push(x.rem_euclid(n) as usize);
                 let cell = x.rem_euclid(n);
-                let next_boundary = (cell / BLOCK as isize + 1) * BLOCK as isize;
+                let next_boundary = (cell / block as isize + 1) * block as isize;
                 let step = (next_boundary - cell).min(n - cell);
                 x += step.max(1);
             }
         } else {
             let (lo, hi) = (lo.max(0) as usize, (hi as usize).min(n - 1));
-            for b in lo / BLOCK..=hi / BLOCK {
-                push(b * BLOCK);
+            for b in lo / block..=hi / block {
+                push(b * block);
             }
         }
     }
@@ -395,7 +402,12 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
     let everything = matches!(config.smoothing, Smoothing::Adaptive { neighbours } if total <= neighbours + 1);
     let grid = layout(dim, &reach, &frame, periodic);
     let grid_cells: [usize; 3] = grid.counts;
-    let blocks = std::array::from_fn(|i| if i < dim { grid_cells[i].div_ceil(BLOCK) } else { 1 });
+    let mut block = BLOCK;
+    let blocks_of = |b: usize| -> [usize; 3] { std::array::from_fn(|i| if i < dim { grid_cells[i].div_ceil(b) } else { 1 }) };
+    while block > 1 && blocks_of(block).iter().product::<usize>() < BLOCKS_PER_RANK * ranks {
+        block /= 2;
+    }
+    let blocks = blocks_of(block);
     let bits = (0..dim)
         .map(|i| usize::BITS - (blocks[i].max(1) - 1).leading_zeros())
         .max()
@@ -403,11 +415,15 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
     let mut decomposition = Decomposition {
         grid,
         dim,
+        block,
         bits,
         blocks,
         splitters: Vec::new(),
     };
     decomposition.splitters = splitters(comm, &decomposition, share, total);
+    if std::env::var_os("KSPH_DEBUG_SPLIT").is_some() {
+        eprintln!("rank {me}: counts {:?} blocks {:?} bits {} splitters {:?}", decomposition.grid.counts, decomposition.blocks, decomposition.bits, decomposition.splitters);
+    }
     stats.decomposition += clock.elapsed().as_secs_f64();
 
     // Particles to their owners.
@@ -696,7 +712,7 @@ fn ghost_exchange<C: Communicator>(
     let mut owner_cache: HashMap<[usize; 3], usize> = HashMap::new();
     // Per block: whether every block near it is ours (then its particles send nothing).
     let mut quiet: HashMap<[usize; 3], bool> = HashMap::new();
-    let span = cells.div_ceil(BLOCK) + 1;
+    let span = cells.div_ceil(d.block) + 1;
     let mut axes: [Vec<usize>; 3] = Default::default();
     let mut dest: Vec<usize> = Vec::new();
     for i in 0..owned.len() {
@@ -706,7 +722,7 @@ fn ghost_exchange<C: Communicator>(
             dest.extend((0..ranks).filter(|&r| r != me));
         } else {
             let c = d.grid.cell_of(&p);
-            let b = [c[0] / BLOCK, c[1] / BLOCK, c[2] / BLOCK];
+            let b = [c[0] / d.block, c[1] / d.block, c[2] / d.block];
             let is_quiet = *quiet.entry(b).or_insert_with(|| block_is_quiet(d, b, span, me, &mut owner_cache));
             if is_quiet {
                 continue;
