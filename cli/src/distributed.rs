@@ -292,6 +292,7 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
         }),
     )?;
 
+    fault(rank);
     // The rows, rank after rank, into rank 0's temporary file.
     let t = Instant::now();
     for r in 0..ranks {
@@ -325,6 +326,28 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// `KSPH_MPI_FAULT=panic@R` or `kill@R`: rank `R` panics, or kills itself (SIGKILL), after the
+/// evaluation and before any row is written, with rank 0's temporary output file open: the fault
+/// tests (`cli/tests/mpi.rs`) check that the job then ends non-zero and leaves no output file.
+fn fault(rank: usize) {
+    let Some(spec) = std::env::var_os("KSPH_MPI_FAULT") else { return };
+    let spec = spec.to_string_lossy();
+    let Some((what, at)) = spec.split_once('@') else { return };
+    if at.parse::<usize>().ok() != Some(rank) {
+        return;
+    }
+    match what {
+        "panic" => panic!("KSPH_MPI_FAULT: rank {rank} panics"),
+        "kill" => {
+            let _ = std::process::Command::new("kill")
+                .args(["-KILL", &std::process::id().to_string()])
+                .status();
+            std::thread::sleep(std::time::Duration::from_secs(60));
+        }
+        _ => {}
+    }
 }
 
 /// The share checked as `approx` checks a file: the box, the vectors, the smoothing, the

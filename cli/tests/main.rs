@@ -5,7 +5,8 @@
 //! indicator, `--lambda-max`, `--support adaptive` and `--refine data` (issue 10) in every
 //! subcommand, `snapshots` (HDF5 layouts written here, `.npz`, bad snapshots) and `real_snapshot`
 //! (PySPH's output, `tests/data/`) with the `hdf5` feature, `grid` (grids, slices, arrays, maps),
-//! `inputs` (`--fields`, `--type`), `periodic` for `--periodic --box`, `vector`
+//! `inputs` (`--fields`, `--type`), `periodic` for `--periodic --box`, `mpi` for `mpirun -np P ksph
+//! approx` (feature `mpi`), `vector`
 //! for `--vector` and the vector operators, and one process runner with the shared CSV and neighbourhood
 //! helpers (`util`).
 
@@ -21,6 +22,8 @@ mod general;
 mod grid;
 mod inputs;
 mod laplacian;
+#[cfg(feature = "mpi")]
+mod mpi;
 mod periodic;
 #[cfg(feature = "hdf5")]
 mod real_snapshot;
