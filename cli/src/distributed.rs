@@ -2,8 +2,9 @@
 //! the same output file as one process. Each rank reads a contiguous share of the particle CSV
 //! (byte ranges cut at line starts), checks it as `approx` checks a file, hands it to
 //! `ksph::distributed` (which decomposes, exchanges and evaluates with the unchanged pipeline)
-//! and gets its share's results back; the ranks then write their rows in rank order, one at a
-//! time, into a temporary file that rank 0 renames once every rank has succeeded.
+//! and gets its share's results back; the ranks then write their rows at once (each into a file
+//! of its own, then copied to its byte offset, the sizes of the ranks before it) into a temporary
+//! file that rank 0 renames once every rank has succeeded.
 //!
 //! Every step that can fail on one rank ends in an agreement: the lowest failing rank's message
 //! is printed once (by rank 0) and every rank exits non-zero. A panic aborts the whole job
@@ -190,27 +191,37 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     let flags = approx::check_flags(args)?;
     unsupported(args)?;
     let format = args.input.format(&args.particles)?;
-    if format != Format::Csv {
-        return Err(Failure(format!(
-            "{}: only CSV particle files are read under MPI yet ({} is not; docs/distributed.md)",
-            args.particles.display(),
-            format.name()
-        )));
-    }
-    // This rank's share, its line numbers counted from the ranks before it.
-    let bytes = agree(
-        world,
-        read_share(&args.particles, rank, ranks)
-            .map_err(|e| Failure(format!("cannot read {}: {e}", args.particles.display()))),
-    )?;
-    let mut before = 0u64;
-    world.exclusive_scan_into(&bytes.newlines, &mut before, SystemOperation::sum());
-    if rank == 0 {
-        before = 0;
-    }
-    let input = snapshot::csv_share(&args.particles, &args.input, &bytes.data, bytes.gap, before);
-    drop(bytes);
-    let mut input = agree(world, input)?;
+    // This rank's share: a CSV's byte range (its line numbers counted from the ranks before
+    // it), or an HDF5 snapshot's hyperslab of rows.
+    let mut input = match format {
+        Format::Csv => {
+            let bytes = agree(
+                world,
+                read_share(&args.particles, rank, ranks)
+                    .map_err(|e| Failure(format!("cannot read {}: {e}", args.particles.display()))),
+            )?;
+            let mut before = 0u64;
+            world.exclusive_scan_into(&bytes.newlines, &mut before, SystemOperation::sum());
+            if rank == 0 {
+                before = 0;
+            }
+            let input = snapshot::csv_share(&args.particles, &args.input, &bytes.data, bytes.gap, before);
+            drop(bytes);
+            agree(world, input)?
+        }
+        #[cfg(feature = "hdf5")]
+        Format::Swift | Format::Gadget | Format::Pysph => {
+            snapshot::hdf5::read_shares(rank, ranks);
+            agree(world, snapshot::read(&args.particles, &args.input))?
+        }
+        _ => {
+            return Err(Failure(format!(
+                "{}: {} files are not read under MPI yet (CSV and HDF5 snapshots are; docs/distributed.md)",
+                args.particles.display(),
+                format.name()
+            )));
+        }
+    };
     let n = input.len();
     let mut total = 0u64;
     world.all_reduce_into(&(n as u64), &mut total, SystemOperation::sum());
@@ -218,11 +229,12 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     let prepared = prepare(args, &flags, &mut input, n);
     let (setup, particles) = agree(world, prepared)?;
     if total == 0 {
-        return Err(Failure(format!(
-            "{}: {} (the file has a header but no rows)",
-            args.particles.display(),
-            Error::EmptyParticleSet
-        )));
+        let hint = if format == Format::Csv {
+            " (the file has a header but no rows)"
+        } else {
+            ""
+        };
+        return Err(Failure(format!("{}: {}{hint}", input.describe(), Error::EmptyParticleSet)));
     }
     let field_names = input.field_names();
     let columns = setup
@@ -293,17 +305,38 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     )?;
 
     fault(rank);
-    // The rows, rank after rank, into rank 0's temporary file.
+    // The rows of every rank at once: each formats its rows (rank 0 with the header) into a
+    // file of its own beside rank 0's temporary file, then copies them (the kernel's
+    // `copy_file_range`, no formatting again) into the temporary file at its offset, the bytes of
+    // the ranks before it.
     let t = Instant::now();
-    for r in 0..ranks {
-        let mine = if r == rank {
-            write_rows(&temp_path, r == 0, &header, dim, &columns, &vector_output, &input.coords, &evaluation, extra)
-                .map_err(|e| Failure(format!("cannot write {}: {e}", out.display())))
+    let part = std::path::PathBuf::from(format!("{}.rank{rank}", temp_path.display()));
+    let formatted = (|| -> std::io::Result<u64> {
+        let mut out = std::io::BufWriter::new(std::fs::File::create(&part)?);
+        if rank == 0 {
+            csv_output::write(&mut out, &header, dim, &columns, &vector_output, &input.coords, &evaluation, extra)?;
         } else {
-            Ok(())
-        };
-        agree(world, mine)?;
+            csv_output::write_rows(&mut out, dim, &columns, &vector_output, &input.coords, &evaluation, extra)?;
+        }
+        out.flush()?;
+        Ok(out.get_ref().metadata()?.len())
+    })();
+    let cannot = |e: std::io::Error| Failure(format!("cannot write {}: {e}", out.display()));
+    let size = agree(world, formatted.map_err(cannot))?;
+    let mut at = 0u64;
+    world.exclusive_scan_into(&size, &mut at, SystemOperation::sum());
+    if rank == 0 {
+        at = 0;
     }
+    let copied = (|| -> std::io::Result<()> {
+        let mut from = std::fs::File::open(&part)?;
+        let mut to = std::fs::OpenOptions::new().write(true).open(&temp_path)?;
+        to.seek(SeekFrom::Start(at))?;
+        std::io::copy(&mut from, &mut to)?;
+        to.sync_data()
+    })();
+    let _ = std::fs::remove_file(&part);
+    agree(world, copied.map_err(cannot))?;
     let write = t.elapsed().as_secs_f64();
 
     // The summary over every rank.
@@ -388,29 +421,6 @@ fn prepare(
 /// The note `approx` prints when a flag overrides the file's `h` column.
 fn note(args: &ApproxArgs, input: &snapshot::Snapshot) -> Option<String> {
     approx::smoothing(args, input.has_smoothing_lengths()).ok().and_then(|(_, n)| n)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn write_rows(
-    path: &Path,
-    first: bool,
-    header: &[String],
-    dim: usize,
-    columns: &[ksph::Column],
-    vectors: &VectorOutput,
-    targets: &[f64],
-    evaluation: &ksph::Evaluation,
-    extra: csv_output::Extra,
-) -> std::io::Result<()> {
-    let file = std::fs::OpenOptions::new().append(true).open(path)?;
-    let mut out = std::io::BufWriter::new(file);
-    if first {
-        csv_output::write(&mut out, header, dim, columns, vectors, targets, evaluation, extra)?;
-    } else {
-        csv_output::write_rows(&mut out, dim, columns, vectors, targets, evaluation, extra)?;
-    }
-    out.flush()?;
-    out.get_ref().sync_data()
 }
 
 /// The summary on rank 0, and with `KSPH_TIMINGS=1` the time split (the slowest rank's per

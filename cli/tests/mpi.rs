@@ -102,19 +102,31 @@ fn scene(dim: usize, n: usize, with_h: Option<f64>, seed: u64) -> String {
 /// bytes; for more than one rank, every rank must own particles and hold ghosts (a run that left
 /// everything on one rank would be identical trivially).
 fn same_bytes(name: &str, csv: &str, args: &[&str]) {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = Dir::new(name);
     let particles = dir.write("p.csv", csv);
+    same_output(name, &dir, &particles, args);
+}
+
+/// [`same_bytes`] on a particle file already written.
+fn same_output(name: &str, dir: &Dir, particles: &str, args: &[&str]) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let particles = particles.to_string();
     let want_path = dir.path("single.csv");
-    let mut full: Vec<&str> = vec!["--particles", &particles, "--kernel", "wendland-c4", "--out", &want_path];
+    let mut full: Vec<&str> = vec!["--particles", &particles, "--out", &want_path];
     full.extend(args);
+    if !args.contains(&"--kernel") {
+        full.extend(["--kernel", "wendland-c4"]);
+    }
     let out = single(&full);
     assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
     let want = std::fs::read(&want_path).unwrap();
     for p in ranks() {
         let got_path = dir.path(&format!("mpi{p}.csv"));
-        let mut full: Vec<&str> = vec!["--particles", &particles, "--kernel", "wendland-c4", "--out", &got_path];
+        let mut full: Vec<&str> = vec!["--particles", &particles, "--out", &got_path];
         full.extend(args);
+        if !args.contains(&"--kernel") {
+            full.extend(["--kernel", "wendland-c4"]);
+        }
         let run = mpirun(p, &full, &[]);
         assert_eq!(run.code, Some(0), "{name}, {p} ranks:\n{}", run.stderr);
         let got = std::fs::read(&got_path).unwrap();
@@ -194,6 +206,20 @@ fn requests_fallback_and_lambda() {
         "req",
         &csv,
         &["--derivs", "gradient,laplacian", "--h", "0.05", "--lambda", "--fallback", "lower-order"],
+    );
+}
+
+/// An HDF5 snapshot (PySPH's Taylor–Green vortex, per-particle h) read as hyperslabs of rows.
+#[cfg(feature = "hdf5")]
+#[test]
+fn hdf5_snapshot_read_as_hyperslabs() {
+    let dir = Dir::new("hdf5");
+    let file = format!("{}/tests/data/taylor_green_nx30.hdf5", env!("CARGO_MANIFEST_DIR"));
+    same_output(
+        "tg30",
+        &dir,
+        &file,
+        &["--fields", "u,v", "--order", "2", "--kernel", "quintic-spline"],
     );
 }
 

@@ -421,9 +421,6 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
         splitters: Vec::new(),
     };
     decomposition.splitters = splitters(comm, &decomposition, share, total);
-    if std::env::var_os("KSPH_DEBUG_SPLIT").is_some() {
-        eprintln!("rank {me}: counts {:?} blocks {:?} bits {} splitters {:?}", decomposition.grid.counts, decomposition.blocks, decomposition.bits, decomposition.splitters);
-    }
     stats.decomposition += clock.elapsed().as_secs_f64();
 
     // Particles to their owners.

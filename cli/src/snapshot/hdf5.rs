@@ -15,6 +15,17 @@ pub struct H5 {
     pub path: PathBuf,
 }
 
+/// One MPI rank's share (`distributed.rs`): `(rank, ranks)`. Set, every per-particle dataset of
+/// `n` rows is read as the hyperslab of rows `rank n / ranks .. (rank + 1) n / ranks`, and
+/// messages name rows of the file ([`super::file_row`]).
+static SHARE: std::sync::OnceLock<(usize, usize)> = std::sync::OnceLock::new();
+
+/// Makes this process read rank `rank`'s share of every dataset (once, before any read).
+#[cfg(feature = "mpi")]
+pub fn read_shares(rank: usize, ranks: usize) {
+    let _ = SHARE.set((rank, ranks));
+}
+
 /// The longest fixed-length string attribute read (longer ones are cut there).
 const MAX_TEXT: usize = 4096;
 
@@ -113,9 +124,20 @@ impl H5 {
                 d.name()
             )));
         }
-        let values = d
-            .read_raw::<f64>()
-            .map_err(|e| Failure(format!("cannot read {}, dataset {}: {e}", self.name(), d.name())))?;
+        let cannot = |e: hdf5::Error| Failure(format!("cannot read {}, dataset {}: {e}", self.name(), d.name()));
+        let values = match SHARE.get() {
+            None => d.read_raw::<f64>().map_err(cannot)?,
+            Some(&(rank, ranks)) => {
+                let n = shape[0];
+                let (a, b) = (rank * n / ranks, (rank + 1) * n / ranks);
+                super::set_row_offset(a);
+                if shape.len() == 1 {
+                    d.read_slice_1d::<f64, _>(a..b).map_err(cannot)?.into_iter().collect()
+                } else {
+                    d.read_slice_2d::<f64, _>((a..b, ..)).map_err(cannot)?.into_iter().collect()
+                }
+            }
+        };
         Ok((values, columns))
     }
 

@@ -222,7 +222,7 @@ impl Snapshot {
     pub fn at_cell(&self, index: usize, name: &str, what: impl std::fmt::Display) -> Failure {
         match &self.locator {
             Some(l) => l.at_cell(index, name, what),
-            None => Failure(format!("{}, row {index} ({name}): {what}", self.describe())),
+            None => Failure(format!("{}, row {} ({name}): {what}", self.describe(), file_row(index))),
         }
     }
 
@@ -254,8 +254,9 @@ impl Snapshot {
             // under- or overflowed is named here.
             if let Some((row, &v)) = values.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
                 return Err(Failure(format!(
-                    "{file}, {}, row {row}: the smoothing length converted to ksph's h ({v:e}) is not a finite number > 0",
-                    h.source
+                    "{file}, {}, row {}: the smoothing length converted to ksph's h ({v:e}) is not a finite number > 0",
+                    h.source,
+                    file_row(row)
                 )));
             }
             set = set.with_smoothing_lengths(values).map_err(fail)?;
@@ -381,6 +382,20 @@ pub fn quoted(names: &[String]) -> String {
     names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")
 }
 
+/// The rows before this MPI rank's share of an HDF5 snapshot (`hdf5::read_shares`; 0 in one
+/// process), added to the rows messages name.
+static ROW_OFFSET: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+#[cfg(feature = "hdf5")]
+fn set_row_offset(rows: usize) {
+    ROW_OFFSET.store(rows, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Row `row` of what was read, as a row of the file.
+pub fn file_row(row: usize) -> usize {
+    row + ROW_OFFSET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// The first row of `values` that is not finite: `(row, value)`.
 pub fn first_non_finite(values: &[f64]) -> Option<(usize, f64)> {
     values.iter().position(|v| !v.is_finite()).map(|i| (i, values[i]))
@@ -410,8 +425,9 @@ pub fn volumes_from(
         )));
     }
     let mut volumes = Vec::with_capacity(densities.len());
-    for (row, &rho) in densities.iter().enumerate() {
-        let m = mass(row);
+    for (i, &rho) in densities.iter().enumerate() {
+        let m = mass(i);
+        let row = file_row(i);
         if !m.is_finite() || m <= 0.0 {
             return Err(Failure(format!(
                 "{file}, {what_m}, row {row}: the mass {m} is not a finite number > 0"
@@ -444,8 +460,9 @@ pub enum Masses<'a> {
 pub fn check_smoothing_lengths(file: &Path, values: &[f64], what: &str) -> Result<(), Failure> {
     match values.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
         Some(row) => Err(Failure(format!(
-            "{}, {what}, row {row}: the smoothing length {} is not a finite number > 0",
+            "{}, {what}, row {}: the smoothing length {} is not a finite number > 0",
             file.display(),
+            file_row(row),
             values[row]
         ))),
         None => Ok(()),
@@ -459,12 +476,13 @@ pub fn check_finite(file: &Path, values: &[f64], columns: usize, what: &str) -> 
         Some((i, v)) if columns > 1 => Err(Failure(format!(
             "{}, {what}, row {}, column {}: {v} is not a finite number",
             file.display(),
-            i / columns,
+            file_row(i / columns),
             i % columns
         ))),
         Some((i, v)) => Err(Failure(format!(
-            "{}, {what}, row {i}: {v} is not a finite number",
-            file.display()
+            "{}, {what}, row {}: {v} is not a finite number",
+            file.display(),
+            file_row(i)
         ))),
         None => Ok(()),
     }
