@@ -234,13 +234,19 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
         } else {
             ""
         };
-        return Err(Failure(format!("{}: {}{hint}", input.describe(), Error::EmptyParticleSet)));
+        return Err(Failure(format!(
+            "{}: {}{hint}",
+            input.describe(),
+            Error::EmptyParticleSet
+        )));
     }
     let field_names = input.field_names();
-    let columns = setup
-        .columns
-        .clone()
-        .unwrap_or_else(|| ksph::multi_index::up_to(dim, flags.order).into_iter().map(ksph::Column::Derivative).collect());
+    let columns = setup.columns.clone().unwrap_or_else(|| {
+        ksph::multi_index::up_to(dim, flags.order)
+            .into_iter()
+            .map(ksph::Column::Derivative)
+            .collect()
+    });
     let vectors = vector_flags::parse(args, &input)?;
     let vector_output = VectorOutput {
         vectors: &vectors,
@@ -261,7 +267,14 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     }
     let out = args.out.as_deref().expect("checked by `unsupported`");
     // Rank 0 opens the temporary file at once, so that an unwritable path fails before any work.
-    let atomic = agree(world, if rank == 0 { Atomic::create(out).map(Some) } else { Ok(None) })?;
+    let atomic = agree(
+        world,
+        if rank == 0 {
+            Atomic::create(out).map(Some)
+        } else {
+            Ok(None)
+        },
+    )?;
     let mut temp = atomic
         .as_ref()
         .map_or_else(Vec::new, |a| a.temp_path().as_os_str().as_encoded_bytes().to_vec());
@@ -298,8 +311,9 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     let (evaluation, stats) = agree(
         world,
         result.map_err(|e| match e {
-            DistributedError::Here(e) => box_flags::support_failure(args, &input, &e)
-                .unwrap_or_else(|| approx::config_failure(args, e)),
+            DistributedError::Here(e) => {
+                box_flags::support_failure(args, &input, &e).unwrap_or_else(|| approx::config_failure(args, e))
+            }
             DistributedError::Elsewhere { rank } => Failure(format!("rank {rank} failed")),
         }),
     )?;
@@ -314,9 +328,26 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     let formatted = (|| -> std::io::Result<u64> {
         let mut out = std::io::BufWriter::new(std::fs::File::create(&part)?);
         if rank == 0 {
-            csv_output::write(&mut out, &header, dim, &columns, &vector_output, &input.coords, &evaluation, extra)?;
+            csv_output::write(
+                &mut out,
+                &header,
+                dim,
+                &columns,
+                &vector_output,
+                &input.coords,
+                &evaluation,
+                extra,
+            )?;
         } else {
-            csv_output::write_rows(&mut out, dim, &columns, &vector_output, &input.coords, &evaluation, extra)?;
+            csv_output::write_rows(
+                &mut out,
+                dim,
+                &columns,
+                &vector_output,
+                &input.coords,
+                &evaluation,
+                extra,
+            )?;
         }
         out.flush()?;
         Ok(out.get_ref().metadata()?.len())
@@ -365,7 +396,9 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
 /// evaluation and before any row is written, with rank 0's temporary output file open: the fault
 /// tests (`cli/tests/mpi.rs`) check that the job then ends non-zero and leaves no output file.
 fn fault(rank: usize) {
-    let Some(spec) = std::env::var_os("KSPH_MPI_FAULT") else { return };
+    let Some(spec) = std::env::var_os("KSPH_MPI_FAULT") else {
+        return;
+    };
     let spec = spec.to_string_lossy();
     let Some((what, at)) = spec.split_once('@') else { return };
     if at.parse::<usize>().ok() != Some(rank) {
@@ -420,7 +453,9 @@ fn prepare(
 
 /// The note `approx` prints when a flag overrides the file's `h` column.
 fn note(args: &ApproxArgs, input: &snapshot::Snapshot) -> Option<String> {
-    approx::smoothing(args, input.has_smoothing_lengths()).ok().and_then(|(_, n)| n)
+    approx::smoothing(args, input.has_smoothing_lengths())
+        .ok()
+        .and_then(|(_, n)| n)
 }
 
 /// The summary on rank 0, and with `KSPH_TIMINGS=1` the time split (the slowest rank's per

@@ -30,7 +30,15 @@ struct MpiRun {
 fn mpirun(p: usize, args: &[&str], env: &[(&str, &str)]) -> MpiRun {
     let mut command = Command::new("timeout");
     command
-        .args(["120", "mpirun", "--allow-run-as-root", "--oversubscribe", "--bind-to", "none", "-np"])
+        .args([
+            "120",
+            "mpirun",
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "--bind-to",
+            "none",
+            "-np",
+        ])
         .arg(p.to_string())
         .arg(env!("CARGO_BIN_EXE_ksph"))
         .arg("approx")
@@ -131,12 +139,21 @@ fn same_output(name: &str, dir: &Dir, particles: &str, args: &[&str]) {
         assert_eq!(run.code, Some(0), "{name}, {p} ranks:\n{}", run.stderr);
         let got = std::fs::read(&got_path).unwrap();
         if got != want {
-            let first = got.iter().zip(&want).position(|(a, b)| a != b).unwrap_or(got.len().min(want.len()));
+            let first = got
+                .iter()
+                .zip(&want)
+                .position(|(a, b)| a != b)
+                .unwrap_or(got.len().min(want.len()));
             let line = want[..first].iter().filter(|&&c| c == b'\n').count() + 1;
             panic!("{name}, {p} ranks: the output differs from one process's, first at line {line}");
         }
         let stats = per_rank(&run.stderr);
-        assert_eq!(stats.len(), p, "{name}, {p} ranks: one report per rank:\n{}", run.stderr);
+        assert_eq!(
+            stats.len(),
+            p,
+            "{name}, {p} ranks: one report per rank:\n{}",
+            run.stderr
+        );
         if p > 1 {
             assert!(
                 stats.iter().all(|&(owned, ghosts)| owned > 0 && ghosts > 0),
@@ -174,10 +191,18 @@ fn fixed_h_3d_open_and_periodic() {
 fn per_particle_h_2d_and_3d_open_and_periodic() {
     let csv = scene(2, 1500, Some(0.045), 3);
     same_bytes("pp2", &csv, &ORDER);
-    same_bytes("pp2p", &csv, &[&ORDER[..], &["--periodic", "--box", "0,0:1,1"]].concat());
+    same_bytes(
+        "pp2p",
+        &csv,
+        &[&ORDER[..], &["--periodic", "--box", "0,0:1,1"]].concat(),
+    );
     let csv = scene(3, 2000, Some(0.1), 4);
     same_bytes("pp3", &csv, &ORDER);
-    same_bytes("pp3p", &csv, &[&ORDER[..], &["--periodic", "--box", "0,0,0:1,1,1"]].concat());
+    same_bytes(
+        "pp3p",
+        &csv,
+        &[&ORDER[..], &["--periodic", "--box", "0,0,0:1,1,1"]].concat(),
+    );
 }
 
 #[test]
@@ -205,7 +230,15 @@ fn requests_fallback_and_lambda() {
     same_bytes(
         "req",
         &csv,
-        &["--derivs", "gradient,laplacian", "--h", "0.05", "--lambda", "--fallback", "lower-order"],
+        &[
+            "--derivs",
+            "gradient,laplacian",
+            "--h",
+            "0.05",
+            "--lambda",
+            "--fallback",
+            "lower-order",
+        ],
     );
 }
 
@@ -235,19 +268,50 @@ fn a_failing_rank_ends_the_job_without_output() {
     csv += "0.5,zero,1,1\n";
     let bad = dir.write("bad.csv", &csv);
     let out = dir.path("out.csv");
-    let args = ["--particles", &bad, "--kernel", "wendland-c4", "--order", "2", "--h", "0.08", "--out", &out];
+    let args = [
+        "--particles",
+        &bad,
+        "--kernel",
+        "wendland-c4",
+        "--order",
+        "2",
+        "--h",
+        "0.08",
+        "--out",
+        &out,
+    ];
     let run = mpirun(3, &args, &[]);
     assert_eq!(run.code, Some(2), "{}", run.stderr);
     let needle = format!("line {}, column 2 (y)", lines + 1);
     assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
-    assert!(run.stderr.contains(&needle) && run.stderr.contains("\"zero\" is not a number"), "{}", run.stderr);
+    assert!(
+        run.stderr.contains(&needle) && run.stderr.contains("\"zero\" is not a number"),
+        "{}",
+        run.stderr
+    );
     assert!(!std::path::Path::new(&out).exists());
 
     let good = dir.write("good.csv", scene(2, 600, None, 8));
-    let args = ["--particles", &good, "--kernel", "wendland-c4", "--order", "2", "--h", "0.08", "--out", &out];
+    let args = [
+        "--particles",
+        &good,
+        "--kernel",
+        "wendland-c4",
+        "--order",
+        "2",
+        "--h",
+        "0.08",
+        "--out",
+        &out,
+    ];
     for fault in ["panic@1", "kill@1"] {
         let run = mpirun(2, &args, &[("KSPH_MPI_FAULT", fault)]);
-        assert!(run.code.is_some_and(|c| c != 0 && c != 124), "{fault}: exit {:?}\n{}", run.code, run.stderr);
+        assert!(
+            run.code.is_some_and(|c| c != 0 && c != 124),
+            "{fault}: exit {:?}\n{}",
+            run.code,
+            run.stderr
+        );
         assert!(!std::path::Path::new(&out).exists(), "{fault}: an output file was left");
         if fault.starts_with("panic") {
             assert!(run.stderr.contains("rank 1 panicked"), "{}", run.stderr);
@@ -265,7 +329,20 @@ fn unsupported_flags_are_refused() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = Dir::new("unsupported");
     let p = dir.write("p.csv", scene(2, 50, None, 9));
-    let run = mpirun(2, &["--particles", &p, "--kernel", "wendland-c4", "--order", "1", "--h", "0.2"], &[]);
+    let run = mpirun(
+        2,
+        &[
+            "--particles",
+            &p,
+            "--kernel",
+            "wendland-c4",
+            "--order",
+            "1",
+            "--h",
+            "0.2",
+        ],
+        &[],
+    );
     assert_eq!(run.code, Some(2));
     assert!(run.stderr.contains("give --out O.csv"), "{}", run.stderr);
     assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);

@@ -403,7 +403,8 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
     let grid = layout(dim, &reach, &frame, periodic);
     let grid_cells: [usize; 3] = grid.counts;
     let mut block = BLOCK;
-    let blocks_of = |b: usize| -> [usize; 3] { std::array::from_fn(|i| if i < dim { grid_cells[i].div_ceil(b) } else { 1 }) };
+    let blocks_of =
+        |b: usize| -> [usize; 3] { std::array::from_fn(|i| if i < dim { grid_cells[i].div_ceil(b) } else { 1 }) };
     while block > 1 && blocks_of(block).iter().product::<usize>() < BLOCKS_PER_RANK * ranks {
         block /= 2;
     }
@@ -582,9 +583,7 @@ fn reach_for(
             let mut volume = 1.0;
             let mut extent = 0.0f64;
             for i in 0..dim {
-                let l = periodic
-                    .and_then(|b| b.length(i))
-                    .unwrap_or(frame.hi[i] - frame.lo[i]);
+                let l = periodic.and_then(|b| b.length(i)).unwrap_or(frame.hi[i] - frame.lo[i]);
                 extent = extent.max(l);
                 volume *= l;
             }
@@ -720,7 +719,9 @@ fn ghost_exchange<C: Communicator>(
         } else {
             let c = d.grid.cell_of(&p);
             let b = [c[0] / d.block, c[1] / d.block, c[2] / d.block];
-            let is_quiet = *quiet.entry(b).or_insert_with(|| block_is_quiet(d, b, span, me, &mut owner_cache));
+            let is_quiet = *quiet
+                .entry(b)
+                .or_insert_with(|| block_is_quiet(d, b, span, me, &mut owner_cache));
             if is_quiet {
                 continue;
             }
@@ -814,7 +815,8 @@ fn merged(
         .iter()
         .flat_map(|r| r[1..1 + dim].iter().map(|&w| f64::from_bits(w)))
         .collect();
-    let mut set = ParticleSet::new(dim, &coords)?.with_volumes(all.iter().map(|r| f64::from_bits(r[1 + dim])).collect())?;
+    let mut set =
+        ParticleSet::new(dim, &coords)?.with_volumes(all.iter().map(|r| f64::from_bits(r[1 + dim])).collect())?;
     if layout.has_h {
         set = set.with_smoothing_lengths(all.iter().map(|r| f64::from_bits(r[2 + dim])).collect())?;
     }

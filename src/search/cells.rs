@@ -93,7 +93,9 @@ impl Grid {
     /// The narrowest cell width over the axes of the dimension.
     #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
     pub fn min_width(&self) -> f64 {
-        (0..self.dim).map(|i| 1.0 / self.inv_size[i]).fold(f64::INFINITY, f64::min)
+        (0..self.dim)
+            .map(|i| 1.0 / self.inv_size[i])
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The cell of `x`, clamped into the grid (a target outside it is placed in the nearest cell;

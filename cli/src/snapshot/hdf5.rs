@@ -134,7 +134,10 @@ impl H5 {
                 if shape.len() == 1 {
                     d.read_slice_1d::<f64, _>(a..b).map_err(cannot)?.into_iter().collect()
                 } else {
-                    d.read_slice_2d::<f64, _>((a..b, ..)).map_err(cannot)?.into_iter().collect()
+                    d.read_slice_2d::<f64, _>((a..b, ..))
+                        .map_err(cannot)?
+                        .into_iter()
+                        .collect()
                 }
             }
         };
