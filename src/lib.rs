@@ -33,6 +33,7 @@
 //! | solve | `solve/` | per-target system: generated and reference paths, refinement |
 //! | evaluation | `eval/` | approximator, fused pipeline, stencils, requests |
 //! | audit | `audit/` | reproduction audit, test scenes, proptest strategies |
+//! | distributed | `distributed/` | feature `mpi`: evaluation over MPI ranks, bit for bit one process's (docs/distributed.md) |
 //!
 //! The public paths of earlier releases (`ksph::approximator`, `ksph::system`, …) are
 //! re-exported below and keep working.

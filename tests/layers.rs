@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 /// The layers, lowest first: the foundation files, then one folder each.
-const ORDER: [&str; 9] = [
+const ORDER: [&str; 10] = [
     "error",
     "status",
     "multi_index",
@@ -15,6 +15,7 @@ const ORDER: [&str; 9] = [
     "solve",
     "eval",
     "audit",
+    "distributed",
 ];
 
 /// The layer behind each name `lib.rs` re-exports at the root (`crate::Config`,

@@ -797,7 +797,8 @@ fn vtu_statuses_of_targets_that_could_not_be_checked() {
 }
 
 /// `cargo build` warned that code in nom 3 and quick-xml 0.22 (pulled in by vtkio 0.6) will be
-/// rejected by a future Rust: none of them may come back into the workspace's lock file.
+/// rejected by a future Rust: none of them may come back into the workspace's lock file. (nom 7,
+/// which bindgen builds MPI's bindings with under the feature `mpi`, draws no such warning.)
 #[test]
 fn no_dependency_with_future_incompatible_code() {
     let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.lock")).unwrap();
@@ -812,7 +813,11 @@ fn no_dependency_with_future_incompatible_code() {
     }
     assert!(packages.iter().any(|(n, _)| n == "ksph-cli"), "read the lock file");
     for (n, v) in &packages {
-        assert!(n != "vtkio" && n != "nom", "{n} {v} is in Cargo.lock");
+        assert!(n != "vtkio", "{n} {v} is in Cargo.lock");
+        if n == "nom" {
+            let major: u32 = v.split('.').next().unwrap().parse().unwrap();
+            assert!(major >= 7, "nom {v} is in Cargo.lock");
+        }
         if n == "quick-xml" {
             let minor: u32 = v.split('.').nth(1).unwrap().parse().unwrap();
             assert!(v.starts_with("0.") && minor >= 30, "quick-xml {v} is in Cargo.lock");
