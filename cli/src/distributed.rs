@@ -473,6 +473,8 @@ fn report(world: &SimpleCommunicator, read: f64, write: f64, stats: &Stats, summ
         stats.bytes_sent as f64,
         stats.bytes_received as f64,
         stats.ghost_exchanges as f64,
+        stats.stored_cells as f64,
+        stats.grid_cells as f64,
     ];
     let ranks = world.size() as usize;
     let mut all = vec![0.0f64; mine.len() * ranks];
@@ -497,13 +499,16 @@ fn report(world: &SimpleCommunicator, read: f64, write: f64, stats: &Stats, summ
     );
     for (r, s) in per.iter().enumerate() {
         eprintln!(
-            "ksph: rank {r}: {} owned, {} ghosts (ghost fraction {:.3}), sent {} B, received {} B, {} ghost exchange(s)",
+            "ksph: rank {r}: {} owned, {} ghosts (ghost fraction {:.3}), sent {} B, received {} B, {} ghost exchange(s), \
+             cell list of {} of the grid's {} cells",
             s[5],
             s[6],
             if s[5] > 0.0 { s[6] / s[5] } else { 0.0 },
             s[7],
             s[8],
-            s[9]
+            s[9],
+            s[10],
+            s[11]
         );
     }
 }

@@ -99,6 +99,10 @@ pub struct Stats {
     /// Particles this rank owns (its targets) and ghosts it holds.
     pub owned: usize,
     pub ghosts: usize,
+    /// Cells of the grid this rank's cell list stores (its window; 0 on the k-d tree paths) and
+    /// of the whole grid.
+    pub stored_cells: usize,
+    pub grid_cells: usize,
     /// Ghost exchanges (2 when a neighbour count needed a wider reach than the first).
     pub ghost_exchanges: usize,
     /// Bytes this rank sent and received in all exchanges.
@@ -219,6 +223,18 @@ impl Records {
             *slot = f64::from_bits(r[1 + a]);
         }
         p
+    }
+
+    /// Keeps the particles whose position `keep` says yes to.
+    fn retain(&mut self, keep: impl Fn(&[f64; 3]) -> bool) {
+        let s = self.layout.stride();
+        let mut out = Vec::with_capacity(self.words.len());
+        for i in 0..self.len() {
+            if keep(&self.position(i)) {
+                out.extend_from_slice(&self.words[i * s..(i + 1) * s]);
+            }
+        }
+        self.words = out;
     }
 
     /// Sorted by global index (records are moved whole).
@@ -358,12 +374,6 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
         comm,
         if total == 0 {
             Err(Error::EmptyParticleSet)
-        } else if total > u32::MAX as usize {
-            Err(Error::Length {
-                what: "the particle set (at most 2^32 − 1 particles)".into(),
-                expected: u32::MAX as usize,
-                found: total,
-            })
         } else {
             Ok(())
         },
@@ -388,10 +398,11 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
         .map_or(0.0, |h| h.iter().copied().fold(0.0, f64::max));
     let mut h_max = 0.0f64;
     comm.all_reduce_into(&h_max_local, &mut h_max, SystemOperation::max());
-    let frame = Frame {
+    let mut frame = Frame {
         lo: glo,
         hi: ghi,
         len: total,
+        window: None,
     };
     let support = kernel.support_radius();
     let factor = match config.support {
@@ -402,6 +413,7 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
     let everything = matches!(config.smoothing, Smoothing::Adaptive { neighbours } if total <= neighbours + 1);
     let grid = layout(dim, &reach, &frame, periodic);
     let grid_cells: [usize; 3] = grid.counts;
+    stats.grid_cells = grid.cells();
     let mut block = BLOCK;
     let blocks_of =
         |b: usize| -> [usize; 3] { std::array::from_fn(|i| if i < dim { grid_cells[i].div_ceil(b) } else { 1 }) };
@@ -478,6 +490,31 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
             ghosts = ghost_exchange(comm, &decomposition, &owned, cells, false, &mut stats)?;
             stats.ghost_exchanges = 2;
         }
+    }
+    // The fused pipeline's cell list stores only this rank's window of the whole grid: its
+    // owned cells and `reach` cells around them (ghosts beyond it, sent for a neighbouring block,
+    // are never read).
+    if reach.pipeline && owned.len() > 0 {
+        let window = window_of(&decomposition.grid, &owned, reach.cells);
+        let stored = decomposition.grid.windowed(window.0, window.1);
+        let cells: usize = window.1[..dim].iter().product();
+        agree(
+            comm,
+            if cells > u32::MAX as usize / 2 {
+                Err(Error::Length {
+                    what: "one rank's window of the cell grid (at most 2^31 cells)".into(),
+                    expected: u32::MAX as usize / 2,
+                    found: cells,
+                })
+            } else {
+                Ok(())
+            },
+        )?;
+        ghosts.retain(|p| stored.stores(p));
+        frame.window = Some(window);
+        stats.stored_cells = cells;
+    } else {
+        agree(comm, Ok(()))?;
     }
     stats.ghosts = ghosts.len();
 
@@ -749,6 +786,40 @@ fn ghost_exchange<C: Communicator>(
     let words = agree(comm, outbox.exchange(comm, stats))?;
     stats.exchange += t.elapsed().as_secs_f64();
     Ok(Records { layout, words })
+}
+
+/// The cells of the whole grid a rank's cell list must store: the bounding box of its owned
+/// particles' cells and `reach` cells around it, clamped along an open axis, the whole axis along
+/// a periodic one when it would wrap onto itself. `(first, count)` per axis.
+fn window_of(grid: &Grid, owned: &Records, reach: usize) -> ([usize; 3], [usize; 3]) {
+    let dim = owned.layout.dim;
+    let mut lo = [usize::MAX; 3];
+    let mut hi = [0usize; 3];
+    for i in 0..owned.len() {
+        let c = grid.global_cell_of(&owned.position(i));
+        for a in 0..dim {
+            lo[a] = lo[a].min(c[a]);
+            hi[a] = hi[a].max(c[a]);
+        }
+    }
+    let mut base = [0usize; 3];
+    let mut count = [1usize; 3];
+    for a in 0..dim {
+        let n = grid.counts[a];
+        if grid.period()[a].is_some() {
+            let span = hi[a] - lo[a] + 1 + 2 * reach;
+            if span >= n {
+                (base[a], count[a]) = (0, n);
+            } else {
+                (base[a], count[a]) = ((lo[a] + n - reach) % n, span);
+            }
+        } else {
+            let first = lo[a].saturating_sub(reach);
+            let last = (hi[a] + reach).min(n - 1);
+            (base[a], count[a]) = (first, last - first + 1);
+        }
+    }
+    (base, count)
 }
 
 /// Whether every block within `span` blocks of `b` (wrapping or clamping as the grid does) is

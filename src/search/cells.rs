@@ -27,7 +27,12 @@ pub(crate) struct Grid {
     /// Cells per unit length, per axis (they differ along periodic axes, where a whole number
     /// of cells fills the period).
     inv_size: [f64; 3],
+    /// Cells stored per axis: the whole grid's, or a window's ([`Grid::windowed`]).
     pub counts: [usize; 3],
+    /// The whole grid's cells per axis, and the first stored cell along each (0 for the whole
+    /// grid).
+    global: [usize; 3],
+    base: [usize; 3],
     /// The period of each periodic axis.
     period: [Option<f64>; 3],
 }
@@ -80,8 +85,75 @@ impl Grid {
             origin: lo,
             inv_size,
             counts,
+            global: counts,
+            base: [0; 3],
             period,
         })
+    }
+
+    /// This grid with only the cells `base[i] .. base[i] + count[i]` of each axis stored
+    /// (wrapping along a periodic axis): one rank's window of the whole grid
+    /// (`ksph::distributed`). A particle's cell is computed on the whole grid exactly as without
+    /// a window, then stored relative to `base`, so the cells, their order around a target and
+    /// their particles are the whole grid's.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn windowed(&self, base: [usize; 3], count: [usize; 3]) -> Grid {
+        let mut g = self.clone();
+        for i in 0..self.dim {
+            assert!(
+                base[i] < self.global[i] && count[i] >= 1 && count[i] <= self.global[i],
+                "a window inside the grid"
+            );
+            if self.period[i].is_none() {
+                assert!(base[i] + count[i] <= self.global[i], "a window inside the grid");
+            }
+        }
+        g.base = base;
+        g.counts = count;
+        g
+    }
+
+    /// The stored index along `axis` of the whole grid's cell `c`, if the window stores it.
+    #[inline]
+    fn local(&self, axis: usize, c: usize) -> Option<usize> {
+        let n = self.global[axis];
+        let l = if self.period[axis].is_some() {
+            (c + n - self.base[axis]) % n
+        } else {
+            c.checked_sub(self.base[axis])?
+        };
+        (l < self.counts[axis]).then_some(l)
+    }
+
+    /// The whole grid's cell of stored index `l` along `axis`.
+    #[inline]
+    fn global_of(&self, axis: usize, l: usize) -> usize {
+        match self.period[axis] {
+            Some(_) => (l + self.base[axis]) % self.global[axis],
+            None => l + self.base[axis],
+        }
+    }
+
+    /// The whole grid's cell of `x` (clamped into the grid), along each axis.
+    #[inline]
+    pub fn global_cell_of(&self, x: &[f64; 3]) -> [usize; 3] {
+        let mut c = [0; 3];
+        for i in 0..self.dim {
+            let v = ((x[i] - self.origin[i]) * self.inv_size[i]).floor();
+            c[i] = if v.is_finite() && v > 0.0 {
+                (v as usize).min(self.global[i] - 1)
+            } else {
+                0
+            };
+        }
+        c
+    }
+
+    /// Whether the window stores the cell of `x`.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn stores(&self, x: &[f64; 3]) -> bool {
+        let c = self.global_cell_of(x);
+        (0..self.dim).all(|i| self.local(i, c[i]).is_some())
     }
 
     /// The period of each axis (`None`: open).
@@ -100,15 +172,16 @@ impl Grid {
 
     /// The cell of `x`, clamped into the grid (a target outside it is placed in the nearest cell;
     /// the distance test then finds what, if anything, is in reach).
+    /// In a window, a point outside it is placed in the window's nearest stored cell along
+    /// each axis (no particle is: `ksph::distributed` keeps only those it stores).
     #[inline]
     pub fn cell_of(&self, x: &[f64; 3]) -> [usize; 3] {
-        let mut c = [0; 3];
+        let mut c = self.global_cell_of(x);
         for i in 0..self.dim {
-            let v = ((x[i] - self.origin[i]) * self.inv_size[i]).floor();
-            c[i] = if v.is_finite() && v > 0.0 {
-                (v as usize).min(self.counts[i] - 1)
-            } else {
-                0
+            c[i] = match self.local(i, c[i]) {
+                Some(l) => l,
+                None if self.period[i].is_none() && c[i] < self.base[i] => 0,
+                None => self.counts[i] - 1,
             };
         }
         c
@@ -132,7 +205,7 @@ impl Grid {
     /// `(first, last, σ)` of consecutive cells whose particles' offsets lose `σ` (`±L` for cells
     /// reached through a periodic face, else 0), in the order of the unwrapped axis.
     fn window(&self, axis: usize, c: usize) -> ([(usize, usize, f64); 2], usize) {
-        let n = self.counts[axis];
+        let n = self.global[axis];
         let mut out = [(0, 0, 0.0); 2];
         match self.period[axis] {
             Some(l) if axis < self.dim => {
@@ -160,6 +233,42 @@ impl Grid {
             _ => (out, 1),
         }
     }
+
+    /// [`Grid::window`] around stored cell `c`, as runs of stored cells: each segment cut to the
+    /// cells the window stores, in the same order (without a window, the segments themselves).
+    fn stored_window(&self, axis: usize, c: usize) -> ([(usize, usize, f64); 5], usize) {
+        let mut out = [(0, 0, 0.0); 5];
+        if axis >= self.dim {
+            return (out, 1);
+        }
+        let (segments, n) = self.window(axis, self.global_of(axis, c));
+        let mut len = 0;
+        for &(first, last, sigma) in &segments[..n] {
+            let mut run: Option<(usize, usize)> = None;
+            for g in first..=last {
+                run = match (self.local(axis, g), run) {
+                    (Some(l), Some((a, b))) if l == b + 1 => Some((a, l)),
+                    (Some(l), Some((a, b))) => {
+                        out[len] = (a, b, sigma);
+                        len += 1;
+                        Some((l, l))
+                    }
+                    (Some(l), None) => Some((l, l)),
+                    (None, Some((a, b))) => {
+                        out[len] = (a, b, sigma);
+                        len += 1;
+                        None
+                    }
+                    (None, None) => None,
+                };
+            }
+            if let Some((a, b)) = run {
+                out[len] = (a, b, sigma);
+                len += 1;
+            }
+        }
+        (out, len)
+    }
 }
 
 /// Particles sorted by cell.
@@ -183,7 +292,13 @@ impl SortedParticles {
         let dim = particles.dim();
         let grid = match particles.frame() {
             // One rank's share of a larger set: the whole set's grid (`ksph::distributed`).
-            Some(f) => Grid::layout(dim, radius, f.lo, f.hi, f.len, particles.periodic_box())?,
+            Some(f) => {
+                let grid = Grid::layout(dim, radius, f.lo, f.hi, f.len, particles.periodic_box())?;
+                match f.window {
+                    Some((base, count)) => grid.windowed(base, count),
+                    None => grid,
+                }
+            }
             None => {
                 let mut lo = [0.0f64; 3];
                 let mut hi = [0.0f64; 3];
@@ -255,9 +370,9 @@ impl SortedParticles {
         out.clear();
         shifts.clear();
         let g = &self.grid;
-        let (xs, nx) = g.window(0, c[0]);
-        let (ys, ny) = g.window(1, c[1]);
-        let (zs, nz) = g.window(2, c[2]);
+        let (xs, nx) = g.stored_window(0, c[0]);
+        let (ys, ny) = g.stored_window(1, c[1]);
+        let (zs, nz) = g.stored_window(2, c[2]);
         for &(z0, z1, sz) in &zs[..nz] {
             for z in z0..=z1 {
                 for &(y0, y1, sy) in &ys[..ny] {

@@ -30,6 +30,9 @@ pub(crate) struct Frame {
     pub lo: [f64; 3],
     pub hi: [f64; 3],
     pub len: usize,
+    /// The cells of the whole grid this rank stores, `(first, count)` per axis
+    /// (`Grid::windowed`): the cell list's memory follows the rank's region, not the whole run's.
+    pub window: Option<([usize; 3], [usize; 3])>,
 }
 
 /// Checks a flat row-major `n × dim` coordinate array and returns padded points.
