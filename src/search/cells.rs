@@ -171,16 +171,16 @@ impl Grid {
     }
 
     /// The cell of `x`, clamped into the grid (a target outside it is placed in the nearest cell;
-    /// the distance test then finds what, if anything, is in reach).
-    /// In a window, a point outside it is placed in the window's nearest stored cell along
-    /// each axis (no particle is: `ksph::distributed` keeps only those it stores).
+    /// the distance test then finds what, if anything, is in reach). In a window, a point
+    /// outside it is placed in the window's nearest stored cell along each axis (no particle is:
+    /// `ksph::distributed` keeps only those it stores).
     #[inline]
     pub fn cell_of(&self, x: &[f64; 3]) -> [usize; 3] {
         let mut c = self.global_cell_of(x);
-        for i in 0..self.dim {
-            c[i] = match self.local(i, c[i]) {
+        for (i, ci) in c.iter_mut().enumerate().take(self.dim) {
+            *ci = match self.local(i, *ci) {
                 Some(l) => l,
-                None if self.period[i].is_none() && c[i] < self.base[i] => 0,
+                None if self.period[i].is_none() && *ci < self.base[i] => 0,
                 None => self.counts[i] - 1,
             };
         }
