@@ -390,3 +390,91 @@ impl SortedParticles {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::search::particles::Frame;
+
+    /// The candidates of a target, as particle indices of `to_whole` and their periods.
+    fn candidates(s: &SortedParticles, x: &[f64; 3], to_whole: &[usize]) -> Vec<(usize, [f64; 3])> {
+        let (mut runs, mut shifts) = (Vec::new(), Vec::new());
+        s.runs(s.grid.cell_of(x), &mut runs, &mut shifts);
+        let mut out = Vec::new();
+        for (&(lo, hi), &sigma) in runs.iter().zip(&shifts) {
+            for k in s.start[lo]..s.start[hi + 1] {
+                out.push((to_whole[s.order[k as usize] as usize], sigma));
+            }
+        }
+        out
+    }
+
+    /// A window of the grid (`ksph::distributed`) holding the particles of its cells, in index
+    /// order, gives every target at least `REACH` cells inside it the whole grid's candidates in
+    /// the whole grid's order, with the same periods, in an open box and across a periodic face.
+    #[test]
+    fn a_window_gives_the_whole_grids_candidates_in_order() {
+        let mut state = 7u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 3000;
+        let coords: Vec<f64> = (0..2 * n).map(|_| next()).collect();
+        let radius = 0.1;
+        for periodic in [false, true] {
+            let boxed = |set: ParticleSet| match periodic {
+                true => set
+                    .with_periodic_box(PeriodicBox::new(&[0.0, 0.0], &[1.0, 1.0]).unwrap())
+                    .unwrap(),
+                false => set,
+            };
+            let whole_set = boxed(ParticleSet::new(2, &coords).unwrap());
+            let whole = SortedParticles::build(&whole_set, radius).unwrap();
+            let g = &whole.grid;
+            // Along x a window across the face (periodic) or at the upper end (open).
+            let nx = g.counts[0];
+            let base = [if periodic { nx - 3 } else { nx - 10 }, 2, 0];
+            let count = [10, 9, 1];
+            let window = g.windowed(base, count);
+            let keep: Vec<usize> = (0..n).filter(|&j| window.stores(&whole_set.position(j))).collect();
+            assert!(keep.len() < n / 2, "the window holds part of the particles");
+            let sub: Vec<f64> = keep.iter().flat_map(|&j| coords[2 * j..2 * j + 2].to_vec()).collect();
+            let mut lo = [0.0; 3];
+            let mut hi = [0.0; 3];
+            for i in 0..2 {
+                lo[i] = coords.iter().skip(i).step_by(2).copied().fold(f64::INFINITY, f64::min);
+                hi[i] = coords
+                    .iter()
+                    .skip(i)
+                    .step_by(2)
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max);
+            }
+            let frame = Frame {
+                lo,
+                hi,
+                len: n,
+                window: Some((base, count)),
+            };
+            let part_set = boxed(ParticleSet::new(2, &sub).unwrap()).with_frame(frame);
+            let part = SortedParticles::build(&part_set, radius).unwrap();
+            let identity: Vec<usize> = (0..n).collect();
+            let mut checked = 0;
+            for &j in &keep {
+                let x = whole_set.position(j);
+                let c = part.grid.cell_of(&x);
+                if (0..2).any(|i| c[i] < REACH || c[i] + REACH >= count[i]) {
+                    continue;
+                }
+                let want = candidates(&whole, &x, &identity);
+                assert!(!want.is_empty());
+                assert_eq!(candidates(&part, &x, &keep), want, "particle {j}, periodic {periodic}");
+                checked += 1;
+            }
+            assert!(checked > 50, "{checked} targets checked");
+        }
+    }
+}
