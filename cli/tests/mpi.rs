@@ -256,6 +256,56 @@ fn hdf5_snapshot_read_as_hyperslabs() {
     );
 }
 
+/// More ranks than rows: ranks with an empty share, or owning nothing, still take part (fixed h,
+/// per-particle h, and a neighbour count that takes every particle).
+#[test]
+fn ranks_without_particles() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = Dir::new("empty");
+    let p = dir.write("p.csv", scene(2, 3, Some(0.5), 10));
+    let cases: [&[&str]; 3] = [&["--h", "0.7"], &[], &["--neighbors", "2"]];
+    for (k, extra) in cases.iter().enumerate() {
+        let want_path = dir.path(&format!("single{k}.csv"));
+        let mut args = vec![
+            "--particles",
+            &p,
+            "--kernel",
+            "wendland-c4",
+            "--order",
+            "0",
+            "--out",
+            &want_path,
+        ];
+        args.extend(*extra);
+        let out = single(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let got_path = dir.path(&format!("mpi{k}.csv"));
+        let mut args = vec![
+            "--particles",
+            &p,
+            "--kernel",
+            "wendland-c4",
+            "--order",
+            "0",
+            "--out",
+            &got_path,
+        ];
+        args.extend(*extra);
+        let run = mpirun(4, &args, &[]);
+        assert_eq!(run.code, Some(0), "{extra:?}:\n{}", run.stderr);
+        assert_eq!(
+            std::fs::read(&got_path).unwrap(),
+            std::fs::read(&want_path).unwrap(),
+            "{extra:?}"
+        );
+        let stats = per_rank(&run.stderr);
+        assert!(
+            stats.iter().any(|&(owned, _)| owned == 0),
+            "{extra:?}: a rank without particles: {stats:?}"
+        );
+    }
+}
+
 /// How the last rank's bad cell, a panic and a killed rank end: non-zero, the message once, no
 /// output file (only, after a kill, rank 0's hidden `.NAME.*.part` temporary may remain).
 #[test]

@@ -433,26 +433,39 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
         blocks,
         splitters: Vec::new(),
     };
-    decomposition.splitters = splitters(comm, &decomposition, share, total);
+    // Each particle's block key, once: for the splitters and for its owner.
+    let keys: Vec<u128> = share
+        .coords
+        .chunks_exact(dim)
+        .map(|c| {
+            let mut p = [0.0; 3];
+            p[..dim].copy_from_slice(c);
+            decomposition.key(decomposition.block_of(&p))
+        })
+        .collect();
+    decomposition.splitters = splitters(comm, &keys, total);
     stats.decomposition += clock.elapsed().as_secs_f64();
 
     // Particles to their owners.
     let t = Instant::now();
+    // The same record layout on every rank, from the configuration (a rank with no particles
+    // has no smoothing lengths to show for it).
     let layout = Layout {
         dim,
-        has_h: share.smoothing_lengths.is_some(),
+        has_h: matches!(config.smoothing, Smoothing::PerParticle),
         fields: share.fields.len(),
     };
     let mut outbox = Outbox::new(ranks, layout.stride());
     for i in 0..n {
         let mut p = [0.0; 3];
         p[..dim].copy_from_slice(&share.coords[i * dim..(i + 1) * dim]);
-        let owner = decomposition.owner_of_block(decomposition.block_of(&p));
+        let owner = decomposition.splitters.partition_point(|&s| s <= keys[i]);
         let out = &mut outbox.to[owner];
         out.push(offset + i as u64);
         out.extend(p[..dim].iter().map(|v| v.to_bits()));
         out.push(share.volumes.map_or(1.0, |v| v[i]).to_bits());
-        if let Some(h) = share.smoothing_lengths {
+        if layout.has_h {
+            let h = share.smoothing_lengths.expect("checked: per-particle h needs them");
             out.push(h[i].to_bits());
         }
         out.extend(share.fields.iter().map(|f| f[i].to_bits()));
@@ -472,7 +485,8 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
         let t = Instant::now();
         let local = merged(&owned, &ghosts, periodic, None);
         let needed = match &local {
-            Ok(Some(set)) => farthest_needed(set, &owned, neighbours, periodic) * factor,
+            _ if owned.len() == 0 => 0.0,
+            Ok(Some((set, _))) => farthest_needed(set, &owned, neighbours, periodic) * factor,
             _ => f64::INFINITY,
         };
         let mut widest = 0.0f64;
@@ -525,9 +539,7 @@ pub fn evaluate_at_particles<C: CommunicatorCollectives>(
         .flat_map(|i| owned.position(i)[..dim].to_vec())
         .collect();
     let result = match &local {
-        Some(set) => {
-            // The fields of the local set, in its (global index) order.
-            let fields = local_fields(&owned, &ghosts);
+        Some((set, fields)) => {
             let refs: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
             Approximator::new(set, config.clone()).and_then(|a| a.evaluate(&targets, &refs))
         }
@@ -667,18 +679,9 @@ fn layout(dim: usize, reach: &Reach, frame: &Frame, periodic: Option<&PeriodicBo
 
 /// The Morton keys splitting the particles into `ranks` ranges of about equal counts, from
 /// regular samples of every rank's sorted keys, each weighted by the particles it stands for.
-fn splitters<C: CommunicatorCollectives>(comm: &C, d: &Decomposition, share: &Share<'_>, total: usize) -> Vec<u128> {
+fn splitters<C: CommunicatorCollectives>(comm: &C, keys: &[u128], total: usize) -> Vec<u128> {
     let ranks = comm.size() as usize;
-    let dim = d.dim;
-    let mut keys: Vec<u128> = share
-        .coords
-        .chunks_exact(dim)
-        .map(|c| {
-            let mut p = [0.0; 3];
-            p[..dim].copy_from_slice(c);
-            d.key(d.block_of(&p))
-        })
-        .collect();
+    let mut keys = keys.to_vec();
     keys.sort_unstable();
     let m = SAMPLES.min(keys.len());
     // (key high, key low, weight bits) per sample.
@@ -867,14 +870,17 @@ fn block_is_quiet(
     true
 }
 
+/// A rank's particle set and its field values, one vector per field.
+type Local = (ParticleSet, Vec<Vec<f64>>);
+
 /// The owned and ghost particles as one set in global index order (`None` if there are none),
-/// laid out in `frame` when given.
+/// laid out in `frame` when given, and their field values in that order.
 fn merged(
     owned: &Records,
     ghosts: &Records,
     periodic: Option<&PeriodicBox>,
     frame: Option<Frame>,
-) -> Result<Option<ParticleSet>, Error> {
+) -> Result<Option<Local>, Error> {
     let all = union(owned, ghosts);
     if all.is_empty() {
         return Ok(None);
@@ -898,7 +904,11 @@ fn merged(
     if let Some(f) = frame {
         set = set.with_frame(f);
     }
-    Ok(Some(set))
+    let first = 2 + dim + layout.has_h as usize;
+    let fields = (0..layout.fields)
+        .map(|f| all.iter().map(|r| f64::from_bits(r[first + f])).collect())
+        .collect();
+    Ok(Some((set, fields)))
 }
 
 /// The records of both, in global index order (disjoint: a rank never receives its own).
@@ -909,16 +919,6 @@ fn union<'a>(owned: &'a Records, ghosts: &'a Records) -> Vec<&'a [u64]> {
         .collect();
     all.sort_unstable_by_key(|r| r[0]);
     all
-}
-
-/// The field values of [`union`]'s particles, one vector per field.
-fn local_fields(owned: &Records, ghosts: &Records) -> Vec<Vec<f64>> {
-    let layout = owned.layout;
-    let first = 2 + layout.dim + layout.has_h as usize;
-    let all = union(owned, ghosts);
-    (0..layout.fields)
-        .map(|f| all.iter().map(|r| f64::from_bits(r[first + f])).collect())
-        .collect()
 }
 
 /// The largest distance from an owned target to its `neighbours + 1`-th nearest particle of
