@@ -48,19 +48,31 @@ wall() { # label, command...: runs it, prints its wall time and stderr, leaves t
   KSPH_TIMINGS=1 "$@" 2>"$dir/stderr.txt"
   t1=$(date +%s.%N)
   took=$(python3 -c "print(f'{$t1 - $t0:.3f}')")
+  # The phases' sum (the slowest rank's per phase under MPI): the run without process start-up,
+  # MPI_Init and the launcher.
+  phases=$(python3 - "$dir/stderr.txt" <<'EOF2'
+import re, sys
+line = next(l for l in open(sys.argv[1]) if "timings" in l)
+phases = line.split(";")[0].split(":", 2)[-1]
+total = sum(float(x) for x in re.findall(r"([0-9.]+) s\b", phases))
+print(f"{total:.3f}")
+EOF2
+)
   echo
-  echo "== $label: $took s"
+  echo "== $label: $took s wall, $phases s in its phases"
   grep -v '^note:' "$dir/stderr.txt" || true
 }
 
 wall "one process, one core (RAYON_NUM_THREADS=1)" env RAYON_NUM_THREADS=1 "$bin" "${args[@]}" --out "$dir/single.csv"
 base=$took
+base_phases=$phases
+ratio() { python3 -c "print(f'throughput: {$base / $took:.2f} x the one-core process (wall), {$base_phases / $phases:.2f} x (phases)')"; }
 wall "one process, every core" "$bin" "${args[@]}" --out "$dir/threads.csv"
-echo "throughput: $(python3 -c "print(f'{$base / $took:.2f}')") x the one-core process"
+ratio
 cmp "$dir/single.csv" "$dir/threads.csv" && echo "output: identical to the one-core process's"
 for p in "${ranks[@]}"; do
   wall "mpirun -np $p" timeout 3600 mpirun --allow-run-as-root --oversubscribe --bind-to core -np "$p" \
     "$bin" "${args[@]}" --out "$dir/mpi$p.csv"
-  echo "throughput: $(python3 -c "print(f'{$base / $took:.2f}')") x the one-core process"
+  ratio
   cmp "$dir/single.csv" "$dir/mpi$p.csv" && echo "output: identical to the one-core process's"
 done
