@@ -39,6 +39,37 @@ use mpi::collective::SystemOperation;
 use mpi::datatype::{Partition, PartitionMut};
 use mpi::traits::{Communicator, CommunicatorCollectives};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A multiplicative hash for block coordinates (small integers, not chosen by an adversary):
+/// the maps of blocks are looked up once per owned particle, where SipHash would cost more than
+/// the rest of the lookup.
+#[derive(Default)]
+struct BlockHasher(u64);
+
+impl Hasher for BlockHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
+}
+
+type BlockMap<V> = HashMap<[usize; 3], V, BuildHasherDefault<BlockHasher>>;
 use std::time::Instant;
 
 /// Cells per block side at most: the unit of ownership. Large enough that most blocks'
@@ -745,9 +776,9 @@ fn ghost_exchange<C: Communicator>(
     let me = comm.rank() as usize;
     let layout = owned.layout;
     let mut outbox = Outbox::new(ranks, layout.stride());
-    let mut owner_cache: HashMap<[usize; 3], usize> = HashMap::new();
+    let mut owner_cache: BlockMap<usize> = BlockMap::default();
     // Per block: whether every block near it is ours (then its particles send nothing).
-    let mut quiet: HashMap<[usize; 3], bool> = HashMap::new();
+    let mut quiet: BlockMap<bool> = BlockMap::default();
     let span = cells.div_ceil(d.block) + 1;
     let mut axes: [Vec<usize>; 3] = Default::default();
     let mut dest: Vec<usize> = Vec::new();
@@ -827,13 +858,7 @@ fn window_of(grid: &Grid, owned: &Records, reach: usize) -> ([usize; 3], [usize;
 
 /// Whether every block within `span` blocks of `b` (wrapping or clamping as the grid does) is
 /// owned by `me`.
-fn block_is_quiet(
-    d: &Decomposition,
-    b: [usize; 3],
-    span: usize,
-    me: usize,
-    cache: &mut HashMap<[usize; 3], usize>,
-) -> bool {
+fn block_is_quiet(d: &Decomposition, b: [usize; 3], span: usize, me: usize, cache: &mut BlockMap<usize>) -> bool {
     let range = |axis: usize| -> Vec<usize> {
         if axis >= d.dim {
             return vec![0];
