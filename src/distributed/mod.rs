@@ -779,7 +779,13 @@ fn ghost_exchange<C: Communicator>(
     let mut owner_cache: BlockMap<usize> = BlockMap::default();
     // Per block: whether every block near it is ours (then its particles send nothing).
     let mut quiet: BlockMap<bool> = BlockMap::default();
-    let span = cells.div_ceil(d.block) + 1;
+    // The blocks a cell's window can reach along each axis: `cells` cells are at most
+    // ⌈cells / block⌉ blocks away, one more across a periodic face whose last block is partial.
+    let span: [usize; 3] = std::array::from_fn(|a| {
+        let n = d.grid.counts[a];
+        let partial = d.grid.period()[a].is_some() && !n.is_multiple_of(d.block);
+        cells.div_ceil(d.block) + partial as usize
+    });
     let mut axes: [Vec<usize>; 3] = Default::default();
     let mut dest: Vec<usize> = Vec::new();
     for i in 0..owned.len() {
@@ -856,9 +862,10 @@ fn window_of(grid: &Grid, owned: &Records, reach: usize) -> ([usize; 3], [usize;
     (base, count)
 }
 
-/// Whether every block within `span` blocks of `b` (wrapping or clamping as the grid does) is
+/// Whether every block within `span[a]` blocks of `b` along each axis `a` (wrapping or clamping as
+/// the grid does) is
 /// owned by `me`.
-fn block_is_quiet(d: &Decomposition, b: [usize; 3], span: usize, me: usize, cache: &mut BlockMap<usize>) -> bool {
+fn block_is_quiet(d: &Decomposition, b: [usize; 3], span: [usize; 3], me: usize, cache: &mut BlockMap<usize>) -> bool {
     let range = |axis: usize| -> Vec<usize> {
         if axis >= d.dim {
             return vec![0];
@@ -866,7 +873,7 @@ fn block_is_quiet(d: &Decomposition, b: [usize; 3], span: usize, me: usize, cach
         let nb = d.blocks[axis] as isize;
         let periodic = d.grid.period()[axis].is_some();
         let mut v = Vec::new();
-        for o in -(span as isize)..=span as isize {
+        for o in -(span[axis] as isize)..=span[axis] as isize {
             let x = b[axis] as isize + o;
             let x = if periodic {
                 x.rem_euclid(nb)
