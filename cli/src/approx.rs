@@ -172,16 +172,17 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let mut timings = Timings::start();
     let mut input = snapshot::read(&args.particles, &args.input)?;
     let dim = input.dim;
-    let periodic = box_flags::parse(args, dim)?;
+    let periodic = box_flags::parse(args, &input)?;
     let vectors = vector_flags::parse(args, &input)?;
     let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
     let grid = Grid::from_args(&args.grid, &input)?;
     let set = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
-    // The box from the flags (`--periodic --box`); a snapshot's own header box (`input.box_size`,
-    // `input.periodic`) is reported in the output but not applied unless the flags say so.
-    let particles = box_flags::apply(args, &input, set, periodic)?;
+    // The box from the flags (`--periodic [--box]`) or the snapshot's header.
+    let particles = box_flags::apply(&input, set, periodic.as_ref())?;
     // The library's errors, with the flag or file line they come from.
-    let failure_of = |e: Error| box_flags::support_failure(args, &input, &e).unwrap_or_else(|| config_failure(args, e));
+    let failure_of = |e: Error| {
+        box_flags::support_failure(args, &input, periodic.as_ref(), &e).unwrap_or_else(|| config_failure(args, e))
+    };
     let method = if args.plain {
         Method::PlainSph
     } else {
@@ -307,7 +308,7 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
         evaluation: &evaluation,
         vectors: &vector_output,
         extra,
-        info: RunInfo::new(args.plain, &input, approximator.config(), &summary),
+        info: RunInfo::new(args.plain, &input, periodic.as_ref(), approximator.config(), &summary),
     };
     if let (Some(path), Some(grid), Some(shown)) = (&args.grid.image, &grid, shown) {
         image::render_results(path, grid, &results, shown)?;

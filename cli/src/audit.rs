@@ -139,6 +139,7 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         // The audit works in an open box on scalar fields.
         periodic: None,
         periodic_box: None,
+        no_periodic: true,
         vectors: Vec::new(),
     }
 }

@@ -1,15 +1,33 @@
-//! `--periodic [AXES]` and `--box LO:HI` of `ksph approx`: the periodic box of a CSV particle
-//! file (which has no box of its own), checked before any work, and the library's box errors
-//! turned back into the flag or the file's line and column they come from (docs/method.md §11).
+//! `--periodic [AXES]`, `--box LO:HI` and `--no-periodic` of `ksph approx`: the periodic box,
+//! from the flags or from a snapshot's header (SWIFT's `InitialConditions:periodic`, GADGET's
+//! `PERIODIC`, with `BoxSize`), checked before any work, and the library's box errors turned back
+//! into the flag, header or line and column they come from (docs/method.md §11).
 
 use super::csv_input::AXES;
 use super::snapshot::Snapshot;
 use super::{ApproxArgs, Failure};
 use ksph::{Error, ParticleSet, PeriodicBox};
 
+/// The periodic box of a run and where it came from, for messages and the output's attributes.
+pub struct BoxChoice {
+    pub periodic: PeriodicBox,
+    /// `--box 0,0:1,1`, or `the header's periodic box (BoxSize 1, 0.8) of snap.hdf5`.
+    pub source: String,
+}
+
 /// `--box LO:HI` as given, for messages.
 fn box_flag(args: &ApproxArgs) -> String {
     format!("--box {}", args.periodic_box.as_deref().unwrap_or_default())
+}
+
+/// The header's box as a source, for messages.
+fn header_source(file: &Snapshot, size: &[f64]) -> String {
+    let size: Vec<String> = size.iter().map(|v| v.to_string()).collect();
+    format!(
+        "the header's periodic box of {}, BoxSize {}; --no-periodic treats it as open",
+        file.path.display(),
+        size.join(", ")
+    )
 }
 
 /// The periodic axes `--periodic` names (`all`, its value when given alone, is every axis).
@@ -63,19 +81,46 @@ fn corner(text: &str, which: &str, dim: usize, flag: &str, file: &str) -> Result
         .collect()
 }
 
-/// The box `--periodic` and `--box` ask for, or `None` without `--periodic`.
-pub fn parse(args: &ApproxArgs, dim: usize) -> Result<Option<PeriodicBox>, Failure> {
-    let Some(axes) = &args.periodic else {
-        return Ok(None);
-    };
+/// The box of the run: `--periodic` with `--box`, or `--periodic` alone on a snapshot whose header
+/// gives `BoxSize` (origin 0), or, with no flag, the header's box where the header says it is
+/// periodic; `None` with `--no-periodic`, for an open box, or when the header gives no size (the
+/// note says so).
+pub fn parse(args: &ApproxArgs, input: &Snapshot) -> Result<Option<BoxChoice>, Failure> {
+    let dim = input.dim;
     let file = args.particles.display().to_string();
+    let header_box = input.box_size.as_deref().filter(|b| b.len() == dim);
+    if args.no_periodic {
+        return Ok(None);
+    }
+    let Some(axes) = &args.periodic else {
+        if input.periodic != Some(true) {
+            return Ok(None);
+        }
+        let Some(size) = header_box else {
+            eprintln!(
+                "ksph: note: the header of {file} says the box is periodic but gives no {dim}-D BoxSize; \
+                 the box is treated as open (give --periodic --box LO:HI to wrap it)"
+            );
+            return Ok(None);
+        };
+        let source = header_source(input, size);
+        let periodic = PeriodicBox::new(&vec![0.0; dim], size).map_err(|e| Failure(format!("{source}: {e}")))?;
+        return Ok(Some(BoxChoice { periodic, source }));
+    };
     let periodic = periodic_axes(axes, dim, &file)?;
     let Some(text) = &args.periodic_box else {
-        return Err(Failure(format!(
-            "--periodic needs the box: give its corners with --box LO:HI (e.g. --box {}:{}); {file} has no box",
-            vec!["0"; dim].join(","),
-            vec!["1"; dim].join(",")
-        )));
+        let Some(size) = header_box else {
+            return Err(Failure(format!(
+                "--periodic needs the box: give its corners with --box LO:HI (e.g. --box {}:{}); {file} has no box",
+                vec!["0"; dim].join(","),
+                vec!["1"; dim].join(",")
+            )));
+        };
+        let lengths: Vec<Option<f64>> = (0..dim).map(|i| periodic[i].then_some(size[i])).collect();
+        let source = header_source(input, size);
+        let periodic =
+            PeriodicBox::with_open_axes(&vec![0.0; dim], &lengths).map_err(|e| Failure(format!("{source}: {e}")))?;
+        return Ok(Some(BoxChoice { periodic, source }));
     };
     let flag = box_flag(args);
     let Some((lo, hi)) = text.split_once(':') else {
@@ -101,39 +146,33 @@ pub fn parse(args: &ApproxArgs, dim: usize) -> Result<Option<PeriodicBox>, Failu
         }
         lengths.push(Some(hi[i] - lo[i]));
     }
-    PeriodicBox::with_open_axes(&lo, &lengths)
-        .map(Some)
-        .map_err(|e| Failure(format!("{flag}: {e}")))
+    let periodic = PeriodicBox::with_open_axes(&lo, &lengths).map_err(|e| Failure(format!("{flag}: {e}")))?;
+    Ok(Some(BoxChoice { periodic, source: flag }))
 }
 
 /// The particle set in the box, if there is one; a particle outside it is reported at its line
 /// and coordinate column.
-pub fn apply(
-    args: &ApproxArgs,
-    file: &Snapshot,
-    set: ParticleSet,
-    periodic: Option<PeriodicBox>,
-) -> Result<ParticleSet, Failure> {
-    let Some(b) = periodic else { return Ok(set) };
-    set.with_periodic_box(b).map_err(|e| match &e {
+pub fn apply(file: &Snapshot, set: ParticleSet, choice: Option<&BoxChoice>) -> Result<ParticleSet, Failure> {
+    let Some(choice) = choice else { return Ok(set) };
+    set.with_periodic_box(choice.periodic.clone()).map_err(|e| match &e {
         Error::OutsideBox { index, axis, .. } => {
-            file.at_cell(*index, &axis.to_string(), format_args!("{e} ({})", box_flag(args)))
+            file.at_cell(*index, &axis.to_string(), format_args!("{e} ({})", choice.source))
         }
-        _ => Failure(format!("{}: {e}", box_flag(args))),
+        _ => Failure(format!("{}: {e}", choice.source)),
     })
 }
 
 /// A support larger than half the box, with the flag or line that set the smoothing length;
 /// `None` for any other error.
-pub fn support_failure(args: &ApproxArgs, file: &Snapshot, e: &Error) -> Option<Failure> {
+pub fn support_failure(args: &ApproxArgs, file: &Snapshot, choice: Option<&BoxChoice>, e: &Error) -> Option<Failure> {
     let Error::SupportExceedsBox { item, .. } = e else {
         return None;
     };
-    let flag = box_flag(args);
+    let source = choice.map_or_else(|| box_flag(args), |c| c.source.clone());
     Some(match (args.h, args.neighbours, item) {
-        (Some(h), _, _) => Failure(format!("--h {h} {flag}: {e}")),
-        (_, Some(n), _) => Failure(format!("--neighbors {n} {flag}: {e}")),
-        (_, _, Some(("particle", j))) => file.at_cell(*j, "h", format_args!("{e} ({flag})")),
-        _ => Failure(format!("{flag}: {e}")),
+        (Some(h), _, _) => Failure(format!("--h {h} {source}: {e}")),
+        (_, Some(n), _) => Failure(format!("--neighbors {n} {source}: {e}")),
+        (_, _, Some(("particle", j))) => file.at_cell(*j, "h", format_args!("{e} ({source})")),
+        _ => Failure(format!("{source}: {e}")),
     })
 }

@@ -87,7 +87,9 @@ vel_strain_xy ((u_y + v_x)/2), … for i ≤ j. A target where such a sum overfl
 Periodic boxes (docs/method.md §11): `--periodic --box 0,0:1,1` makes the unit square periodic;
 every particle must lie in the box (a particle outside is an error naming its line), targets may
 lie anywhere (each stands for its image in the box). The kernel's support R·h must be at most
-half the box length along every periodic axis, else the run is refused.
+half the box length along every periodic axis, else the run is refused. A snapshot whose header
+says its box is periodic (SWIFT, GADGET) is wrapped around [0, BoxSize] without a flag;
+`--periodic` alone takes the header's box too, and `--no-periodic` treats it as open.
 
 A target that is not ok (too_few_neighbors, ill_conditioned, unstable_stencil, non_finite) has
 empty derivative cells; its rcond is still given (0 where no system was formed). Numbers are
@@ -259,6 +261,11 @@ pub struct ApproxArgs {
         allow_hyphen_values = true
     )]
     pub periodic_box: Option<String>,
+    /// Treat the box as open even where the snapshot's header says it is periodic (without
+    /// --periodic, a periodic header box is wrapped: SWIFT's `InitialConditions:periodic`,
+    /// GADGET's `PERIODIC`, with `BoxSize`).
+    #[arg(long, conflicts_with_all = ["periodic", "periodic_box"])]
+    pub no_periodic: bool,
     /// A vector field: its component columns in axis order, optionally named (`--vector u,v`,
     /// `--vector vel=vx,vy,vz`; default name: the component names joined, `uv`). Repeatable.
     /// Its operators are asked for in --derivs (divergence, curl, gradient-tensor, strain-rate);

@@ -4,8 +4,9 @@
 //! vorticity `ω = v_x − u_y = 4πA cos 2πx cos 2πy` and the divergence `u_x + v_y = 0`.
 //!
 //! What is checked, per file:
-//! - the CLI read what the file holds: its derivatives are bit for bit those of the library on
-//!   the file's arrays (positions, volumes `m/ρ`, PySPH's `h` as ksph's `h`);
+//! - the CLI read what the file holds: its derivatives and its vector operators (`--vector
+//!   vel=u,v --derivs gradient,divergence,curl`) are bit for bit those of the library on the
+//!   file's arrays (positions, volumes `m/ρ`, PySPH's `h` as ksph's `h`) in the same periodic box;
 //! - the vorticity and divergence from the file's velocities are within a bound at every ok
 //!   target: ksph's weights `φ` reproduce degree-2 polynomials, so (docs/method.md §10) the error
 //!   of `D^α` applied to the exact field is at most `Λ_α (√d R h)^{k+1}/(k+1)! · A (2π)^{k+1}`
@@ -17,13 +18,14 @@
 //!   bounded `Λ̂` — the margin allows the layouts' constants to differ.
 //!
 //! The measured errors are printed (`cargo test -p ksph-cli --test main real_snapshot -- --nocapture`)
-//! and quoted in docs/formats.md. ksph treats the box as open here (periodic boxes are another
-//! part of issue 12), so targets within `R h` of a face see a one-sided neighbourhood; they are
-//! still ok and inside the bound, and the "interior" figures leave them out.
+//! and quoted in docs/formats.md. PySPH does not store its domain, so the periodic unit square is
+//! given by the flags (`--periodic --box 0,0:1,1`): every target then has a whole neighbourhood,
+//! and the errors at the faces are those inside (the "faces" figures are the targets within `R h`
+//! of a face).
 
 use crate::common::{EPS, c_reproduction};
 use crate::util::*;
-use ksph::{Approximator, Config, KernelKind, MultiIndex, ParticleSet, Smoothing};
+use ksph::{Approximator, Config, KernelKind, MultiIndex, ParticleSet, PeriodicBox, Smoothing, Vector, VectorColumn};
 use std::f64::consts::PI;
 
 const KERNEL: KernelKind = KernelKind::QuinticSpline;
@@ -105,7 +107,7 @@ fn rms(v: &[f64]) -> f64 {
 struct Measured {
     nx: usize,
     t: f64,
-    /// RMS over all ok targets and over the interior ones: vorticity from the file's velocities,
+    /// RMS over all ok targets and over those within `R h` of a face: vorticity from the file's velocities,
     /// divergence from them, vorticity from the exact velocities at the file's particles.
     omega: (f64, f64),
     divergence: (f64, f64),
@@ -129,6 +131,13 @@ fn measure(nx: usize) -> Measured {
         &data(nx),
         "--fields",
         "u,v",
+        "--vector",
+        "vel=u,v",
+        "--derivs",
+        "gradient,divergence,curl",
+        "--periodic",
+        "--box",
+        "0,0:1,1",
         "--order",
         "2",
         "--kernel",
@@ -140,6 +149,7 @@ fn measure(nx: usize) -> Measured {
     let o = h5::open(&out);
     let col = |name: &str| o.dataset(&format!("fluid/{name}")).unwrap().read_raw::<f64>().unwrap();
     let (u_x, u_y, v_x, v_y) = (col("u_x"), col("u_y"), col("v_x"), col("v_y"));
+    let (curl, div) = (col("vel_curl"), col("vel_divergence"));
     let status = o.dataset("fluid/status").unwrap().read_raw::<u8>().unwrap();
     assert_eq!(
         o.dataset("fluid/Coordinates").unwrap().read_raw::<f64>().unwrap(),
@@ -152,19 +162,27 @@ fn measure(nx: usize) -> Measured {
         .with_volumes(s.vol.clone())
         .unwrap()
         .with_smoothing_lengths(s.h.clone())
+        .unwrap()
+        .with_periodic_box(PeriodicBox::new(&[0.0, 0.0], &[1.0, 1.0]).unwrap())
         .unwrap();
-    let approx = Approximator::new(&particles, Config::new(KERNEL, ORDER, Smoothing::PerParticle)).unwrap();
+    let vel = Vector::new("vel", &[0, 1]);
+    let operators = vec![VectorColumn::Divergence, VectorColumn::Curl(2)];
+    let config = Config::new(KERNEL, ORDER, Smoothing::PerParticle).vectors(vec![vel.clone()], operators);
+    let approx = Approximator::new(&particles, config).unwrap();
     let library = approx.evaluate(&s.coords(), &[&s.u, &s.v]).unwrap();
     let dx = MultiIndex([1, 0, 0]);
     let dy = MultiIndex([0, 1, 0]);
     for t in 0..n {
         assert_eq!(status[t] == 0, library.status(t).is_ok(), "target {t}");
         let get = |field, a| library.derivative(t, field, a).unwrap_or(f64::NAN);
+        let operator = |c: VectorColumn| c.value(&library, 2, t, &vel).unwrap_or(f64::NAN);
         for (cli, lib) in [
             (u_x[t], get(0, dx)),
             (u_y[t], get(0, dy)),
             (v_x[t], get(1, dx)),
             (v_y[t], get(1, dy)),
+            (curl[t], operator(VectorColumn::Curl(2))),
+            (div[t], operator(VectorColumn::Divergence)),
         ] {
             assert!(
                 cli.to_bits() == lib.to_bits(),
@@ -191,9 +209,9 @@ fn measure(nx: usize) -> Measured {
     let max_u = s.u.iter().chain(&s.v).fold(0.0f64, |m, v| m.max(v.abs()));
     let m_unknowns = 6;
 
-    let interior = |i: usize| {
+    let at_face = |i: usize| {
         let r = KERNEL.support_radius() * h;
-        s.x[i] > r && s.x[i] < 1.0 - r && s.y[i] > r && s.y[i] < 1.0 - r
+        !(s.x[i] > r && s.x[i] < 1.0 - r && s.y[i] > r && s.y[i] < 1.0 - r)
     };
     let (mut w_all, mut w_in, mut d_all, mut d_in, mut e_all, mut e_in) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
@@ -211,8 +229,7 @@ fn measure(nx: usize) -> Measured {
         let max_nb = |d: &[f64]| nb.iter().map(|&j| d[j as usize].abs()).fold(0.0, f64::max);
         let rcond = library.rcond(t).unwrap();
         let rounding = c_reproduction(k, m_unknowns) * EPS / rcond * max_u / h;
-        let omega = v_x[t] - u_y[t];
-        let divergence = u_x[t] + v_y[t];
+        let (omega, divergence) = (curl[t], div[t]);
         let omega_bound = (lx + ly) * truncation + lx * max_nb(&dv) + ly * max_nb(&du) + 2.0 * rounding;
         let div_bound = (lx + ly) * truncation + lx * max_nb(&du) + ly * max_nb(&dv) + 2.0 * rounding;
         let err = omega - s.vorticity(t);
@@ -238,7 +255,7 @@ fn measure(nx: usize) -> Measured {
             (&mut e_all, &mut e_in, exact_err),
         ] {
             all.push(e / scale);
-            if interior(t) {
+            if at_face(t) {
                 inside.push(e / scale);
             }
         }
@@ -260,7 +277,7 @@ fn measure(nx: usize) -> Measured {
 fn pysph_taylor_green_vorticity_and_divergence() {
     let measured: Vec<Measured> = [20, 30, 40].into_iter().map(measure).collect();
     eprintln!(
-        "PySPH Taylor–Green, ksph order {ORDER}, {}, h from the file; RMS errors relative to 4πA (all ok targets / interior)",
+        "PySPH Taylor–Green, ksph order {ORDER}, {}, h from the file, periodic unit square; RMS errors relative to 4πA (all ok targets / within R h of a face)",
         KERNEL.name()
     );
     eprintln!(
@@ -285,11 +302,11 @@ fn pysph_taylor_green_vorticity_and_divergence() {
         let (a, b) = (&measured[0], &measured[2]);
         (e(a) / e(b)).ln() / (b.nx as f64 / a.nx as f64).ln()
     };
-    let exact_rate = rate(|m| m.omega_exact_data.1);
+    let exact_rate = rate(|m| m.omega_exact_data.0);
     eprintln!(
-        "observed rates nx 20 → 40 (interior): ω from exact u, v {exact_rate:.2}; ω from file {:.2}; div from file {:.2}",
-        rate(|m| m.omega.1),
-        rate(|m| m.divergence.1)
+        "observed rates nx 20 → 40 (all targets): ω from exact u, v {exact_rate:.2}; ω from file {:.2}; div from file {:.2}",
+        rate(|m| m.omega.0),
+        rate(|m| m.divergence.0)
     );
     assert!(
         exact_rate >= 1.0,

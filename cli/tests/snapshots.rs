@@ -233,10 +233,16 @@ fn swift_factor(kernel: KernelKind, dim: usize) -> f64 {
 
 /// A GADGET-layout snapshot: cubic `BoxSize`, `MassTable` for type 0 and no `Masses` dataset,
 /// `Density`, `SmoothingLength` (the support radius), `/Config` with `PERIODIC`.
+/// The side of the cubic GADGET box around `s`'s box.
+fn gadget_side(s: &Swift) -> f64 {
+    s.box_size[..s.dim].iter().copied().fold(0.0, f64::max)
+}
+
 fn write_gadget(path: &str, s: &Swift, mass: f64) {
     let f = h5::create(path);
     let header = f.create_group("Header").unwrap();
-    f64_attr(&header, "BoxSize", &[s.box_size[0]]);
+    // GADGET's box is a cube: the side that holds every particle of the test's box.
+    f64_attr(&header, "BoxSize", &[gadget_side(s)]);
     f64_attr(&header, "MassTable", &[mass, 0.0, 0.0, 0.0, 0.0, 0.0]);
     f64_attr(&header, "Time", &[1.5]);
     header
@@ -362,7 +368,14 @@ fn swift_compressed_datasets_are_decoded() {
     };
     let csv = dir.write("p.csv", fixed);
     let common = ["--order", "2", "--kernel", "wendland-c4"];
-    let a = approx_out(&[&["--particles", &snap, "--fields", "InternalEnergies"][..], &common].concat());
+    // (The box as open on both sides: this test is about decoding; the header's box is tested below.)
+    let a = approx_out(
+        &[
+            &["--particles", &snap, "--fields", "InternalEnergies", "--no-periodic"][..],
+            &common,
+        ]
+        .concat(),
+    );
     let b = approx_out(&[&["--particles", &csv][..], &common].concat());
     assert_eq!(a.code, Some(0), "{}", a.stderr);
     assert_eq!(a.stdout, b.stdout);
@@ -396,6 +409,10 @@ fn swift_snapshot_equals_the_csv_with_m_over_rho_and_h_from_2_sigma() {
         fields.push("InternalEnergies");
         let csv = dir.write("p.csv", s.csv(swift_factor(kernel, dim), &fields));
         let common = ["--order", "2", "--kernel", "wendland-c4"];
+        // The header says the box is periodic: without a flag the snapshot's run wraps around
+        // [0, BoxSize], as the CSV's does with the box given by the flags.
+        let corner = |v: &[f64]| v[..dim].iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",");
+        let flags_box = format!("{}:{}", corner(&[0.0; 3]), corner(&s.box_size));
         let from_snap = approx_out(
             &[
                 &["--particles", &snap, "--fields", "Velocities,InternalEnergies"][..],
@@ -403,9 +420,44 @@ fn swift_snapshot_equals_the_csv_with_m_over_rho_and_h_from_2_sigma() {
             ]
             .concat(),
         );
-        let from_csv = approx_out(&[&["--particles", &csv][..], &common].concat());
+        let from_csv = approx_out(&[&["--particles", &csv, "--periodic", "--box", &flags_box][..], &common].concat());
         assert_eq!(from_snap.code, Some(0), "{}", from_snap.stderr);
         assert_eq!(from_csv.code, Some(0), "{}", from_csv.stderr);
+        // `--periodic` alone takes the header's box; `--no-periodic` treats it as open.
+        let periodic_alone = approx_out(
+            &[
+                &[
+                    "--particles",
+                    &snap,
+                    "--fields",
+                    "Velocities,InternalEnergies",
+                    "--periodic",
+                ][..],
+                &common,
+            ]
+            .concat(),
+        );
+        assert_eq!(periodic_alone.stdout, from_snap.stdout, "d = {dim}");
+        let open_snap = approx_out(
+            &[
+                &[
+                    "--particles",
+                    &snap,
+                    "--fields",
+                    "Velocities,InternalEnergies",
+                    "--no-periodic",
+                ][..],
+                &common,
+            ]
+            .concat(),
+        );
+        let open_csv = approx_out(&[&["--particles", &csv][..], &common].concat());
+        assert_eq!(open_snap.code, Some(0), "{}", open_snap.stderr);
+        assert_eq!(open_snap.stdout, open_csv.stdout, "d = {dim}");
+        assert_ne!(
+            open_snap.stdout, from_snap.stdout,
+            "the wrap changes the targets at the faces"
+        );
         // A 2-D run's third velocity component (all zero) is dropped; the header has the
         // components in axis order.
         assert!(from_snap.stdout.starts_with(&format!("{},", ["x,y", "x,y,z"][dim - 2])));
@@ -445,6 +497,8 @@ fn swift_hdf5_output_carries_header_units_and_run_attributes() {
         "wendland-c4",
         "--out",
         &out,
+        // ρ = 2 + x + y/2 below is not periodic: it is reproduced in the open box only.
+        "--no-periodic",
     ]);
     assert_eq!(run.code, Some(0), "{}", run.stderr);
     assert!(run.stdout.is_empty());
@@ -455,7 +509,11 @@ fn swift_hdf5_output_carries_header_units_and_run_attributes() {
     assert_eq!(attr_text(&f, "source_format"), "swift");
     assert_eq!(attr_text(&f, "particle_type"), "PartType0");
     assert!(attr_text(&f, "h_convention").contains("twice the kernel's standard deviation"));
-    assert!(attr_text(&f, "periodic").starts_with("yes"));
+    assert!(
+        attr_text(&f, "periodic").starts_with("no: the header says the box is periodic"),
+        "{}",
+        attr_text(&f, "periodic")
+    );
     assert_eq!(attr_text(&f, "box_size"), "1, 0.8, 1.2");
     assert!(attr_text(&f, "status_counts").starts_with("1000 targets: "));
     // The source's header and units, carried over.
@@ -531,7 +589,10 @@ fn gadget_snapshot_uses_the_mass_table_and_h_as_the_support_radius() {
     let csv = dir.write("p.csv", with_mass.csv(factor, &["InternalEnergies"]));
     let common = ["--order", "2", "--kernel", "quintic-spline"];
     let from_snap = approx_out(&[&["--particles", &snap, "--fields", "InternalEnergy"][..], &common].concat());
-    let from_csv = approx_out(&[&["--particles", &csv][..], &common].concat());
+    // GADGET's `PERIODIC` option: the header's cube is wrapped, as the flags wrap the CSV's.
+    let side = gadget_side(&s);
+    let cube = format!("0,0,0:{side},{side},{side}");
+    let from_csv = approx_out(&[&["--particles", &csv, "--periodic", "--box", &cube][..], &common].concat());
     assert_eq!(from_snap.code, Some(0), "{}", from_snap.stderr);
     assert_eq!(
         from_snap.stdout,
@@ -552,8 +613,12 @@ fn gadget_snapshot_uses_the_mass_table_and_h_as_the_support_radius() {
     assert_eq!(run.code, Some(0), "{}", run.stderr);
     let f = h5::open(&out);
     assert_eq!(attr_text(&f, "source_format"), "gadget");
-    assert_eq!(attr_text(&f, "box_size"), "1, 1, 1");
-    assert!(attr_text(&f, "periodic").starts_with("yes"));
+    assert_eq!(attr_text(&f, "box_size"), "1.2, 1.2, 1.2");
+    assert!(
+        attr_text(&f, "periodic").starts_with("yes: searches wrap around the header's periodic box"),
+        "{}",
+        attr_text(&f, "periodic")
+    );
     let d = f.dataset("PartType0/InternalEnergy_yy").unwrap();
     assert_eq!(attr_f64(&d, "length_scaling"), -2.0);
     assert_eq!(attr_f64(&d, "velocity_scaling"), 2.0);
@@ -736,6 +801,19 @@ fn bad_snapshots_are_refused_with_the_dataset_and_row() {
             "zero-h",
             Box::new(|s: &mut Swift| s.smoothing_lengths.as_mut().unwrap()[9] = 0.0),
             vec!["dataset /PartType0/SmoothingLengths, row 9", "smoothing length 0"],
+            "Densities",
+        ),
+        (
+            // The header says periodic: a particle outside [0, BoxSize] is refused at its row,
+            // with the way out.
+            "outside-the-header-box",
+            Box::new(|s: &mut Swift| s.coords[7][1] = 0.9),
+            vec![
+                "row 7 (y)",
+                "outside the periodic box [0, 0.8]",
+                "BoxSize 1, 0.8",
+                "--no-periodic",
+            ],
             "Densities",
         ),
         (

@@ -2,12 +2,13 @@
 //! smoothing, the h convention of the file, the source, the status counts, the box.
 
 use super::RunInfo;
+use crate::box_flags::BoxChoice;
 use crate::snapshot::Snapshot;
 use ksph::{Config, Smoothing};
 
 impl RunInfo {
     /// The attributes of a run of `config` on `input` with the status summary `summary`.
-    pub fn new(plain: bool, input: &Snapshot, c: &Config, summary: &str) -> RunInfo {
+    pub fn new(plain: bool, input: &Snapshot, choice: Option<&BoxChoice>, c: &Config, summary: &str) -> RunInfo {
         let mut pairs: Vec<(&'static str, String)> = vec![
             ("ksph_version", env!("CARGO_PKG_VERSION").to_string()),
             ("kernel", c.kernel.name().to_string()),
@@ -44,15 +45,15 @@ impl RunInfo {
                 b.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", "),
             ));
         }
-        pairs.push((
-            "periodic",
-            match input.periodic {
-                Some(true) => "yes (the header says so; the evaluation treats the box as open)",
-                Some(false) => "no",
-                None => "not stated in the file",
+        let periodic = match (choice, input.periodic) {
+            (Some(c), _) => format!("yes: searches wrap around {}", c.source),
+            (None, Some(true)) => {
+                "no: the header says the box is periodic, the evaluation treats it as open".to_string()
             }
-            .to_string(),
-        ));
+            (None, Some(false)) => "no".to_string(),
+            (None, None) => "no (the file does not say)".to_string(),
+        };
+        pairs.push(("periodic", periodic));
         if let Some(t) = input.time {
             pairs.push(("time", t.to_string()));
         }
