@@ -70,7 +70,9 @@ class Evaluation:
     Per-target arrays (shape ``(t,)``): ``status`` (``uint8`` codes, names in ``STATUS_NAMES``
     and ``status_names``), ``ok``, ``rcond`` (the reciprocal condition number ``1/κ₁(Â)`` of
     the target's scaled system; 0 where none was formed; NaN at the ok targets of plain SPH,
-    which solves no system), ``order_used``,
+    which solves no system), ``amplification`` (the indicator ``Λ̂`` of the target's stencil,
+    with ``Approximator(..., amplification=True)`` or ``lambda_max=``; NaN otherwise and where
+    no weights exist), ``order_used``,
     ``neighbors`` (particles the kernel saw) and ``scale`` (the scaling length ``H``).
 
     A derivative that was not computed (not kept by ``derivs``, or above the order) raises
@@ -110,7 +112,7 @@ class Evaluation:
     @property
     def status_names(self) -> np.ndarray:
         """Status name per target (``"ok"``, ``"too_few_neighbors"``, ``"ill_conditioned"``,
-        ``"non_finite"``)."""
+        ``"unstable_stencil"``, ``"non_finite"``)."""
         return np.asarray(STATUS_NAMES)[self._raw["status"]]
 
     @property
@@ -122,6 +124,15 @@ class Evaluation:
     def rcond(self) -> np.ndarray:
         """``1/κ₁(Â)`` per target (0 where no system was formed; NaN at plain SPH's ok targets)."""
         return self._raw["rcond"]
+
+    @property
+    def amplification(self) -> np.ndarray:
+        """The amplification indicator ``Λ̂ = max_α H^{|α|} Σ_j |φ_αj|`` per target
+        (docs/method.md §10): how much the stencil can amplify errors in the data. NaN unless the
+        approximator was made with ``amplification=True`` or ``lambda_max``, and where no weights
+        exist; a target above ``lambda_max`` is ``unstable_stencil`` (not ok, NaN derivatives)
+        and keeps its ``Λ̂`` here."""
+        return self._raw["amplification"]
 
     @property
     def order_used(self) -> np.ndarray:

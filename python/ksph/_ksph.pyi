@@ -30,6 +30,8 @@ class Approximator:
         refine: bool,
         lower_order: bool,
         threads: int | None,
+        amplification: bool = False,
+        lambda_max: float | None = None,
     ) -> None: ...
     @property
     def dim(self) -> int: ...

@@ -108,7 +108,7 @@ impl NativeApproximator {
 #[pymethods]
 impl NativeApproximator {
     #[new]
-    #[pyo3(signature = (positions, volumes, smoothing_lengths, kernel, order, h, neighbors, plain, rcond_min, refine, lower_order, threads))]
+    #[pyo3(signature = (positions, volumes, smoothing_lengths, kernel, order, h, neighbors, plain, rcond_min, refine, lower_order, threads, amplification=false, lambda_max=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -124,6 +124,8 @@ impl NativeApproximator {
         refine: bool,
         lower_order: bool,
         threads: Option<usize>,
+        amplification: bool,
+        lambda_max: Option<f64>,
     ) -> PyResult<NativeApproximator> {
         let dim = positions.shape()[1];
         let coords = contiguous("positions", &positions)?;
@@ -164,6 +166,10 @@ impl NativeApproximator {
         }
         if lower_order {
             config = config.fallback(Fallback::LowerOrder);
+        }
+        config = config.amplification(amplification);
+        if let Some(x) = lambda_max {
+            config = config.lambda_max(x);
         }
         let native = NativeApproximator {
             particles,

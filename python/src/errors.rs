@@ -21,6 +21,7 @@ pub fn config_error(e: &Error) -> PyErr {
         Error::BadSmoothingLength { .. } => "h",
         Error::MissingSmoothingLengths => "smoothing_lengths",
         Error::BadThreshold { .. } => "rcond_min",
+        Error::BadLambdaThreshold { .. } => "lambda_max",
         Error::BadDerivative { .. } | Error::UnknownQuantity { .. } | Error::OrderBelowRequest { .. } => "derivs",
         _ => "ksph",
     };

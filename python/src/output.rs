@@ -1,6 +1,7 @@
 //! An `Evaluation` as NumPy arrays: every kept derivative of every field at every target, NaN
 //! wherever the library has no number (a target that is not ok, a derivative above the order a
-//! fallback solved at), and per target the status code, rcond (NaN for plain SPH), order used,
+//! fallback solved at), and per target the status code, rcond (NaN for plain SPH), the
+//! amplification indicator (NaN unless asked for), order used,
 //! neighbour count and scaling length. The arrays are filled with the GIL released and handed to
 //! NumPy without a copy.
 
@@ -20,6 +21,8 @@ pub struct Columns {
     values: Vec<f64>,
     status: Vec<u8>,
     rcond: Vec<f64>,
+    /// The amplification indicator `Λ̂` (NaN where it was not computed or no weights exist).
+    lambda: Vec<f64>,
     order_used: Vec<i64>,
     neighbours: Vec<i64>,
     scale: Vec<f64>,
@@ -76,6 +79,7 @@ impl Columns {
             values,
             status: (0..targets).map(|t| status_code(eval.status(t))).collect(),
             rcond: (0..targets).map(|t| eval.rcond(t).unwrap_or(f64::NAN)).collect(),
+            lambda: (0..targets).map(|t| eval.lambda(t).unwrap_or(f64::NAN)).collect(),
             order_used: (0..targets).map(|t| i64::from(eval.order_used(t))).collect(),
             neighbours: (0..targets).map(|t| eval.neighbour_count(t) as i64).collect(),
             scale: (0..targets).map(|t| eval.scale(t)).collect(),
@@ -98,6 +102,7 @@ impl Columns {
         d.set_item("values", PyArray1::from_vec(py, self.values).reshape(shape)?)?;
         d.set_item("status", PyArray1::from_vec(py, self.status))?;
         d.set_item("rcond", PyArray1::from_vec(py, self.rcond))?;
+        d.set_item("amplification", PyArray1::from_vec(py, self.lambda))?;
         d.set_item("order_used", PyArray1::from_vec(py, self.order_used))?;
         d.set_item("neighbors", PyArray1::from_vec(py, self.neighbours))?;
         d.set_item("scale", PyArray1::from_vec(py, self.scale))?;

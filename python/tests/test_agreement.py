@@ -37,6 +37,8 @@ CASES = [
     ("derivs xy at k=3", 2, 1200, dict(kernel="wendland-c6", order=3, h="1.6dx"), ["--kernel", "wendland-c6", "--order", "3", "--h", "1.6dx", "--derivs", "xy"], "xy"),
     ("fallback lower-order", 2, 1200, dict(kernel="wendland-c2", order=2, h="0.9dx", fallback="lower-order", rcond_min=1e-3), ["--kernel", "wendland-c2", "--order", "2", "--h", "0.9dx", "--fallback", "lower-order", "--rcond-min", "0.001"], None),
     ("refine k=3", 2, 1200, dict(kernel="gaussian", order=3, h="1.3dx", refine=True), ["--kernel", "gaussian", "--order", "3", "--h", "1.3dx", "--refine"], None),
+    ("amplification k=3", 2, 1200, dict(kernel="gaussian", order=3, h="1.3dx", amplification=True), ["--kernel", "gaussian", "--order", "3", "--h", "1.3dx", "--lambda"], None),
+    ("lambda_max k=2", 2, 1200, dict(kernel="wendland-c4", order=2, h="1.6dx", lambda_max=50.0), ["--kernel", "wendland-c4", "--order", "2", "--h", "1.6dx", "--lambda-max", "50"], None),
     ("1-D k=4", 1, 300, dict(kernel="wendland-c6", order=4, h="2.5dx"), ["--kernel", "wendland-c6", "--order", "4", "--h", "2.5dx"], None),
     ("3-D k=2", 3, 729, dict(kernel="gaussian", order=2, h="1.3dx"), ["--kernel", "gaussian", "--order", "2", "--h", "1.3dx"], None),
 ]
@@ -79,9 +81,18 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
     if "order_used" in cli:
         assert np.array_equal(cli["order_used"], r.order_used)
         assert (r.order_used < options["order"]).any(), "the fallback rescued some target"
-    # The command line computes the amplification indicator only with --lambda, which these runs
-    # do not pass (the package does not expose it yet): its column is there and empty.
-    assert np.isnan(cli["lambda"]).all(), name
+    # The amplification indicator: only with --lambda/--lambda-max (amplification=/lambda_max=);
+    # without, the column is there and empty, and the array all NaN.
+    judged = options.get("amplification") or "lambda_max" in options
+    assert same_bits(cli["lambda"], r.amplification), name
+    assert np.isfinite(r.amplification).any() == bool(judged), name
+    if "lambda_max" in options:
+        unstable = r.status_names == "unstable_stencil"
+        assert unstable.any() and r.ok.any(), "the threshold splits the targets"
+        # An unstable target keeps its indicator, above the threshold, and has no numbers.
+        assert (r.amplification[unstable] > options["lambda_max"]).all()
+        assert (r.amplification[r.ok] <= options["lambda_max"]).all()
+        assert np.isnan(r["f"]["value"][unstable]).all()
     compared = 0
     for col in cli:
         if col in axes or col in ("vol", "rcond", "lambda", "status", "order_used"):

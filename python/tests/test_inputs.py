@@ -167,6 +167,14 @@ def test_configuration():
         ksph.Approximator(X, h=0.1, method="plain", refine=True)
     with raises(ValueError, r"^threads: "):
         ksph.Approximator(X, h=0.1, threads=0)
+    with raises(ValueError, r"^lambda_max: ", "0"):
+        ksph.Approximator(X, h=0.1, lambda_max=0.0)
+    with raises(ValueError, r"^lambda_max: "):
+        ksph.Approximator(X, h=0.1, lambda_max=np.nan)
+    with raises(TypeError, r"^amplification: "):
+        ksph.Approximator(X, h=0.1, amplification="yes")
+    with raises(ValueError, "plain", "amplification"):
+        ksph.Approximator(X, h=0.1, method="plain", amplification=True)
     a = approx()
     with raises(ValueError, r"^derivs: ", "curl"):
         a.evaluate(F, derivs="curl")

@@ -42,7 +42,9 @@ def test_each_call_runs_on_the_pinned_pool():
         assert a._native.evaluate([F], ["fields"], None, None)["threads"] == threads
         assert a.stencils(X[:10]).apply(F)._raw["threads"] == threads
     default = ksph.Approximator(X, **options())
-    want = int(os.environ.get("RAYON_NUM_THREADS", 0)) or os.cpu_count()
+    # Rayon's default is the cores this process may run on (its affinity, e.g. under taskset).
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    want = int(os.environ.get("RAYON_NUM_THREADS", 0)) or cores
     assert default.evaluate(F)._raw["threads"] == want
 
 
