@@ -86,3 +86,43 @@ fn a_given_order_below_the_request_is_refused_and_a_higher_one_taken() {
     assert_eq!(approx.spec().order, 3);
     assert_eq!(approx.spec().rows, [4]);
 }
+
+/// `Evaluation::into_values` is `get` as one array: the same bits where `get` has a number, NaN
+/// exactly where it has none — at failed targets and above a lower `order_used`, both present.
+#[test]
+fn into_values_is_get_with_nan_where_there_is_no_number() {
+    let (particles, coords, f, dx) = scene();
+    let g: Vec<f64> = f.iter().map(|v| 2.0 * v - 1.0).collect();
+    let config = Config::new(KernelKind::WendlandC2, 2, Smoothing::Fixed(0.9 * dx))
+        .rcond_min(1e-3)
+        .fallback(ksph::Fallback::LowerOrder);
+    let approx = Approximator::new(&particles, config).unwrap();
+    // The particles, and a few targets far outside the square, which fail.
+    let mut targets = coords.clone();
+    targets.extend_from_slice(&[5.0, 5.0, -3.0, 0.5]);
+    let eval = approx.evaluate(&targets, &[&f, &g]).unwrap();
+    let (t_n, f_n, w) = (eval.len(), eval.n_fields(), eval.derivatives().len());
+    let mut want = Vec::with_capacity(t_n * f_n * w);
+    let (mut failed, mut lowered) = (0, 0);
+    for t in 0..t_n {
+        failed += usize::from(!eval.status(t).is_ok());
+        lowered += usize::from(eval.status(t).is_ok() && eval.order_used(t) < 2);
+        for field in 0..f_n {
+            for i in 0..w {
+                want.push(eval.get(t, field, i));
+            }
+        }
+    }
+    assert!(
+        failed > 0 && lowered > 0,
+        "both kinds of missing numbers: {failed} failed, {lowered} lowered"
+    );
+    let got = eval.into_values();
+    assert_eq!(got.len(), want.len());
+    for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+        match w {
+            Some(v) => assert_eq!(g.to_bits(), v.to_bits(), "entry {k}"),
+            None => assert!(g.is_nan(), "entry {k}: {g}"),
+        }
+    }
+}

@@ -14,8 +14,9 @@ NumPy arrays of the results:
 
 It also measures the Python layer's overhead at the largest scene: the wall time of
 `Approximator(...)` + `evaluate` + reading the three results, minus the seconds the library
-spent inside `Approximator::evaluate` (reported by the native module), relative to those
-seconds; and, for reference, the same evaluation by the Rust study `studies/pipeline.rs` in a
+spent in the calls a Rust program makes for the same work (`ParticleSet::new` + `with_volumes`,
+`Approximator::new`, `Approximator::evaluate`; timed inside the native module), relative to
+those seconds; and, for reference, the same evaluation by the Rust study `studies/pipeline.rs` in a
 child process of the same run.
 
     python3 benches/peers/python.py                 # 2-D 256² k=2, 3-D 32³ k=2; 5 repetitions
@@ -60,8 +61,8 @@ def enter_venv(with_compadre):
 
 
 def ksph_run(x, vol, f, order):
-    """One pass through the Python API: seconds in all, seconds inside the library's evaluate,
-    and the results."""
+    """One pass through the Python API: seconds in all, seconds inside the library's calls
+    (particle set, Approximator::new, evaluate), and the results."""
     import ksph
 
     h = H_OVER_DX * len(x) ** (-1.0 / x.shape[1])
@@ -70,16 +71,17 @@ def ksph_run(x, vol, f, order):
     r = approx.evaluate(f)
     value, fx, lap = r.value, r.gradient[:, 0], r.laplacian
     total = time.perf_counter() - t0
-    return total, r._raw["seconds"], (value, fx, lap), int(r.ok.sum()), r._raw["copy_seconds"]
+    inside = approx._native.set_seconds + r._raw["seconds"]
+    return total, inside, (value, fx, lap), int(r.ok.sum()), r._raw["copy_seconds"]
 
 
 def rust_study(dim, n, order, reps):
-    """studies/pipeline.rs on the same scene: its median `evaluate_s` (Approximator::new +
-    evaluate)."""
+    """studies/pipeline.rs on the same scene: its median `total_s` (particle set +
+    Approximator::new + evaluate)."""
     subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph", "--example", "pipeline"], cwd=REPO,
                    check=True)
     runs = peer.ksph_in_memory(dim, n, order, reps, pathlib.Path(os.devnull))
-    return statistics.median(r["evaluate_s"] for r in runs), runs[-1]
+    return statistics.median(r["total_s"] for r in runs), runs[-1]
 
 
 def run_case(dim, side, order, reps, with_compadre):
@@ -152,10 +154,10 @@ def table(cases, reps, rust):
     lines += [
         "",
         f"Python layer at {big['n']} targets ({big['name']}): the whole call from Python "
-        f"{us(big['ksph'], big['n'])} µs/target, inside the library's evaluate {us(big['ksph_inside'], big['n'])} "
+        f"{us(big['ksph'], big['n'])} µs/target, inside the library's calls (particle set, Approximator::new, evaluate) {us(big['ksph_inside'], big['n'])} "
         f"µs/target: overhead **{100 * big['overhead']:.1f} %** (median of the per-repetition ratios; of it, "
         f"copying the results into NumPy arrays {us(big['copy'], big['n'])} µs/target). "
-        + (f"The Rust study on the same scene in this run (`studies/pipeline.rs`, Approximator::new + evaluate): "
+        + (f"The Rust study on the same scene in this run (`studies/pipeline.rs`, particle set + Approximator::new + evaluate): "
            f"{us(rust[0], big['n'])} µs/target." if rust else ""),
         "",
         "Timed on the ksph side: `ksph.Approximator(...)` (validation of the arrays, the particle set) + "

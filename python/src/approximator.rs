@@ -53,6 +53,9 @@ pub struct NativeApproximator {
     /// Every derivative up to the order; a call's `derivs` narrows it.
     config: Config,
     threads: Threads,
+    /// Seconds the library spent building and checking the particle set (`ParticleSet::new`
+    /// and its `with_…`), for the overhead measurement of the benchmark.
+    set_seconds: f64,
 }
 
 impl NativeApproximator {
@@ -93,11 +96,11 @@ impl NativeApproximator {
     /// The particles' coordinates, row-major (the targets when none are given).
     fn coordinates(&self) -> Vec<f64> {
         let dim = self.particles.dim();
-        self.particles
-            .positions()
-            .iter()
-            .flat_map(|p| p[..dim].to_vec())
-            .collect()
+        let mut out = Vec::with_capacity(dim * self.particles.len());
+        for p in self.particles.positions() {
+            out.extend_from_slice(&p[..dim]);
+        }
+        out
     }
 
     pub fn threads(&self) -> &Threads {
@@ -136,6 +139,7 @@ impl NativeApproximator {
             .transpose()?;
         let kind: KernelKind = kernel.parse().map_err(|e| config_error(&e))?;
         // Validation reads every number: without the GIL for large sets.
+        let start = Instant::now();
         let particles = py.detach(|| -> PyResult<ParticleSet> {
             let mut set = ParticleSet::new(dim, coords).map_err(|e| value_error("positions", e))?;
             if let Some(v) = volumes {
@@ -148,6 +152,7 @@ impl NativeApproximator {
             }
             Ok(set)
         })?;
+        let set_seconds = start.elapsed().as_secs_f64();
         let smoothing = match (h, neighbors, hs.is_some()) {
             (Some(h), None, false) => Smoothing::Fixed(h),
             (None, Some(n), false) => Smoothing::Adaptive { neighbours: n },
@@ -175,6 +180,7 @@ impl NativeApproximator {
             particles,
             config,
             threads: Threads::new(threads)?,
+            set_seconds,
         };
         native.approximator(None)?;
         Ok(native)
@@ -205,6 +211,12 @@ impl NativeApproximator {
         self.threads.count()
     }
 
+    /// Seconds the library spent on the particle set (the benchmark's overhead measurement).
+    #[getter]
+    fn set_seconds(&self) -> f64 {
+        self.set_seconds
+    }
+
     /// The derivatives kept for `derivs` (all up to the order for `None`), docs/method.md §6 order.
     #[pyo3(signature = (derivs=None))]
     fn derivatives(&self, derivs: Option<&str>) -> PyResult<Vec<String>> {
@@ -229,7 +241,11 @@ impl NativeApproximator {
         targets: Option<PyReadonlyArray2<'py, f64>>,
         derivs: Option<&str>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        // The seconds of the library's own work, `Approximator::new` + `evaluate` (what a Rust
+        // caller runs, as `studies/pipeline.rs` times it), for the overhead measurement.
+        let start = Instant::now();
         let approx = self.approximator(derivs)?;
+        let setup = start.elapsed().as_secs_f64();
         let slices = field_slices(&fields, &names)?;
         let targets = target_slice(&targets, self.particles.dim())?;
         let columns = py.detach(|| {
@@ -244,8 +260,8 @@ impl NativeApproximator {
                 };
                 let start = Instant::now();
                 let eval = approx.evaluate(targets, &slices)?;
-                let seconds = start.elapsed().as_secs_f64();
-                Ok(Columns::new(&eval, seconds))
+                let seconds = setup + start.elapsed().as_secs_f64();
+                Ok(Columns::new(eval, seconds))
             })
         });
         columns.map_err(|e| input_error(&e, &names))?.into_dict(py)

@@ -2,14 +2,13 @@
 //! wherever the library has no number (a target that is not ok, a derivative above the order a
 //! fallback solved at), and per target the status code, rcond (NaN for plain SPH), the
 //! amplification indicator (NaN unless asked for), order used,
-//! neighbour count and scaling length. The arrays are filled with the GIL released and handed to
-//! NumPy without a copy.
+//! neighbour count and scaling length. The values are the evaluation's own storage and the
+//! per-target arrays are filled with the GIL released; both are handed to NumPy without a copy.
 
 use ksph::{Evaluation, Status};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 use std::time::Instant;
 
 /// The per-target arrays of one evaluation, in Rust memory.
@@ -26,7 +25,8 @@ pub struct Columns {
     order_used: Vec<i64>,
     neighbours: Vec<i64>,
     scale: Vec<f64>,
-    /// Seconds spent in the library call itself (for the overhead measurement of the benchmark).
+    /// Seconds spent in the library's own calls, `Approximator::new` + `evaluate` (for the
+    /// overhead measurement of the benchmark).
     seconds: f64,
     /// Seconds spent copying the evaluation out (part of the binding's overhead).
     copy_seconds: f64,
@@ -45,44 +45,37 @@ pub fn derivative_names(eval_derivatives: &[ksph::MultiIndex]) -> Vec<String> {
 }
 
 impl Columns {
-    /// Copies out `eval` (in parallel, on the calling pool: call it inside `Threads::run`).
-    pub fn new(eval: &Evaluation, seconds: f64) -> Columns {
+    /// Takes `eval`'s numbers (its own storage, NaN where it has none: no copy of the values)
+    /// and copies out the per-target arrays.
+    pub fn new(eval: Evaluation, seconds: f64) -> Columns {
         let (targets, fields) = (eval.len(), eval.n_fields());
-        let w = eval.derivatives().len();
         let start = Instant::now();
-        let mut values = vec![f64::NAN; targets * fields * w];
-        if fields * w > 0 {
-            values
-                .par_chunks_mut(fields * w)
-                .with_min_len(256)
-                .enumerate()
-                .for_each(|(t, out)| {
-                    for (f, dst) in out.chunks_exact_mut(w).enumerate() {
-                        match eval.row(t, f) {
-                            Some(row) => dst.copy_from_slice(row),
-                            // Failed, or solved at a lower order: only the numbers that exist.
-                            None => {
-                                for (i, d) in dst.iter_mut().enumerate() {
-                                    if let Some(v) = eval.get(t, f, i) {
-                                        *d = v;
-                                    }
-                                }
-                            }
-                        }
-                    }
-                });
+        let mut status = Vec::with_capacity(targets);
+        let mut rcond = Vec::with_capacity(targets);
+        let mut lambda = Vec::with_capacity(targets);
+        let mut order_used = Vec::with_capacity(targets);
+        let mut neighbours = Vec::with_capacity(targets);
+        let mut scale = Vec::with_capacity(targets);
+        for t in 0..targets {
+            status.push(status_code(eval.status(t)));
+            rcond.push(eval.rcond(t).unwrap_or(f64::NAN));
+            lambda.push(eval.lambda(t).unwrap_or(f64::NAN));
+            order_used.push(i64::from(eval.order_used(t)));
+            neighbours.push(eval.neighbour_count(t) as i64);
+            scale.push(eval.scale(t));
         }
+        let derivatives = derivative_names(eval.derivatives());
         Columns {
             targets,
             fields,
-            derivatives: derivative_names(eval.derivatives()),
-            values,
-            status: (0..targets).map(|t| status_code(eval.status(t))).collect(),
-            rcond: (0..targets).map(|t| eval.rcond(t).unwrap_or(f64::NAN)).collect(),
-            lambda: (0..targets).map(|t| eval.lambda(t).unwrap_or(f64::NAN)).collect(),
-            order_used: (0..targets).map(|t| i64::from(eval.order_used(t))).collect(),
-            neighbours: (0..targets).map(|t| eval.neighbour_count(t) as i64).collect(),
-            scale: (0..targets).map(|t| eval.scale(t)).collect(),
+            derivatives,
+            values: eval.into_values(),
+            status,
+            rcond,
+            lambda,
+            order_used,
+            neighbours,
+            scale,
             seconds,
             copy_seconds: 0.0,
             threads: rayon::current_num_threads(),

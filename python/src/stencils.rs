@@ -97,7 +97,7 @@ impl NativeStencils {
             self.threads.run(|| {
                 let start = Instant::now();
                 let eval = self.stencils.apply(&slices)?;
-                Ok(Columns::new(&eval, start.elapsed().as_secs_f64()))
+                Ok(Columns::new(eval, start.elapsed().as_secs_f64()))
             })
         });
         columns.map_err(|e| input_error(&e, &names))?.into_dict(py)

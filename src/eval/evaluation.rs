@@ -101,6 +101,49 @@ impl Evaluation {
         Some(self.raw_row(target, field))
     }
 
+    /// Every number as one array in `(target, field, derivative)` order,
+    /// `values[(t · n_fields + f) · derivatives().len() + i]`, with NaN wherever
+    /// [`Evaluation::get`] is `None` (a target that is not ok, a derivative above the target's
+    /// [`Evaluation::order_used`]). It takes the evaluation's own storage: no copy, for callers
+    /// that hand the numbers on as one array (the Python package's NumPy arrays).
+    ///
+    /// ```
+    /// use ksph::{Approximator, Config, KernelKind, ParticleSet, Smoothing};
+    /// let x: Vec<f64> = (0..40).map(|i| i as f64 / 39.0).collect();
+    /// let set = ParticleSet::new(1, &x)?.with_volumes(vec![1.0 / 39.0; 40])?;
+    /// let approx = Approximator::new(&set, Config::new(KernelKind::WendlandC4, 1, Smoothing::Fixed(0.08)))?;
+    /// let f: Vec<f64> = x.iter().map(|x| 3.0 * x - 1.0).collect();
+    /// let eval = approx.evaluate(&[0.5, 7.0], &[&f])?; // 7.0 is far from every particle
+    /// let values = eval.into_values(); // [f, f_x] at 0.5, then at 7.0
+    /// assert!((values[0] - 0.5).abs() < 1e-12 && (values[1] - 3.0).abs() < 1e-12);
+    /// assert!(values[2].is_nan() && values[3].is_nan());
+    /// # Ok::<(), ksph::Error>(())
+    /// ```
+    pub fn into_values(mut self) -> Vec<f64> {
+        let w = self.derivatives.len();
+        let per_target = self.n_fields * w;
+        if per_target == 0 {
+            return self.values;
+        }
+        for (t, numbers) in self.values.chunks_exact_mut(per_target).enumerate() {
+            if !self.outcomes[t].status.is_ok() {
+                numbers.fill(f64::NAN);
+                continue;
+            }
+            let used = self.order_used.as_ref().map_or(self.order, |u| u[t]);
+            if used < self.order {
+                for row in numbers.chunks_exact_mut(w) {
+                    for (v, a) in row.iter_mut().zip(&self.derivatives) {
+                        if a.degree() > used {
+                            *v = f64::NAN;
+                        }
+                    }
+                }
+            }
+        }
+        self.values
+    }
+
     fn raw_row(&self, target: usize, field: usize) -> &[f64] {
         let w = self.derivatives.len();
         let start = (target * self.n_fields + field) * w;
