@@ -244,9 +244,15 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
              coordinate, rcond, lambda, h_used, order_used, status or another field's derivative); rename it"
         )));
     }
+    // Every output quantity, the vector operators' columns too (`--show vel_curl`, one `.npy`).
     let quantities: Vec<String> = field_names
         .iter()
         .flat_map(|f| columns.iter().map(move |c| c.name(f)))
+        .chain(
+            vectors
+                .iter()
+                .flat_map(|v| vector_columns.iter().map(move |c| c.name(v.name(), dim))),
+        )
         .collect();
     let shown = image::quantity(&args.grid, grid.as_ref(), &quantities)?;
     let target_coords;

@@ -181,6 +181,37 @@ fn grid_arrays_in_npy_npz_and_vti() {
     all.extend_from_slice(&["--out", &two]);
     assert_rejected(&ksph(&all), &["two.npy", "one quantity", "f_x"]);
 
+    // A vector operator is a quantity like any: one `.npy` of it, and a map of it (`--show`).
+    let vector = ["--vector", "vel=f,g", "--derivs", "curl"];
+    let vector_run = Table::parse(&run_ok(&[&common[..], &vector].concat()).stdout);
+    let curl = dir.path("curl.npy");
+    run_ok(&[&common[..], &vector, &["--out", &curl]].concat());
+    let c: ndarray::Array2<f64> = ndarray_npy::read_npy(&curl).unwrap();
+    assert_eq!(c.shape(), [4, 6]);
+    for (r, v) in c.iter().enumerate() {
+        let want = if vector_run.status(r) == "ok" {
+            vector_run.num(r, "vel_curl")
+        } else {
+            f64::NAN
+        };
+        assert!(same(*v, want), "row {r}");
+    }
+    let map = dir.path("curl.svg");
+    run_ok(
+        &[
+            &common[..],
+            &vector,
+            &["--out", &dir.path("c.vti"), "--image", &map, "--show", "vel_curl"],
+        ]
+        .concat(),
+    );
+    let svg = std::fs::read_to_string(&map).unwrap();
+    assert!(
+        texts(&svg).iter().any(|t| t.starts_with("vel_curl from")),
+        "{:?}",
+        texts(&svg)
+    );
+
     // .npz: every column, the axes' cell centres, the statuses.
     let npz = dir.path("g.npz");
     run_ok(&[&common[..], &["--out", &npz]].concat());
