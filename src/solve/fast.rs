@@ -101,6 +101,14 @@ pub(crate) fn gaussian_ratios<const G: usize>() -> [f64; G] {
 }
 
 /// `‖A‖₁`, the largest column sum of absolute values.
+///
+/// The largest is kept by a comparison, not `f64::max`: inlined into the AVX-512 code, the
+/// `max` reduction over the column sums was miscompiled by rustc 1.95's LLVM in release builds
+/// (it returned column 0's sum where column 8 of a 10 × 10 `Â` was the largest; debug builds and
+/// the AVX2 path were right), which made `rcond` up to 8 % high at some targets.
+/// `studies/release_agreement.rs` checks every generated pair against the reference path in
+/// release, where the tests (unoptimised) cannot see such a bug. A NaN sum is not kept either
+/// way; the factorisation then fails and the target is `ill_conditioned`.
 #[inline(always)]
 fn norm1<const M: usize>(a: &[[f64; M]; M]) -> f64 {
     let mut best = 0.0f64;
@@ -109,7 +117,9 @@ fn norm1<const M: usize>(a: &[[f64; M]; M]) -> f64 {
         for row in a {
             s += row[c].abs();
         }
-        best = best.max(s);
+        if s > best {
+            best = s;
+        }
     }
     best
 }
@@ -186,7 +196,10 @@ fn factor<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: I
             if !s.is_finite() {
                 return Err(Outcome::failed(Status::IllConditioned, 0.0));
             }
-            inv_norm = inv_norm.max(s);
+            // (A comparison, not `max`: see `norm1`.)
+            if s > inv_norm {
+                inv_norm = s;
+            }
         }
     }
     let rcond = 1.0 / (anorm * inv_norm);
