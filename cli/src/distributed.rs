@@ -308,12 +308,12 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
         fields: &fields,
     };
     let result = ksph::distributed::evaluate_at_particles(world, &share, particles.periodic_box(), &setup.config);
+    let choice = box_flags::parse(args, &input)?;
     let (evaluation, stats) = agree(
         world,
         result.map_err(|e| match e {
-            DistributedError::Here(e) => {
-                box_flags::support_failure(args, &input, &e).unwrap_or_else(|| approx::config_failure(args, e))
-            }
+            DistributedError::Here(e) => box_flags::support_failure(args, &input, choice.as_ref(), &e)
+                .unwrap_or_else(|| approx::config_failure(args, e)),
             DistributedError::Elsewhere { rank } => Failure(format!("rank {rank} failed")),
         }),
     )?;
@@ -425,7 +425,7 @@ fn prepare(
     n: usize,
 ) -> Result<(Setup, ksph::ParticleSet), Failure> {
     let dim = input.dim;
-    let periodic = box_flags::parse(args, dim)?;
+    let periodic = box_flags::parse(args, input)?;
     let vectors = vector_flags::parse(args, input)?;
     let (smoothing, _) = approx::smoothing(args, input.has_smoothing_lengths())?;
     let setup = approx::setup(args, flags, dim, smoothing, &vectors)?;
@@ -434,7 +434,8 @@ fn prepare(
         // (never evaluated) that carries the box.
         let set = ksph::ParticleSet::new(dim, &vec![0.0; dim]).map_err(|e| Failure(e.to_string()))?;
         let set = match periodic {
-            Some(b) => {
+            Some(choice) => {
+                let b = choice.periodic;
                 let origin = b.origin().to_vec();
                 ksph::ParticleSet::new(dim, &origin)
                     .and_then(|s| s.with_periodic_box(b))
@@ -445,9 +446,11 @@ fn prepare(
         return Ok((setup, set));
     }
     let set = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
-    let particles = box_flags::apply(args, input, set, periodic)?;
-    ksph::Approximator::new(&particles, setup.config.clone())
-        .map_err(|e| box_flags::support_failure(args, input, &e).unwrap_or_else(|| approx::config_failure(args, e)))?;
+    let particles = box_flags::apply(input, set, periodic.as_ref())?;
+    ksph::Approximator::new(&particles, setup.config.clone()).map_err(|e| {
+        box_flags::support_failure(args, input, periodic.as_ref(), &e)
+            .unwrap_or_else(|| approx::config_failure(args, e))
+    })?;
     Ok((setup, particles))
 }
 
