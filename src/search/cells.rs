@@ -13,6 +13,7 @@
 //! exact subtraction as `PeriodicBox::nearest`).
 
 use crate::search::particles::ParticleSet;
+use crate::search::periodic::PeriodicBox;
 use rayon::prelude::*;
 
 /// Cells per axis around a target's own cell on each side.
@@ -26,23 +27,161 @@ pub(crate) struct Grid {
     /// Cells per unit length, per axis (they differ along periodic axes, where a whole number
     /// of cells fills the period).
     inv_size: [f64; 3],
+    /// Cells stored per axis: the whole grid's, or a window's ([`Grid::windowed`]).
     pub counts: [usize; 3],
+    /// The whole grid's cells per axis, and the first stored cell along each (0 for the whole
+    /// grid).
+    global: [usize; 3],
+    base: [usize; 3],
     /// The period of each periodic axis.
     period: [Option<f64>; 3],
 }
 
 impl Grid {
-    /// The cell of `x`, clamped into the grid (a target outside it is placed in the nearest cell;
-    /// the distance test then finds what, if anything, is in reach).
+    /// The grid for support radius `radius = R h` over particles with bounding box `lo..hi`
+    /// (`len` of them) in `periodic`, or `None` when it would need far more cells than there are
+    /// particles. Along a periodic axis the box decides and `lo`, `hi` are not read.
+    pub fn layout(
+        dim: usize,
+        radius: f64,
+        mut lo: [f64; 3],
+        hi: [f64; 3],
+        len: usize,
+        periodic: Option<&PeriodicBox>,
+    ) -> Option<Grid> {
+        let size = radius / REACH as f64;
+        let mut counts = [1usize; 3];
+        let mut inv_size = [1.0 / size; 3];
+        let mut period = [None; 3];
+        let limit = 8 * len + 1024;
+        let mut total = 1.0f64;
+        for i in 0..dim {
+            let n = match periodic.and_then(|b| b.length(i)) {
+                Some(l) => {
+                    // Whole cells at least `size` wide fill the period; `R h ≤ L/2` gives
+                    // at least four, and the window needs that many to cross one face only.
+                    let n = (l / size).floor();
+                    if !(n.is_finite() && n >= 2.0 * REACH as f64) {
+                        return None;
+                    }
+                    lo[i] = periodic.expect("periodic").origin()[i];
+                    inv_size[i] = n / l;
+                    period[i] = Some(l);
+                    n
+                }
+                None => ((hi[i] - lo[i]) / size).floor() + 1.0,
+            };
+            if !n.is_finite() {
+                return None;
+            }
+            total *= n;
+            if total > limit as f64 {
+                return None;
+            }
+            counts[i] = n as usize;
+        }
+        Some(Grid {
+            dim,
+            origin: lo,
+            inv_size,
+            counts,
+            global: counts,
+            base: [0; 3],
+            period,
+        })
+    }
+
+    /// This grid with only the cells `base[i] .. base[i] + count[i]` of each axis stored
+    /// (wrapping along a periodic axis): one rank's window of the whole grid
+    /// (`ksph::distributed`). A particle's cell is computed on the whole grid exactly as without
+    /// a window, then stored relative to `base`, so the cells, their order around a target and
+    /// their particles are the whole grid's.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn windowed(&self, base: [usize; 3], count: [usize; 3]) -> Grid {
+        let mut g = self.clone();
+        for i in 0..self.dim {
+            assert!(
+                base[i] < self.global[i] && count[i] >= 1 && count[i] <= self.global[i],
+                "a window inside the grid"
+            );
+            if self.period[i].is_none() {
+                assert!(base[i] + count[i] <= self.global[i], "a window inside the grid");
+            }
+        }
+        g.base = base;
+        g.counts = count;
+        g
+    }
+
+    /// The stored index along `axis` of the whole grid's cell `c`, if the window stores it.
     #[inline]
-    pub fn cell_of(&self, x: &[f64; 3]) -> [usize; 3] {
+    fn local(&self, axis: usize, c: usize) -> Option<usize> {
+        let n = self.global[axis];
+        let l = if self.period[axis].is_some() {
+            (c + n - self.base[axis]) % n
+        } else {
+            c.checked_sub(self.base[axis])?
+        };
+        (l < self.counts[axis]).then_some(l)
+    }
+
+    /// The whole grid's cell of stored index `l` along `axis`.
+    #[inline]
+    fn global_of(&self, axis: usize, l: usize) -> usize {
+        match self.period[axis] {
+            Some(_) => (l + self.base[axis]) % self.global[axis],
+            None => l + self.base[axis],
+        }
+    }
+
+    /// The whole grid's cell of `x` (clamped into the grid), along each axis.
+    #[inline]
+    pub fn global_cell_of(&self, x: &[f64; 3]) -> [usize; 3] {
         let mut c = [0; 3];
         for i in 0..self.dim {
             let v = ((x[i] - self.origin[i]) * self.inv_size[i]).floor();
             c[i] = if v.is_finite() && v > 0.0 {
-                (v as usize).min(self.counts[i] - 1)
+                (v as usize).min(self.global[i] - 1)
             } else {
                 0
+            };
+        }
+        c
+    }
+
+    /// Whether the window stores the cell of `x`.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn stores(&self, x: &[f64; 3]) -> bool {
+        let c = self.global_cell_of(x);
+        (0..self.dim).all(|i| self.local(i, c[i]).is_some())
+    }
+
+    /// The period of each axis (`None`: open).
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn period(&self) -> [Option<f64>; 3] {
+        self.period
+    }
+
+    /// The narrowest cell width over the axes of the dimension.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn min_width(&self) -> f64 {
+        (0..self.dim)
+            .map(|i| 1.0 / self.inv_size[i])
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The cell of `x`, clamped into the grid (a target outside it is placed in the nearest cell;
+    /// the distance test then finds what, if anything, is in reach). In a window, a point
+    /// outside it is placed in the window's nearest stored cell along each axis (no particle is:
+    /// `ksph::distributed` keeps only those it stores).
+    #[inline]
+    pub fn cell_of(&self, x: &[f64; 3]) -> [usize; 3] {
+        let mut c = self.global_cell_of(x);
+        for (i, ci) in c.iter_mut().enumerate().take(self.dim) {
+            *ci = match self.local(i, *ci) {
+                Some(l) => l,
+                None if self.period[i].is_none() && *ci < self.base[i] => 0,
+                None => self.counts[i] - 1,
             };
         }
         c
@@ -66,7 +205,7 @@ impl Grid {
     /// `(first, last, σ)` of consecutive cells whose particles' offsets lose `σ` (`±L` for cells
     /// reached through a periodic face, else 0), in the order of the unwrapped axis.
     fn window(&self, axis: usize, c: usize) -> ([(usize, usize, f64); 2], usize) {
-        let n = self.counts[axis];
+        let n = self.global[axis];
         let mut out = [(0, 0, 0.0); 2];
         match self.period[axis] {
             Some(l) if axis < self.dim => {
@@ -94,6 +233,42 @@ impl Grid {
             _ => (out, 1),
         }
     }
+
+    /// [`Grid::window`] around stored cell `c`, as runs of stored cells: each segment cut to the
+    /// cells the window stores, in the same order (without a window, the segments themselves).
+    fn stored_window(&self, axis: usize, c: usize) -> ([(usize, usize, f64); 5], usize) {
+        let mut out = [(0, 0, 0.0); 5];
+        if axis >= self.dim {
+            return (out, 1);
+        }
+        let (segments, n) = self.window(axis, self.global_of(axis, c));
+        let mut len = 0;
+        for &(first, last, sigma) in &segments[..n] {
+            let mut run: Option<(usize, usize)> = None;
+            for g in first..=last {
+                run = match (self.local(axis, g), run) {
+                    (Some(l), Some((a, b))) if l == b + 1 => Some((a, l)),
+                    (Some(l), Some((a, b))) => {
+                        out[len] = (a, b, sigma);
+                        len += 1;
+                        Some((l, l))
+                    }
+                    (Some(l), None) => Some((l, l)),
+                    (None, Some((a, b))) => {
+                        out[len] = (a, b, sigma);
+                        len += 1;
+                        None
+                    }
+                    (None, None) => None,
+                };
+            }
+            if let Some((a, b)) = run {
+                out[len] = (a, b, sigma);
+                len += 1;
+            }
+        }
+        (out, len)
+    }
 }
 
 /// Particles sorted by cell.
@@ -115,53 +290,28 @@ impl SortedParticles {
     /// where the k-d tree is the better index.
     pub fn build(particles: &ParticleSet, radius: f64) -> Option<SortedParticles> {
         let dim = particles.dim();
-        let size = radius / REACH as f64;
-        let mut lo = [0.0f64; 3];
-        let mut hi = [0.0f64; 3];
-        for i in 0..dim {
-            lo[i] = particles.positions().iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
-            hi[i] = particles
-                .positions()
-                .iter()
-                .map(|p| p[i])
-                .fold(f64::NEG_INFINITY, f64::max);
-        }
-        let mut counts = [1usize; 3];
-        let mut inv_size = [1.0 / size; 3];
-        let mut period = [None; 3];
-        let limit = 8 * particles.len() + 1024;
-        let mut total = 1.0f64;
-        for i in 0..dim {
-            let n = match particles.periodic_box().and_then(|b| b.length(i)) {
-                Some(l) => {
-                    // Whole cells at least `size` wide fill the period; `R h ≤ L/2` gives
-                    // at least four, and the window needs that many to cross one face only.
-                    let n = (l / size).floor();
-                    if !(n.is_finite() && n >= 2.0 * REACH as f64) {
-                        return None;
-                    }
-                    lo[i] = particles.periodic_box().expect("periodic").origin()[i];
-                    inv_size[i] = n / l;
-                    period[i] = Some(l);
-                    n
+        let grid = match particles.frame() {
+            // One rank's share of a larger set: the whole set's grid (`ksph::distributed`).
+            Some(f) => {
+                let grid = Grid::layout(dim, radius, f.lo, f.hi, f.len, particles.periodic_box())?;
+                match f.window {
+                    Some((base, count)) => grid.windowed(base, count),
+                    None => grid,
                 }
-                None => ((hi[i] - lo[i]) / size).floor() + 1.0,
-            };
-            if !n.is_finite() {
-                return None;
             }
-            total *= n;
-            if total > limit as f64 {
-                return None;
+            None => {
+                let mut lo = [0.0f64; 3];
+                let mut hi = [0.0f64; 3];
+                for i in 0..dim {
+                    lo[i] = particles.positions().iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
+                    hi[i] = particles
+                        .positions()
+                        .iter()
+                        .map(|p| p[i])
+                        .fold(f64::NEG_INFINITY, f64::max);
+                }
+                Grid::layout(dim, radius, lo, hi, particles.len(), particles.periodic_box())?
             }
-            counts[i] = n as usize;
-        }
-        let grid = Grid {
-            dim,
-            origin: lo,
-            inv_size,
-            counts,
-            period,
         };
         // The maps over all particles run on every worker; the counting sort is serial.
         let cells: Vec<usize> = particles
@@ -220,9 +370,9 @@ impl SortedParticles {
         out.clear();
         shifts.clear();
         let g = &self.grid;
-        let (xs, nx) = g.window(0, c[0]);
-        let (ys, ny) = g.window(1, c[1]);
-        let (zs, nz) = g.window(2, c[2]);
+        let (xs, nx) = g.stored_window(0, c[0]);
+        let (ys, ny) = g.stored_window(1, c[1]);
+        let (zs, nz) = g.stored_window(2, c[2]);
         for &(z0, z1, sz) in &zs[..nz] {
             for z in z0..=z1 {
                 for &(y0, y1, sy) in &ys[..ny] {
@@ -237,6 +387,94 @@ impl SortedParticles {
                     }
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::search::particles::Frame;
+
+    /// The candidates of a target, as particle indices of `to_whole` and their periods.
+    fn candidates(s: &SortedParticles, x: &[f64; 3], to_whole: &[usize]) -> Vec<(usize, [f64; 3])> {
+        let (mut runs, mut shifts) = (Vec::new(), Vec::new());
+        s.runs(s.grid.cell_of(x), &mut runs, &mut shifts);
+        let mut out = Vec::new();
+        for (&(lo, hi), &sigma) in runs.iter().zip(&shifts) {
+            for k in s.start[lo]..s.start[hi + 1] {
+                out.push((to_whole[s.order[k as usize] as usize], sigma));
+            }
+        }
+        out
+    }
+
+    /// A window of the grid (`ksph::distributed`) holding the particles of its cells, in index
+    /// order, gives every target at least `REACH` cells inside it the whole grid's candidates in
+    /// the whole grid's order, with the same periods, in an open box and across a periodic face.
+    #[test]
+    fn a_window_gives_the_whole_grids_candidates_in_order() {
+        let mut state = 7u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 3000;
+        let coords: Vec<f64> = (0..2 * n).map(|_| next()).collect();
+        let radius = 0.1;
+        for periodic in [false, true] {
+            let boxed = |set: ParticleSet| match periodic {
+                true => set
+                    .with_periodic_box(PeriodicBox::new(&[0.0, 0.0], &[1.0, 1.0]).unwrap())
+                    .unwrap(),
+                false => set,
+            };
+            let whole_set = boxed(ParticleSet::new(2, &coords).unwrap());
+            let whole = SortedParticles::build(&whole_set, radius).unwrap();
+            let g = &whole.grid;
+            // Along x a window across the face (periodic) or at the upper end (open).
+            let nx = g.counts[0];
+            let base = [if periodic { nx - 3 } else { nx - 10 }, 2, 0];
+            let count = [10, 9, 1];
+            let window = g.windowed(base, count);
+            let keep: Vec<usize> = (0..n).filter(|&j| window.stores(&whole_set.position(j))).collect();
+            assert!(keep.len() < n / 2, "the window holds part of the particles");
+            let sub: Vec<f64> = keep.iter().flat_map(|&j| coords[2 * j..2 * j + 2].to_vec()).collect();
+            let mut lo = [0.0; 3];
+            let mut hi = [0.0; 3];
+            for i in 0..2 {
+                lo[i] = coords.iter().skip(i).step_by(2).copied().fold(f64::INFINITY, f64::min);
+                hi[i] = coords
+                    .iter()
+                    .skip(i)
+                    .step_by(2)
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max);
+            }
+            let frame = Frame {
+                lo,
+                hi,
+                len: n,
+                window: Some((base, count)),
+            };
+            let part_set = boxed(ParticleSet::new(2, &sub).unwrap()).with_frame(frame);
+            let part = SortedParticles::build(&part_set, radius).unwrap();
+            let identity: Vec<usize> = (0..n).collect();
+            let mut checked = 0;
+            for &j in &keep {
+                let x = whole_set.position(j);
+                let c = part.grid.cell_of(&x);
+                if (0..2).any(|i| c[i] < REACH || c[i] + REACH >= count[i]) {
+                    continue;
+                }
+                let want = candidates(&whole, &x, &identity);
+                assert!(!want.is_empty());
+                assert_eq!(candidates(&part, &x, &keep), want, "particle {j}, periodic {periodic}");
+                checked += 1;
+            }
+            assert!(checked > 50, "{checked} targets checked");
         }
     }
 }
