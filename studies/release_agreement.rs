@@ -99,7 +99,7 @@ fn main() {
     println!("generated against reference, optimised build: worst difference / bound per (d, k)");
     for &(d, k) in ksph::generated::GENERATED_PAIRS {
         let p = pair(d, k);
-        let ok = p.rcond <= 1.0 && p.values <= 1.0 && p.compared * 2 > p.compared + p.skipped;
+        let ok = p.rcond <= 1.0 && p.values <= 1.0 && p.compared > p.skipped;
         failed |= !ok;
         println!(
             "d={} k={}: {} targets compared ({} left out: a neighbour on the cut); rcond {:.2e}, derivatives {:.2e}: {}",

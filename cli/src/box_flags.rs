@@ -92,24 +92,24 @@ pub fn parse(args: &ApproxArgs, input: &Snapshot) -> Result<Option<BoxChoice>, F
     if args.no_periodic {
         return Ok(None);
     }
-    let Some(axes) = &args.periodic else {
-        if input.periodic != Some(true) {
-            return Ok(None);
-        }
-        let Some(size) = header_box else {
-            eprintln!(
-                "ksph: note: the header of {file} says the box is periodic but gives no {dim}-D BoxSize; \
-                 the box is treated as open (give --periodic --box LO:HI to wrap it)"
-            );
-            return Ok(None);
-        };
-        let source = header_source(input, size);
-        let periodic = PeriodicBox::new(&vec![0.0; dim], size).map_err(|e| Failure(format!("{source}: {e}")))?;
-        return Ok(Some(BoxChoice { periodic, source }));
+    // Without `--periodic`, the header's word decides, for every axis.
+    let from_header = args.periodic.is_none();
+    if from_header && input.periodic != Some(true) {
+        return Ok(None);
+    }
+    let periodic = match &args.periodic {
+        Some(axes) => periodic_axes(axes, dim, &file)?,
+        None => [0, 1, 2].map(|i| i < dim),
     };
-    let periodic = periodic_axes(axes, dim, &file)?;
     let Some(text) = &args.periodic_box else {
         let Some(size) = header_box else {
+            if from_header {
+                eprintln!(
+                    "ksph: note: the header of {file} says the box is periodic but gives no {dim}-D BoxSize; \
+                     the box is treated as open (give --periodic --box LO:HI to wrap it)"
+                );
+                return Ok(None);
+            }
             return Err(Failure(format!(
                 "--periodic needs the box: give its corners with --box LO:HI (e.g. --box {}:{}); {file} has no box",
                 vec!["0"; dim].join(","),

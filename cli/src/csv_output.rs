@@ -107,15 +107,15 @@ pub fn write<W: Write>(
     evaluation: &Evaluation,
     extra: Extra,
 ) -> io::Result<()> {
-    let mut out = csv::WriterBuilder::new().from_writer(out);
-    out.write_record(header)?;
-    rows(&mut out, dim, columns, vectors, targets, evaluation, extra)
+    write_part(out, Some(header), dim, columns, vectors, targets, evaluation, extra)
 }
 
-/// [`write`] without the header: one MPI rank's rows of the file (`distributed.rs`).
-#[cfg(feature = "mpi")]
-pub fn write_rows<W: Write>(
+/// [`write`] with the header optional: without it, one MPI rank's rows of the file
+/// (`distributed.rs`).
+#[allow(clippy::too_many_arguments)]
+pub fn write_part<W: Write>(
     out: W,
+    header: Option<&[String]>,
     dim: usize,
     columns: &[Column],
     vectors: &VectorOutput,
@@ -124,6 +124,9 @@ pub fn write_rows<W: Write>(
     extra: Extra,
 ) -> io::Result<()> {
     let mut out = csv::WriterBuilder::new().from_writer(out);
+    if let Some(header) = header {
+        out.write_record(header)?;
+    }
     rows(&mut out, dim, columns, vectors, targets, evaluation, extra)
 }
 

@@ -327,28 +327,17 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     let part = std::path::PathBuf::from(format!("{}.rank{rank}", temp_path.display()));
     let formatted = (|| -> std::io::Result<u64> {
         let mut out = std::io::BufWriter::new(std::fs::File::create(&part)?);
-        if rank == 0 {
-            csv_output::write(
-                &mut out,
-                &header,
-                dim,
-                &columns,
-                &vector_output,
-                &input.coords,
-                &evaluation,
-                extra,
-            )?;
-        } else {
-            csv_output::write_rows(
-                &mut out,
-                dim,
-                &columns,
-                &vector_output,
-                &input.coords,
-                &evaluation,
-                extra,
-            )?;
-        }
+        // Rank 0's part begins with the header.
+        csv_output::write_part(
+            &mut out,
+            (rank == 0).then_some(header.as_slice()),
+            dim,
+            &columns,
+            &vector_output,
+            &input.coords,
+            &evaluation,
+            extra,
+        )?;
         out.flush()?;
         Ok(out.get_ref().metadata()?.len())
     })();
