@@ -294,10 +294,12 @@ fn stencils_apply_to_many_fields_as_to_each_alone() {
         .iter()
         .map(|t| pts.iter().map(|p| t.value(p, d)).collect())
         .collect();
-        // Three fields take the unrolled loop; seventeen (the three repeated) the general one.
+        // Three and ten fields take the unrolled loops (rows four, then two at a time: six rows
+        // in 2-D, ten in 3-D, four in 1-D); seventeen (the three repeated) the general one.
         let three: Vec<&[f64]> = fields.iter().map(|f| f.as_slice()).collect();
-        let seventeen: Vec<&[f64]> = (0..17).map(|i| three[i % 3]).collect();
-        for refs in [three, seventeen] {
+        let many = |n: usize| -> Vec<&[f64]> { (0..n).map(|i| three[i % 3]).collect() };
+        let (ten, seventeen) = (many(10), many(17));
+        for refs in [three, ten, seventeen] {
             let all = st.apply(&refs).unwrap();
             let mut compared = 0;
             for (fi, field) in refs.iter().enumerate() {

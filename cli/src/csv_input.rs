@@ -8,6 +8,8 @@ use ksph::{Error, ParticleSet};
 use std::fmt;
 use std::path::Path;
 
+mod plain;
+
 /// The coordinate columns, in axis order.
 pub const AXES: [&str; 3] = ["x", "y", "z"];
 
@@ -140,7 +142,19 @@ fn parse_table(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool) -> Resul
 }
 
 /// [`parse_table`] with the line numbers `lines_of` counts (a share's, `ParticleFile::share`).
-fn parse_share(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool, mut lines_of: Lines) -> Result<Table, Failure> {
+fn parse_share(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool, lines_of: Lines) -> Result<Table, Failure> {
+    parse_rows(file, data, wanted, lines_of, true)
+}
+
+/// [`parse_share`], the rows read by the fast path for plain files when `try_plain` says so
+/// (the fuzz tests compare the two paths).
+fn parse_rows(
+    file: &Path,
+    data: &[u8],
+    wanted: &dyn Fn(&str) -> bool,
+    mut lines_of: Lines,
+    try_plain: bool,
+) -> Result<Table, Failure> {
     let mut reader = ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -177,13 +191,42 @@ fn parse_share(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool, mut line
             ));
         }
     }
-    let mut columns: Vec<Option<Vec<f64>>> = names.iter().map(|n| wanted(n).then(Vec::new)).collect();
+    let wanted: Vec<bool> = names.iter().map(|n| wanted(n)).collect();
+    let body = plain::Body {
+        data,
+        start: reader.position().byte() as usize,
+        gap: lines_of.gap,
+        skipped: lines_of.skipped,
+    };
+    let plain::Rows { columns, lines } = match try_plain.then(|| plain::rows(&body, names.len(), &wanted)).flatten() {
+        Some(rows) => rows,
+        None => csv_rows(file, &mut reader, &names, &wanted, &mut lines_of)?,
+    };
+    Ok(Table {
+        header_line,
+        names,
+        columns,
+        lines,
+    })
+}
+
+/// The rows after the header, read by the csv reader: the path for any file that is not plain
+/// (see `plain`), which finds and names what is wrong with it.
+fn csv_rows(
+    file: &Path,
+    reader: &mut csv::Reader<&[u8]>,
+    names: &[String],
+    wanted: &[bool],
+    lines_of: &mut Lines,
+) -> Result<plain::Rows, Failure> {
+    let mut record = StringRecord::new();
+    let mut columns: Vec<Option<Vec<f64>>> = wanted.iter().map(|&w| w.then(Vec::new)).collect();
     let mut lines = Vec::new();
     loop {
         match reader.read_record(&mut record) {
             Ok(true) => {}
             Ok(false) => break,
-            Err(e) => return Err(csv_failure(file, &mut lines_of, &e)),
+            Err(e) => return Err(csv_failure(file, lines_of, &e)),
         }
         let line = lines_of.line_at(record.position());
         if record.len() != names.len() {
@@ -207,12 +250,7 @@ fn parse_share(file: &Path, data: &[u8], wanted: &dyn Fn(&str) -> bool, mut line
         }
         lines.push(line);
     }
-    Ok(Table {
-        header_line,
-        names,
-        columns,
-        lines,
-    })
+    Ok(plain::Rows { columns, lines })
 }
 
 /// The dimension set by the coordinate columns, and their indices: x → 1-D, x, y → 2-D,

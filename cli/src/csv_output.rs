@@ -6,6 +6,7 @@
 
 use super::csv_input::AXES;
 use ksph::{Column, Evaluation, MultiIndex, Vector, VectorColumn};
+use rayon::prelude::*;
 use std::io::{self, Write};
 
 /// The columns that only some runs have, between `lambda` and `status`.
@@ -58,22 +59,21 @@ pub fn repeated_name(header: &[String]) -> Option<&str> {
     header.iter().find(|n| !seen.insert(n.as_str())).map(String::as_str)
 }
 
-/// Writes `v` if it is finite; a non-finite value (which the library never returns for an ok
-/// target, nor as the Laplacian of a column it was told of: that target is non_finite) becomes
-/// an empty cell rather than text that looks like a number.
-fn number<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: f64) -> csv::Result<()> {
+/// Appends `v` and a comma if `v` is finite; a non-finite value (which the library never
+/// returns for an ok target, nor as the Laplacian of a column it was told of: that target is
+/// non_finite) becomes an empty cell rather than text that looks like a number.
+fn number(out: &mut Vec<u8>, buffer: &mut ryu::Buffer, v: f64) {
     if v.is_finite() {
-        out.write_field(buffer.format_finite(v))
-    } else {
-        out.write_field("")
+        out.extend_from_slice(buffer.format_finite(v).as_bytes());
     }
+    out.push(b',');
 }
 
 /// [`number`] of `v`, or an empty cell for `None`.
-fn optional<W: Write>(out: &mut csv::Writer<W>, buffer: &mut ryu::Buffer, v: Option<f64>) -> csv::Result<()> {
+fn optional(out: &mut Vec<u8>, buffer: &mut ryu::Buffer, v: Option<f64>) {
     match v {
         Some(v) => number(out, buffer, v),
-        None => out.write_field(""),
+        None => out.push(b','),
     }
 }
 
@@ -112,9 +112,15 @@ pub fn write<W: Write>(
 
 /// [`write`] with the header optional: without it, one MPI rank's rows of the file
 /// (`distributed.rs`).
+///
+/// The header goes through the csv crate (a name may need quotes); the rows are formatted
+/// by hand, because no cell of theirs ever needs quoting (numbers in ryu's shortest form,
+/// empty cells, status names) and the csv writer's per-field checks cost more than the
+/// formatting. Rows are formatted in blocks on the rayon pool and written in order, so the
+/// file is the same bytes for any number of threads.
 #[allow(clippy::too_many_arguments)]
 pub fn write_part<W: Write>(
-    out: W,
+    mut out: W,
     header: Option<&[String]>,
     dim: usize,
     columns: &[Column],
@@ -123,57 +129,97 @@ pub fn write_part<W: Write>(
     evaluation: &Evaluation,
     extra: Extra,
 ) -> io::Result<()> {
-    let mut out = csv::WriterBuilder::new().from_writer(out);
     if let Some(header) = header {
-        out.write_record(header)?;
+        let mut names = csv::WriterBuilder::new().from_writer(Vec::new());
+        names.write_record(header)?;
+        out.write_all(&names.into_inner().map_err(|e| e.into_error())?)?;
     }
-    rows(&mut out, dim, columns, vectors, targets, evaluation, extra)
+    let format = RowFormat {
+        dim,
+        positions: positions(dim, columns, evaluation.derivatives()),
+        vectors,
+        evaluation,
+        extra,
+    };
+    let n = targets.len() / dim.max(1);
+    // A few blocks per thread at a time: the text in memory stays a few megabytes whatever n is.
+    let batch = ROWS_PER_BLOCK * 4 * rayon::current_num_threads();
+    for start in (0..n).step_by(batch) {
+        let end = (start + batch).min(n);
+        let blocks: Vec<Vec<u8>> = (start..end)
+            .into_par_iter()
+            .step_by(ROWS_PER_BLOCK)
+            .map(|first| {
+                let last = (first + ROWS_PER_BLOCK).min(end);
+                let mut text = Vec::with_capacity((last - first) * 24 * format.cells_per_row());
+                let mut buffer = ryu::Buffer::new();
+                for t in first..last {
+                    format.row(&mut text, &mut buffer, t, &targets[t * dim..(t + 1) * dim]);
+                }
+                text
+            })
+            .collect();
+        for text in blocks {
+            out.write_all(&text)?;
+        }
+    }
+    out.flush()
 }
 
-fn rows<W: Write>(
-    out: &mut csv::Writer<W>,
+/// Rows formatted together, and written with one call.
+const ROWS_PER_BLOCK: usize = 1024;
+
+/// What every row needs to be formatted.
+struct RowFormat<'a> {
     dim: usize,
-    columns: &[Column],
-    vectors: &VectorOutput,
-    targets: &[f64],
-    evaluation: &Evaluation,
+    /// Per column, where its parts are in the evaluation's rows.
+    positions: Vec<Vec<usize>>,
+    vectors: &'a VectorOutput<'a>,
+    evaluation: &'a Evaluation,
     extra: Extra,
-) -> io::Result<()> {
-    let mut buffer = ryu::Buffer::new();
-    let positions = positions(dim, columns, evaluation.derivatives());
-    for (t, x) in targets.chunks_exact(dim).enumerate() {
+}
+
+impl RowFormat<'_> {
+    /// About how many cells a row has (for the buffer's first size).
+    fn cells_per_row(&self) -> usize {
+        self.dim
+            + self.evaluation.n_fields() * self.positions.len()
+            + self.vectors.vectors.len() * self.vectors.columns.len()
+            + 5
+    }
+
+    /// Target `t`'s row, at `x`: for each field its columns, each vector's columns, `rcond`,
+    /// `lambda`, the extra cells, `status` and the line end.
+    fn row(&self, out: &mut Vec<u8>, buffer: &mut ryu::Buffer, t: usize, x: &[f64]) {
+        let evaluation = self.evaluation;
         for &c in x {
-            number(out, &mut buffer, c)?;
+            number(out, buffer, c);
         }
         for field in 0..evaluation.n_fields() {
             // Empty where the target failed or a part is above the order used (`--fallback`).
-            for parts in &positions {
+            for parts in &self.positions {
                 let mut v = evaluation.get(t, field, parts[0]);
                 for &i in &parts[1..] {
                     v = v.zip(evaluation.get(t, field, i)).map(|(a, b)| a + b);
                 }
-                optional(out, &mut buffer, v)?;
+                optional(out, buffer, v);
             }
         }
-        for v in vectors.vectors {
-            for c in vectors.columns {
-                match c.value(evaluation, dim, t, v) {
-                    Some(x) => number(out, &mut buffer, x)?,
-                    None => out.write_field("")?,
-                }
+        for v in self.vectors.vectors {
+            for c in self.vectors.columns {
+                optional(out, buffer, c.value(evaluation, self.dim, t, v));
             }
         }
-        optional(out, &mut buffer, evaluation.rcond(t))?;
-        optional(out, &mut buffer, evaluation.lambda(t))?;
-        if extra.h_used {
-            number(out, &mut buffer, evaluation.scale(t))?;
+        optional(out, buffer, evaluation.rcond(t));
+        optional(out, buffer, evaluation.lambda(t));
+        if self.extra.h_used {
+            number(out, buffer, evaluation.scale(t));
         }
-        if extra.order_used {
-            out.write_field(evaluation.order_used(t).to_string())?;
+        if self.extra.order_used {
+            out.extend_from_slice(evaluation.order_used(t).to_string().as_bytes());
+            out.push(b',');
         }
-        out.write_field(evaluation.status(t).name())?;
-        out.write_record(None::<&[u8]>)?;
+        out.extend_from_slice(evaluation.status(t).name().as_bytes());
+        out.push(b'\n');
     }
-    out.flush()?;
-    Ok(())
 }

@@ -200,8 +200,8 @@ impl Stencils {
 
 /// `acc[i · nf + f] = Σ_j w[i · n + j] · values[nbrs[j] · nf + f]` for one target's stencil
 /// (`rows × n` weights). The innermost loop runs along the fields, whose values are adjacent in
-/// `values`: row by row with the sums in registers for up to 16 fields, neighbour by neighbour
-/// beyond. Every sum runs over the neighbours in order, as a dot product would, so the result
+/// `values`: a few rows at a time with their sums in registers for up to 16 fields, neighbour
+/// by neighbour beyond. Every sum runs over the neighbours in order, as a dot product would, so the result
 /// does not depend on the number of fields.
 ///
 /// Compiled for AVX-512 too, where the processor has it: the loop along the fields then runs
@@ -223,18 +223,8 @@ fn apply_one_avx512(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: us
 
 #[inline(always)]
 fn apply_one_in(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
-    let n = nbrs.len();
     acc.clear();
     acc.resize(rows * nf, 0.0);
-    if nf == 1 {
-        for (a, row) in acc.iter_mut().zip(w.chunks_exact(n.max(1))) {
-            *a = nbrs
-                .iter()
-                .zip(row)
-                .fold(0.0, |s, (&j, &wj)| s + wj * values[j as usize]);
-        }
-        return;
-    }
     // A fixed field count unrolls the innermost loop into a few vector operations; the common
     // counts get their own copy, any other runs the same loop with a run-time length.
     macro_rules! fixed {
@@ -245,22 +235,51 @@ fn apply_one_in(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize,
             }
         };
     }
-    fixed!(2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
 }
 
-/// The loop of [`apply_one`] for `NF` fields: row by row, the `NF` sums held in registers.
+/// The loop of [`apply_one`] for `NF` fields, the `NF` sums of a row held in registers. One
+/// field runs the rows four (then two, then one) at a time while the neighbours go by once:
+/// one row's sum alone waits on each addition before the next (bound by the adder's latency),
+/// and four independent sums keep the adder busy (0.30 → 0.24 µs per 2-D, k = 2 target).
+/// More fields run row by row: their own sums are independent already, and four rows of ten
+/// were slower (0.85 → 1.16 µs). Either way each sum runs over the neighbours in order.
 #[inline(always)]
 fn fields_innermost<const NF: usize>(nbrs: &[u32], w: &[f64], values: &[f64], acc: &mut [f64]) {
     let n = nbrs.len();
-    for (out, row) in acc.chunks_exact_mut(NF).zip(w.chunks_exact(n.max(1))) {
-        let mut a = [0.0; NF];
-        for (&j, &wij) in nbrs.iter().zip(row) {
-            let vals: &[f64; NF] = values[j as usize * NF..][..NF].try_into().expect("NF values");
+    let rows = acc.len() / NF;
+    let mut r = 0;
+    while NF == 1 && rows - r >= 4 {
+        rows_at_once::<NF, 4>(nbrs, &w[r * n..(r + 4) * n], values, &mut acc[r * NF..(r + 4) * NF]);
+        r += 4;
+    }
+    if NF == 1 && rows - r >= 2 {
+        rows_at_once::<NF, 2>(nbrs, &w[r * n..(r + 2) * n], values, &mut acc[r * NF..(r + 2) * NF]);
+        r += 2;
+    }
+    while r < rows {
+        rows_at_once::<NF, 1>(nbrs, &w[r * n..(r + 1) * n], values, &mut acc[r * NF..(r + 1) * NF]);
+        r += 1;
+    }
+}
+
+/// `R` rows of [`fields_innermost`]: `w` is their `R × n` weights, `acc` their `R × NF` sums.
+#[inline(always)]
+fn rows_at_once<const NF: usize, const R: usize>(nbrs: &[u32], w: &[f64], values: &[f64], acc: &mut [f64]) {
+    let n = nbrs.len();
+    let w: [&[f64]; R] = std::array::from_fn(|r| &w[r * n..(r + 1) * n]);
+    let mut a = [[0.0; NF]; R];
+    for (jj, &j) in nbrs.iter().enumerate() {
+        let vals: &[f64; NF] = values[j as usize * NF..][..NF].try_into().expect("NF values");
+        for (a, w) in a.iter_mut().zip(&w) {
+            let wij = w[jj];
             for (a, &v) in a.iter_mut().zip(vals) {
                 *a += wij * v;
             }
         }
-        out.copy_from_slice(&a);
+    }
+    for (out, a) in acc.chunks_exact_mut(NF).zip(&a) {
+        out.copy_from_slice(a);
     }
 }
 

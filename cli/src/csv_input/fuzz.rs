@@ -4,7 +4,7 @@
 //!
 //! Longer runs: `KSPH_FUZZ_CASES=100000 cargo test --release -p ksph-cli --bin ksph csv_input::fuzz`.
 
-use super::{ParticleFile, parse_table, targets_from_table};
+use super::{Lines, ParticleFile, Table, parse_rows, parse_table, targets_from_table};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use std::path::Path;
@@ -45,6 +45,13 @@ fn csv_ish_bytes() -> impl Strategy<Value = Vec<u8>> {
         Just(b"1e999".to_vec()),
         Just(b"-0".to_vec()),
         Just(b"4.9e-324".to_vec()),
+        // Pieces of numbers, for cells the two float parsers might read differently.
+        Just(b"1".to_vec()),
+        Just(b".".to_vec()),
+        Just(b"e".to_vec()),
+        Just(b"E".to_vec()),
+        Just(b"+".to_vec()),
+        Just(b"-".to_vec()),
         Just(vec![0xff, 0xfe]),
         any::<f64>().prop_map(|v| v.to_string().into_bytes()),
         any::<u8>().prop_map(|b| vec![b]),
@@ -57,9 +64,35 @@ fn names_the_file(message: &str) -> bool {
     message.starts_with("P.csv: ") || message.starts_with("P.csv, line ")
 }
 
+/// The fast path for plain files (`plain.rs`) reads the table the csv reader reads, bit for
+/// bit and line for line, or leaves the file to it; either way a failure is the csv path's.
+fn check_same_table(data: &[u8]) -> Result<(), TestCaseError> {
+    let file = Path::new(FILE);
+    // Not every column wanted, as for a target file.
+    let wanted = |name: &str| name != "f";
+    let fast = parse_rows(file, data, &wanted, Lines::new(data), true);
+    let slow = parse_rows(file, data, &wanted, Lines::new(data), false);
+    match (fast, slow) {
+        (Ok(a), Ok(b)) => prop_assert!(same(&a, &b), "the two paths read different tables"),
+        (Err(a), Err(b)) => prop_assert_eq!(a.0, b.0),
+        (Ok(_), Err(e)) => return Err(TestCaseError::fail(format!("only the csv path rejects it: {}", e.0))),
+        (Err(e), Ok(_)) => return Err(TestCaseError::fail(format!("only the fast path rejects it: {}", e.0))),
+    }
+    Ok(())
+}
+
+fn same(a: &Table, b: &Table) -> bool {
+    let bits = |c: &Option<Vec<f64>>| c.as_ref().map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+    a.header_line == b.header_line
+        && a.names == b.names
+        && a.lines == b.lines
+        && a.columns.iter().map(bits).eq(b.columns.iter().map(bits))
+}
+
 /// Whatever the bytes, reading them returns; a success holds only finite numbers of consistent
 /// shape, and a failure names the file.
 fn check_any_bytes(data: &[u8]) -> Result<(), TestCaseError> {
+    check_same_table(data)?;
     let file = Path::new(FILE);
     match ParticleFile::parse(file, data) {
         Ok(p) => {
@@ -269,6 +302,26 @@ impl Scene {
 
 fn check_scene(scene: &Scene) -> Result<(), TestCaseError> {
     let (data, lines) = scene.render();
+    check_same_table(&data)?;
+    // The same scene without quoted cells is plain unless its defect makes it not: the fast
+    // path must read it (and must leave a defect to the csv path).
+    let mut unquoted = scene.clone();
+    unquoted.styles.iter_mut().flatten().for_each(|s| *s %= 2);
+    let (plain_data, _) = unquoted.render();
+    check_same_table(&plain_data)?;
+    if scene.defect.is_none() {
+        let start = plain_data
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(plain_data.len(), |i| i + 1);
+        let body = super::plain::Body {
+            data: &plain_data,
+            start,
+            gap: usize::MAX,
+            skipped: 0,
+        };
+        prop_assert!(super::plain::rows(&body, scene.names.len(), &vec![true; scene.names.len()]).is_some());
+    }
     let file = Path::new(FILE);
     let parsed = ParticleFile::parse(file, &data);
     let column = |c: usize| format!("column {} ({})", c + 1, scene.names[c]);
@@ -326,4 +379,52 @@ fn check_scene(scene: &Scene) -> Result<(), TestCaseError> {
 #[test]
 fn planted_defects_are_found_and_named() {
     runner(512).run(&scene(), |s| check_scene(&s)).unwrap();
+}
+
+/// A file of many chunks for the fast path (blank lines, CRLF and a missing last newline among
+/// them) reads as the csv reader reads it, with every row's line; and the fast path is taken.
+#[test]
+fn plain_files_of_many_chunks_read_as_the_csv_reader_reads_them() {
+    for (crlf, last_newline) in [(false, true), (true, false)] {
+        let newline = if crlf { "\r\n" } else { "\n" };
+        let mut text = format!("x, y ,f{newline}");
+        let mut expected_lines = Vec::new();
+        let mut line = 1;
+        for i in 0..40_000u32 {
+            if i % 9_999 == 7 {
+                text.push_str(newline);
+                line += 1;
+            }
+            let v = f64::from(i) / 7.0;
+            text.push_str(&format!("{v}, {:e},{}", -v * 1e-300, v.sin()));
+            line += 1;
+            expected_lines.push(line);
+            if i + 1 < 40_000 || last_newline {
+                text.push_str(newline);
+            }
+        }
+        let data = text.into_bytes();
+        assert!(data.len() > 4 << 18, "several chunks");
+        check_same_table(&data).unwrap();
+        let table = parse_table(Path::new(FILE), &data, &|_| true).unwrap();
+        assert_eq!(table.lines, expected_lines);
+        assert_eq!(
+            table.columns[1].as_ref().unwrap()[3].to_bits(),
+            (-3.0 / 7.0 * 1e-300f64).to_bits()
+        );
+        let body = super::plain::Body {
+            data: &data,
+            start: 0,
+            gap: usize::MAX,
+            skipped: 0,
+        };
+        let header_skipped = super::plain::Body {
+            start: data.iter().position(|&b| b == b'\n').unwrap() + 1,
+            ..body
+        };
+        assert!(
+            super::plain::rows(&header_skipped, 3, &[true; 3]).is_some(),
+            "the fast path was not taken"
+        );
+    }
 }
