@@ -294,8 +294,9 @@ fn stencils_apply_to_many_fields_as_to_each_alone() {
         .iter()
         .map(|t| pts.iter().map(|p| t.value(p, d)).collect())
         .collect();
-        // Three and ten fields take the unrolled loops (rows four, then two at a time: six rows
-        // in 2-D, ten in 3-D, four in 1-D); seventeen (the three repeated) the general one.
+        // Three and ten fields take the unrolled loops row by row, each field alone the one that
+        // sums four (then two) rows at once (six rows in 2-D, ten in 3-D, four in 1-D);
+        // seventeen (the three repeated) the general one.
         let three: Vec<&[f64]> = fields.iter().map(|f| f.as_slice()).collect();
         let many = |n: usize| -> Vec<&[f64]> { (0..n).map(|i| three[i % 3]).collect() };
         let (ten, seventeen) = (many(10), many(17));

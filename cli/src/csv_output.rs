@@ -216,8 +216,8 @@ impl RowFormat<'_> {
             number(out, buffer, evaluation.scale(t));
         }
         if self.extra.order_used {
-            out.extend_from_slice(evaluation.order_used(t).to_string().as_bytes());
-            out.push(b',');
+            // Writing to a Vec cannot fail.
+            let _ = write!(out, "{},", evaluation.order_used(t));
         }
         out.extend_from_slice(evaluation.status(t).name().as_bytes());
         out.push(b'\n');

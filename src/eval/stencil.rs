@@ -200,9 +200,10 @@ impl Stencils {
 
 /// `acc[i · nf + f] = Σ_j w[i · n + j] · values[nbrs[j] · nf + f]` for one target's stencil
 /// (`rows × n` weights). The innermost loop runs along the fields, whose values are adjacent in
-/// `values`: a few rows at a time with their sums in registers for up to 16 fields, neighbour
-/// by neighbour beyond. Every sum runs over the neighbours in order, as a dot product would, so the result
-/// does not depend on the number of fields.
+/// `values`: with the sums in registers for up to 16 fields (one field four rows at a time, more
+/// row by row: [`fields_innermost`]), neighbour by neighbour beyond. Every sum runs over the
+/// neighbours in order, as a dot product would, so the result does not depend on the number of
+/// fields.
 ///
 /// Compiled for AVX-512 too, where the processor has it: the loop along the fields then runs
 /// eight at a time (mul and add stay separate, so every level rounds alike).

@@ -81,6 +81,18 @@ fn check_same_table(data: &[u8]) -> Result<(), TestCaseError> {
     Ok(())
 }
 
+/// Whether the fast path reads `data` (a header line, then rows of `cells` cells) by itself.
+fn fast_path_takes(data: &[u8], cells: usize) -> bool {
+    let start = data.iter().position(|&b| b == b'\n').map_or(data.len(), |i| i + 1);
+    let body = super::plain::Body {
+        data,
+        start,
+        gap: usize::MAX,
+        skipped: 0,
+    };
+    super::plain::rows(&body, cells, &vec![true; cells]).is_some()
+}
+
 fn same(a: &Table, b: &Table) -> bool {
     let bits = |c: &Option<Vec<f64>>| c.as_ref().map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
     a.header_line == b.header_line
@@ -310,17 +322,7 @@ fn check_scene(scene: &Scene) -> Result<(), TestCaseError> {
     let (plain_data, _) = unquoted.render();
     check_same_table(&plain_data)?;
     if scene.defect.is_none() {
-        let start = plain_data
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(plain_data.len(), |i| i + 1);
-        let body = super::plain::Body {
-            data: &plain_data,
-            start,
-            gap: usize::MAX,
-            skipped: 0,
-        };
-        prop_assert!(super::plain::rows(&body, scene.names.len(), &vec![true; scene.names.len()]).is_some());
+        prop_assert!(fast_path_takes(&plain_data, scene.names.len()));
     }
     let file = Path::new(FILE);
     let parsed = ParticleFile::parse(file, &data);
@@ -412,19 +414,6 @@ fn plain_files_of_many_chunks_read_as_the_csv_reader_reads_them() {
             table.columns[1].as_ref().unwrap()[3].to_bits(),
             (-3.0 / 7.0 * 1e-300f64).to_bits()
         );
-        let body = super::plain::Body {
-            data: &data,
-            start: 0,
-            gap: usize::MAX,
-            skipped: 0,
-        };
-        let header_skipped = super::plain::Body {
-            start: data.iter().position(|&b| b == b'\n').unwrap() + 1,
-            ..body
-        };
-        assert!(
-            super::plain::rows(&header_skipped, 3, &[true; 3]).is_some(),
-            "the fast path was not taken"
-        );
+        assert!(fast_path_takes(&data, 3), "the fast path was not taken");
     }
 }

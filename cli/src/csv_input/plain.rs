@@ -37,7 +37,7 @@ pub(super) struct Body<'d> {
 /// parsed; `None` where the file is not plain (see the module's comment).
 pub(super) fn rows(body: &Body, cells: usize, wanted: &[bool]) -> Option<Rows> {
     let rest = &body.data[body.start..];
-    if rest.contains(&b'"') {
+    if memchr::memchr(b'"', rest).is_some() {
         return None;
     }
     // The csv reader reads every cell as UTF-8, the unwanted ones too.
@@ -49,7 +49,7 @@ pub(super) fn rows(body: &Body, cells: usize, wanted: &[bool]) -> Option<Rows> {
         .collect::<Option<_>>()?;
 
     // Line numbers: the newlines before the rows, then each chunk's own.
-    let mut before = body.data[..body.start].iter().filter(|&&b| b == b'\n').count() as u64;
+    let mut before = memchr::memchr_iter(b'\n', &body.data[..body.start]).count() as u64;
     let total_rows = parsed.iter().map(|c| c.lines.len()).sum();
     let mut columns: Vec<Option<Vec<f64>>> = wanted
         .iter()
