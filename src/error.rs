@@ -99,6 +99,14 @@ pub enum Error {
     #[error("{name} is an operator on vector fields, and no vector field was given")]
     /// A vector operator (`divergence`, `curl`, …) asked for with no `Vector` to apply it to.
     NeedsVector { name: String },
+    #[error("the fast Gauss transform's tolerance must be in (0, 1), got {value}")]
+    BadTolerance { value: f64 },
+    #[error("the fast Gauss transform serves the kernel gaussian-uncut, not {kernel}{hint}")]
+    FastGaussKernel { kernel: &'static str, hint: &'static str },
+    #[error("the fast Gauss transform cannot serve order {order} at tolerance {tolerance:e}: {why}")]
+    FastGaussOrder { order: u32, tolerance: f64, why: String },
+    #[error("the fast Gauss transform does not support {what}")]
+    FastGaussUnsupported { what: &'static str },
     #[error("the curl is not defined in {dim}-D (it is a scalar, the vorticity, in 2-D and a vector in 3-D)")]
     CurlDimension { dim: usize },
 }

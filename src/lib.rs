@@ -51,6 +51,7 @@ pub mod audit;
 pub mod distributed;
 pub mod error;
 pub mod eval;
+pub mod fast_gauss;
 pub mod kernel;
 pub mod multi_index;
 pub mod search;
@@ -132,3 +133,8 @@ struct VectorLayerIsPrivate;
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
+
+/// docs/fast-gauss.md's Rust example runs as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/fast-gauss.md")]
+struct FastGaussDoctests;

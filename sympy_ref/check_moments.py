@@ -19,16 +19,20 @@ For every kernel and d = 1, 2, 3:
    π for d = 2, 3, divided out on both sides); a radial power q^{−1} on a piece away from 0
    would give logarithms, which are tracked symbolically and must cancel.
 
-   The Gaussian is cut at q = 3, so K jumps there by σ e^{−9} and integration by parts leaves
-   boundary terms. Therefore:
+   The Gaussian is cut at q = R = 3, so K jumps there by σ e^{−9} and integration by parts
+   leaves boundary terms. Therefore:
      (a) the identity is checked exactly for the untruncated Gaussian exp(−|y|²) over R^d;
      (b) for the truncated kernel the defect  δ = LHS − RHS  is computed exactly (closed forms in
-         1, e^{−9}, √π, √π erf 3) and checked against the a-priori bound that follows from (a):
-         K_trunc = K_∞ on the ball, so δ = −∫_{|y|>3} y^α/α! D^r K_∞ dy
-                                          + (−1)^{|r|} ∫_{|y|>3} y^{α−r}/(α−r)! K_∞ dy,
+         1, e^{−R²}, √π, √π erf R; by (a) it is a rational multiple of e^{−R²}, checked) and
+         checked against the a-priori bound that follows from (a):
+         K_trunc = K_∞ on the ball, so δ = −∫_{|y|>R} y^α/α! D^r K_∞ dy
+                                          + (−1)^{|r|} ∫_{|y|>R} y^{α−r}/(α−r)! K_∞ dy,
          and with |y^β| <= q^{|β|} and D^r e^{−|y|²} = H_r(y) e^{−|y|²},
          |δ| <= σ S_{d−1} [ Σ_γ |h_γ| T(|γ|+|α|+d−1)/α! + T(|α−r|+d−1)/(α−r)! ],
-         T(p) = ∫_3^∞ q^p e^{−q²} dq = Γ((p+1)/2, 9)/2  (each term is O(3^p e^{−9})).
+         T(p) = ∫_R^∞ q^p e^{−q²} dq = Γ((p+1)/2, R²)/2  (each term is O(R^p e^{−R²})).
+   gaussian-uncut is the same exp(−|y|²) with σ = π^{−d/2}, normalised over R^d: for it (a) IS
+   the kernel, so ∫K = 1, the identities and the ±1 diagonal hold exactly; (b) with R = 6.5
+   bounds what the direct path's cut costs (σ kept, so there ∫K = 1 − δ_0 as well).
 
 Exits non-zero on any failure.
 """
@@ -68,8 +72,13 @@ def check_definition(rep: Report, name: str) -> None:
     k = KERNELS[name]
     if k.gaussian:
         jump = k.pieces[0].expr.subs(Q, k.R)
-        rep.check(jump == sp.exp(-9), f"{name}: w(3−) = e^-9")
-        print(f"  {name}: entire in q² inside the support; jumps by w(3−) = e^-9 = {sp.N(jump, 5)} at q = 3")
+        R, R2 = show(k.R), show(k.R**2)
+        rep.check(jump == sp.exp(-k.R**2), f"{name}: w({R}−) = e^-{R2}")
+        if k.uncut:
+            print(f"  {name}: entire in q² on all of R^d (normalised there); the direct path's cut at q = {R}"
+                  f" drops w({R}) = e^-{R2} = {mpmath.nstr(mpmath.exp(-mp_rat(k.R**2)), 5)}")
+        else:
+            print(f"  {name}: entire in q² inside the support; jumps by w({R}−) = e^-{R2} = {sp.N(jump, 5)} at q = {R}")
         return
     s = k.smoothness
     first_break = None
@@ -201,17 +210,23 @@ def check_polynomial_kernel(rep: Report, name: str, n: int | None = None, verbos
 
 
 # --------------------------------------------------------------------------------------------
-# The Gaussian: exact linear combinations of 1, e^-9, √π, √π·erf(3)
+# The Gaussians: exact linear combinations of 1, e^{−R²}, √π, √π·erf(R)
 # --------------------------------------------------------------------------------------------
 
-E9, SQPI, ERF3 = sp.exp(-9), sp.sqrt(sp.pi), sp.erf(3)
-BASIS = (sp.Integer(1), E9, SQPI, SQPI * ERF3)
+SQPI = sp.sqrt(sp.pi)
 _Es, _Ps, _Fs = sp.symbols("E P F")
 
 
-def lin(expr) -> tuple[Fraction, ...]:
-    """Coordinates of ``expr`` in BASIS (exact; fails if expr is not such a combination)."""
-    e = sp.expand(expr).xreplace({E9: _Es, ERF3: _Fs, SQPI: _Ps})
+def basis(R) -> tuple:
+    """``(1, e^{−R²}, √π, √π erf R)``: integrals to R fill slots 0, 1, 3; integrals to ∞ fill
+    slots 0 and 2 only (so one basis serves both)."""
+    return (sp.Integer(1), sp.exp(-R**2), SQPI, SQPI * sp.erf(R))
+
+
+def lin(expr, R) -> tuple[Fraction, ...]:
+    """Coordinates of ``expr`` in basis(R) (exact; fails if expr is not such a combination)."""
+    _, e_r, _, sqpi_erf = basis(R)
+    e = sp.expand(expr).xreplace({e_r: _Es, sp.erf(R): _Fs, SQPI: _Ps})
     poly = sp.Poly(e, _Es, _Ps, _Fs)
     coords = [Fraction(0)] * 4
     slot = {(0, 0, 0): 0, (1, 0, 0): 1, (0, 1, 0): 2, (0, 1, 1): 3}
@@ -227,78 +242,93 @@ def lin_add(a, b, s=Fraction(1)):
 ZERO = (Fraction(0),) * 4
 
 
-def lin_value(v) -> mpmath.mpf:
-    basis = (mpmath.mpf(1), mpmath.exp(-9), mpmath.sqrt(mpmath.pi), mpmath.sqrt(mpmath.pi) * mpmath.erf(3))
-    return sum(mpmath.mpf(c.numerator) / c.denominator * b for c, b in zip(v, basis))
+def lin_value(v, R) -> mpmath.mpf:
+    r = mp_rat(R)
+    values = (mpmath.mpf(1), mpmath.exp(-r * r), mpmath.sqrt(mpmath.pi), mpmath.sqrt(mpmath.pi) * mpmath.erf(r))
+    return sum(mpmath.mpf(c.numerator) / c.denominator * b for c, b in zip(v, values))
 
 
-def _check_gauss_reduction() -> None:
+def mp_rat(R) -> mpmath.mpf:
+    return mpmath.mpf(int(R.p)) / int(R.q)
+
+
+def show(x) -> str:
+    """A rational as printed in the report: 3, 9, 6.5, 42.25."""
+    return str(x) if x.q == 1 else repr(float(x))
+
+
+def _check_gauss_reduction(R) -> None:
     """The reduction formula behind gauss_radial, verified symbolically: for every p,
     d/dq [−q^{p−1} e^{−q²}/2] = q^p e^{−q²} − (p−1)/2 · q^{p−2} e^{−q²}; and the base cases
-    (and p = 2, 3) against sympy.integrate."""
+    (and p = 2, 3) against sympy.integrate, to R and to ∞."""
     p = sp.Symbol("p")
     lhs = sp.diff(-(Q ** (p - 1)) * sp.exp(-Q**2) / 2, Q)
     rhs = Q**p * sp.exp(-Q**2) - (p - 1) / 2 * Q ** (p - 2) * sp.exp(-Q**2)
     assert sp.simplify(lhs - rhs) == 0
     for n in range(4):
-        for truncated in (True, False):
-            upper = 3 if truncated else sp.oo
-            direct = lin(sp.integrate(Q**n * sp.exp(-Q**2), (Q, 0, upper)))
-            assert direct == gauss_radial(n, truncated), (n, truncated)
+        for cut in (R, None):
+            upper = sp.oo if cut is None else cut
+            direct = lin(sp.integrate(Q**n * sp.exp(-Q**2), (Q, 0, upper)), R)
+            assert direct == gauss_radial(n, cut), (n, cut)
 
 
 @functools.lru_cache(maxsize=None)
-def gauss_radial(p: int, truncated: bool):
-    """``I_p = ∫_0^{3 or ∞} q^p e^{−q²} dq`` in BASIS, by the exact reduction
-    ``I_p = (p−1)/2 · I_{p−2} − [3^{p−1} e^{−9}/2 if truncated]`` from
-    ``I_0 = √π erf(3)/2 (√π/2)``, ``I_1 = (1 − e^{−9})/2 (1/2)``.
+def gauss_radial(p: int, cut):
+    """``I_p = ∫_0^{R or ∞} q^p e^{−q²} dq`` in basis(R) (cut = R, or None for ∞), by the exact
+    reduction ``I_p = (p−1)/2 · I_{p−2} − [R^{p−1} e^{−R²}/2 if cut]`` from
+    ``I_0 = √π erf(R)/2 (√π/2)``, ``I_1 = (1 − e^{−R²})/2 (1/2)``.
     (sympy.integrate is exact too but takes minutes for large p; see _check_gauss_reduction.)"""
     h = Fraction(1, 2)
     if p == 0:
-        return (0, 0, 0, h) if truncated else (0, 0, h, 0)
+        return (0, 0, 0, h) if cut is not None else (0, 0, h, 0)
     if p == 1:
-        return (h, -h, 0, 0) if truncated else (h, 0, 0, 0)
-    out = tuple(Fraction(p - 1, 2) * c for c in gauss_radial(p - 2, truncated))
-    if truncated:
-        out = lin_add(out, (0, 1, 0, 0), Fraction(-(3 ** (p - 1)), 2))
+        return (h, -h, 0, 0) if cut is not None else (h, 0, 0, 0)
+    out = tuple(Fraction(p - 1, 2) * c for c in gauss_radial(p - 2, cut))
+    if cut is not None:
+        out = lin_add(out, (0, 1, 0, 0), -frac(cut ** (p - 1)) / 2)
     return tuple(Fraction(c) for c in out)
 
 
 @functools.lru_cache(maxsize=None)
-def gauss_tail(p: int) -> mpmath.mpf:
-    """``T(p) = ∫_3^∞ q^p e^{−q²} dq = Γ((p+1)/2, 9)/2``."""
-    return mpmath.gammainc(mpmath.mpf(p + 1) / 2, 9) / 2
+def gauss_tail(p: int, R) -> mpmath.mpf:
+    """``T(p) = ∫_R^∞ q^p e^{−q²} dq = Γ((p+1)/2, R²)/2``."""
+    r = mp_rat(R)
+    return mpmath.gammainc(mpmath.mpf(p + 1) / 2, r * r) / 2
 
 
-def gauss_moment(d: int, alpha: tuple, r: tuple, truncated: bool):
-    """``∫ y^α D^r e^{−|y|²} dy / PI_POWER[d]`` over the ball |y| < 3 or over R^d."""
+def gauss_moment(d: int, alpha: tuple, r: tuple, cut):
+    """``∫ y^α D^r e^{−|y|²} dy / PI_POWER[d]`` over the ball |y| < cut, or over R^d (None)."""
     out = ZERO
     for gamma, c in diff_gauss(d, r).items():
         g = tuple(a + b for a, b in zip(gamma, alpha))
         ang = angular(g)
         if ang:
-            out = lin_add(out, gauss_radial(sum(g) + d - 1, truncated), c * ang)
+            out = lin_add(out, gauss_radial(sum(g) + d - 1, cut), c * ang)
     return out
 
 
-def check_gaussian(rep: Report) -> None:
-    name = "gaussian"
-    n = KERNELS[name].max_order
-    _check_gauss_reduction()
-    print("  gaussian cut at q = 3: tolerance for the defect δ = LHS − RHS (a-priori, from the exact identity on R^d):\n"
+def check_gaussian(rep: Report, name: str) -> None:
+    k = KERNELS[name]
+    n, R = k.max_order, k.R
+    _check_gauss_reduction(R)
+    Rs, R2s = show(R), show(R**2)
+    what = "cut on the direct path" if k.uncut else "cut"
+    print(f"  {name}, {what} at q = {Rs}: tolerance for the defect δ = LHS − RHS (a-priori, from the exact identity on R^d):\n"
           "    |δ| <= σ S_{d-1} [ Σ_γ |h_γ| T(|γ|+|α|+d−1)/α! + T(|α−r|+d−1)/(α−r)! ],  D^r e^{-|y|²} = Σ_γ h_γ y^γ e^{-|y|²},\n"
-          "    T(p) = ∫_3^∞ q^p e^{-q²} dq = Γ((p+1)/2, 9)/2 = O(3^(p−1) e^-9)")
-    rep.check(True, "gaussian: radial reduction formula and its base cases against sympy.integrate")
+          f"    T(p) = ∫_{Rs}^∞ q^p e^{{-q²}} dq = Γ((p+1)/2, {R2s})/2 = O({Rs}^(p−1) e^-{R2s})")
+    rep.check(True, f"{name}: radial reduction formula and its base cases against sympy.integrate (to {R} and ∞)")
     for d in (1, 2, 3):
         sig = sigma(name, d)
-        mass = gauss_moment(d, (0,) * d, (0,) * d, True)
-        mass_expr = PI_POWER[d] * sum(sp.Rational(c.numerator, c.denominator) * b for c, b in zip(mass, BASIS))
-        rep.check(sp.simplify(sig * mass_expr - 1) == 0, f"gaussian d={d}: ∫K = 1")
+        # ∫K = 1 where the kernel is normalised: over the ball for the cut Gaussian, R^d uncut.
+        mass = gauss_moment(d, (0,) * d, (0,) * d, None if k.uncut else R)
+        mass_expr = PI_POWER[d] * sum(sp.Rational(c.numerator, c.denominator) * b for c, b in zip(mass, basis(R)))
+        rep.check(sp.simplify(sig * mass_expr - 1) == 0, f"{name} d={d}: ∫K = 1")
         sig_num = mpmath.mpf(str(sp.N(sig, 40)))
         pi_c = mpmath.pi if d > 1 else mpmath.mpf(1)
         area = float(sphere_area_over_pi(d)) * pi_c
         idx = multi_indices(d, n)
         worst_defect, worst_ratio, worst_bound, nonzero_defects = mpmath.mpf(0), 0.0, mpmath.mpf(0), 0
+        worst_low = mpmath.mpf(0)  # |α|, |r| <= 2
         for r in idx:
             h = diff_gauss(d, r)
             for alpha in idx:
@@ -307,28 +337,49 @@ def check_gaussian(rep: Report) -> None:
                 beta = tuple(a - b for a, b in zip(alpha, r))
                 sign_b = Fraction((-1) ** sum(r), factorial(beta)) if ge else Fraction(0)
                 # (a) untruncated, exact.
-                lhs = tuple(c * inv_a for c in gauss_moment(d, alpha, r, False))
-                rhs = tuple(c * sign_b for c in gauss_moment(d, beta, (0,) * d, False)) if ge else ZERO
-                rep.check(lhs == rhs, f"gaussian (untruncated) d={d} alpha={alpha} r={r}: {lhs} != {rhs}")
+                lhs = tuple(c * inv_a for c in gauss_moment(d, alpha, r, None))
+                rhs = tuple(c * sign_b for c in gauss_moment(d, beta, (0,) * d, None)) if ge else ZERO
+                rep.check(lhs == rhs, f"{name} (untruncated) d={d} alpha={alpha} r={r}: {lhs} != {rhs}")
+                if k.uncut and alpha == r:
+                    # The continuum matrix of the uncut kernel has (−1)^{|r|} on its diagonal.
+                    diag = sig * PI_POWER[d] * sum(sp.Rational(c.numerator, c.denominator) * b for c, b in zip(lhs, basis(R)))
+                    rep.check(sp.simplify(diag - (-1) ** sum(r)) == 0, f"{name} d={d} r={r}: diagonal {diag}")
                 # (b) truncated: exact defect against the a-priori tail bound.
-                lhs_t = tuple(c * inv_a for c in gauss_moment(d, alpha, r, True))
-                rhs_t = tuple(c * sign_b for c in gauss_moment(d, beta, (0,) * d, True)) if ge else ZERO
-                defect = abs(sig_num * pi_c * lin_value(lin_add(lhs_t, rhs_t, Fraction(-1))))
-                bound = sum(abs(c) * gauss_tail(sum(g) + sum(alpha) + d - 1) for g, c in h.items()) * inv_a
+                lhs_t = tuple(c * inv_a for c in gauss_moment(d, alpha, r, R))
+                rhs_t = tuple(c * sign_b for c in gauss_moment(d, beta, (0,) * d, R)) if ge else ZERO
+                exact_defect = lin_add(lhs_t, rhs_t, Fraction(-1))
+                # By (a), only the e^{−R²} coordinate can survive.
+                rep.check(exact_defect[0] == exact_defect[2] == exact_defect[3] == 0,
+                          f"{name} (cut at {R}) d={d} alpha={alpha} r={r}: defect {exact_defect} not a multiple of e^-R²")
+                defect = abs(sig_num * pi_c * lin_value(exact_defect, R))
+                bound = sum(abs(c) * gauss_tail(sum(g) + sum(alpha) + d - 1, R) for g, c in h.items()) * inv_a
                 if ge:
-                    bound += gauss_tail(sum(beta) + d - 1) * abs(sign_b)
+                    bound += gauss_tail(sum(beta) + d - 1, R) * abs(sign_b)
                 bound *= sig_num * area
-                if lin_add(lhs_t, rhs_t, Fraction(-1)) != ZERO:
+                if exact_defect != ZERO:
                     nonzero_defects += 1
-                rep.check(defect <= bound, f"gaussian (cut at 3) d={d} alpha={alpha} r={r}: defect {defect} > bound {bound}")
+                rep.check(defect <= bound, f"{name} (cut at {R}) d={d} alpha={alpha} r={r}: defect {defect} > bound {bound}")
+                if max(sum(alpha), sum(r)) <= 2:
+                    worst_low = max(worst_low, defect)
                 worst_defect = max(worst_defect, defect)
                 worst_bound = max(worst_bound, bound)
                 if bound > 0:
                     worst_ratio = max(worst_ratio, float(defect / bound))
+        where = "on R^d" if k.uncut else "over the ball"
+        diag = ", diagonal ±1" if k.uncut else ""
+        lost = ""
+        if k.uncut:
+            # σ is not renormalised to the ball: the cut kernel's mass falls short by
+            # σ S_{d−1} T(d−1), here exactly (closed forms) and by Γ(d/2, R²), which must agree.
+            cut_mass = sig_num * pi_c * lin_value(gauss_moment(d, (0,) * d, (0,) * d, R), R)
+            lost = sig_num * area * gauss_tail(d - 1, R)
+            rep.check(abs((1 - cut_mass) - lost) <= mpmath.mpf(10) ** -35, f"{name} d={d}: 1 − ∫_cut K = {1 - cut_mass} vs {lost}")
+            lost = f"; mass lost, 1 − ∫_cut K = {mpmath.nstr(lost, 3)}"
         print(
-            f"  gaussian d={d}: ∫K = 1 exactly (σ = {sig}); {len(idx)}x{len(idx)} identities exact for exp(-|y|²) on R^d;\n"
-            f"    cut at q = 3: {nonzero_defects} identities have a non-zero defect, max |defect| = {mpmath.nstr(worst_defect, 3)}"
-            f" <= its bound (max bound {mpmath.nstr(worst_bound, 3)}, max defect/bound = {worst_ratio:.3f})"
+            f"  {name} d={d}: ∫K = 1 exactly {where} (σ = {sig}); {len(idx)}x{len(idx)} identities exact for exp(-|y|²) on R^d{diag};\n"
+            f"    cut at q = {Rs}: {nonzero_defects} identities have a non-zero defect (each a rational multiple of e^-{R2s}),"
+            f" max |defect| = {mpmath.nstr(worst_defect, 3)} ({mpmath.nstr(worst_low, 3)} for |α|, |r| <= 2)"
+            f" <= its bound (max bound {mpmath.nstr(worst_bound, 3)}, max defect/bound = {worst_ratio:.3f}){lost}"
         )
 
 
@@ -359,7 +410,9 @@ def main() -> int:
     for name in KERNELS:
         check_definition(rep, name)
     print("normalisation and moment identities:")
-    check_gaussian(rep)
+    for name, k in KERNELS.items():
+        if k.gaussian:
+            check_gaussian(rep, name)
     for name, k in KERNELS.items():
         if not k.gaussian:
             check_polynomial_kernel(rep, name)

@@ -6,7 +6,9 @@ kernel of docs/method.md §7 and d = 1, 2, 3,
 * ``sigma``: σ_d to 25 significant digits;
 * at 14 sample points y (binary64 numbers, so the Rust test evaluates at exactly the same
   point): y = 0, |y| = 2^-10, inside every piece, just below/above the knots q = 1, 2, 3
-  (± 2^-10), exactly on q = 1 and q = 2 (axis points), and outside every support (q = 3.5):
+  (± 2^-10), exactly on q = 1 and q = 2 (axis points), and q = 3.5 (outside every cut support
+  but gaussian-uncut's); a kernel whose support reaches beyond 3.5 (gaussian-uncut, R = 6.5)
+  gets three more: q = 5 and R ± 2^-10 (just inside and just outside its cut), 17 in all:
   ``values[i]`` = (D^r K)(y; h = 1) with σ included for every r = ``multi_indices[i]``,
   |r| <= min(smoothness, 4), rounded to 25 significant digits from its exact value;
 * ``scales[i]``: the rounding-error scale S(y) of that value (below), 3 digits.
@@ -15,7 +17,8 @@ Exact values. D^r of each polynomial piece comes from sympy.diff of w(sqrt(y·y)
 independent of the radial recurrence and of the generator), as Σ c y^γ q^k with rational c.
 With y rational and q = sqrt(s), s = y·y rational, this is exactly A + B·sqrt(s) with rational
 A, B; it is evaluated without cancellation ((A² − B²s)/(A − B sqrt(s)) when A, B differ in sign)
-at 60 digits. The Gaussian is H_r(y) e^{−s} with H_r an exact rational polynomial. At y = 0 the
+at 60 digits. The Gaussian (either one) is σ H_r(y) e^{−s} with H_r an exact rational
+polynomial and σ exact (π^{−d/2} for gaussian-uncut). At y = 0 the
 value is the limit: odd powers q^n (n odd) contribute |y|^n terms with n > |r| (checked), whose
 derivatives of order |r| vanish at 0, and even powers are polynomials, evaluated at 0.
 
@@ -83,10 +86,17 @@ TARGETS = [
 GRID = 2**24  # coordinates are multiples of 2^-24: exact in binary64
 
 
-def sample_points(d: int) -> list[tuple[Fraction, ...]]:
+def targets(R: Fraction) -> list:
+    """TARGETS, plus q = 5 and R ± 2^-10 for a support reaching beyond the last target."""
+    if R <= TARGETS[-1][0]:
+        return TARGETS
+    return TARGETS + [(Fraction(5), None), (R - EPS_Q, None), (R + EPS_Q, None)]
+
+
+def sample_points(d: int, R: Fraction = Fraction(3)) -> list[tuple[Fraction, ...]]:
     pts = []
     dirs = DIRECTIONS[d] if d > 1 else [((1,), 1), ((-1,), 1)]
-    for i, (q, kind) in enumerate(TARGETS):
+    for i, (q, kind) in enumerate(targets(R)):
         if kind == "axis":
             y = [Fraction(0)] * d
             y[i % d] = q * (-1 if i % 2 else 1)
@@ -269,7 +279,7 @@ def build() -> str:
         for d in (1, 2, 3):
             idx = multi_indices(d, k.max_order)
             pts = []
-            for y in sample_points(d):
+            for y in sample_points(d, Fraction(int(k.R.p), int(k.R.q))):
                 vals = [fmt(exact_value(name, d, r, y)) for r in idx]
                 scs = [fmt_scale(scale(name, d, r, y, tables[d])) for r in idx]
                 q = mpmath.sqrt(mp(sum(v * v for v in y)))
@@ -284,8 +294,10 @@ def build() -> str:
                 '        "points": [\n' + ",\n".join(pts) + "\n        ]}"
             )
         sm = "null" if k.smoothness is None else str(k.smoothness)
+        assert Fraction(float(k.R)) == k.R, "support radius not exact in binary64"
+        rad = str(k.R) if k.R.q == 1 else repr(float(k.R))  # a JSON number: 3, 6.5
         kernel_blocks.append(
-            f'    {{"name": "{name}", "support_radius": {k.R}, "smoothness": {sm}, "max_order": {k.max_order}, "dims": [\n'
+            f'    {{"name": "{name}", "support_radius": {rad}, "smoothness": {sm}, "max_order": {k.max_order}, "dims": [\n'
             + ",\n".join(dims)
             + "\n    ]}"
         )
@@ -306,8 +318,9 @@ def main() -> int:
         f.write(text)
     data = json.loads(text)
     n = sum(len(p["values"]) for k in data["kernels"] for dd in k["dims"] for p in dd["points"])
+    npts = sorted({len(dd["points"]) for k in data["kernels"] for dd in k["dims"]})
     print(f"export_kernel_values: wrote {args.out}: {len(data['kernels'])} kernels x 3 dimensions, "
-          f"{n} values at 14 points per dimension ({len(text) // 1024} KiB)")
+          f"{n} values at {' or '.join(map(str, npts))} points per dimension ({len(text) // 1024} KiB)")
     return 0
 
 

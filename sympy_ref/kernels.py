@@ -1,4 +1,5 @@
-"""The six kernels of docs/method.md §7, exactly, in SymPy.
+"""The kernels of Rust's ``KernelKind::ALL`` (the six of docs/method.md §7 and gaussian-uncut),
+exactly, in SymPy.
 
 ``K(y; h) = σ_d h^{-d} w(|y|/h)``, ``q = |y|/h``, ``w = 0`` for ``q >= R``. Each kernel is a list
 of pieces ``w(q)`` on ``[lo, hi)`` with exact rational coefficients; polynomial pieces are also
@@ -8,6 +9,11 @@ rounding-error scale in ``export_kernel_values.py``, never for values).
 ``σ_d = 1 / (S_{d−1} ∫_0^R w(q) q^{d−1} dq)`` with ``S_0 = 2, S_1 = 2π, S_2 = 4π``: ``∫ K = 1``.
 For the Gaussian (cut at ``q = 3``) this gives the closed forms ``1/(√π erf 3)``,
 ``1/(π(1 − e^{−9}))``, ``1/(π^{3/2} erf 3 − 6π e^{−9})``.
+
+gaussian-uncut is the same ``exp(−q²)`` normalised over all of R^d: the integral runs to
+``q = ∞``, ``σ_d = π^{−d/2}`` exactly. Its ``R = 13/2`` is only where the direct path cuts it
+(``w(R) = e^{−169/4} ≈ 4.5e-19``): values are zero for ``q >= R``, as in Rust, but σ is not
+renormalised to that ball (check_moments.py bounds what the cut costs).
 
 Run ``python3 kernels.py`` to print every definition and σ_d.
 """
@@ -54,6 +60,8 @@ class KernelDef:
     smoothness: int | None  # None: any order (the Gaussian inside its support)
     pieces: tuple[Piece, ...] = field(default_factory=tuple)
     gaussian: bool = False
+    # Normalised over all of R^d (σ from ∫_0^∞); R is then only where the direct path cuts.
+    uncut: bool = False
 
     @property
     def max_order(self) -> int:
@@ -82,6 +90,15 @@ def _plain(lo, hi, expr) -> Piece:
 def _build() -> dict[str, KernelDef]:
     ks = [
         KernelDef("gaussian", R_(3), None, (Piece(R_(0), R_(3), sp.exp(-Q**2)),), gaussian=True),
+        # The same exp(−q²), normalised over R^d; cut at 13/2 on the direct path only.
+        KernelDef(
+            "gaussian-uncut",
+            R_(13, 2),
+            None,
+            (Piece(R_(0), R_(13, 2), sp.exp(-Q**2)),),
+            gaussian=True,
+            uncut=True,
+        ),
         # M4: (2−q)³/4 − (1−q)³ on [0, 1), (2−q)³/4 on [1, 2).
         KernelDef(
             "cubic-spline",
@@ -141,8 +158,15 @@ def sphere_area(d: int):
 
 @functools.lru_cache(maxsize=None)
 def mass(name: str, d: int):
-    """``S_{d−1} ∫_0^R w(q) q^{d−1} dq`` exactly (``sympy.integrate`` per piece)."""
+    """``S_{d−1} ∫_0^R w(q) q^{d−1} dq`` exactly (``sympy.integrate`` per piece); for an uncut
+    kernel ``∫_0^∞`` (its one piece continued to infinity), which must be ``π^{d/2}``."""
     k = KERNELS[name]
+    if k.uncut:
+        (p,) = k.pieces
+        total = sp.integrate(p.expr * Q ** (d - 1), (Q, 0, sp.oo))
+        out = sp.expand(sphere_area(d) * total)
+        assert sp.simplify(out - sp.pi ** sp.Rational(d, 2)) == 0, (name, d, out)
+        return out
     total = sum(sp.integrate(p.expr * Q ** (d - 1), (Q, p.lo, p.hi)) for p in k.pieces)
     return sp.expand(sphere_area(d) * total)
 
@@ -156,7 +180,8 @@ def sigma(name: str, d: int):
 def main() -> None:
     for name, k in KERNELS.items():
         sm = "any" if k.smoothness is None else k.smoothness
-        print(f"{name}: R = {k.R}, smooth to order {sm}, checked up to order {k.max_order}")
+        cut = " (direct path's cut only; normalised over R^d)" if k.uncut else ""
+        print(f"{name}: R = {k.R}{cut}, smooth to order {sm}, checked up to order {k.max_order}")
         for p in k.pieces:
             form = f"(({p.edge}) - q)^{p.power} * ({p.cofactor})" if p.power else "plain"
             print(f"   [{p.lo}, {p.hi}): w = {p.expr}   [{form}]")

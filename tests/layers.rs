@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 /// The layers, lowest first: the foundation files, then one folder each.
-const ORDER: [&str; 10] = [
+const ORDER: [&str; 11] = [
     "error",
     "status",
     "multi_index",
@@ -13,6 +13,7 @@ const ORDER: [&str; 10] = [
     "kernel",
     "search",
     "solve",
+    "fast_gauss",
     "eval",
     "audit",
     "distributed",

@@ -4,6 +4,7 @@
 mod agreement;
 mod common;
 mod extremes;
+mod fast_gauss;
 mod fuzz;
 mod kernels;
 mod layers;

@@ -1,7 +1,8 @@
 //! Kernel normalisations and derivatives against exact SymPy values
 //! (`sympy_ref/data/kernel_values.json`, written by `sympy_ref/export_kernel_values.py`).
 //!
-//! The reference holds, for every kernel, d = 1, 2, 3 and 14 sample points `y` (binary64
+//! The reference holds, for every kernel, d = 1, 2, 3 and 14 sample points `y` (17 for
+//! gaussian-uncut, whose cut at 6.5 lies beyond the others' last point; binary64
 //! numbers, so both sides evaluate at the same point), the exact `(D^r K)(y; h = 1)` (σ included)
 //! for every `|r| ≤ min(smoothness, 4)`, rounded to 25 digits, and a rounding-error scale `S(y)`.
 //!

@@ -14,9 +14,10 @@ use super::timings::Timings;
 use super::{ApproxArgs, Failure};
 use super::{box_flags, vector_flags};
 use ksph::approximator::MAX_ORDER;
+use ksph::fast_gauss::Plan;
 use ksph::{
-    Approximator, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Refinement, Request,
-    Smoothing, Status, Support, Vector, VectorColumn,
+    Approximator, Backend, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Refinement,
+    Request, Smoothing, Status, Support, Vector, VectorColumn,
 };
 use std::process::ExitCode;
 
@@ -29,6 +30,8 @@ pub(super) struct Flags {
     pub refine: Refinement,
     /// `--support adaptive`.
     pub adaptive_support: bool,
+    /// `--fast-gauss TOL`, checked against every other flag.
+    pub fast_gauss: Option<f64>,
 }
 
 /// How the order was given, for messages: `--order 2` or `--derivs gradient`.
@@ -97,6 +100,9 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
         Some(_) => Refinement::Compensated,
     };
     let adaptive_support = args.support.as_deref() == Some("adaptive");
+    if let Some(tolerance) = args.fast_gauss {
+        check_fast_gauss(args, kernel, order, tolerance)?;
+    }
     if adaptive_support && args.h.is_none() && args.neighbours.is_none() {
         return Err(Failure(
             "--support adaptive grows one smoothing length per target: give --h H or --neighbors N \
@@ -110,7 +116,112 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
         request,
         refine,
         adaptive_support,
+        fast_gauss: args.fast_gauss,
     })
+}
+
+/// What `Backend::FastGauss` refuses (`Approximator::new` does the same checks), checked on the
+/// flags alone so that each refusal names its flag and costs no reading. The order's plan needs
+/// the dimension: [`fast_gauss_plan`].
+fn check_fast_gauss(args: &ApproxArgs, kernel: KernelKind, order: u32, tolerance: f64) -> Result<(), Failure> {
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(Failure(format!(
+            "--fast-gauss: {}",
+            Error::BadTolerance { value: tolerance }
+        )));
+    }
+    let flag = format!("--fast-gauss {tolerance:e}");
+    if kernel != KernelKind::GaussianUncut {
+        let e = Error::FastGaussKernel {
+            kernel: kernel.name(),
+            hint: ksph::fast_gauss::kernel_hint(kernel),
+        };
+        return Err(Failure(format!(
+            "--kernel {} {flag}: {e}; use --kernel gaussian-uncut",
+            args.kernel
+        )));
+    }
+    if order > ksph::fast_gauss::MAX_ORDER {
+        let e = Error::FastGaussOrder {
+            order,
+            tolerance,
+            why: format!("it serves orders up to {}", ksph::fast_gauss::MAX_ORDER),
+        };
+        return Err(Failure(format!("{} {flag}: {e}", order_flag(args))));
+    }
+    let refuse = |given: String, what: &'static str, then: &str| {
+        Err(Failure(format!(
+            "{given} {flag}: {}{then}",
+            Error::FastGaussUnsupported { what }
+        )))
+    };
+    const SMOOTHING: &str = "adaptive or per-particle smoothing lengths (it expands Gaussians of one width h)";
+    if let Some(n) = args.neighbours {
+        return refuse(format!("--neighbors {n}"), SMOOTHING, "; give one --h H");
+    }
+    if args.h.is_none() {
+        // Without --h the smoothing lengths would be the particle file's h column, per particle.
+        return Err(Failure(format!(
+            "{flag} needs one smoothing length for every particle: give --h H (the fast Gauss transform expands \
+             Gaussians of one width h; the per-particle h column of a particle file is not supported)"
+        )));
+    }
+    if args.plain {
+        return refuse("--plain".into(), "plain SPH (it serves the corrected method)", "");
+    }
+    if let Some(axes) = &args.periodic {
+        let given = match (axes.as_str(), &args.periodic_box) {
+            ("all", None) => "--periodic".to_string(),
+            ("all", Some(b)) => format!("--periodic --box {b}"),
+            (a, None) => format!("--periodic {a}"),
+            (a, Some(b)) => format!("--periodic {a} --box {b}"),
+        };
+        return refuse(given, "periodic boxes", "");
+    }
+    const AMPLIFICATION: &str = "the amplification indicator (it forms no per-neighbour weights)";
+    if args.lambda {
+        return refuse("--lambda".into(), AMPLIFICATION, "");
+    }
+    if let Some(x) = args.lambda_max {
+        return refuse(format!("--lambda-max {x}"), AMPLIFICATION, "");
+    }
+    if let Some(mode) = &args.refine {
+        return refuse(format!("--refine {mode}"), "iterative refinement", "");
+    }
+    if args.fallback.as_deref() == Some("lower-order") {
+        return refuse("--fallback lower-order".into(), "the lower-order fallback", "");
+    }
+    if args.support.as_deref() == Some("adaptive") {
+        return refuse("--support adaptive".into(), "adaptive support", "");
+    }
+    Ok(())
+}
+
+/// The transform's plan for `dim` (moments of degree up to `2k`), or the refusal when its rounding
+/// cannot meet the tolerance at this order.
+pub(super) fn fast_gauss_plan(args: &ApproxArgs, tolerance: f64, dim: usize, order: u32) -> Result<Plan, Failure> {
+    Plan::new(tolerance, dim, 2 * order).map_err(|why| {
+        let e = Error::FastGaussOrder { order, tolerance, why };
+        Failure(format!(
+            "{} --fast-gauss {tolerance:e} ({dim}-D): {e}; lower the order or loosen the tolerance",
+            order_flag(args)
+        ))
+    })
+}
+
+/// The note on stderr that says what the transform will do.
+fn fast_gauss_note(plan: &Plan, order: u32) -> String {
+    format!(
+        "ksph: note: fast Gauss transform at tolerance {:e} (moments of degree ≤ {} for order {order}): \
+         clusters of radius ≤ {:.2} h, Taylor expansions truncated below degree {}, each cluster serving the \
+         targets within its cut-off of {:.2} h (sources beyond {:.2} h of a target dropped)",
+        plan.tolerance,
+        plan.degree,
+        plan.cluster_radius,
+        plan.max_order(),
+        plan.max_cutoff(),
+        plan.reach,
+    )
 }
 
 /// The smoothing length from the flags and the file, and the note to print if a flag overrides
@@ -148,6 +259,15 @@ pub(super) fn config_failure(args: &ApproxArgs, e: Error) -> Failure {
         Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => {
             Failure(format!("{} --kernel {}: {e}", order_flag(args), args.kernel))
         }
+        // `check_fast_gauss` and `fast_gauss_plan` refuse these first, with the other flag named;
+        // kept so that the library's refusal still names --fast-gauss.
+        Error::BadTolerance { .. } => Failure(format!("--fast-gauss: {e}")),
+        Error::FastGaussKernel { .. } => Failure(format!(
+            "--kernel {} --fast-gauss: {e}; use --kernel gaussian-uncut",
+            args.kernel
+        )),
+        Error::FastGaussOrder { .. } => Failure(format!("{} --fast-gauss: {e}", order_flag(args))),
+        Error::FastGaussUnsupported { .. } => Failure(format!("--fast-gauss: {e}")),
         _ => Failure(e.to_string()),
     }
 }
@@ -233,6 +353,9 @@ pub(super) fn setup(
     if fallback {
         config = config.fallback(Fallback::LowerOrder);
     }
+    if let Some(tolerance) = flags.fast_gauss {
+        config = config.backend(Backend::FastGauss { tolerance });
+    }
     Ok(Setup {
         config: config.refine(flags.refine),
         columns,
@@ -246,7 +369,19 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let mut timings = Timings::start();
     let mut input = snapshot::read(&args.particles, &args.input)?;
     let dim = input.dim;
+    let plan = match flags.fast_gauss {
+        Some(tolerance) => Some(fast_gauss_plan(args, tolerance, dim, flags.order)?),
+        None => None,
+    };
     let periodic = box_flags::parse(args, &input)?;
+    if let (Some(choice), Some(tolerance)) = (&periodic, flags.fast_gauss) {
+        // Only a snapshot's header gets here: `--periodic` was refused with the flags.
+        return Err(Failure(format!(
+            "--fast-gauss {tolerance:e} with {}: {}",
+            choice.source,
+            Error::FastGaussUnsupported { what: "periodic boxes" }
+        )));
+    }
     let vectors = vector_flags::parse(args, &input)?;
     let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
     let grid = Grid::from_args(&args.grid, &input)?;
@@ -326,7 +461,10 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
             h.convention.describe(flags.kernel, dim)
         );
     }
-    if !approximator.uses_generated_code() {
+    if let Some(plan) = &plan {
+        // Neither the generated nor the reference path: the reference-path note does not apply.
+        eprintln!("{}", fast_gauss_note(plan, flags.order));
+    } else if !approximator.uses_generated_code() {
         eprintln!(
             "note: (d={}, k={}) is not generated in this build; using the reference path (slower)",
             dim,

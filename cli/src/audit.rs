@@ -34,7 +34,8 @@ pub struct AuditArgs {
     /// The order k whose consistency is audited.
     #[arg(long, value_name = "K")]
     pub order: u32,
-    /// Kernel: gaussian, cubic-spline, quintic-spline, wendland-c2, wendland-c4, wendland-c6.
+    /// Kernel: gaussian, gaussian-uncut, cubic-spline, quintic-spline, wendland-c2, wendland-c4,
+    /// wendland-c6.
     #[arg(long, value_name = "NAME")]
     pub kernel: String,
     /// One smoothing length for every particle and target.
@@ -141,6 +142,8 @@ fn as_approx_args(args: &AuditArgs) -> ApproxArgs {
         periodic_box: None,
         no_periodic: true,
         vectors: Vec::new(),
+        // The audit needs stencils, which the fast Gauss transform does not form.
+        fast_gauss: None,
     }
 }
 

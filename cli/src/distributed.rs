@@ -104,6 +104,11 @@ fn unsupported(args: &ApproxArgs) -> Result<(), Failure> {
             "{what} is not supported under MPI yet (docs/distributed.md); run ksph approx as one process"
         )))
     };
+    if let Some(tolerance) = args.fast_gauss {
+        // The distributed evaluation sums over whole ghost cells of the direct kernel's support;
+        // the transform would need every rank's clusters.
+        return refuse(&format!("--fast-gauss {tolerance:e}"));
+    }
     if args.targets.is_some() {
         return refuse("--targets");
     }

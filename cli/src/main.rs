@@ -121,6 +121,14 @@ twice the working precision); --refine data refines the fit to the data instead 
 the fit at the neighbours, projected like the data), which also corrects the rounding of the
 assembly and brings minimal stencils to the accuracy of a QR solve of the same fit.
 
+With --fast-gauss TOL (kernel gaussian-uncut, one --h), the moments of each target's system come
+from the fast Gauss transform (truncated Taylor expansions about clusters of particles), each
+within TOL·Σ|weights| of the direct sum, and the system is solved as on the direct path; the cost
+per target does not grow with h/Δx. The options that need per-neighbour weights or more than one h
+are refused (--neighbors, an h column, --plain, --periodic or a periodic snapshot box, --lambda,
+--lambda-max, --refine, --fallback lower-order, --support adaptive), as are orders above 4 and
+tolerances the expansion's rounding cannot meet. A note on stderr gives the transform's plan.
+
 With --fallback lower-order, a column order_used (just before status) gives the order each
 target was solved at; a target rescued at a lower order is ok, with its rcond at that order and
 empty cells for the derivatives above it, and the summary says how many were. A target that
@@ -188,7 +196,8 @@ pub struct ApproxArgs {
     /// strain-rate (its symmetric part), written per vector after every field's columns.
     #[arg(long, value_name = "LIST")]
     pub derivs: Option<String>,
-    /// Kernel: gaussian, cubic-spline, quintic-spline, wendland-c2, wendland-c4, wendland-c6.
+    /// Kernel: gaussian, gaussian-uncut, cubic-spline, quintic-spline, wendland-c2, wendland-c4,
+    /// wendland-c6.
     // A string, not a clap enum, so that an unknown name gets the library's own message.
     #[arg(long, value_name = "NAME")]
     pub kernel: String,
@@ -268,6 +277,13 @@ pub struct ApproxArgs {
     /// GADGET's `PERIODIC`, with `BoxSize`).
     #[arg(long, conflicts_with_all = ["periodic", "periodic_box"])]
     pub no_periodic: bool,
+    /// Evaluate on the fast Gauss transform with this tolerance in (0, 1): every moment of every
+    /// target's system within TOL·Σ|weights| of the direct sum (docs/fast-gauss.md). Needs
+    /// --kernel gaussian-uncut, one --h, order ≤ 4; not with --neighbors, an h column, --plain,
+    /// --periodic, --lambda, --lambda-max, --refine, --fallback lower-order, --support adaptive.
+    // Values starting with '-' reach the "(0, 1)" check instead of being read as a flag.
+    #[arg(long, value_name = "TOL", allow_hyphen_values = true)]
+    pub fast_gauss: Option<f64>,
     /// A vector field: its component columns in axis order, optionally named (`--vector u,v`,
     /// `--vector vel=vx,vy,vz`; default name: the component names joined, `uv`). Repeatable.
     /// Its operators are asked for in --derivs (divergence, curl, gradient-tensor, strain-rate);

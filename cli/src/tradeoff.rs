@@ -15,6 +15,10 @@
 //! stencils; the amplification indicator Λ̂ (median and max per configuration) is the stencils' own
 //! (`Stencils::lambda`, computed with no threshold: reported, never judged), and every status is
 //! counted.
+//!
+//! `--fast-gauss TOL,…` adds rows on the fast Gauss transform (`Backend::FastGauss`), which forms
+//! no stencils: they are timed as one [`Approximator::evaluate`] of every target (the assembly +
+//! solve column; no search, apply or Λ̂), their errors are the evaluation's.
 
 use super::Failure;
 use super::plot::{self, Marker, Panel, Series};
@@ -22,11 +26,13 @@ use super::progress::Progress;
 use super::table::{Table, fixed, sci};
 use clap::Args;
 use ksph::approximator::MAX_ORDER;
+use ksph::fast_gauss::Plan;
 use ksph::multi_index;
 use ksph::request::Quantity;
 use ksph::scene::{self, Layout, TestFunction};
 use ksph::{
-    Approximator, Config, Error, Evaluation, Kernel, KernelKind, Method, MultiIndex, Neighbourhood, ParticleSet, Status,
+    Approximator, Backend, Config, Error, Evaluation, Kernel, KernelKind, Method, MultiIndex, Neighbourhood,
+    ParticleSet, Status,
 };
 use ksph::{Smoothing, Stencils};
 use rayon::prelude::*;
@@ -64,10 +70,16 @@ pub struct TradeoffArgs {
     /// Corrected orders 0..=K are measured (each kernel up to its smoothness), with plain SPH.
     #[arg(long, value_name = "K", default_value_t = 3)]
     pub max_order: u32,
+    /// Also measure the fast Gauss transform at these tolerances, each in (0, 1) (comma-separated):
+    /// rows `gaussian-uncut fast-gauss TOL k=K` for every order up to --max-order that it serves,
+    /// at the h gaussian gets, timed as one evaluation (no search, apply or Λ̂). Needs a fixed h.
+    #[arg(long, value_name = "TOL,…", value_delimiter = ',', allow_hyphen_values = true)]
+    pub fast_gauss: Vec<f64>,
     /// Fixed h = X·Δx for every kernel.
     #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with_all = ["support_over_dx", "neighbours"])]
     pub h_over_dx: Option<f64>,
-    /// Fixed h with the support radius R·h = S·Δx for each kernel (default S = 4).
+    /// Fixed h with the support radius R·h = S·Δx for each kernel (default S = 4; gaussian-uncut
+    /// takes gaussian's R = 3).
     #[arg(long, value_name = "S", allow_hyphen_values = true, conflicts_with = "neighbours")]
     pub support_over_dx: Option<f64>,
     /// Adaptive h: each target's support takes its N nearest particles.
@@ -102,6 +114,15 @@ target that is not ok counts as failed. ∇f is the Euclidean norm of the gradie
 Frobenius norm of the Hessian's, Δf the Laplacian's absolute error. The boundary band holds the
 targets closer to the boundary of the unit cube than their support radius R·h; the others are the
 interior. Times are wall-clock microseconds per target with all worker threads.
+
+gaussian-uncut is exp(-q²) like gaussian, cut only at 6.5h where it is below rounding: for
+--support-over-dx and the boundary band it takes gaussian's R = 3, so that both get the same h.
+--fast-gauss TOL,… adds rows `gaussian-uncut fast-gauss TOL k=K` (orders up to --max-order and 4
+that the transform serves at TOL; the others are skipped with a note) at that same h. They form
+no stencils: the time of one Approximator::evaluate of every target is their assembly column,
+search and apply are —, Λ̂ is absent, nbrs counts the sources in the clusters used. The direct rows'
+times are those of stencils + apply, several times an evaluation's (docs/performance.md), which
+favours the fast-Gauss rows in the figure and in --want.
 
 Λ̂ med and Λ̂ max are the median and the maximum over the targets of the amplification indicator
 Λ̂ = max_α H^|α| Σ_j |φ_αj| of each target's stencil (docs/method.md §10), over the targets whose
@@ -217,12 +238,15 @@ impl Stat {
 // ---------------------------------------------------------------------------------------------
 // The request
 
-/// One configuration: a kernel and a method with its order.
+/// One configuration: a kernel and a method with its order, on the direct path or on the fast
+/// Gauss transform at a tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Variant {
     kernel: KernelKind,
     method: Method,
     order: u32,
+    /// `Some(tolerance)`: `Backend::FastGauss` (kernel gaussian-uncut, corrected method).
+    fast_gauss: Option<f64>,
 }
 
 impl Variant {
@@ -230,11 +254,44 @@ impl Variant {
         format!("{} {}", self.kernel, self.method_label())
     }
 
+    /// `plain`, `k=2`, `fast-gauss 1e-8 k=2`.
     fn method_label(&self) -> String {
+        match self.fast_gauss {
+            Some(tol) => format!("fast-gauss {tol:e} {}", self.order_label()),
+            None => self.order_label(),
+        }
+    }
+
+    /// `plain` or `k=2`: what the colour of the figures says.
+    fn order_label(&self) -> String {
         match self.method {
             Method::PlainSph => "plain".into(),
             Method::Corrected => format!("k={}", self.order),
             other => format!("{other:?}"),
+        }
+    }
+
+    /// The figures' series: the kernel, or `gaussian-uncut fast-gauss 1e-8`.
+    fn series_label(&self) -> String {
+        match self.fast_gauss {
+            Some(tol) => fast_gauss_series(tol),
+            None => self.kernel.name().into(),
+        }
+    }
+
+    fn backend_name(&self) -> &'static str {
+        if self.fast_gauss.is_some() {
+            "fast-gauss"
+        } else {
+            "direct"
+        }
+    }
+
+    fn method_name(&self) -> &'static str {
+        if self.method == Method::PlainSph {
+            "plain"
+        } else {
+            "corrected"
         }
     }
 
@@ -264,12 +321,33 @@ impl Want {
     }
 }
 
+/// `gaussian-uncut fast-gauss 1e-8`: the rows of one tolerance.
+fn fast_gauss_series(tolerance: f64) -> String {
+    format!("{} fast-gauss {tolerance:e}", KernelKind::GaussianUncut)
+}
+
+/// The radius `R` that sizes h (`--support-over-dx`: `R·h = S·Δx`) and the boundary band (`R·h`):
+/// the kernel's support radius, but for gaussian-uncut that of gaussian, 3. Why: the uncut kernel
+/// is the same `exp(−q²)`, and its 6.5 is where it falls below rounding, not a width; with 6.5 it
+/// would get h = 0.6 Δx at the default S = 4, too few particles within its width for the corrected
+/// systems, where gaussian gets 1.33 Δx. With 3, gaussian, gaussian-uncut and the fast-Gauss rows
+/// share one h and one band, so that their rows differ only by the cut and by the backend.
+fn sizing_radius(kernel: KernelKind) -> f64 {
+    if kernel == KernelKind::GaussianUncut {
+        KernelKind::Gaussian.support_radius()
+    } else {
+        kernel.support_radius()
+    }
+}
+
 struct Request {
     dim: usize,
     layout: Layout,
     function: TestFunction,
     n: Vec<usize>,
     kernels: Vec<KernelKind>,
+    /// `--fast-gauss`'s tolerances, each once, in the given order.
+    tolerances: Vec<f64>,
     max_order: u32,
     h: HChoice,
     variants: Vec<Variant>,
@@ -386,6 +464,7 @@ fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
             kernel,
             method: Method::PlainSph,
             order: plain,
+            fast_gauss: None,
         });
         let top = args.max_order.min(smooth);
         if top < args.max_order {
@@ -400,9 +479,11 @@ fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
                 kernel,
                 method: Method::Corrected,
                 order,
+                fast_gauss: None,
             });
         }
     }
+    let tolerances = fast_gauss_variants(args, dim, h, &mut variants, &mut notes)?;
     let exact_order = variants.iter().map(|v| v.order).max().unwrap_or(0);
     Ok(Request {
         dim,
@@ -410,6 +491,7 @@ fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
         function,
         n,
         kernels,
+        tolerances,
         max_order: args.max_order,
         h,
         variants,
@@ -417,6 +499,64 @@ fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
         wants,
         exact_order,
     })
+}
+
+/// `--fast-gauss`: its tolerances (checked, each once), with a variant per order the transform
+/// serves and a note for the orders it does not.
+fn fast_gauss_variants(
+    args: &TradeoffArgs,
+    dim: usize,
+    h: HChoice,
+    variants: &mut Vec<Variant>,
+    notes: &mut Vec<String>,
+) -> Result<Vec<f64>, Failure> {
+    let mut tolerances = Vec::new();
+    for &tolerance in &args.fast_gauss {
+        if !(tolerance > 0.0 && tolerance < 1.0) {
+            return Err(Failure(format!(
+                "--fast-gauss: {}",
+                Error::BadTolerance { value: tolerance }
+            )));
+        }
+        if !tolerances.contains(&tolerance) {
+            tolerances.push(tolerance);
+        }
+    }
+    if let (Some(&tolerance), HChoice::Adaptive(n)) = (tolerances.first(), h) {
+        let e = Error::FastGaussUnsupported {
+            what: "adaptive or per-particle smoothing lengths (it expands Gaussians of one width h)",
+        };
+        return Err(Failure(format!(
+            "--fast-gauss {tolerance:e} --neighbors {n}: {e}; give --support-over-dx S or --h-over-dx X"
+        )));
+    }
+    for &tolerance in &tolerances {
+        for order in 0..=args.max_order {
+            let why = if order > ksph::fast_gauss::MAX_ORDER {
+                Some(format!("it serves orders up to {}", ksph::fast_gauss::MAX_ORDER))
+            } else {
+                Plan::new(tolerance, dim, 2 * order).err()
+            };
+            if let Some(why) = why {
+                // A higher order needs moments of a higher degree, whose rounding is larger: the
+                // orders above are not served either.
+                let e = Error::FastGaussOrder { order, tolerance, why };
+                notes.push(format!(
+                    "{}: orders {order}..={} skipped ({e})",
+                    fast_gauss_series(tolerance),
+                    args.max_order
+                ));
+                break;
+            }
+            variants.push(Variant {
+                kernel: KernelKind::GaussianUncut,
+                method: Method::Corrected,
+                order,
+                fast_gauss: Some(tolerance),
+            });
+        }
+    }
+    Ok(tolerances)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -497,8 +637,30 @@ pub struct Measurement {
 }
 
 impl Measurement {
+    fn new(variant: Variant, scene: &Scene) -> Measurement {
+        Measurement {
+            variant,
+            n: scene.len(),
+            dx: scene.dx,
+            h: 0.0,
+            neighbours: 0.0,
+            times: [0.0; 3],
+            targets: Region::ALL.iter().map(|&r| (r, 0)).collect(),
+            failed: Region::ALL.iter().map(|&r| (r, 0)).collect(),
+            statuses: Status::ALL.iter().map(|&s| (s, 0)).collect(),
+            lambda: None,
+            errors: BTreeMap::new(),
+        }
+    }
+
     fn total(&self) -> f64 {
         self.times.iter().sum()
+    }
+
+    /// The time of phase `i` (search, assembly + solve, apply); `None` for the phases a
+    /// fast-Gauss row does not have apart (its evaluation is all in the assembly).
+    fn phase(&self, i: usize) -> Option<f64> {
+        (self.variant.fast_gauss.is_none() || i == 1).then_some(self.times[i])
     }
 
     fn stat(&self, region: Region, q: Quantity) -> Option<&Stat> {
@@ -513,7 +675,7 @@ impl Measurement {
 fn smoothing_for(req: &Request, kernel: KernelKind, dx: f64) -> Smoothing {
     match req.h {
         HChoice::HOverDx(x) => Smoothing::Fixed(x * dx),
-        HChoice::SupportOverDx(s) => Smoothing::Fixed(s * dx / kernel.support_radius()),
+        HChoice::SupportOverDx(s) => Smoothing::Fixed(s * dx / sizing_radius(kernel)),
         HChoice::Adaptive(n) => Smoothing::Adaptive { neighbours: n },
     }
 }
@@ -632,6 +794,9 @@ fn measure(
     repeat: usize,
     progress: &dyn Fn(usize),
 ) -> Result<Measurement, Failure> {
+    if let Some(tolerance) = variant.fast_gauss {
+        return measure_fast_gauss(req, scene, variant, tolerance, repeat, progress);
+    }
     let smoothing = smoothing_for(req, variant.kernel, scene.dx);
     // Λ̂ is one of the figures the trade-off reports; it is not judged here (no threshold), so the
     // accuracy figures cover the same targets as without it. The stencils have their weights
@@ -650,19 +815,7 @@ fn measure(
         .stencils(&scene.coords[..warm * dim])
         .and_then(|s| s.apply(&fields))
         .map_err(lib)?;
-    let mut m = Measurement {
-        variant,
-        n,
-        dx: scene.dx,
-        h: 0.0,
-        neighbours: 0.0,
-        times: [0.0; 3],
-        targets: Region::ALL.iter().map(|&r| (r, 0)).collect(),
-        failed: Region::ALL.iter().map(|&r| (r, 0)).collect(),
-        statuses: Status::ALL.iter().map(|&s| (s, 0)).collect(),
-        lambda: None,
-        errors: BTreeMap::new(),
-    };
+    let mut m = Measurement::new(variant, scene);
     let mut lambdas = Vec::new();
     let mut passes: Vec<[f64; 3]> = Vec::with_capacity(repeat);
     let mut sum_h = 0.0;
@@ -699,7 +852,7 @@ fn measure(
                     sum_h += eval.scale(i);
                     sum_nb += eval.neighbour_count(i);
                 }
-                accumulate(&mut m, scene, &eval, start, variant.kernel.support_radius());
+                accumulate(&mut m, scene, &eval, start, sizing_radius(variant.kernel));
             }
             progress(end - start);
         }
@@ -715,6 +868,51 @@ fn measure(
         let max = lambdas.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         m.lambda = Some((median(lambdas), max));
     }
+    Ok(m)
+}
+
+/// A fast-Gauss row: no stencils on that backend, so one [`Approximator::evaluate`] of every
+/// target (the transform of the particles' weights, then each target's moments and solve) is
+/// timed whole, into the assembly + solve phase, and its derivatives give the errors. All targets
+/// in one call, not in blocks as the stencils are: the transform is built once per evaluation,
+/// and an evaluation holds only its values.
+fn measure_fast_gauss(
+    req: &Request,
+    scene: &Scene,
+    variant: Variant,
+    tolerance: f64,
+    repeat: usize,
+    progress: &dyn Fn(usize),
+) -> Result<Measurement, Failure> {
+    let smoothing = smoothing_for(req, variant.kernel, scene.dx);
+    let config = Config::new(variant.kernel, variant.order, smoothing).backend(Backend::FastGauss { tolerance });
+    let approx = Approximator::new(&scene.particles, config)
+        .map_err(|e| library_failure(&format!("--fast-gauss {tolerance:e}: "), e))?;
+    let n = scene.len();
+    let dim = scene.dim;
+    let lib = |e: Error| Failure(e.to_string());
+    let fields: [&[f64]; 1] = [&scene.f];
+    // Untimed: starts the thread pool and faults the buffers in.
+    let warm = WARM_UP.min(n);
+    approx.evaluate(&scene.coords[..warm * dim], &fields).map_err(lib)?;
+    let mut m = Measurement::new(variant, scene);
+    let mut passes = Vec::with_capacity(repeat);
+    let mut last = None;
+    for _ in 0..repeat {
+        let t0 = Instant::now();
+        let eval = approx.evaluate(&scene.coords, &fields).map_err(lib)?;
+        passes.push(t0.elapsed().as_secs_f64() * 1e6 / n as f64);
+        progress(n);
+        last = Some(eval);
+    }
+    let eval = last.expect("--repeat is at least 1");
+    for t in 0..eval.len() {
+        *m.statuses.entry(eval.status(t)).or_default() += 1;
+    }
+    accumulate(&mut m, scene, &eval, 0, sizing_radius(variant.kernel));
+    m.times = [0.0, median(passes), 0.0];
+    m.h = (0..n).map(|t| eval.scale(t)).sum::<f64>() / n as f64;
+    m.neighbours = (0..n).map(|t| eval.neighbour_count(t) as f64).sum::<f64>() / n as f64;
     Ok(m)
 }
 
@@ -856,15 +1054,23 @@ fn describe_h(req: &Request) -> String {
     match req.h {
         HChoice::HOverDx(x) => format!("fixed h = {x}·Δx for every kernel"),
         HChoice::SupportOverDx(s) => {
-            let per: Vec<String> = req
-                .kernels
+            let per: Vec<String> = sized_kernels(req)
                 .iter()
-                .map(|k| format!("h/Δx = {:.3} {k}", s / k.support_radius()))
+                .map(|k| format!("h/Δx = {:.3} {k}", s / sizing_radius(*k)))
                 .collect();
             format!("fixed h with support radius R·h = {s}·Δx ({})", per.join(", "))
         }
         HChoice::Adaptive(n) => format!("adaptive h: each target's support holds its {n} nearest particles"),
     }
+}
+
+/// The kernels that get an h: `--kernels`, and gaussian-uncut for the fast-Gauss rows.
+fn sized_kernels(req: &Request) -> Vec<KernelKind> {
+    let mut kernels = req.kernels.clone();
+    if !req.tolerances.is_empty() && !kernels.contains(&KernelKind::GaussianUncut) {
+        kernels.push(KernelKind::GaussianUncut);
+    }
+    kernels
 }
 
 fn print_tables(req: &Request, all: &[Measurement], out: &mut dyn Write) -> std::io::Result<()> {
@@ -896,9 +1102,9 @@ fn print_tables(req: &Request, all: &[Measurement], out: &mut dyn Write) -> std:
                 m.variant.label(),
                 sci(Some(m.h)),
                 fixed(Some(m.neighbours), 1),
-                fixed(Some(m.times[0]), 2),
-                fixed(Some(m.times[1]), 2),
-                fixed(Some(m.times[2]), 2),
+                fixed(m.phase(0), 2),
+                fixed(m.phase(1), 2),
+                fixed(m.phase(2), 2),
                 fixed(Some(m.total()), 2),
                 format!("{}/{}", m.failed[&Region::Interior], m.failed[&Region::Boundary]),
                 sci(m.lambda.map(|l| l.0)),
@@ -999,7 +1205,7 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
         HChoice::SupportOverDx(s) => json!({
             "kind": "fixed",
             "support_over_dx": s,
-            "h_over_dx": req.kernels.iter().map(|k| (k.name().to_string(), json!(s / k.support_radius()))).collect::<Map<_, _>>(),
+            "h_over_dx": sized_kernels(req).iter().map(|k| (k.name().to_string(), json!(s / sizing_radius(*k)))).collect::<Map<_, _>>(),
         }),
         HChoice::Adaptive(n) => json!({ "kind": "adaptive", "neighbors": n }),
     };
@@ -1021,8 +1227,10 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
             json!({
                 "label": m.variant.label(),
                 "kernel": m.variant.kernel.name(),
-                "method": if m.variant.method == Method::PlainSph { "plain" } else { "corrected" },
+                "method": m.variant.method_name(),
                 "order": m.variant.order,
+                "backend": m.variant.backend_name(),
+                "fast_gauss_tolerance": m.variant.fast_gauss,
                 "n": m.n,
                 "dx": m.dx,
                 "h": m.h,
@@ -1032,7 +1240,7 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
                 "failed": Region::ALL.iter().map(|r| (r.name().to_string(), json!(m.failed[r]))).collect::<Map<_, _>>(),
                 "statuses": m.statuses.iter().map(|(s, &n)| (s.name().to_string(), json!(n))).collect::<Map<_, _>>(),
                 "lambda": { "median": m.lambda.map(|l| l.0), "max": m.lambda.map(|l| l.1) },
-                "time_us_per_target": { "search": m.times[0], "assembly": m.times[1], "apply": m.times[2], "total": m.total() },
+                "time_us_per_target": { "search": m.phase(0), "assembly": m.phase(1), "apply": m.phase(2), "total": m.total() },
                 "errors": errors,
                 "pareto": on_front,
             })
@@ -1044,8 +1252,8 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
         for region in [Region::Interior, Region::Boundary, Region::All] {
             for &q in quantities.iter().filter(|&&q| v.has(q)) {
                 rates.push(json!({
-                    "label": v.label(), "kernel": v.kernel.name(), "order": v.order,
-                    "method": if v.method == Method::PlainSph { "plain" } else { "corrected" },
+                    "label": v.label(), "kernel": v.kernel.name(), "order": v.order, "method": v.method_name(),
+                    "backend": v.backend_name(), "fast_gauss_tolerance": v.fast_gauss,
                     "region": region.name(), "quantity": q.label(), "rate": rate(&s, region, q),
                 }));
             }
@@ -1058,7 +1266,9 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
             match a.best {
                 Some(m) => json!({
                     "want": want.text, "quantity": want.quantity.label(), "tolerance": want.tolerance, "met": true,
-                    "label": m.variant.label(), "n": m.n, "max_error": m.stat(Region::All, want.quantity).map(|s| s.max),
+                    "label": m.variant.label(), "backend": m.variant.backend_name(),
+                    "fast_gauss_tolerance": m.variant.fast_gauss,
+                    "n": m.n, "max_error": m.stat(Region::All, want.quantity).map(|s| s.max),
                     "total_us_per_target": m.total(),
                 }),
                 None => json!({
@@ -1071,6 +1281,7 @@ fn json_report(req: &Request, args: &TradeoffArgs, all: &[Measurement], answers:
         "scene": {
             "dim": req.dim, "layout": req.layout.name(), "function": req.function.name(), "seed": args.seed,
             "n": req.n, "kernels": req.kernels.iter().map(|k| k.name()).collect::<Vec<_>>(), "max_order": req.max_order,
+            "fast_gauss": req.tolerances,
             "smoothing": smoothing, "threads": rayon::current_num_threads(), "repeat": args.repeat,
             "domain": "unit cube", "volumes": "1/N", "targets": "particles",
         },
@@ -1088,6 +1299,8 @@ fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), 
         "kernel",
         "method",
         "order",
+        "backend",
+        "fast_gauss_tolerance",
         "n",
         "dx",
         "h",
@@ -1124,12 +1337,10 @@ fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), 
         let mut row = vec![
             m.variant.label(),
             m.variant.kernel.name().into(),
-            if m.variant.method == Method::PlainSph {
-                "plain".into()
-            } else {
-                "corrected".into()
-            },
+            m.variant.method_name().into(),
             m.variant.order.to_string(),
+            m.variant.backend_name().into(),
+            num(m.variant.fast_gauss),
             m.n.to_string(),
             num(Some(m.dx)),
             num(Some(m.h)),
@@ -1140,9 +1351,9 @@ fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), 
             m.targets[&Region::Boundary].to_string(),
             m.failed[&Region::Interior].to_string(),
             m.failed[&Region::Boundary].to_string(),
-            num(Some(m.times[0])),
-            num(Some(m.times[1])),
-            num(Some(m.times[2])),
+            num(m.phase(0)),
+            num(m.phase(1)),
+            num(m.phase(2)),
             num(Some(m.total())),
         ];
         for &q in &quantities {
@@ -1161,7 +1372,8 @@ fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), 
     Ok(())
 }
 
-/// Colour index of a variant: plain SPH first, then the orders.
+/// Colour index of a variant: plain SPH first, then the orders (the fast-Gauss rows share the
+/// colour of their order).
 fn colour_index(v: &Variant) -> usize {
     match v.method {
         Method::PlainSph => 0,
@@ -1174,8 +1386,21 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
     let heads = headline(req.dim);
     let quantities: Vec<Quantity> = heads.iter().copied().filter(|&q| q != Quantity::Laplacian).collect();
     let finest = all.iter().map(|m| m.n).max().unwrap_or(0);
-    let marker_of =
-        |k: KernelKind| Marker::ALL[req.kernels.iter().position(|&x| x == k).unwrap_or(0) % Marker::ALL.len()];
+    // One marker per kernel, then one per fast-Gauss tolerance, so that each tolerance is a series
+    // of its own.
+    let marker_at = |i: usize| Marker::ALL[i % Marker::ALL.len()];
+    let marker_of = |v: &Variant| match v.fast_gauss {
+        Some(tol) => marker_at(req.kernels.len() + req.tolerances.iter().position(|&t| t == tol).unwrap_or(0)),
+        None => marker_at(req.kernels.iter().position(|&x| x == v.kernel).unwrap_or(0)),
+    };
+    // The tolerances with rows (a plan may serve no order at one), with their marker's index.
+    let served: Vec<(usize, f64)> = req
+        .tolerances
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, t)| req.variants.iter().any(|v| v.fast_gauss == Some(t)))
+        .collect();
     let front = fronts(all, &quantities);
     let mut top = Vec::new();
     for &q in &quantities {
@@ -1187,7 +1412,7 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
                     colour: plot::colour(colour_index(&m.variant)),
                     points: vec![(m.total(), s.max)],
                     line: plot::Line::None,
-                    marker: Some(marker_of(m.variant.kernel)),
+                    marker: Some(marker_of(&m.variant)),
                     hollow: !m.all_ok(),
                 });
             }
@@ -1218,11 +1443,21 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
     let resolutions = all.iter().map(|m| m.n).collect::<std::collections::BTreeSet<_>>();
     let mut bottom = Vec::new();
     if resolutions.len() >= 2 {
-        for &kernel in &req.kernels {
+        // A row per kernel's direct rows, then one per fast-Gauss tolerance.
+        let rows = req
+            .kernels
+            .iter()
+            .map(|&k| (k.name().to_string(), None))
+            .chain(served.iter().map(|&(_, t)| (fast_gauss_series(t), Some(t))));
+        for (name, backend) in rows {
             let mut row = Vec::new();
             for &q in &quantities {
                 let mut series = Vec::new();
-                for v in req.variants.iter().filter(|v| v.kernel == kernel && v.has(q)) {
+                for v in req
+                    .variants
+                    .iter()
+                    .filter(|v| v.series_label() == name && v.fast_gauss == backend && v.has(q))
+                {
                     let s = series_of(all, v);
                     for (region, line) in [
                         (Region::Interior, plot::Line::Solid),
@@ -1235,7 +1470,7 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
                         let label = (region == Region::Interior).then(|| {
                             format!(
                                 "{}: {} / {}",
-                                v.method_label(),
+                                v.order_label(),
                                 fixed(rate(&s, Region::Interior, q), 1),
                                 fixed(rate(&s, Region::Boundary, q), 1)
                             )
@@ -1255,7 +1490,7 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
                     }
                 }
                 row.push(Panel {
-                    title: format!("(b) {kernel}: {} RMS error vs h", q.symbol()),
+                    title: format!("(b) {name}: {} RMS error vs h", q.symbol()),
                     x_label: "h".into(),
                     y_label: format!("RMS |error| of {}", q.symbol()),
                     series,
@@ -1266,13 +1501,16 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
         }
     }
     let mut legend: Vec<(String, plot::Rgb, Option<Marker>)> = Vec::new();
-    for &k in &req.kernels {
-        legend.push((k.name().into(), plot::GREY, Some(marker_of(k))));
+    for (i, &k) in req.kernels.iter().enumerate() {
+        legend.push((k.name().into(), plot::GREY, Some(marker_at(i))));
+    }
+    for &(i, t) in &served {
+        legend.push((fast_gauss_series(t), plot::GREY, Some(marker_at(req.kernels.len() + i))));
     }
     let mut methods: Vec<(usize, String)> = req
         .variants
         .iter()
-        .map(|v| (colour_index(v), v.method_label()))
+        .map(|v| (colour_index(v), v.order_label()))
         .collect();
     methods.sort();
     methods.dedup();
@@ -1287,8 +1525,8 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
         req.dim,
         describe_h(req)
     );
-    let note = "(a) marker = kernel, colour = method, error = max over all targets; (b) solid, ● = interior, dashed, × = \
-                boundary band; the panel legends give the fitted rates interior / boundary";
+    let note = "(a) marker = kernel or fast-Gauss tolerance, colour = method, error = max over all targets; (b) solid, ● = \
+                interior, dashed, × = boundary band; the panel legends give the fitted rates interior / boundary";
     plot::tradeoff_figure(&title, top, bottom, &legend, note)
 }
 
@@ -1372,6 +1610,15 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
         describe_h(&req),
     )
     .map_err(io)?;
+    if !req.tolerances.is_empty() {
+        writeln!(
+            so,
+            "fast-gauss TOL rows: gaussian-uncut on the fast Gauss transform (every moment within TOL·Σ|weights|), \
+             timed as one evaluation in the assembly column (no stencils: no search, apply or Λ̂); nbrs = sources \
+             in the clusters used."
+        )
+        .map_err(io)?;
+    }
     for note in &req.notes {
         writeln!(so, "note: {note}").map_err(io)?;
     }

@@ -5,7 +5,8 @@
 //! indicator, `--lambda-max`, `--support adaptive` and `--refine data` (issue 10) in every
 //! subcommand, `snapshots` (HDF5 layouts written here, `.npz`, bad snapshots) and `real_snapshot`
 //! (PySPH's output, `tests/data/`) with the `hdf5` feature, `grid` (grids, slices, arrays, maps),
-//! `inputs` (`--fields`, `--type`), `periodic` for `--periodic --box`, `mpi` for `mpirun -np P ksph
+//! `inputs` (`--fields`, `--type`), `periodic` for `--periodic --box`, `fast_gauss` for
+//! `--fast-gauss` in `approx` and `tradeoff` (issue 15), `mpi` for `mpirun -np P ksph
 //! approx` (feature `mpi`), `vector`
 //! for `--vector` and the vector operators, and one process runner with the shared CSV and neighbourhood
 //! helpers (`util`).
@@ -18,6 +19,7 @@ mod audit;
 #[path = "../../tests/common/mod.rs"]
 mod common;
 mod demo;
+mod fast_gauss;
 mod general;
 mod grid;
 mod inputs;

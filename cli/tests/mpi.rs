@@ -396,4 +396,32 @@ fn unsupported_flags_are_refused() {
     assert_eq!(run.code, Some(2));
     assert!(run.stderr.contains("give --out O.csv"), "{}", run.stderr);
     assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
+    // The fast Gauss transform does not run distributed: refused by name, no output.
+    let out = dir.path("o.csv");
+    let run = mpirun(
+        2,
+        &[
+            "--particles",
+            &p,
+            "--kernel",
+            "gaussian-uncut",
+            "--order",
+            "1",
+            "--h",
+            "0.2",
+            "--fast-gauss",
+            "1e-8",
+            "--out",
+            &out,
+        ],
+        &[],
+    );
+    assert_eq!(run.code, Some(2), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("--fast-gauss 1e-8 is not supported under MPI yet"),
+        "{}",
+        run.stderr
+    );
+    assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
+    assert!(!std::path::Path::new(&out).exists());
 }

@@ -154,4 +154,4 @@ def test_help_texts_describe_the_api():
         assert words in ev, words
     assert "csr_matrix" in ksph.Stencils.to_scipy.__doc__
     assert ksph.kernel_smoothness("cubic_spline") == 2 and ksph.kernel_smoothness("gaussian") is None
-    assert set(ksph.KERNELS) == {"gaussian", "cubic-spline", "quintic-spline", "wendland-c2", "wendland-c4", "wendland-c6"}
+    assert set(ksph.KERNELS) == {"gaussian", "gaussian-uncut", "cubic-spline", "quintic-spline", "wendland-c2", "wendland-c4", "wendland-c6"}

@@ -21,6 +21,60 @@ pub const MAX_ORDER: u32 = 10;
 /// Targets handed to one worker at a time.
 const CHUNK: usize = 256;
 
+/// What `Backend::FastGauss` needs, checked before any work (docs/fast-gauss.md, "What it
+/// serves"): a tolerance in (0, 1), the uncut Gaussian, a fixed `h`, an order whose moments the
+/// expansion can serve at that tolerance, and none of the options that need per-neighbour weights.
+fn check_fast_gauss(config: &Config, particles: &ParticleSet, tolerance: f64, dim: usize) -> Result<(), Error> {
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(Error::BadTolerance { value: tolerance });
+    }
+    if config.kernel != KernelKind::GaussianUncut {
+        let hint = crate::fast_gauss::kernel_hint(config.kernel);
+        return Err(Error::FastGaussKernel {
+            kernel: config.kernel.name(),
+            hint,
+        });
+    }
+    if config.order > crate::fast_gauss::MAX_ORDER {
+        return Err(Error::FastGaussOrder {
+            order: config.order,
+            tolerance,
+            why: format!(
+                "it serves orders up to {} (the moments reach degree 2k, and rounding in their expansion grows like (R + r)^(2k))",
+                crate::fast_gauss::MAX_ORDER
+            ),
+        });
+    }
+    crate::fast_gauss::Plan::new(tolerance, dim, 2 * config.order).map_err(|why| Error::FastGaussOrder {
+        order: config.order,
+        tolerance,
+        why,
+    })?;
+    let unsupported = |what| Err(Error::FastGaussUnsupported { what });
+    if !matches!(config.smoothing, Smoothing::Fixed(_)) {
+        return unsupported("adaptive or per-particle smoothing lengths (it expands Gaussians of one width h)");
+    }
+    if config.method != Method::Corrected {
+        return unsupported("plain SPH (it serves the corrected method)");
+    }
+    if particles.periodic_box().is_some() {
+        return unsupported("periodic boxes");
+    }
+    if config.amplification {
+        return unsupported("the amplification indicator (it forms no per-neighbour weights)");
+    }
+    if config.refine != Refinement::None {
+        return unsupported("iterative refinement");
+    }
+    if config.fallback != Fallback::None {
+        return unsupported("the lower-order fallback");
+    }
+    if config.support != Support::Fixed {
+        return unsupported("adaptive support");
+    }
+    Ok(())
+}
+
 /// One chunk of targets and its output slices, as the parallel loop hands them out.
 type ChunkItem<'a> = (
     usize,
@@ -418,6 +472,9 @@ impl<'p> Approximator<'p> {
                 });
             }
         }
+        if let Backend::FastGauss { tolerance } = config.backend {
+            check_fast_gauss(&config, particles, tolerance, dim)?;
+        }
         let mut spec = SystemSpec::new(kernel, config.order);
         spec.method = config.method;
         spec.backend = config.backend;
@@ -544,6 +601,11 @@ impl<'p> Approximator<'p> {
     ) -> Result<Evaluation, Error> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
+        if let (Backend::FastGauss { tolerance }, Smoothing::Fixed(h)) = (self.config.backend, self.config.smoothing) {
+            let mut eval = crate::eval::fast_gauss::evaluate(self, h, tolerance, &targets, fields, progress)?;
+            self.check_columns(&mut eval);
+            return Ok(eval);
+        }
         // Refinement against the data reads each neighbourhood twice: the per-target path,
         // which keeps it in a batch, does that cheaper than the fused pipeline.
         let mut eval = match (self.config.smoothing, self.config.method) {
@@ -811,8 +873,14 @@ impl<'p> Approximator<'p> {
         }
     }
 
-    /// Stencil weights (docs/method.md §5) at each target, for the kept derivatives.
+    /// Stencil weights (docs/method.md §5) at each target, for the kept derivatives. Not on the
+    /// fast-Gauss backend, which forms no per-neighbour weights.
     pub fn stencils(&self, targets: &[f64]) -> Result<Stencils, Error> {
+        if matches!(self.config.backend, Backend::FastGauss { .. }) {
+            return Err(Error::FastGaussUnsupported {
+                what: "stencils (it forms no per-neighbour weights)",
+            });
+        }
         let targets = self.targets(targets)?;
         let stencils = Stencils::build(self, &targets);
         self.check_adaptive_support((0..stencils.len()).map(|t| (stencils.scale(t), stencils.neighbour_count(t))))?;

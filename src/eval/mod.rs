@@ -3,10 +3,13 @@
 //! factorisation for many fields, named derivative [`request`]s and the [`evaluation`] they fill;
 //! with the cargo feature `sparse`, stencils as CSR matrices ([`sparse`], `Stencils::to_csr`).
 //!
-//! Imports every layer below it (foundation, SIMD, search, solve), never the audit.
+//! `fast_gauss.rs` runs the fast-Gauss backend (`Backend::FastGauss`) over the targets.
+//!
+//! Imports every layer below it (foundation, SIMD, search, solve, fast_gauss), never the audit.
 
 pub mod approximator;
 pub mod evaluation;
+pub(crate) mod fast_gauss;
 pub(crate) mod pipeline;
 pub mod request;
 #[cfg(feature = "sparse")]

@@ -8,7 +8,7 @@
 
 use crate::eval::approximator::Approximator;
 use crate::eval::evaluation::Evaluation;
-use crate::kernel::{Kernel, KernelKind};
+use crate::kernel::Kernel;
 use crate::search::cells::SortedParticles;
 use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::fast::{Extra, as_rows, finish, gaussian_ratios, per_level};
@@ -389,7 +389,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     ctx.sorted.runs(cell, &mut cand.runs, &mut cand.run_shifts);
     cand.fill(ctx, D);
     scratch.b.resize(nf * M, 0.0);
-    let proportional = spec.kernel.kind() == KernelKind::Gaussian;
+    let proportional = spec.kernel.kind().is_gaussian();
     scratch.t.resize(
         nf * if proportional { P::T_PROPORTIONAL } else { P::T_GENERAL },
         [0.0; LANES],

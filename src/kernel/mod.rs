@@ -26,6 +26,10 @@ use std::str::FromStr;
 pub enum KernelKind {
     /// `exp(−q²)`, cut at `q = 3`; smooth to any order.
     Gaussian,
+    /// `exp(−q²)` uncut: normalised over all space, cut only where it is below rounding
+    /// (`q = 6.5`, `w = e^{−42.25} ≈ 4.5e-19`) on the direct path; the kernel of the fast Gauss
+    /// transform (docs/fast-gauss.md).
+    GaussianUncut,
     /// B-spline M4, support 2, smooth to order 2.
     CubicSpline,
     /// B-spline M6, support 3, smooth to order 4.
@@ -39,8 +43,9 @@ pub enum KernelKind {
 }
 
 impl KernelKind {
-    pub const ALL: [KernelKind; 6] = [
+    pub const ALL: [KernelKind; 7] = [
         KernelKind::Gaussian,
+        KernelKind::GaussianUncut,
         KernelKind::CubicSpline,
         KernelKind::QuinticSpline,
         KernelKind::WendlandC2,
@@ -52,12 +57,18 @@ impl KernelKind {
     pub fn name(self) -> &'static str {
         match self {
             KernelKind::Gaussian => "gaussian",
+            KernelKind::GaussianUncut => "gaussian-uncut",
             KernelKind::CubicSpline => "cubic-spline",
             KernelKind::QuinticSpline => "quintic-spline",
             KernelKind::WendlandC2 => "wendland-c2",
             KernelKind::WendlandC4 => "wendland-c4",
             KernelKind::WendlandC6 => "wendland-c6",
         }
+    }
+
+    /// The two Gaussians, whose radial functions are all proportional (`F_m = (−2)^m F_0`).
+    pub fn is_gaussian(self) -> bool {
+        matches!(self, KernelKind::Gaussian | KernelKind::GaussianUncut)
     }
 
     pub fn names() -> Vec<&'static str> {
@@ -68,6 +79,7 @@ impl KernelKind {
     pub fn support_radius(self) -> f64 {
         match self {
             KernelKind::Gaussian => gaussian::SUPPORT,
+            KernelKind::GaussianUncut => gaussian::UNCUT_SUPPORT,
             KernelKind::CubicSpline => cubic_spline::SUPPORT,
             KernelKind::QuinticSpline => quintic_spline::SUPPORT,
             KernelKind::WendlandC2 => wendland_c2::SUPPORT,
@@ -79,7 +91,7 @@ impl KernelKind {
     /// The highest derivative order the kernel is smooth to; `None` for any order.
     pub fn smoothness(self) -> Option<u32> {
         match self {
-            KernelKind::Gaussian => None,
+            KernelKind::Gaussian | KernelKind::GaussianUncut => None,
             KernelKind::CubicSpline => Some(cubic_spline::SMOOTHNESS),
             KernelKind::QuinticSpline => Some(quintic_spline::SMOOTHNESS),
             KernelKind::WendlandC2 => Some(wendland_c2::SMOOTHNESS),
@@ -91,7 +103,7 @@ impl KernelKind {
     /// The polynomial pieces `(end, w on [previous end, end))`; `None` for the Gaussian.
     fn pieces(self) -> Option<Vec<(f64, Factored)>> {
         match self {
-            KernelKind::Gaussian => None,
+            KernelKind::Gaussian | KernelKind::GaussianUncut => None,
             KernelKind::CubicSpline => Some(cubic_spline::pieces()),
             KernelKind::QuinticSpline => Some(quintic_spline::pieces()),
             KernelKind::WendlandC2 => Some(wendland_c2::pieces()),
@@ -171,6 +183,7 @@ impl Kernel {
             });
         }
         let (sigma, pieces) = match kind.pieces() {
+            None if kind == KernelKind::GaussianUncut => (1.0 / gaussian::uncut_mass(dim), Vec::new()),
             None => (1.0 / gaussian::mass(dim), Vec::new()),
             Some(pieces) => {
                 let mut start = 0.0;

@@ -5,7 +5,7 @@
 //! level ([`isa`]), so the same generated code runs with AVX-512 or AVX2 and fused multiply-adds
 //! where the processor has them, and with baseline SSE2 elsewhere.
 
-use crate::kernel::{Kernel, KernelKind};
+use crate::kernel::Kernel;
 use crate::search::neighbourhood::Neighbourhood;
 use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::batch::Batch;
@@ -298,7 +298,7 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
     let mut a = [[0.0; M]; M];
     ws.b.resize(fields.len() * M, 0.0);
     let b: &mut [[f64; M]] = as_rows(&mut ws.b);
-    if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
+    if uniform_h && spec.kernel.kind().is_gaussian() {
         ws.t.resize(fields.len() * P::T_PROPORTIONAL, [0.0; LANES]);
         P::assemble_proportional::<I, Batch>(batch, &gaussian_ratios::<G>(), &mut a, b, &mut ws.t);
     } else {
@@ -547,7 +547,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
         return Outcome::failed(Status::TooFewNeighbours, 0.0);
     }
     let mut a = [[0.0; M]; M];
-    if uniform_h && spec.kernel.kind() == KernelKind::Gaussian {
+    if uniform_h && spec.kernel.kind().is_gaussian() {
         P::assemble_proportional::<I, Batch>(batch, &gaussian_ratios::<G>(), &mut a, &mut [], &mut []);
     } else {
         P::assemble_general::<I, Batch>(batch, &mut a, &mut [], &mut []);

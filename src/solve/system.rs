@@ -23,13 +23,19 @@ pub enum Method {
 }
 
 /// Which implementation solves the systems.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum Backend {
     /// Generated code where the `(d, k)` pair was generated, else the reference path.
     Auto,
     /// The general nalgebra path, for any `(d, k)`: the oracle the generated code is tested against.
     Reference,
+    /// The improved fast Gauss transform ([`crate::fast_gauss`], docs/fast-gauss.md): the moments
+    /// of the uncut Gaussian from truncated Taylor expansions about clusters of particles, each
+    /// within `tolerance · Σ_j |weight_j|` of the direct sum, then the same per-target solve.
+    /// Needs [`crate::KernelKind::GaussianUncut`], a fixed `h` and an order up to
+    /// [`crate::fast_gauss::MAX_ORDER`]; `tolerance` must be in (0, 1).
+    FastGauss { tolerance: f64 },
 }
 
 /// Default threshold on the reciprocal condition number `1/κ₁(Â)`; see docs/stability.md for

@@ -1,5 +1,6 @@
 //! Helpers shared by the test modules.
 
+pub mod fast_gauss_bound;
 pub mod highprec;
 pub mod least_squares;
 pub mod pieces;

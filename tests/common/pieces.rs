@@ -28,7 +28,7 @@ fn definition(kind: KernelKind) -> Option<Vec<(f64, Factored)>> {
     };
     let power = |a: i128, p: u32, s: i128| Laurent::linear(rat(a, 1), rat(-1, 1)).pow(p).scaled(rat(s, 1));
     Some(match kind {
-        KernelKind::Gaussian => return None,
+        KernelKind::Gaussian | KernelKind::GaussianUncut => return None,
         KernelKind::CubicSpline => {
             let outer = Laurent::linear(rat(2, 1), rat(-1, 1)).pow(3).scaled(rat(1, 4));
             vec![

@@ -1,10 +1,11 @@
 //! The attributes every array output carries about its run: the kernel, order, method,
-//! smoothing, the h convention of the file, the source, the status counts, the box.
+//! smoothing, the h convention of the file, the source, the status counts, the box, and the
+//! fast Gauss transform's tolerance when it ran.
 
 use super::RunInfo;
 use crate::box_flags::BoxChoice;
 use crate::snapshot::Snapshot;
-use ksph::{Config, Smoothing};
+use ksph::{Backend, Config, Smoothing};
 
 impl RunInfo {
     /// The attributes of a run of `config` on `input` with the status summary `summary`.
@@ -36,6 +37,12 @@ impl RunInfo {
             ("source_format", input.format.name().to_string()),
             ("status_counts", summary.trim_start_matches("ksph: ").to_string()),
         ];
+        if let Backend::FastGauss { tolerance } = c.backend {
+            pairs.push((
+                "backend",
+                format!("fast Gauss transform, every moment within {tolerance:e} of Σ|weights| of the direct sum"),
+            ));
+        }
         if let Some(g) = &input.group {
             pairs.push(("particle_type", g.clone()));
         }
