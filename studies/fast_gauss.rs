@@ -90,8 +90,7 @@ fn difference(a: &Evaluation, b: &Evaluation, h: f64, dim: usize, k: u32) -> f64
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    support::quantile(&mut v, 0.5)
 }
 
 /// Times `run` (seconds): the median of three runs, or one run when it takes over two seconds.

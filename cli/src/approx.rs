@@ -14,7 +14,7 @@ use super::timings::Timings;
 use super::{ApproxArgs, Failure};
 use super::{box_flags, vector_flags};
 use ksph::approximator::MAX_ORDER;
-use ksph::fast_gauss::Plan;
+use ksph::fast_gauss::{self, Plan};
 use ksph::{
     Approximator, Backend, Column, Config, Error, Evaluation, Fallback, Kernel, KernelKind, Method, Refinement,
     Request, Smoothing, Status, Support, Vector, VectorColumn,
@@ -124,38 +124,26 @@ pub(super) fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
 /// flags alone so that each refusal names its flag and costs no reading. The order's plan needs
 /// the dimension: [`fast_gauss_plan`].
 fn check_fast_gauss(args: &ApproxArgs, kernel: KernelKind, order: u32, tolerance: f64) -> Result<(), Failure> {
-    if !(tolerance > 0.0 && tolerance < 1.0) {
-        return Err(Failure(format!(
-            "--fast-gauss: {}",
-            Error::BadTolerance { value: tolerance }
-        )));
-    }
+    fast_gauss::check_tolerance(tolerance).map_err(|e| Failure(format!("--fast-gauss: {e}")))?;
     let flag = format!("--fast-gauss {tolerance:e}");
     if kernel != KernelKind::GaussianUncut {
         let e = Error::FastGaussKernel {
             kernel: kernel.name(),
-            hint: ksph::fast_gauss::kernel_hint(kernel),
+            hint: fast_gauss::kernel_hint(kernel),
         };
         return Err(Failure(format!(
             "--kernel {} {flag}: {e}; use --kernel gaussian-uncut",
             args.kernel
         )));
     }
-    if order > ksph::fast_gauss::MAX_ORDER {
-        let e = Error::FastGaussOrder {
-            order,
-            tolerance,
-            why: format!("it serves orders up to {}", ksph::fast_gauss::MAX_ORDER),
-        };
-        return Err(Failure(format!("{} {flag}: {e}", order_flag(args))));
-    }
+    fast_gauss::check_order(order, tolerance).map_err(|e| Failure(format!("{} {flag}: {e}", order_flag(args))))?;
     let refuse = |given: String, what: &'static str, then: &str| {
         Err(Failure(format!(
             "{given} {flag}: {}{then}",
             Error::FastGaussUnsupported { what }
         )))
     };
-    const SMOOTHING: &str = "adaptive or per-particle smoothing lengths (it expands Gaussians of one width h)";
+    const SMOOTHING: &str = fast_gauss::ONE_WIDTH_ONLY;
     if let Some(n) = args.neighbours {
         return refuse(format!("--neighbors {n}"), SMOOTHING, "; give one --h H");
     }
@@ -200,8 +188,7 @@ fn check_fast_gauss(args: &ApproxArgs, kernel: KernelKind, order: u32, tolerance
 /// The transform's plan for `dim` (moments of degree up to `2k`), or the refusal when its rounding
 /// cannot meet the tolerance at this order.
 pub(super) fn fast_gauss_plan(args: &ApproxArgs, tolerance: f64, dim: usize, order: u32) -> Result<Plan, Failure> {
-    Plan::new(tolerance, dim, 2 * order).map_err(|why| {
-        let e = Error::FastGaussOrder { order, tolerance, why };
+    fast_gauss::plan_for_order(tolerance, dim, order).map_err(|e| {
         Failure(format!(
             "{} --fast-gauss {tolerance:e} ({dim}-D): {e}; lower the order or loosen the tolerance",
             order_flag(args)

@@ -26,7 +26,6 @@ use super::progress::Progress;
 use super::table::{Table, fixed, sci};
 use clap::Args;
 use ksph::approximator::MAX_ORDER;
-use ksph::fast_gauss::Plan;
 use ksph::multi_index;
 use ksph::request::Quantity;
 use ksph::scene::{self, Layout, TestFunction};
@@ -512,19 +511,14 @@ fn fast_gauss_variants(
 ) -> Result<Vec<f64>, Failure> {
     let mut tolerances = Vec::new();
     for &tolerance in &args.fast_gauss {
-        if !(tolerance > 0.0 && tolerance < 1.0) {
-            return Err(Failure(format!(
-                "--fast-gauss: {}",
-                Error::BadTolerance { value: tolerance }
-            )));
-        }
+        ksph::fast_gauss::check_tolerance(tolerance).map_err(|e| Failure(format!("--fast-gauss: {e}")))?;
         if !tolerances.contains(&tolerance) {
             tolerances.push(tolerance);
         }
     }
     if let (Some(&tolerance), HChoice::Adaptive(n)) = (tolerances.first(), h) {
         let e = Error::FastGaussUnsupported {
-            what: "adaptive or per-particle smoothing lengths (it expands Gaussians of one width h)",
+            what: ksph::fast_gauss::ONE_WIDTH_ONLY,
         };
         return Err(Failure(format!(
             "--fast-gauss {tolerance:e} --neighbors {n}: {e}; give --support-over-dx S or --h-over-dx X"
@@ -532,15 +526,9 @@ fn fast_gauss_variants(
     }
     for &tolerance in &tolerances {
         for order in 0..=args.max_order {
-            let why = if order > ksph::fast_gauss::MAX_ORDER {
-                Some(format!("it serves orders up to {}", ksph::fast_gauss::MAX_ORDER))
-            } else {
-                Plan::new(tolerance, dim, 2 * order).err()
-            };
-            if let Some(why) = why {
+            if let Err(e) = ksph::fast_gauss::plan_for_order(tolerance, dim, order) {
                 // A higher order needs moments of a higher degree, whose rounding is larger: the
                 // orders above are not served either.
-                let e = Error::FastGaussOrder { order, tolerance, why };
                 notes.push(format!(
                     "{}: orders {order}..={} skipped ({e})",
                     fast_gauss_series(tolerance),

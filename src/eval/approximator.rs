@@ -25,9 +25,7 @@ const CHUNK: usize = 256;
 /// serves"): a tolerance in (0, 1), the uncut Gaussian, a fixed `h`, an order whose moments the
 /// expansion can serve at that tolerance, and none of the options that need per-neighbour weights.
 fn check_fast_gauss(config: &Config, particles: &ParticleSet, tolerance: f64, dim: usize) -> Result<(), Error> {
-    if !(tolerance > 0.0 && tolerance < 1.0) {
-        return Err(Error::BadTolerance { value: tolerance });
-    }
+    crate::fast_gauss::check_tolerance(tolerance)?;
     if config.kernel != KernelKind::GaussianUncut {
         let hint = crate::fast_gauss::kernel_hint(config.kernel);
         return Err(Error::FastGaussKernel {
@@ -35,24 +33,10 @@ fn check_fast_gauss(config: &Config, particles: &ParticleSet, tolerance: f64, di
             hint,
         });
     }
-    if config.order > crate::fast_gauss::MAX_ORDER {
-        return Err(Error::FastGaussOrder {
-            order: config.order,
-            tolerance,
-            why: format!(
-                "it serves orders up to {} (the moments reach degree 2k, and rounding in their expansion grows like (R + r)^(2k))",
-                crate::fast_gauss::MAX_ORDER
-            ),
-        });
-    }
-    crate::fast_gauss::Plan::new(tolerance, dim, 2 * config.order).map_err(|why| Error::FastGaussOrder {
-        order: config.order,
-        tolerance,
-        why,
-    })?;
+    crate::fast_gauss::plan_for_order(tolerance, dim, config.order)?;
     let unsupported = |what| Err(Error::FastGaussUnsupported { what });
     if !matches!(config.smoothing, Smoothing::Fixed(_)) {
-        return unsupported("adaptive or per-particle smoothing lengths (it expands Gaussians of one width h)");
+        return unsupported(crate::fast_gauss::ONE_WIDTH_ONLY);
     }
     if config.method != Method::Corrected {
         return unsupported("plain SPH (it serves the corrected method)");

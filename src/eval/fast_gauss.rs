@@ -51,8 +51,6 @@ pub(crate) fn evaluate(
     let transform = GaussTransform::new(dim, particles.positions(), h, tolerance, &weights)?;
     let assembly = Assembly::new(dim, k);
     let n_s = multi_index::count(dim, 2 * k);
-    let n_t = multi_index::count(dim, k);
-    let degrees: Vec<u32> = multi_index::up_to(dim, k).iter().map(|a| a.degree()).collect();
     let rows = &spec.rows;
     let width = fields.len() * rows.len();
     let n = targets.len();
@@ -80,18 +78,7 @@ pub(crate) fn evaluate(
                     .map(|(i, &t)| {
                         let mut out = vec![0.0; width];
                         let mm = &moments[i * width_m..(i + 1) * width_m];
-                        let outcome = solve_one(
-                            &assembly,
-                            spec,
-                            &mm[..n_s],
-                            &mm[n_s..],
-                            n_t,
-                            seen[i],
-                            h,
-                            &degrees,
-                            &scales,
-                            &mut out,
-                        );
+                        let outcome = solve_one(&assembly, spec, mm.split_at(n_s), seen[i], h, &scales, &mut out);
                         if !outcome.status.is_ok() {
                             out.fill(0.0);
                         }

@@ -130,31 +130,25 @@ pub(crate) fn k_centre(points: &[[f64; 3]], dim: usize, h: f64, r: f64) -> Clust
             out
         })
         .collect();
-    let mut clusters = Clusters {
-        centre: Vec::new(),
-        radius: Vec::new(),
-        members: Vec::with_capacity(points.len()),
-        start: vec![0],
-        grid: Grid {
-            dim,
-            origin,
-            side,
-            cells: HashMap::new(),
-        },
-    };
+    let (mut centre, mut radius, mut start) = (Vec::new(), Vec::new(), vec![0]);
+    let mut members = Vec::with_capacity(points.len());
     for (run, cell) in runs.iter().zip(per_cell) {
-        let first = clusters.centre.len() as u32;
-        for (centre, r2, members) in cell {
-            clusters.centre.push(points[centre]);
-            clusters.radius.push(r2.sqrt() / h);
-            clusters.members.extend(members);
-            clusters.start.push(clusters.members.len());
+        let first = centre.len() as u32;
+        for (c, r2, of_c) in cell {
+            centre.push(points[c]);
+            radius.push(r2.sqrt() / h);
+            members.extend(of_c);
+            start.push(members.len());
         }
-        grid.cells
-            .insert(order[run.start].1, (first, clusters.centre.len() as u32));
+        grid.cells.insert(order[run.start].1, (first, centre.len() as u32));
     }
-    clusters.grid = grid;
-    clusters
+    Clusters {
+        centre,
+        radius,
+        members,
+        start,
+        grid,
+    }
 }
 
 #[cfg(test)]

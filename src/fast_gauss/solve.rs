@@ -10,14 +10,16 @@
 use super::transform::graded_index;
 use crate::kernel::derivatives;
 use crate::multi_index::{self, MultiIndex};
-use crate::solve::reference::reciprocal_condition;
-use crate::solve::system::{FieldScale, Outcome, finite_or_fail, rescale};
+use crate::solve::reference;
+use crate::solve::system::{FieldScale, Outcome, SystemSpec, finite_or_fail, rescale};
 use crate::status::Status;
 use nalgebra::{DMatrix, DVector};
 
 /// Which moments make each entry of `Â` and `b̂`.
 pub(crate) struct Assembly {
     m: usize,
+    /// `|α|` of each unknown, for the unscaling.
+    degrees: Vec<u32>,
     /// `Â_{rα} = Σ (coefficient · S_γ)` over `a_terms[r * m + α]`.
     a_terms: Vec<Vec<(usize, f64)>>,
     /// `b̂_r = Σ (coefficient · T_β)` over `b_terms[r]`.
@@ -62,45 +64,41 @@ impl Assembly {
             .iter()
             .map(|qr| qr.iter().map(|&(b, c)| (graded_index(dim, b), c)).collect())
             .collect();
-        Assembly { m, a_terms, b_terms }
+        Assembly {
+            m,
+            degrees: reference::degrees(dim, order),
+            a_terms,
+            b_terms,
+        }
     }
 }
 
-/// One target's system from its moments, solved as on the reference path.
-#[allow(clippy::too_many_arguments)]
+/// One target's system from its moments (`s`: the `S_γ`; `t`: the `T_β` of each field in turn),
+/// checked and solved as on the reference path; `seen` particles stand for its neighbours.
 pub(crate) fn solve_one(
     assembly: &Assembly,
-    spec: &crate::solve::system::SystemSpec,
-    s: &[f64],
-    t: &[f64],
-    n_t: usize,
+    spec: &SystemSpec,
+    (s, t): (&[f64], &[f64]),
     seen: usize,
     h: f64,
-    degrees: &[u32],
     scales: &[FieldScale],
     out: &mut [f64],
 ) -> Outcome {
     let m = assembly.m;
-    if seen < m {
-        return Outcome::failed(Status::TooFewNeighbours, 0.0);
-    }
     let a = DMatrix::from_fn(m, m, |r, c| {
         assembly.a_terms[r * m + c]
             .iter()
             .map(|&(g, coef)| coef * s[g])
             .sum::<f64>()
     });
-    if a.iter().any(|v| !v.is_finite()) {
-        return Outcome::failed(Status::NonFinite, 0.0);
-    }
-    let rcond = reciprocal_condition(&a);
-    if rcond.is_nan() || rcond < spec.rcond_min || rcond == 0.0 {
-        return Outcome::failed(Status::IllConditioned, rcond);
-    }
+    let rcond = match reference::check(spec, &a, seen) {
+        Ok(rcond) => rcond,
+        Err(outcome) => return outcome,
+    };
     let lu = a.lu();
     let nrows = spec.rows.len();
     for (f, scale) in scales.iter().enumerate() {
-        let tf = &t[f * n_t..(f + 1) * n_t];
+        let tf = &t[f * m..(f + 1) * m];
         let b = DVector::from_fn(m, |r, _| {
             assembly.b_terms[r].iter().map(|&(i, coef)| coef * tf[i]).sum::<f64>()
         });
@@ -108,7 +106,7 @@ pub(crate) fn solve_one(
             return Outcome::failed(Status::IllConditioned, 0.0);
         };
         for (i, &r) in spec.rows.iter().enumerate() {
-            out[f * nrows + i] = rescale(c[r], scale.up, h, degrees[r]);
+            out[f * nrows + i] = rescale(c[r], scale.up, h, assembly.degrees[r]);
         }
     }
     finite_or_fail(out, Some(rcond))

@@ -44,6 +44,14 @@ pub(crate) fn graded_index(dim: usize, b: MultiIndex) -> usize {
     }
 }
 
+/// `(x − c)/h` over the first `dim` axes (zero beyond) and its squared length: a point's offset
+/// from a cluster centre in units of `h`, the offset taken first so that it keeps full accuracy.
+#[inline(always)]
+fn scaled(x: &[f64; 3], centre: &[f64; 3], h: f64, dim: usize) -> ([f64; 3], f64) {
+    let d: [f64; 3] = std::array::from_fn(|i| if i < dim { (x[i] - centre[i]) / h } else { 0.0 });
+    (d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+}
+
 /// Index tables shared by every cluster and target of one transform.
 struct Tables {
     /// `parent[i] = (index of β − e_axis, axis)` for monomial `i > 0`.
@@ -169,9 +177,7 @@ impl GaussTransform {
         tolerance: f64,
         weights: &[(&[f64], u32)],
     ) -> Result<GaussTransform, Error> {
-        if !(tolerance > 0.0 && tolerance < 1.0) {
-            return Err(Error::BadTolerance { value: tolerance });
-        }
+        super::check_tolerance(tolerance)?;
         if !(h.is_finite() && h > 0.0) {
             return Err(Error::BadSmoothingLength { value: h });
         }
@@ -221,8 +227,8 @@ impl GaussTransform {
                 let top = multi_index::count(dim, p - 1 + degree);
                 for &j in &clusters.members[clusters.start[c]..clusters.start[c + 1]] {
                     let x = points[j as usize];
-                    let ds: [f64; 3] = std::array::from_fn(|i| if i < dim { (x[i] - centre[i]) / h } else { 0.0 });
-                    let e = (-(ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2])).exp();
+                    let (ds, b2) = scaled(&x, &centre, h, dim);
+                    let e = (-b2).exp();
                     tables.monomials(&ds, top, mono);
                     let mut at = 0;
                     for (w, g) in weights {
@@ -307,9 +313,7 @@ impl GaussTransform {
             for c in first as usize..last as usize {
                 let level = &self.plan.levels[self.level[c] as usize];
                 let centre = self.clusters.centre[c];
-                let dt: [f64; 3] =
-                    std::array::from_fn(|i| if i < dim { (target[i] - centre[i]) / self.h } else { 0.0 });
-                let a2 = dt[0] * dt[0] + dt[1] * dt[1] + dt[2] * dt[2];
+                let (dt, a2) = scaled(target, &centre, self.h, dim);
                 if a2 > level.cutoff * level.cutoff {
                     continue;
                 }
@@ -386,10 +390,9 @@ const FEW: usize = 8;
 pub struct BatchScratch {
     ranges: Vec<(u32, u32)>,
     mono: Vec<f64>,
-    /// Targets of the batch within the current cluster's cut-off.
-    near: Vec<usize>,
-    /// Their `e^{−|Δt|²}` and monomials up to degree `g` (row-major, one row per near target).
-    gauss: Vec<f64>,
+    /// The targets of the batch within the current cluster's cut-off: `(target, Δt, |Δt|²)`.
+    near: Vec<(usize, [f64; 3], f64)>,
+    /// Their monomials up to degree `g` (row-major, one row per near target).
     low: Vec<f64>,
     /// `V` (near × N_α, column-major), `B` (N_α × columns, column-major), `C = V B`.
     v: Vec<f64>,
@@ -472,7 +475,6 @@ impl GaussTransform {
             ranges,
             mono,
             near,
-            gauss,
             low,
             v,
             b,
@@ -489,14 +491,11 @@ impl GaussTransform {
                 let n_alpha = multi_index::count(dim, p - 1);
                 let n_mono = n_alpha.max(n_low);
                 near.clear();
-                gauss.clear();
                 low.clear();
                 for (t, x) in targets.iter().enumerate() {
-                    let dt: [f64; 3] = std::array::from_fn(|i| if i < dim { (x[i] - centre[i]) / self.h } else { 0.0 });
-                    let a2 = dt[0] * dt[0] + dt[1] * dt[1] + dt[2] * dt[2];
+                    let (dt, a2) = scaled(x, &centre, self.h, dim);
                     if a2 <= level.cutoff * level.cutoff {
-                        near.push(t);
-                        gauss.push(a2);
+                        near.push((t, dt, a2));
                     }
                 }
                 let m = near.len();
@@ -505,10 +504,7 @@ impl GaussTransform {
                 }
                 let members = self.clusters.start[cl + 1] - self.clusters.start[cl];
                 if m < FEW {
-                    for (&t, &a2) in near.iter().zip(gauss.iter()) {
-                        let x = targets[t];
-                        let dt: [f64; 3] =
-                            std::array::from_fn(|i| if i < dim { (x[i] - centre[i]) / self.h } else { 0.0 });
+                    for &(t, dt, a2) in near.iter() {
                         seen[t] += members;
                         let o = &mut out[t * width..(t + 1) * width];
                         self.add_cluster::<FMA>(cl, &dt, a2, level.order_at(a2), o, mono, few_v, few_u);
@@ -518,18 +514,13 @@ impl GaussTransform {
                 // V, column-major (m × N_α): target `row`'s term α at `row + α m`.
                 v.clear();
                 v.resize(m * n_alpha, 0.0);
-                for (row, &t) in near.iter().enumerate() {
-                    let x = targets[t];
-                    let dt: [f64; 3] = std::array::from_fn(|i| if i < dim { (x[i] - centre[i]) / self.h } else { 0.0 });
-                    gauss[row] = (-gauss[row]).exp();
+                for (row, &(t, dt, _)) in near.iter().enumerate() {
+                    seen[t] += members;
                     self.tables.monomials(&dt, n_mono, mono);
                     low.extend_from_slice(&mono[..n_low]);
                     for (alpha, (mv, cv)) in mono[..n_alpha].iter().zip(&self.tables.coefficient).enumerate() {
                         v[row + alpha * m] = mv * cv;
                     }
-                }
-                for &t in near.iter() {
-                    seen[t] += members;
                 }
                 // B, column by column: for each weight vector and δ, M_{α+δ} over α.
                 b.clear();
@@ -554,10 +545,10 @@ impl GaussTransform {
                 c.resize(m * columns, 0.0);
                 let mut cm = nalgebra::DMatrixViewMut::from_slice(c, m, columns);
                 cm.gemm(1.0, &vm, &bm, 0.0);
-                for (row, &t) in near.iter().enumerate() {
+                for (row, &(t, _, a2)) in near.iter().enumerate() {
                     let o = &mut out[t * width..(t + 1) * width];
                     let mono_t = &low[row * n_low..(row + 1) * n_low];
-                    let e = gauss[row];
+                    let e = (-a2).exp();
                     let mut at_out = 0;
                     let mut at_col = 0;
                     for (w, &g) in self.degrees.iter().enumerate() {

@@ -62,7 +62,8 @@ pub fn reciprocal_condition(a: &DMatrix<f64>) -> f64 {
     }
 }
 
-fn degrees(dim: usize, order: u32) -> Vec<u32> {
+/// `|α|` of every unknown, docs/method.md §6 order.
+pub(crate) fn degrees(dim: usize, order: u32) -> Vec<u32> {
     multi_index::up_to(dim, order)
         .iter()
         .map(|a: &MultiIndex| a.degree())
@@ -110,8 +111,9 @@ fn vandermonde(nb: &Neighbourhood, order: u32) -> DMatrix<f64> {
     })
 }
 
-/// Checks the system: enough neighbours, finite, well enough conditioned.
-fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outcome> {
+/// Checks the system: enough neighbours, finite, well enough conditioned; `Ok(rcond)`. Shared
+/// with the fast-Gauss backend (`fast_gauss::solve`).
+pub(crate) fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Result<f64, Outcome> {
     if inside < a.nrows() {
         return Err(Outcome::failed(Status::TooFewNeighbours, 0.0));
     }
