@@ -2,7 +2,7 @@
 """Whole `ksph approx` processes, split into read / evaluate / write (KSPH_TIMINGS=1), for one or
 more builds of ksph run interleaved on the same file, so that their ratios come from one run.
 
-    cargo run --release -p ksph --example pipeline -- 2 65536 2 1.3 gaussian --points /tmp/P.csv
+    cargo run --release -p ksph-studies --example pipeline -- 2 65536 2 1.3 gaussian --points /tmp/P.csv
     RAYON_NUM_THREADS=1 python3 benches/process_split.py /tmp/P.csv target/release/ksph OTHER/ksph
 
 Prints a Markdown table of medians (µs per target) and the machine and date. The smoothing

@@ -61,7 +61,6 @@ pub mod status;
 
 // The public paths users have today, one module each.
 pub use audit::scene;
-#[cfg(feature = "proptest")]
 pub use audit::testing;
 #[cfg(feature = "sparse")]
 pub use eval::sparse;

@@ -1,5 +1,5 @@
 //! Estimates the core clock from a chain of dependent multiplications, for the peak-FLOP/s
-//! figure in the README: `cargo run --release -p ksph --example clock`.
+//! figure in the README: `cargo run --release -p ksph-studies --example clock`.
 //!
 //! Each `x *= y` must wait for the previous one, so the loop runs at one multiplication per
 //! multiply latency: 4 cycles on recent Intel and AMD cores (Golden Cove, Zen 4). The clock is

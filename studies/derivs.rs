@@ -4,7 +4,7 @@
 //! interleaved, medians of REPS runs, ratios from the same run, and the RMS error of the
 //! gradient each one buys.
 //!
-//! `cargo run --release -p ksph --example derivs -- [N] [K] [H_OVER_DX] [REPS] [--write P.csv]`
+//! `cargo run --release -p ksph-studies --example derivs -- [N] [K] [H_OVER_DX] [REPS] [--write P.csv]`
 //! (default 65536 points, order 2, h = 1.3 Δx, Gaussian, 5 repetitions); `--write` also writes
 //! the particles as a CSV for timing `ksph approx` itself.
 use ksph::scene::{Layout, TestFunction, layout};

@@ -3,7 +3,7 @@
 //! 16, several particle counts, 2-D and 3-D, tolerances 1e-4 … 1e-12.
 //!
 //! ```sh
-//! cargo run --release -p ksph --example fast_gauss -- --out docs/data/fast_gauss.csv --plot docs/img/fast-gauss.svg
+//! cargo run --release -p ksph-studies --example fast_gauss -- --out docs/data/fast_gauss.csv --plot docs/img/fast-gauss.svg
 //! ```
 //!
 //! Options (comma-separated lists): `--dims 2,3`, `--n 10000,100000,1000000`,

@@ -22,7 +22,7 @@
 //!    `η = ‖b̂ − Âĉ‖∞ / (‖Â‖∞ ‖ĉ‖∞ + ‖b̂‖∞)` (normwise) and
 //!    `ω = max_i |b̂ − Âĉ|_i / (|Â| |ĉ| + |b̂|)_i` (componentwise), residuals computed exactly.
 //!
-//! Run with `cargo run --release -p ksph --example forward_error` (`-- --samples N` per row,
+//! Run with `cargo run --release -p ksph-studies --example forward_error` (`-- --samples N` per row,
 //! `-- --refine` for part 3).
 
 #[path = "../tests/common/highprec.rs"]
@@ -47,7 +47,7 @@ fn main() {
     let refine = std::env::args().any(|a| a == "--refine");
     println!("# Forward error, in units of ε κ₁(Â)\n");
     println!(
-        "`cargo run --release -p ksph --example forward_error -- --samples {samples}`; {}; generated pairs {:?}.\n",
+        "`cargo run --release -p ksph-studies --example forward_error -- --samples {samples}`; {}; generated pairs {:?}.\n",
         machine(),
         ksph::generated::GENERATED_PAIRS
     );

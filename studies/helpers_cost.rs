@@ -2,7 +2,7 @@
 //! points (as `studies/pipeline.rs`), with refinement and the lower-order fallback off and on,
 //! interleaved in the same run so that machine noise hits both alike; medians of `--reps` runs.
 //!
-//! `cargo run --release -p ksph --example helpers_cost -- [--dim 2] [--n 65536] [--order 2] [--hdx 1.3] [--kernel gaussian] [--reps 5]`
+//! `cargo run --release -p ksph-studies --example helpers_cost -- [--dim 2] [--n 65536] [--order 2] [--hdx 1.3] [--kernel gaussian] [--reps 5]`
 
 mod support;
 

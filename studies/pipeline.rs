@@ -1,6 +1,6 @@
 //! Times the whole `Approximator::evaluate` (index, search, assembly, solve) on Franke's function
 //! at Halton points:
-//! `cargo run --release -p ksph --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--lambda] [--periodic]`.
+//! `cargo run --release -p ksph-studies --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--lambda] [--periodic]`.
 //! `--lambda` computes the amplification indicator, to measure its cost; `--periodic` puts the particles in the periodic unit box (docs/method.md §11), to time the
 //! wrapped search; Franke's function is not periodic, so its errors near the faces are then large.
 //!

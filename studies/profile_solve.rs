@@ -1,5 +1,5 @@
 //! Times `system::solve` on one interior neighbourhood, for profiling:
-//! `cargo run --release -p ksph --example profile_solve -- DIM ORDER KERNEL ITERATIONS`.
+//! `cargo run --release -p ksph-studies --example profile_solve -- DIM ORDER KERNEL ITERATIONS`.
 use ksph::scene::{Layout, TestFunction, layout};
 use ksph::system::{self, SystemSpec, Workspace};
 use ksph::{Approximator, Config, KernelKind, Neighbourhood, ParticleSet, Smoothing};

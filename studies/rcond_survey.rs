@@ -9,7 +9,7 @@
 //!    smooth function by decade of rcond.
 //!
 //! The figures feed docs/stability.md and the choice of `system::DEFAULT_RCOND_MIN`.
-//! Run with `cargo run --release -p ksph --example rcond_survey` (`-- --samples N` for more random
+//! Run with `cargo run --release -p ksph-studies --example rcond_survey` (`-- --samples N` for more random
 //! systems per row, `-- --part honesty|layouts` for one half).
 
 #[path = "../tests/common/highprec.rs"]
@@ -30,7 +30,7 @@ fn main() {
     let part: String = arg("--part", "all".to_string());
     println!("# rcond survey\n");
     println!(
-        "`cargo run --release -p ksph --example rcond_survey -- --samples {samples}`; {}; generated pairs {:?}.\n",
+        "`cargo run --release -p ksph-studies --example rcond_survey -- --samples {samples}`; {}; generated pairs {:?}.\n",
         machine(),
         ksph::generated::GENERATED_PAIRS
     );

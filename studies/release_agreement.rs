@@ -9,7 +9,7 @@
 //! `.ci/run` runs this after its release build, so a bug of that kind fails CI.
 //!
 //! ```sh
-//! cargo run --release -p ksph --example release_agreement
+//! cargo run --release -p ksph-studies --example release_agreement
 //! ```
 //!
 //! Bounds (tests/agreement.rs): `|r₁/r₂ − 1| ≤ max(10⁻⁶, 100 ε κ)` for `rcond`, and per scaled

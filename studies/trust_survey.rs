@@ -19,7 +19,7 @@
 //!
 //! Also the cure (`Config::support`, adaptive support): how many of the flagged targets it recovers.
 //!
-//! `cargo run --release -p ksph --example trust_survey` (`-- --quick` for a smaller run).
+//! `cargo run --release -p ksph-studies --example trust_survey` (`-- --quick` for a smaller run).
 
 #[path = "../tests/common/least_squares.rs"]
 mod least_squares;
@@ -223,7 +223,7 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     println!("# Trust survey: does `ok` mean right?\n");
     println!(
-        "`cargo run --release -p ksph --example trust_survey{}`; {}.\n",
+        "`cargo run --release -p ksph-studies --example trust_survey{}`; {}.\n",
         if quick { " -- --quick" } else { "" },
         machine()
     );

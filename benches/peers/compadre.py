@@ -211,7 +211,7 @@ def compadre_worker(particles, out, order):
 def build_ksph():
     subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph-cli", "--bin", "ksph"],
                    cwd=REPO, check=True)
-    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph", "--example", "pipeline"],
+    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph-studies", "--example", "pipeline"],
                    cwd=REPO, check=True)
 
 

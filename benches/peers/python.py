@@ -78,7 +78,7 @@ def ksph_run(x, vol, f, order):
 def rust_study(dim, n, order, reps):
     """studies/pipeline.rs on the same scene: its median `total_s` (particle set +
     Approximator::new + evaluate)."""
-    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph", "--example", "pipeline"], cwd=REPO,
+    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "ksph-studies", "--example", "pipeline"], cwd=REPO,
                    check=True)
     runs = peer.ksph_in_memory(dim, n, order, reps, pathlib.Path(os.devnull))
     return statistics.median(r["total_s"] for r in runs), runs[-1]

@@ -355,6 +355,9 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     let flags = check_flags(args)?;
     let mut timings = Timings::start();
     let mut input = snapshot::read(&args.particles, &args.input)?;
+    for note in &input.notes {
+        eprintln!("{note}");
+    }
     let dim = input.dim;
     let plan = match flags.fast_gauss {
         Some(tolerance) => Some(fast_gauss_plan(args, tolerance, dim, flags.order)?),
@@ -371,7 +374,8 @@ pub fn run(args: &ApproxArgs) -> Result<ExitCode, Failure> {
     }
     let vectors = vector_flags::parse(args, &input)?;
     let (smoothing, note) = smoothing(args, input.has_smoothing_lengths())?;
-    let grid = Grid::from_args(&args.grid, &input)?;
+    let known_box = periodic.as_ref().map(|c| c.extent.as_slice());
+    let grid = Grid::from_args(&args.grid, &input, known_box)?;
     let set = input.particle_set(flags.kernel, matches!(smoothing, Smoothing::PerParticle))?;
     // The box from the flags (`--periodic [--box]`) or the snapshot's header.
     let particles = box_flags::apply(&input, set, periodic.as_ref())?;

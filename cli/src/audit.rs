@@ -8,6 +8,8 @@
 //! the audit always computes it, whatever it costs, and judges it like `approx --lambda`.
 
 use super::csv_input::{ParticleFile, read_targets};
+use super::output::safe_file::{self, refuse_stdout};
+use super::output::{Need, OutputFile};
 use super::plot::{self, MapPanel};
 use super::progress::Progress;
 use super::table::{Table, sci};
@@ -64,10 +66,12 @@ pub struct AuditArgs {
     /// Print one JSON object instead of the text report.
     #[arg(long)]
     pub json: bool,
-    /// Write the per-target figures as a VTK unstructured grid (.vtu).
+    /// Write the per-target figures as a VTK unstructured grid (.vtu). A file is replaced
+    /// atomically (a symlink's target), a device or FIFO written through; `-` is refused (stdout
+    /// has the report).
     #[arg(long, value_name = "out.vtu")]
     pub vtu: Option<PathBuf>,
-    /// 2-D only: write an SVG map of the moment defects, rcond and Λ̂.
+    /// 2-D only: write an SVG map of the moment defects, rcond and Λ̂ (written as --vtu is).
     #[arg(long, value_name = "map.svg")]
     pub plot: Option<PathBuf>,
     /// Exit with status 1 also when some target is not ok.
@@ -608,11 +612,11 @@ fn vtu_xml<W: Write>(a: &Audit, lambda: &Amplification, out: W) -> std::io::Resu
     Ok(out)
 }
 
-fn write_vtu(a: &Audit, lambda: &Amplification, path: &Path) -> Result<(), String> {
-    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
-    vtu_xml(a, lambda, std::io::BufWriter::new(file))
+fn write_vtu(a: &Audit, lambda: &Amplification, mut out: OutputFile) -> Result<(), Failure> {
+    vtu_xml(a, lambda, std::io::BufWriter::new(&mut out))
         .and_then(|mut w| w.flush())
-        .map_err(|e| e.to_string())
+        .map_err(|e| out.cannot(&e))?;
+    out.commit()
 }
 
 fn map_svg(a: &Audit, lambda: &Amplification, source: &str) -> Result<String, String> {
@@ -662,6 +666,12 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     {
         return Err(Failure(format!("--constant {c}: must be finite and ≥ 0")));
     }
+    // Standard output carries the report: `-` is refused by name, never taken for a file name.
+    for (flag, path) in [("--vtu", &args.vtu), ("--plot", &args.plot)] {
+        if let Some(p) = path {
+            refuse_stdout(flag, p, "it carries the report")?;
+        }
+    }
     if let Some(p) = &args.vtu
         && !extension_is(p, "vtu")
     {
@@ -697,10 +707,17 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
         }
         None => (&file.coords, format!("the particles of {}", args.particles.display())),
     };
-    // Checked before the work, so that an unwritable path fails at once.
-    for path in [&args.vtu, &args.plot].into_iter().flatten() {
-        std::fs::File::create(path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
-    }
+    // Opened before the work, so that an unwritable path fails at once.
+    let vtu_out = args
+        .vtu
+        .as_deref()
+        .map(|p| OutputFile::create("--vtu", p, Need::Stream))
+        .transpose()?;
+    let plot_out = args
+        .plot
+        .as_deref()
+        .map(|p| OutputFile::create("--plot", p, Need::Stream))
+        .transpose()?;
     if let Some(note) = note {
         eprintln!("{note}");
     }
@@ -715,8 +732,7 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     let lambda = Amplification::of(&approximator, targets)?;
     progress.finish();
 
-    let stdout = std::io::stdout();
-    let mut so = stdout.lock();
+    let mut so = safe_file::stdout();
     let io = |e: std::io::Error| Failure(format!("cannot write to stdout: {e}"));
     if args.json {
         let v = json_report(&report, &lambda, smoothing, args.worst);
@@ -725,12 +741,14 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     } else {
         text_report(&report, &lambda, smoothing, &source, args.worst, &mut so).map_err(io)?;
     }
-    if let Some(path) = &args.vtu {
-        write_vtu(&report, &lambda, path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+    so.flush().map_err(io)?;
+    if let Some(out) = vtu_out {
+        write_vtu(&report, &lambda, out)?;
     }
-    if let Some(path) = &args.plot {
+    if let Some(mut out) = plot_out {
         let svg = map_svg(&report, &lambda, &source).map_err(Failure)?;
-        std::fs::write(path, svg).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+        out.write_all(svg.as_bytes()).map_err(|e| out.cannot(&e))?;
+        out.commit()?;
     }
     // 0 only when something was checked and nothing failed; --strict also wants every target ok.
     let verdict = report.verdict();

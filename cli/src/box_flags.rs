@@ -13,6 +13,9 @@ pub struct BoxChoice {
     pub periodic: PeriodicBox,
     /// `--box 0,0:1,1`, or `the header's periodic box (BoxSize 1, 0.8) of snap.hdf5`.
     pub source: String,
+    /// The box's range per axis where it has one (every axis of `--box`, the header's `[0, L]`),
+    /// so that `--grid` spans the box, not the particles' bounding box.
+    pub extent: Vec<Option<(f64, f64)>>,
 }
 
 /// `--box LO:HI` as given, for messages.
@@ -120,7 +123,12 @@ pub fn parse(args: &ApproxArgs, input: &Snapshot) -> Result<Option<BoxChoice>, F
         let source = header_source(input, size);
         let periodic =
             PeriodicBox::with_open_axes(&vec![0.0; dim], &lengths).map_err(|e| Failure(format!("{source}: {e}")))?;
-        return Ok(Some(BoxChoice { periodic, source }));
+        let extent = size.iter().map(|&l| Some((0.0, l))).collect();
+        return Ok(Some(BoxChoice {
+            periodic,
+            source,
+            extent,
+        }));
     };
     let flag = box_flag(args);
     let Some((lo, hi)) = text.split_once(':') else {
@@ -147,7 +155,13 @@ pub fn parse(args: &ApproxArgs, input: &Snapshot) -> Result<Option<BoxChoice>, F
         lengths.push(Some(hi[i] - lo[i]));
     }
     let periodic = PeriodicBox::with_open_axes(&lo, &lengths).map_err(|e| Failure(format!("{flag}: {e}")))?;
-    Ok(Some(BoxChoice { periodic, source: flag }))
+    // An open axis of `--box` still bounds the grid when its range is not empty.
+    let extent = (0..dim).map(|i| (hi[i] > lo[i]).then_some((lo[i], hi[i]))).collect();
+    Ok(Some(BoxChoice {
+        periodic,
+        source: flag,
+        extent,
+    }))
 }
 
 /// The particle set in the box, if there is one; a particle outside it is reported at its line

@@ -110,7 +110,7 @@ pub fn write<W: Write>(
     write_part(out, Some(header), dim, columns, vectors, targets, evaluation, extra)
 }
 
-/// [`write`] with the header optional: without it, one MPI rank's rows of the file
+/// [`write()`] with the header optional: without it, one MPI rank's rows of the file
 /// (`distributed.rs`).
 ///
 /// The header goes through the csv crate (a name may need quotes); the rows are formatted

@@ -4,8 +4,10 @@
 //! failures, and the time per target.
 
 use super::Failure;
+use super::output::safe_file;
 use ksph::scene::{self, Layout, TestFunction};
 use ksph::{Approximator, Config, Evaluation, KernelKind, Method, MultiIndex, ParticleSet, Smoothing};
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -127,13 +129,18 @@ pub fn run() -> Result<ExitCode, Failure> {
     let f: Vec<f64> = points.iter().map(|p| TestFunction::Franke.value(p, 2)).collect();
     let h = H_OVER_DX * dx;
 
-    println!(
+    // Not `println!`, which panics when the reader went away (`ksph demo | head -1`).
+    let mut so = safe_file::stdout();
+    let io = |e: std::io::Error| Failure(format!("cannot write to stdout: {e}"));
+    writeln!(
+        so,
         "ksph demo: Franke's function on N = {n} Halton points in [0, 1]², volumes 1/N, targets = particles;\n\
          {KERNEL} kernel (support {}h), h/Δx = {H_OVER_DX} with Δx = 1/√N; {} rayon threads.\n\
          Absolute errors over the ok targets; per target ∇f: Euclidean norm, H (Hessian): Frobenius norm.\n",
         KERNEL.support_radius(),
         rayon::current_num_threads(),
-    );
+    )
+    .map_err(io)?;
     let head = [
         "method",
         "f rms",
@@ -145,7 +152,7 @@ pub fn run() -> Result<ExitCode, Failure> {
         "failed",
         "µs/target",
     ];
-    println!("{}", line(&head.map(String::from)));
+    writeln!(so, "{}", line(&head.map(String::from))).map_err(io)?;
     let mut scale = Row::default();
     for p in &points {
         scale.add(&exact(p));
@@ -153,10 +160,12 @@ pub fn run() -> Result<ExitCode, Failure> {
     let [a, b] = scale.f.cells();
     let [c, d] = scale.gradient.cells();
     let [e, g] = scale.hessian.cells();
-    println!(
+    writeln!(
+        so,
         "{}",
         line(&["|exact|".into(), a, b, c, d, e, g, String::new(), String::new()])
-    );
+    )
+    .map_err(io)?;
 
     let methods = [
         ("plain SPH", Method::PlainSph, 2),
@@ -178,7 +187,8 @@ pub fn run() -> Result<ExitCode, Failure> {
         let [c, d] = row.gradient.cells();
         let [e, g] = row.hessian.cells();
         let micros = elapsed.as_secs_f64() * 1e6 / n as f64;
-        println!(
+        writeln!(
+            so,
             "{}",
             line(&[
                 name.into(),
@@ -191,7 +201,9 @@ pub fn run() -> Result<ExitCode, Failure> {
                 failed.to_string(),
                 format!("{micros:.2}")
             ])
-        );
+        )
+        .map_err(io)?;
     }
+    so.flush().map_err(io)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -12,7 +12,7 @@
 
 use super::approx::{self, Setup};
 use super::csv_output::{self, VectorOutput};
-use super::output::Atomic;
+use super::output::{Need, OutputFile};
 use super::snapshot::{self, Format};
 use super::{ApproxArgs, EXIT_BAD_INPUT, Failure};
 use super::{box_flags, vector_flags};
@@ -117,6 +117,7 @@ fn unsupported(args: &ApproxArgs) -> Result<(), Failure> {
     }
     match args.out.as_deref() {
         None => return refuse("output to stdout (give --out O.csv)"),
+        Some(p) if p == Path::new("-") => return refuse("output to stdout (give --out O.csv)"),
         Some(p) if super::output::OutputFormat::of(p) != super::output::OutputFormat::Csv => {
             return refuse(&format!("--out {} (only .csv output)", p.display()));
         }
@@ -275,7 +276,7 @@ fn run_on(args: &ApproxArgs, world: &SimpleCommunicator) -> Result<ExitCode, Fai
     let atomic = agree(
         world,
         if rank == 0 {
-            Atomic::create(out).map(Some)
+            OutputFile::create("--out", out, Need::File).map(Some)
         } else {
             Ok(None)
         },

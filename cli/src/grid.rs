@@ -1,7 +1,7 @@
 //! Regular grids of targets: `--grid 512x512 [--slice z=0.5] [--extent 0:1,0:1]`. The grid
 //! spans the axes that are not sliced, in x, y, z order; its points are the centres of equal
-//! cells covering the extent (default: the box from the snapshot's header, else the particles'
-//! bounding box), so that a periodic box is covered without repeating a face. Targets are in
+//! cells covering the extent (default: the run's box, from `--box` or the snapshot's header, else
+//! the particles' bounding box), so that a periodic box is covered without repeating a face. Targets are in
 //! C order with x fastest: an array of shape `[ny, nx]` (or `[nz, ny, nx]`) in NumPy and HDF5,
 //! and VTK's point order.
 
@@ -22,12 +22,13 @@ pub struct GridArgs {
     /// Fix one axis of the grid: `z=0.5` (repeatable; the grid spans the other axes).
     #[arg(long, value_name = "AXIS=VALUE", requires = "grid", action = clap::ArgAction::Append, allow_hyphen_values = true)]
     pub slice: Vec<String>,
-    /// The grid's range per grid axis, `x0:x1,y0:y1` (default: the snapshot's box, else the
-    /// particles' bounding box).
+    /// The grid's range per grid axis, `x0:x1,y0:y1` (default: the box of --box or of the
+    /// snapshot's header, else the particles' bounding box).
     #[arg(long, value_name = "RANGES", requires = "grid", allow_hyphen_values = true)]
     pub extent: Option<String>,
     /// Render one evaluated quantity of a 2-D grid as a map (.png or .svg) with a colour bar;
-    /// points where the target is not ok are drawn as "no data".
+    /// points where the target is not ok are drawn as "no data". Written as --out is; `-` is
+    /// refused (stdout may carry the CSV; /dev/stdout writes through).
     #[arg(long, value_name = "MAP.png", requires = "grid")]
     pub image: Option<PathBuf>,
     /// The quantity --image shows: an output column's name, e.g. `u_y` (default: the first).
@@ -68,8 +69,13 @@ fn number(text: &str, flag: &str) -> Result<f64, Failure> {
 }
 
 impl Grid {
-    /// The grid the flags ask for over the particles of `snapshot`.
-    pub fn from_args(args: &GridArgs, snapshot: &Snapshot) -> Result<Option<Grid>, Failure> {
+    /// The grid the flags ask for over the particles of `snapshot`; `known_box` is the box's
+    /// range per axis where the run has one (`--box`, a periodic header box).
+    pub fn from_args(
+        args: &GridArgs,
+        snapshot: &Snapshot,
+        known_box: Option<&[Option<(f64, f64)>]>,
+    ) -> Result<Option<Grid>, Failure> {
         let Some(spec) = &args.grid else {
             return Ok(None);
         };
@@ -125,7 +131,7 @@ impl Grid {
         }
         let (lower, upper) = match &args.extent {
             Some(text) => parse_extent(text, &axes)?,
-            None => default_extent(snapshot, &axes),
+            None => default_extent(snapshot, &axes, known_box),
         };
         Ok(Some(Grid {
             dim,
@@ -240,19 +246,26 @@ fn parse_extent(text: &str, axes: &[usize]) -> Result<(Vec<f64>, Vec<f64>), Fail
     Ok((lower, upper))
 }
 
-/// The box from the header (`[0, L]` per axis), else the particles' bounding box (a degenerate
-/// axis widened by one unit so that the grid has a size).
-fn default_extent(snapshot: &Snapshot, axes: &[usize]) -> (Vec<f64>, Vec<f64>) {
+/// The run's box (`--box`, or a periodic header box), else the header's box (`[0, L]` per axis),
+/// else the particles' bounding box (a degenerate axis widened by one unit so that the grid has a
+/// size).
+fn default_extent(
+    snapshot: &Snapshot,
+    axes: &[usize],
+    known_box: Option<&[Option<(f64, f64)>]>,
+) -> (Vec<f64>, Vec<f64>) {
     let mut lower = Vec::new();
     let mut upper = Vec::new();
     for &a in axes {
-        let from_box = snapshot
+        let from_run = known_box.and_then(|b| b.get(a).copied().flatten());
+        let from_header = snapshot
             .box_size
             .as_ref()
             .and_then(|b| b.get(a).copied())
-            .filter(|&l| l.is_finite() && l > 0.0);
-        let (lo, hi) = match from_box {
-            Some(l) => (0.0, l),
+            .filter(|&l| l.is_finite() && l > 0.0)
+            .map(|l| (0.0, l));
+        let (lo, hi) = match from_run.or(from_header) {
+            Some(range) => range,
             None => {
                 let values = snapshot.coords.chunks_exact(snapshot.dim).map(|p| p[a]);
                 let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));

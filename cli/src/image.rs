@@ -11,7 +11,8 @@
 
 use super::Failure;
 use super::grid::{Grid, GridArgs};
-use super::output::{Atomic, Results};
+use super::output::safe_file::refuse_stdout;
+use super::output::{Need, OutputFile, Results};
 use super::plot::viridis;
 use base64::prelude::{BASE64_STANDARD, Engine as _};
 use plotters::coord::Shift;
@@ -293,7 +294,7 @@ fn png_bytes(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
-/// Renders `map` to `path` (.png, or .svg by extension), atomically.
+/// Renders `map` to `path` (.png, or .svg by extension), as `output::safe_file` writes.
 pub fn render(path: &Path, map: &Map) -> Result<(), Failure> {
     super::fonts::register();
     let cannot = |e: &dyn std::fmt::Display| Failure(format!("cannot write {}: {e}", path.display()));
@@ -305,7 +306,7 @@ pub fn render(path: &Path, map: &Map) -> Result<(), Failure> {
     let l = Layout::of(map.grid);
     let (w, h) = l.size();
     let pixels = raster(map, &scale, l.pw, l.ph);
-    let mut atomic = Atomic::create(path)?;
+    let mut out = OutputFile::create("--image", path, Need::Stream)?;
     if svg {
         let mut text = String::new();
         let at = {
@@ -329,7 +330,7 @@ pub fn render(path: &Path, map: &Map) -> Result<(), Failure> {
             .and_then(|i| text[i..].find("/>").map(|j| i + j + 2))
             .unwrap_or(text.len());
         text.insert_str(insert, &format!("\n{image}"));
-        atomic.file().write_all(text.as_bytes()).map_err(|e| cannot(&e))?;
+        out.write_all(text.as_bytes()).map_err(|e| cannot(&e))?;
     } else {
         let mut buffer = vec![255u8; (w * h * 3) as usize];
         {
@@ -341,9 +342,9 @@ pub fn render(path: &Path, map: &Map) -> Result<(), Failure> {
             root.present().map_err(|e| cannot(&e))?;
         }
         let png = png_bytes(&buffer, w, h).map_err(|e| cannot(&e))?;
-        atomic.file().write_all(&png).map_err(|e| cannot(&e))?;
+        out.write_all(&png).map_err(|e| cannot(&e))?;
     }
-    atomic.commit()
+    out.commit()
 }
 
 /// The quantity `--image` draws (checked before the work): `--show`, or the first output column.
@@ -353,6 +354,9 @@ pub fn quantity<'q>(
     grid: Option<&Grid>,
     quantities: &'q [String],
 ) -> Result<Option<&'q str>, Failure> {
+    if let Some(path) = &args.image {
+        refuse_stdout("--image", path, "it carries the CSV without --out")?;
+    }
     let (Some(path), Some(grid)) = (&args.image, grid) else {
         return Ok(None);
     };

@@ -215,8 +215,9 @@ pub struct ApproxArgs {
     #[arg(long = "neighbors", value_name = "N", visible_alias = "neighbours")]
     pub neighbours: Option<usize>,
     /// Write the output here instead of stdout, in the format of its extension: .csv, .npz,
-    /// .npy (one quantity), .h5/.hdf5, .vti (with --grid); written under a temporary name and
-    /// renamed when complete.
+    /// .npy (one quantity), .h5/.hdf5, .vti (with --grid). A file is written under a temporary
+    /// name and renamed when complete (a symlink's target, the link kept); a device or FIFO
+    /// (/dev/null, /dev/stdout) is written through; `-` is stdout (CSV).
     #[arg(long, value_name = "O.csv")]
     pub out: Option<PathBuf>,
     /// Plain (uncorrected) SPH sums instead of the corrected method.

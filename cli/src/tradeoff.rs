@@ -21,6 +21,8 @@
 //! solve column; no search, apply or Λ̂), their errors are the evaluation's.
 
 use super::Failure;
+use super::output::safe_file::{self, refuse_stdout};
+use super::output::{Need, OutputFile};
 use super::plot::{self, Marker, Panel, Series};
 use super::progress::Progress;
 use super::table::{Table, fixed, sci};
@@ -93,11 +95,12 @@ pub struct TradeoffArgs {
     /// Worker threads (default: one per core).
     #[arg(long, value_name = "T")]
     pub threads: Option<usize>,
-    /// Write every number here: CSV (.csv) or JSON (.json).
+    /// Write every number here: CSV (.csv) or JSON (.json). A file is replaced atomically (a
+    /// symlink's target), a device or FIFO written through; `-` is refused (stdout has the tables).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Write the figures here as SVG: error against time per target with the Pareto front, and
-    /// error against h (log-log) with the fitted rates.
+    /// error against h (log-log) with the fitted rates. Written as --out is; `-` is refused.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
     /// A tolerance on the maximum error over the whole scene, e.g. f_x=1e-4 (any derivative
@@ -1521,10 +1524,6 @@ fn figure(req: &Request, all: &[Measurement]) -> Result<String, String> {
 // ---------------------------------------------------------------------------------------------
 // The command
 
-fn create(path: &std::path::Path) -> Result<std::fs::File, Failure> {
-    std::fs::File::create(path).map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))
-}
-
 enum OutKind {
     Csv,
     Json,
@@ -1554,6 +1553,12 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
             }
         }
     }
+    // Standard output carries the tables: `-` is refused by name, never taken for a file name.
+    for (flag, path) in [("--out", &args.out), ("--plot", &args.plot)] {
+        if let Some(p) = path {
+            refuse_stdout(flag, p, "it carries the tables")?;
+        }
+    }
     let out_kind = match &args.out {
         None => None,
         Some(p) => match p
@@ -1573,15 +1578,22 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
         },
     };
     // Opened before the work, so that an unwritable path fails at once.
-    let out_file = args.out.as_deref().map(create).transpose()?;
-    let plot_file = args.plot.as_deref().map(create).transpose()?;
+    let out_file = args
+        .out
+        .as_deref()
+        .map(|p| OutputFile::create("--out", p, Need::Stream))
+        .transpose()?;
+    let plot_file = args
+        .plot
+        .as_deref()
+        .map(|p| OutputFile::create("--plot", p, Need::Stream))
+        .transpose()?;
     if let Some(t) = args.threads {
         // Fails only if the pool was already built, which the command never does before.
         let _ = rayon::ThreadPoolBuilder::new().num_threads(t).build_global();
     }
 
-    let stdout = std::io::stdout();
-    let mut so = stdout.lock();
+    let mut so = safe_file::stdout();
     let io = |e: std::io::Error| Failure(format!("cannot write to stdout: {e}"));
     writeln!(
         so,
@@ -1666,23 +1678,27 @@ pub fn run(args: &TradeoffArgs) -> Result<ExitCode, Failure> {
         .map_err(io)?;
     }
 
-    if let (Some(file), Some(kind), Some(path)) = (out_file, out_kind, &args.out) {
-        let fail = |e: String| Failure(format!("cannot write {}: {e}", path.display()));
-        let mut buf = std::io::BufWriter::new(file);
-        match kind {
-            OutKind::Csv => write_csv(&req, &all, &mut buf).map_err(|e| fail(e.to_string()))?,
-            OutKind::Json => {
-                let v = json_report(&req, args, &all, &answers);
-                serde_json::to_writer_pretty(&mut buf, &v).map_err(|e| fail(e.to_string()))?;
-                writeln!(buf).map_err(|e| fail(e.to_string()))?;
+    so.flush().map_err(io)?;
+    if let (Some(mut file), Some(kind)) = (out_file, out_kind) {
+        let written = (|| -> Result<(), String> {
+            let mut buf = std::io::BufWriter::new(&mut file);
+            match kind {
+                OutKind::Csv => write_csv(&req, &all, &mut buf).map_err(|e| e.to_string())?,
+                OutKind::Json => {
+                    let v = json_report(&req, args, &all, &answers);
+                    serde_json::to_writer_pretty(&mut buf, &v).map_err(|e| e.to_string())?;
+                    writeln!(buf).map_err(|e| e.to_string())?;
+                }
             }
-        }
-        buf.flush().map_err(|e| fail(e.to_string()))?;
+            buf.flush().map_err(|e| e.to_string())
+        })();
+        written.map_err(|e| file.cannot(&e))?;
+        file.commit()?;
     }
-    if let (Some(mut file), Some(path)) = (plot_file, &args.plot) {
+    if let Some(mut file) = plot_file {
         let svg = figure(&req, &all).map_err(Failure)?;
-        file.write_all(svg.as_bytes())
-            .map_err(|e| Failure(format!("cannot write {}: {e}", path.display())))?;
+        file.write_all(svg.as_bytes()).map_err(|e| file.cannot(&e))?;
+        file.commit()?;
     }
     let unmet = answers.iter().any(|(_, a)| a.best.is_none());
     Ok(if unmet { ExitCode::FAILURE } else { ExitCode::SUCCESS })

@@ -138,6 +138,44 @@ fn a_grid_is_its_cell_centres_as_targets() {
     assert_rejected(&ksph(&all), &["o.vti", "--grid"]);
 }
 
+/// Without `--extent`, a grid spans the run's box when it has one (`--box`), not the particles'
+/// bounding box: particles in [0.1, 0.9]² in the periodic unit square give a grid over [0, 1]².
+#[test]
+fn a_grid_spans_the_box_of_box() {
+    let dir = Dir::new("grid-box");
+    let (pts, dx) = scene::layout(Layout::Jittered, 2, 400, 5);
+    let rows: Vec<Vec<f64>> = pts
+        .iter()
+        .map(|p| {
+            let (x, y) = (0.1 + 0.8 * p[0], 0.1 + 0.8 * p[1]);
+            vec![x, y, 1.0 + x - y]
+        })
+        .collect();
+    let p = dir.write("p.csv", csv_text(&["x", "y", "f"], &rows));
+    let h = fmt(2.0 * dx);
+    let common = [
+        "--particles",
+        p.as_str(),
+        "--order",
+        "1",
+        "--kernel",
+        "wendland-c2",
+        "--h",
+        &h,
+        "--periodic",
+        "--box",
+        "0,0:1,1",
+    ];
+    let grid = run_ok(&[&common[..], &["--grid", "4x5"]].concat());
+    let t = dir.write("t.csv", csv_text(&["x", "y"], &centres(4, 5, (0.0, 1.0), (0.0, 1.0))));
+    let targets = run_ok(&[&common[..], &["--targets", &t]].concat());
+    assert_eq!(grid.stdout, targets.stdout, "the grid is not over the box");
+    // `--extent` still decides when given.
+    let part = run_ok(&[&common[..], &["--grid", "4x5", "--extent", "0.2:0.6,0.3:0.8"]].concat());
+    let t = dir.write("t2.csv", csv_text(&["x", "y"], &centres(4, 5, (0.2, 0.6), (0.3, 0.8))));
+    assert_eq!(part.stdout, run_ok(&[&common[..], &["--targets", &t]].concat()).stdout);
+}
+
 #[test]
 fn grid_arrays_in_npy_npz_and_vti() {
     let dir = Dir::new("grid-arrays");

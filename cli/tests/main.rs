@@ -5,10 +5,11 @@
 //! indicator, `--lambda-max`, `--support adaptive` and `--refine data` (issue 10) in every
 //! subcommand, `snapshots` (HDF5 layouts written here, `.npz`, bad snapshots) and `real_snapshot`
 //! (PySPH's output, `tests/data/`) with the `hdf5` feature, `grid` (grids, slices, arrays, maps),
-//! `inputs` (`--fields`, `--type`), `periodic` for `--periodic --box`, `fast_gauss` for
+//! `inputs` (`--fields`, `--type`), `content` (input formats by content, not name), `periodic` for `--periodic --box`, `fast_gauss` for
 //! `--fast-gauss` in `approx` and `tradeoff` (issue 15), `mpi` for `mpirun -np P ksph
 //! approx` (feature `mpi`), `vector`
-//! for `--vector` and the vector operators, and one process runner with the shared CSV and neighbourhood
+//! for `--vector` and the vector operators, `output_safety` for where every output goes (files,
+//! symlinks, devices, FIFOs, `-`, closed pipes, full and read-only disks: issue 20), and one process runner with the shared CSV and neighbourhood
 //! helpers (`util`).
 
 mod accuracy_helpers;
@@ -18,6 +19,7 @@ mod audit;
 #[allow(dead_code)]
 #[path = "../../tests/common/mod.rs"]
 mod common;
+mod content;
 mod demo;
 mod fast_gauss;
 mod general;
@@ -26,7 +28,9 @@ mod inputs;
 mod laplacian;
 #[cfg(feature = "mpi")]
 mod mpi;
+mod output_safety;
 mod periodic;
+mod readme;
 #[cfg(feature = "hdf5")]
 mod real_snapshot;
 #[cfg(feature = "hdf5")]

@@ -627,6 +627,42 @@ fn gadget_snapshot_uses_the_mass_table_and_h_as_the_support_radius() {
     assert_eq!(attr_f64(&d, "to_cgs"), 1e10 / (3.085678e21f64 * 3.085678e21));
 }
 
+/// GADGET-2 does not record TWODIMS (no `/Config` group) and stores three coordinates per
+/// particle: a 2-D run (every z = 0) is read as 2-D, with a note naming why, and equals its CSV.
+#[test]
+fn a_gadget2_file_of_a_2d_run_is_read_as_2d_with_a_note() {
+    let dir = Dir::new("gadget2-2d");
+    let s = Swift::new(2, 400);
+    let snap = dir.path("snap_2d.hdf5");
+    let mass = 0.002;
+    write_gadget(&snap, &s, mass);
+    h5::open_rw(&snap).unlink("Config").unwrap();
+    let kernel = KernelKind::QuinticSpline;
+    let mut with_mass = s.clone();
+    with_mass.masses = vec![mass; s.coords.len()];
+    with_mass.masses_f64 = true;
+    let csv = dir.write(
+        "p.csv",
+        with_mass.csv(1.0 / kernel.support_radius(), &["InternalEnergies"]),
+    );
+    let common = ["--order", "2", "--kernel", "quintic-spline"];
+    let from_snap = approx_out(&[&["--particles", &snap, "--fields", "InternalEnergy"][..], &common].concat());
+    let from_csv = approx_out(&[&["--particles", &csv][..], &common].concat());
+    assert_eq!(from_snap.code, Some(0), "{}", from_snap.stderr);
+    assert!(
+        from_snap.stderr.contains("snap_2d.hdf5: read as 2-D")
+            && from_snap.stderr.contains("no /Config group")
+            && from_snap.stderr.contains("same z coordinate"),
+        "{}",
+        from_snap.stderr
+    );
+    assert_eq!(
+        from_snap.stdout,
+        from_csv.stdout.replacen("InternalEnergies", "InternalEnergy", 100),
+        "the 2-D GADGET-2 file and its CSV differ"
+    );
+}
+
 // ---------------------------------------------------------------------------------------------
 // .npz in and out
 

@@ -30,7 +30,6 @@
 //! but never fail the audit.
 
 pub mod scene;
-#[cfg(feature = "proptest")]
 pub mod testing;
 
 use crate::error::Error;

@@ -1,17 +1,20 @@
-//! Proptest strategies for consistency tests (feature `proptest`): random irregular
-//! neighbourhoods in the interior, at an edge or in a corner of a particle cloud, over many
-//! orders of magnitude of `h`, and random polynomials with their exact derivatives.
+//! Cases for consistency tests: irregular neighbourhoods in the interior, at an edge or in a corner
+//! of a particle cloud, over many orders of magnitude of `h`, random polynomials with their exact
+//! derivatives, and whole particle layouts; with the feature `proptest`, the proptest strategies
+//! that draw them (`region`, `neighbourhood`, `polynomial`, `particle_layout`, …).
 //!
 //! ksph's own tests use these; users can use them to write consistency property tests for their
-//! own layouts and kernels. Whole particle layouts ([`particle_layout`], [`consistency_case`])
-//! feed [`crate::audit::audit`] for end-to-end checks.
+//! own layouts and kernels. Whole particle layouts (`particle_layout`, `consistency_case`) feed
+//! [`crate::audit::audit`] for end-to-end checks. The case types need no feature, so that the
+//! studies use them without building proptest.
 
 use crate::audit::scene::Layout;
 use crate::eval::approximator::Config;
 use crate::kernel::KernelKind;
-use crate::multi_index::{self, MultiIndex};
+use crate::multi_index::MultiIndex;
 use crate::search::neighbourhood::{Neighbourhood, Smoothing};
 use crate::search::particles::ParticleSet;
+#[cfg(feature = "proptest")]
 use proptest::prelude::*;
 
 /// Where the target sits relative to its neighbours.
@@ -26,6 +29,7 @@ pub enum Region {
     Corner,
 }
 
+#[cfg(feature = "proptest")]
 pub fn region() -> impl Strategy<Value = Region> {
     prop_oneof![Just(Region::Interior), Just(Region::Edge), Just(Region::Corner)]
 }
@@ -98,6 +102,7 @@ impl NeighbourhoodSpec {
 
 /// A random neighbourhood in `dim` dimensions with a count in `count` and `h = 10^e`,
 /// `e ∈ log10_h`.
+#[cfg(feature = "proptest")]
 pub fn neighbourhood(
     dim: usize,
     count: std::ops::Range<usize>,
@@ -157,8 +162,9 @@ impl Polynomial {
 
 /// A random polynomial of degree ≤ `degree` with coefficients in `[-1, 1]` and centre shift in
 /// `[-1, 1]^dim`.
+#[cfg(feature = "proptest")]
 pub fn polynomial(dim: usize, degree: u32) -> impl Strategy<Value = Polynomial> {
-    let betas = multi_index::up_to(dim, degree);
+    let betas = crate::multi_index::up_to(dim, degree);
     (
         proptest::collection::vec(-1.0..1.0f64, betas.len()),
         proptest::array::uniform3(-1.0..1.0f64),
@@ -178,6 +184,7 @@ pub fn polynomial(dim: usize, degree: u32) -> impl Strategy<Value = Polynomial> 
 // Whole particle layouts, for audits and end-to-end consistency tests.
 
 /// Any of the scene layouts of [`crate::audit::scene::Layout`].
+#[cfg(feature = "proptest")]
 pub fn layout_kind() -> impl Strategy<Value = Layout> {
     proptest::sample::select(Layout::ALL.to_vec())
 }
@@ -254,6 +261,7 @@ impl LayoutCase {
 
 /// A random layout in `dim` dimensions with about `count` particles (any layout kind, any seed),
 /// scaled by `10^e` with `e ∈ log10_scale` and moved by up to `10^4` times that scale.
+#[cfg(feature = "proptest")]
 pub fn particle_layout(
     dim: usize,
     count: std::ops::Range<usize>,
@@ -286,6 +294,7 @@ pub fn particle_layout(
 }
 
 /// The kernels smooth enough for `order`.
+#[cfg(feature = "proptest")]
 pub fn kernel_for(order: u32) -> impl Strategy<Value = KernelKind> {
     let kinds: Vec<KernelKind> = KernelKind::ALL
         .into_iter()
@@ -313,6 +322,7 @@ impl ConsistencyCase {
 /// Cases for "my layouts reproduce polynomials": a [`particle_layout`] with `count` particles
 /// and coordinates scaled by `10^e`, `e ∈ log10_scale`, an order in `orders`, a kernel smooth
 /// enough, and `h/Δx ∈ h_over_dx`.
+#[cfg(feature = "proptest")]
 pub fn consistency_case(
     dim: usize,
     count: std::ops::Range<usize>,

@@ -1,7 +1,8 @@
 //! Evaluation over many targets: the [`approximator`] (the public entry point, parallel over
 //! targets), the fused cell-list pipeline (`pipeline.rs`) for one fixed `h`, [`stencil`]s that reuse one
 //! factorisation for many fields, named derivative [`request`]s and the [`evaluation`] they fill;
-//! with the cargo feature `sparse`, stencils as CSR matrices ([`sparse`], `Stencils::to_csr`).
+//! with the cargo feature `sparse`, stencils as CSR matrices (the module `sparse`,
+//! `Stencils::to_csr`).
 //!
 //! `fast_gauss.rs` runs the fast-Gauss backend (`Backend::FastGauss`) over the targets.
 //!

@@ -144,7 +144,8 @@ impl Stencils {
         self.weights.len()
     }
 
-    /// The number of particles the weights refer to (the columns of [`Stencils::to_csr`]).
+    /// The number of particles the weights refer to (the columns of `Stencils::to_csr`, feature
+    /// `sparse`).
     pub fn n_particles(&self) -> usize {
         self.n_particles
     }

@@ -144,6 +144,10 @@ pub fn write(path: &Path, r: &Results) -> hdf5::Result<()> {
             .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
         group.new_dataset_builder().with_data(&used).create("order_used")?;
     }
+    // Flushed here, where a failure (a full disk) is reported: closing with `group` still open
+    // leaves the flush to its drop, which would swallow the error.
+    file.flush()?;
+    drop(group);
     file.close()
 }
 

@@ -1,7 +1,8 @@
 //! Writing results in the input's world: CSV (stdout or a file), `.npz`, `.npy` (one quantity),
 //! HDF5 and, for grids, VTK image data (`.vti`). The format is chosen by the extension of
-//! `--out`. Every file is written under a temporary name beside the target and renamed when it
-//! is complete, so that a failed run leaves nothing that looks like a result.
+//! `--out`. Every output is written as `safe_file` says: a file under a temporary name beside
+//! its target (links followed) and renamed when complete, so that a failed run leaves nothing
+//! that looks like a result; a device or pipe written through.
 //!
 //! In the array formats a target that is not ok has no numbers: its cells hold NaN, the arrays'
 //! "no data" value, and its `status` entry says why (docs/formats.md).
@@ -15,18 +16,18 @@ mod columns;
 mod hdf5;
 mod info;
 mod npz;
+pub mod safe_file;
 mod vti;
 
 pub use columns::{ColumnData, column_data, derivative_units};
+pub use safe_file::{Need, OutputFile};
 
 use super::Failure;
 use super::grid::Grid;
 use super::snapshot::Snapshot;
 use ksph::{Column, Evaluation, Status};
-use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
-use tempfile::NamedTempFile;
+use std::path::Path;
 
 /// The formats `--out` can name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -131,81 +132,25 @@ impl Results<'_> {
     }
 }
 
-/// A file being written under a temporary name in the target's folder; [`Atomic::commit`]
-/// renames it, dropping it removes it.
-pub struct Atomic {
-    temp: NamedTempFile,
-    path: PathBuf,
-}
-
-impl Atomic {
-    /// Creates the temporary file at once, so that an unwritable folder fails before any work.
-    pub fn create(path: &Path) -> Result<Atomic, Failure> {
-        let cannot = |e: &dyn std::fmt::Display| Failure(format!("cannot write {}: {e}", path.display()));
-        if path.is_dir() {
-            return Err(cannot(&"it is a folder"));
-        }
-        let folder = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-        let prefix = format!(".{name}.");
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(&prefix).suffix(".part");
-        // The permissions a plain `File::create` gives under the usual umask, not 0600.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o644));
-        }
-        if !folder.is_dir() {
-            return Err(cannot(&format_args!("the folder {} does not exist", folder.display())));
-        }
-        // tempfile's message ends with the temporary name, which the user never asked for.
-        let temp = builder.tempfile_in(folder).map_err(|e| {
-            let message = e.to_string();
-            cannot(&message.split(" at path ").next().unwrap_or_default())
-        })?;
-        Ok(Atomic {
-            temp,
-            path: path.to_path_buf(),
-        })
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    pub fn temp_path(&self) -> &Path {
-        self.temp.path()
-    }
-
-    pub fn file(&mut self) -> &mut File {
-        self.temp.as_file_mut()
-    }
-
-    /// Flushes to disk and renames the file to its name.
-    pub fn commit(self) -> Result<(), Failure> {
-        let path = self.path;
-        let cannot = |e: &dyn std::fmt::Display| Failure(format!("cannot write {}: {e}", path.display()));
-        self.temp.as_file().sync_all().map_err(|e| cannot(&e))?;
-        self.temp.persist(&path).map_err(|e| cannot(&e.error))?;
-        Ok(())
-    }
-}
-
-/// Where the results go: stdout (CSV), or a file of the format its extension names.
-pub enum Destination {
-    Stdout,
-    File(Atomic, OutputFormat),
+/// Where the results go: `--out`'s path in the format of its extension, or standard output
+/// (CSV) without `--out` or with `--out -`. Written as [`safe_file`] says.
+pub struct Destination {
+    out: OutputFile,
+    format: OutputFormat,
 }
 
 impl Destination {
     /// Opens `--out` (before the work), checking that its format can hold this run's results.
     pub fn open(out: Option<&Path>, grid: bool) -> Result<Destination, Failure> {
-        let Some(path) = out else {
-            return Ok(Destination::Stdout);
+        let path = match out {
+            Some(p) if p != Path::new("-") => p,
+            // `-` has no extension: CSV.
+            _ => {
+                return Ok(Destination {
+                    out: OutputFile::stdout(Need::Stream)?,
+                    format: OutputFormat::Csv,
+                });
+            }
         };
         let format = OutputFormat::of(path);
         if format == OutputFormat::Vti && !grid {
@@ -221,18 +166,24 @@ impl Destination {
                 path.display()
             )));
         }
-        Ok(Destination::File(Atomic::create(path)?, format))
+        // A zip archive seeks; HDF5 is written by path; `.npy` takes a file.
+        let need = match format {
+            OutputFormat::Csv | OutputFormat::Vti => Need::Stream,
+            OutputFormat::Npz | OutputFormat::Npy | OutputFormat::Hdf5 => Need::File,
+        };
+        Ok(Destination {
+            out: OutputFile::create("--out", path, need)?,
+            format,
+        })
     }
 
     /// Checks what can be checked before the work: `.npy` holds one quantity.
     pub fn check(&self, quantities: &[String]) -> Result<(), Failure> {
-        if let Destination::File(a, OutputFormat::Npy) = self
-            && quantities.len() != 1
-        {
+        if self.format == OutputFormat::Npy && quantities.len() != 1 {
             return Err(Failure(format!(
                 "--out {}: a .npy file holds one quantity, and this run has {} ({}); choose one with --fields \
                  and --derivs, or write .npz, .h5 or .vti",
-                a.path().display(),
+                self.out.path().display(),
                 quantities.len(),
                 quantities.join(", ")
             )));
@@ -240,40 +191,51 @@ impl Destination {
         Ok(())
     }
 
-    /// Writes everything and, for a file, renames it into place.
+    /// Writes everything and puts it in place.
     pub fn write(self, results: &Results) -> Result<(), Failure> {
-        match self {
-            Destination::Stdout => {
-                let stdout = std::io::stdout().lock();
-                match write_csv(BufWriter::new(stdout), results) {
-                    Ok(()) => Ok(()),
-                    // The reader went away (`ksph approx … | head`): not an error of ours.
-                    Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-                    Err(e) => Err(Failure(format!("cannot write to stdout: {e}"))),
-                }
-            }
-            Destination::File(mut atomic, format) => {
-                let shown = atomic.path().display().to_string();
-                let cannot = |e: &dyn std::fmt::Display| Failure(format!("cannot write {shown}: {e}"));
-                match format {
-                    OutputFormat::Csv => {
-                        let file = atomic.file();
-                        write_csv(BufWriter::new(file), results).map_err(|e| cannot(&e))?;
-                    }
-                    OutputFormat::Npz => npz::write_npz(atomic.file(), results).map_err(|e| cannot(&e))?,
-                    OutputFormat::Npy => npz::write_npy(atomic.file(), results).map_err(|e| cannot(&e))?,
-                    OutputFormat::Vti => {
-                        let grid = results.grid.expect("checked at open: .vti needs a grid");
-                        vti::write(BufWriter::new(atomic.file()), results, grid).map_err(|e| cannot(&e))?;
-                    }
-                    #[cfg(feature = "hdf5")]
-                    OutputFormat::Hdf5 => hdf5::write(atomic.temp_path(), results).map_err(|e| cannot(&e))?,
-                    #[cfg(not(feature = "hdf5"))]
-                    OutputFormat::Hdf5 => unreachable!("refused at open"),
-                }
-                atomic.commit()
-            }
-        }
+        let Destination { mut out, format } = self;
+        let written = match format {
+            OutputFormat::Csv => write_csv(BufWriter::new(&mut out), results).map_err(|e| e.to_string()),
+            OutputFormat::Npz => out
+                .file()
+                .map_err(|e| e.to_string())
+                .and_then(|f| npz::write_npz(f, results)),
+            OutputFormat::Npy => out
+                .file()
+                .map_err(|e| e.to_string())
+                .and_then(|f| npz::write_npy(f, results)),
+            OutputFormat::Vti => match results.grid {
+                Some(grid) => vti::write(BufWriter::new(&mut out), results, grid).map_err(|e| e.to_string()),
+                None => Err("VTK image data (.vti) holds a regular grid".into()),
+            },
+            #[cfg(feature = "hdf5")]
+            OutputFormat::Hdf5 => hdf5::write(out.temp_path(), results).map_err(|e| hdf5_reason(&e, out.temp_path())),
+            #[cfg(not(feature = "hdf5"))]
+            OutputFormat::Hdf5 => Err("writing HDF5 needs the `hdf5` feature".into()),
+        };
+        written.map_err(|e| out.cannot(&e))?;
+        out.commit()
+    }
+}
+
+/// The reason of an HDF5 failure in one line: the system's message where the library gives an
+/// errno (its own text spans lines, with a time stamp and the temporary's name), else its text on
+/// one line without the temporary's name.
+#[cfg(feature = "hdf5")]
+fn hdf5_reason(e: &::hdf5::Error, temp: &Path) -> String {
+    let text = e.to_string();
+    let errno = text
+        .split("errno = ")
+        .nth(1)
+        .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse::<i32>().ok());
+    match errno {
+        Some(n) if n > 0 => std::io::Error::from_raw_os_error(n).to_string(),
+        _ => text
+            .replace(&temp.display().to_string(), "the file")
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" "),
     }
 }
 

@@ -6,11 +6,42 @@
 //! attributes as UTF-8 JSON bytes (`json.loads(bytes(f["attributes_json"]))`). A `.npy` holds one
 //! quantity.
 
+use super::safe_file::reason;
 use super::{Results, status_code, status_legend};
 use ndarray::{Array1, ArrayD, IxDyn};
 use ndarray_npy::{NpzWriter, WriteNpyExt};
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{self, BufWriter, Seek, SeekFrom, Write};
+
+/// The file, but once a write failed every later byte is taken and dropped: a zip writer dropped
+/// after a failure (a full disk) finalizes the archive again and prints that second failure on
+/// stderr itself. The file is a temporary, removed on the failure anyway.
+struct AfterError<'a> {
+    file: &'a mut File,
+    failed: bool,
+}
+
+impl Write for AfterError<'_> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if self.failed {
+            return Ok(buf.len());
+        }
+        self.file.write(buf).inspect_err(|_| self.failed = true)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        if self.failed {
+            return Ok(());
+        }
+        self.file.flush().inspect_err(|_| self.failed = true)
+    }
+}
+
+impl Seek for AfterError<'_> {
+    fn seek(&mut self, to: SeekFrom) -> io::Result<u64> {
+        self.file.seek(to)
+    }
+}
 
 /// The array shape of per-target values: `[n]`, or the grid's (slowest axis first).
 fn shape(r: &Results) -> Vec<usize> {
@@ -39,8 +70,8 @@ pub fn attributes_json(r: &Results) -> String {
 }
 
 pub fn write_npz(file: &mut File, r: &Results) -> Result<(), String> {
-    let e = |e: ndarray_npy::WriteNpzError| e.to_string();
-    let mut npz = NpzWriter::new_compressed(BufWriter::new(file));
+    let e = |e: ndarray_npy::WriteNpzError| reason(&e);
+    let mut npz = NpzWriter::new_compressed(BufWriter::new(AfterError { file, failed: false }));
     let axes = ["x", "y", "z"];
     match r.grid {
         Some(g) => {
@@ -87,5 +118,5 @@ pub fn write_npy(file: &mut File, r: &Results) -> Result<(), String> {
     let column = r.data().next().ok_or("no quantity to write")?;
     shaped(r, column.values)?
         .write_npy(BufWriter::new(file))
-        .map_err(|e| e.to_string())
+        .map_err(|e| reason(&e))
 }

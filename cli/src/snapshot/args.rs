@@ -2,20 +2,17 @@
 //! arguments, and the choice of a reader from them and the file itself.
 
 use super::Format;
+use super::content::{Content, sniff, unreadable};
 use crate::Failure;
 use clap::Args;
-use std::io::Read;
 use std::path::Path;
-
-/// The first bytes of every HDF5 file (the format's signature).
-pub const HDF5_SIGNATURE: [u8; 8] = *b"\x89HDF\r\n\x1a\n";
 
 /// How to read the particle file.
 #[derive(Args, Debug, Default, Clone)]
 pub struct InputArgs {
-    /// The particle file's format: auto (default: .npz by extension, HDF5 by its signature and
-    /// then SWIFT, GADGET or PySPH by its groups, anything else CSV), csv, npz, swift, gadget,
-    /// pysph.
+    /// The particle file's format: auto (default: by content, whatever the extension says: HDF5
+    /// by its signature and then SWIFT, GADGET or PySPH by its groups, .npz by its zip header,
+    /// UTF-8 text as CSV), csv, npz, swift, gadget, pysph.
     #[arg(long, value_name = "FORMAT", value_parser = ["auto", "csv", "npz", "swift", "gadget", "pysph"])]
     pub format: Option<String>,
     /// The particle group of an HDF5 snapshot: PartType0 (gas; the default for SWIFT and
@@ -56,29 +53,24 @@ impl InputArgs {
     }
 }
 
-/// The format of `path` by its extension and first bytes (see `--format`).
+/// The format of `path` by its content (see `--format`): the extension only matters in the note
+/// that says when it disagrees.
 fn detect(path: &Path) -> Result<Format, Failure> {
-    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match extension.as_deref() {
-        Some("npz") => return Ok(Format::Npz),
-        Some("npy") => {
-            return Err(Failure(format!(
-                "{}: a .npy file holds one array without names; particles need named arrays: save them \
-                 with numpy.savez as a .npz (x, y, z or coords, vol or m and rho, h, fields)",
-                path.display()
-            )));
-        }
-        _ => {}
+    match sniff(path, "--particles")? {
+        Content::Hdf5 => hdf5_layout(path),
+        Content::Zip => Ok(Format::Npz),
+        Content::Npy => Err(Failure(format!(
+            "{}: a .npy file holds one array without names; particles need named arrays: save them \
+             with numpy.savez as a .npz (x, y, z or coords, vol or m and rho, h, fields)",
+            path.display()
+        ))),
+        Content::Text => Ok(Format::Csv),
+        Content::Binary => Err(unreadable(
+            path,
+            "--particles",
+            "an HDF5 snapshot, a .npz archive nor CSV text",
+        )),
     }
-    let mut head = [0u8; 8];
-    let is_hdf5 = std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut head))
-        .is_ok()
-        && head == HDF5_SIGNATURE;
-    if !is_hdf5 {
-        return Ok(Format::Csv);
-    }
-    hdf5_layout(path)
 }
 
 #[cfg(feature = "hdf5")]
@@ -88,8 +80,5 @@ fn hdf5_layout(path: &Path) -> Result<Format, Failure> {
 
 #[cfg(not(feature = "hdf5"))]
 fn hdf5_layout(path: &Path) -> Result<Format, Failure> {
-    Err(Failure(format!(
-        "{}: an HDF5 file, but this build of ksph was made without the `hdf5` feature",
-        path.display()
-    )))
+    Err(super::no_hdf5(path))
 }

@@ -15,21 +15,37 @@ pub fn read(path: &Path, particle_type: Option<&str>, fields: Option<&[String]>)
     let header = group_attributes(&h5.file, "Header");
     let config = h5.file.group("Config").ok().map(|g| attributes(&g));
     let has_option = |name: &str| config.as_ref().is_some_and(|c| c.iter().any(|(n, _)| n == name));
-    let dim = if has_option("ONEDIMS") {
-        1
+    // GADGET-4 records its compile options in /Config; GADGET-2 does not, and stores three
+    // coordinates per particle whatever the dimension, so there a constant z (and y) means a
+    // lower-dimensional run, and a note says so.
+    let configured = if has_option("ONEDIMS") {
+        Some(1)
     } else if has_option("TWODIMS") {
-        2
+        Some(2)
+    } else if config.is_some() {
+        Some(3)
     } else {
-        3
+        None
     };
     let group_name = particle_type.unwrap_or("PartType0");
     let group = h5.group(group_name)?;
+    let coordinates = h5.dataset(&group, "Coordinates")?;
+    let (dim, coords) = match configured {
+        Some(dim) => (dim, h5.read_coordinates(&coordinates, dim)?),
+        None => super::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
+    };
     let mut s = Snapshot::new(path, Format::Gadget, dim);
     s.group = Some(group_name.to_string());
     s.empty_hint = format!("the group /{group_name} has no particles");
-
-    let coordinates = h5.dataset(&group, "Coordinates")?;
-    s.coords = h5.read_coordinates(&coordinates, dim)?;
+    if configured.is_none() && dim < 3 {
+        let axes = ["y", "z"][dim - 1..].join(" and ");
+        s.notes.push(format!(
+            "ksph: note: {}: read as {dim}-D: the file has no /Config group with TWODIMS or ONEDIMS \
+             (GADGET-2 does not record them) and every particle has the same {axes} coordinate",
+            path.display()
+        ));
+    }
+    s.coords = coords;
     s.coordinate_units = attributes(&coordinates);
     let n = s.len();
 

@@ -11,6 +11,7 @@
 #![cfg_attr(not(feature = "hdf5"), allow(dead_code, unused_imports))]
 
 pub mod args;
+pub mod content;
 #[cfg(feature = "hdf5")]
 mod gadget;
 #[cfg(feature = "hdf5")]
@@ -178,6 +179,9 @@ pub struct Snapshot {
     pub locator: Option<super::csv_input::Locator>,
     /// Said when the particle set is empty: where the rows would have been.
     empty_hint: String,
+    /// What the reader decided that the file does not say (e.g. its dimension), printed once as a
+    /// note on stderr.
+    pub notes: Vec<String>,
 }
 
 impl Snapshot {
@@ -202,6 +206,7 @@ impl Snapshot {
             header_line: None,
             locator: None,
             empty_hint: String::new(),
+            notes: Vec::new(),
         }
     }
 
@@ -286,12 +291,7 @@ pub fn read(path: &Path, args: &InputArgs) -> Result<Snapshot, Failure> {
         #[cfg(feature = "hdf5")]
         Format::Pysph => pysph::read(path, args.particle_type.as_deref(), fields.as_deref())?,
         #[cfg(not(feature = "hdf5"))]
-        Format::Swift | Format::Gadget | Format::Pysph => {
-            return Err(Failure(format!(
-                "{}: reading HDF5 needs the `hdf5` feature, which this build of ksph was made without",
-                path.display()
-            )));
-        }
+        Format::Swift | Format::Gadget | Format::Pysph => return Err(no_hdf5(path)),
     };
     if format == Format::Csv
         && let Some(names) = &fields
@@ -301,12 +301,28 @@ pub fn read(path: &Path, args: &InputArgs) -> Result<Snapshot, Failure> {
     Ok(snapshot)
 }
 
-/// Target coordinates from `--targets`: `.npy`/`.npz` by extension, else CSV.
+/// The one message of a build without the `hdf5` feature given an HDF5 file: what to rebuild.
+#[cfg(not(feature = "hdf5"))]
+pub fn no_hdf5(path: &Path) -> Failure {
+    Failure(format!(
+        "{}: an HDF5 file (by its signature), and this ksph was built without HDF5 support: rebuild it \
+         with the `hdf5` feature (`cargo install --path cli --features hdf5`; it needs the HDF5 C \
+         library, on Debian `apt-get install libhdf5-dev pkg-config`), or convert the file to .npz or CSV",
+        path.display()
+    ))
+}
+
+/// Target coordinates from `--targets`: `.npy`, `.npz` or CSV, by content.
 pub fn read_targets(path: &Path, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
-    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match extension.as_deref() {
-        Some("npy" | "npz") => numpy::read_targets(path, dim, particles),
-        _ => super::csv_input::read_targets(path, dim, particles),
+    use content::Content;
+    match content::sniff(path, "--targets")? {
+        Content::Npy | Content::Zip => numpy::read_targets(path, dim, particles),
+        Content::Text => super::csv_input::read_targets(path, dim, particles),
+        Content::Hdf5 => Err(Failure(format!(
+            "--targets {}: an HDF5 file; targets are read from CSV, .npy or .npz (or use --grid)",
+            path.display()
+        ))),
+        Content::Binary => Err(content::unreadable(path, "--targets", "a .npy, a .npz nor CSV text")),
     }
 }
 
@@ -394,6 +410,30 @@ fn set_row_offset(rows: usize) {
 /// Row `row` of what was read, as a row of the file.
 pub fn file_row(row: usize) -> usize {
     row + ROW_OFFSET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// The dimension of coordinates stored three per particle by a file that does not say its
+/// dimension: trailing axes on which every particle has the same coordinate (`z = 0` in a 2-D run)
+/// are dropped. Returns the dimension and `coords` cut to it.
+pub fn drop_constant_axes(coords: Vec<f64>, stored: usize) -> (usize, Vec<f64>) {
+    let constant = |axis: usize| {
+        let mut values = coords.chunks_exact(stored).map(|p| p[axis]);
+        let first = values.next();
+        first.is_some() && values.all(|v| Some(v) == first)
+    };
+    let mut dim = stored;
+    // At least one particle on each side: a lone particle says nothing about the dimension.
+    while dim > 1 && coords.len() > stored && constant(dim - 1) {
+        dim -= 1;
+    }
+    if dim == stored {
+        return (dim, coords);
+    }
+    let cut = coords
+        .chunks_exact(stored)
+        .flat_map(|p| p[..dim].iter().copied())
+        .collect();
+    (dim, cut)
 }
 
 /// The first row of `values` that is not finite: `(row, value)`.

@@ -280,10 +280,8 @@ pub fn read_particles(path: &Path, fields: Option<&[String]>) -> Result<Snapshot
 /// Target coordinates from a `.npy` (n × dim, or n values when `dim` is 1) or `.npz` file
 /// (arrays as for particles), checked against the particles' dimension.
 pub fn read_targets(path: &Path, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
-    let is_npz = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("npz"));
+    // By content, as `read_targets` chose this reader (a zip archive is a .npz).
+    let is_npz = super::content::sniff_quiet(path)? == super::content::Content::Zip;
     let (found, coords) = if is_npz {
         Npz::open(path)?.coordinates()?
     } else {

@@ -12,9 +12,9 @@ use std::path::Path;
 pub fn read(path: &Path, particle_type: Option<&str>, fields: Option<&[String]>) -> Result<Snapshot, Failure> {
     let h5 = H5::open(path)?;
     let header = group_attributes(&h5.file, "Header");
-    let dim = match numbers(&header, "Dimension").as_deref() {
-        None => 3,
-        Some([d]) if [1.0, 2.0, 3.0].contains(d) => *d as usize,
+    let stated = match numbers(&header, "Dimension").as_deref() {
+        None => None,
+        Some([d]) if [1.0, 2.0, 3.0].contains(d) => Some(*d as usize),
         Some(d) => {
             return Err(Failure(format!(
                 "{}, /Header attribute Dimension: {d:?} is not 1, 2 or 3",
@@ -24,12 +24,24 @@ pub fn read(path: &Path, particle_type: Option<&str>, fields: Option<&[String]>)
     };
     let group_name = particle_type.unwrap_or("PartType0");
     let group = h5.group(group_name)?;
+    let coordinates = h5.dataset(&group, "Coordinates")?;
+    // Without the header's Dimension, a constant z (and y) means a lower-dimensional run.
+    let (dim, coords) = match stated {
+        Some(dim) => (dim, h5.read_coordinates(&coordinates, dim)?),
+        None => super::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
+    };
     let mut s = Snapshot::new(path, Format::Swift, dim);
     s.group = Some(group_name.to_string());
     s.empty_hint = format!("the group /{group_name} has no particles");
-
-    let coordinates = h5.dataset(&group, "Coordinates")?;
-    s.coords = h5.read_coordinates(&coordinates, dim)?;
+    if stated.is_none() && dim < 3 {
+        let axes = ["y", "z"][dim - 1..].join(" and ");
+        s.notes.push(format!(
+            "ksph: note: {}: read as {dim}-D: /Header has no Dimension attribute and every particle \
+             has the same {axes} coordinate",
+            path.display()
+        ));
+    }
+    s.coords = coords;
     s.coordinate_units = attributes(&coordinates);
     let n = s.len();
 
