@@ -6,7 +6,9 @@
 //! the program quietly with status 141, and a full disk or a read-only folder (private mount
 //! namespaces, `unshare -m`) failing with one message, the old file intact and no temporary.
 //!
-//! The tests run as root (as CI does): `mknod`, `mount`. The device nodes are made here, never
+//! The tests that need root (`mknod`, `mount` in a private namespace) or `strace` are
+//! `#[ignore]`d, so that `cargo test --workspace` passes for any user; `.ci/run` runs as root,
+//! installs strace and runs them with `--include-ignored`. The device nodes are made here, never
 //! the system's own /dev/null, which a defect would replace with a regular file.
 
 use super::util::{Dir, csv_text};
@@ -379,6 +381,7 @@ fn a_regular_file_is_replaced_atomically_keeping_its_permissions() {
 /// The order of the system calls: the temporary is synced before the rename, and its folder
 /// after it (strace, which this test needs).
 #[test]
+#[ignore = "needs strace; .ci/run installs it and runs this (--include-ignored)"]
 fn the_folder_is_synced_after_the_rename() {
     let s = Scene::new("fsync");
     let sub = s.dir.0.join("sub");
@@ -502,6 +505,7 @@ fn a_symlink_chain_is_followed_and_the_links_stay_links() {
 // 3. Device nodes and FIFOs
 
 #[test]
+#[ignore = "needs root (mknod, mount namespaces); .ci/run runs it (--include-ignored)"]
 fn device_nodes_are_written_through_and_never_replaced() {
     let s = Scene::new("devices");
     for case in cases() {
@@ -832,6 +836,7 @@ fn on_a_bad_disk(s: &Scene, case: &Case, mode: &str, dest: Option<&str>) -> BadD
 }
 
 #[test]
+#[ignore = "needs root (mknod, mount namespaces); .ci/run runs it (--include-ignored)"]
 fn a_full_disk_fails_with_one_message_and_leaves_the_old_file() {
     let s = Scene::new("full");
     for case in cases() {
@@ -857,6 +862,7 @@ fn a_full_disk_fails_with_one_message_and_leaves_the_old_file() {
 }
 
 #[test]
+#[ignore = "needs root (mknod, mount namespaces); .ci/run runs it (--include-ignored)"]
 fn a_full_temporary_folder_fails_a_copied_through_output_with_one_message() {
     // Formats that need a real file go to a device through a temporary in TMPDIR: here a full
     // disk. The device is left as it was, and so is TMPDIR.
@@ -886,6 +892,7 @@ fn a_full_temporary_folder_fails_a_copied_through_output_with_one_message() {
 }
 
 #[test]
+#[ignore = "needs root (mknod, mount namespaces); .ci/run runs it (--include-ignored)"]
 fn a_read_only_folder_fails_with_one_message_and_leaves_the_old_file() {
     let s = Scene::new("readonly");
     for case in cases() {
