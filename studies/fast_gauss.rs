@@ -312,6 +312,8 @@ fn draw(rows: &[Row], path: &str, caption: &str) {
         d.dedup();
         d
     };
+    // Text is measured with an embedded font (no system fonts on a fresh machine).
+    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
     let root = SVGBackend::new(path, (520 * dims.len() as u32, 440)).into_drawing_area();
     root.fill(&WHITE).unwrap();
     let root = root.titled(caption, ("sans-serif", 14)).unwrap();
