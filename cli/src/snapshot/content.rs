@@ -114,12 +114,6 @@ pub fn sniff(path: &Path, what: &str) -> Result<Content, Failure> {
     Ok(content)
 }
 
-/// The kind of the file at `path`, by content, without a note.
-pub fn sniff_quiet(path: &Path) -> Result<Content, Failure> {
-    let bytes = head(path)?;
-    Ok(classify(&bytes, bytes.len() < SNIFF))
-}
-
 /// The message for a file that is none of the kinds ksph reads.
 pub fn unreadable(path: &Path, what: &str, readable: &str) -> Failure {
     let bytes = head(path).unwrap_or_default();

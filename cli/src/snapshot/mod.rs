@@ -316,7 +316,7 @@ pub fn no_hdf5(path: &Path) -> Failure {
 pub fn read_targets(path: &Path, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
     use content::Content;
     match content::sniff(path, "--targets")? {
-        Content::Npy | Content::Zip => numpy::read_targets(path, dim, particles),
+        kind @ (Content::Npy | Content::Zip) => numpy::read_targets(path, kind == Content::Zip, dim, particles),
         Content::Text => super::csv_input::read_targets(path, dim, particles),
         Content::Hdf5 => Err(Failure(format!(
             "--targets {}: an HDF5 file; targets are read from CSV, .npy or .npz (or use --grid)",

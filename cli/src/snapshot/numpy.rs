@@ -278,10 +278,9 @@ pub fn read_particles(path: &Path, fields: Option<&[String]>) -> Result<Snapshot
 }
 
 /// Target coordinates from a `.npy` (n × dim, or n values when `dim` is 1) or `.npz` file
-/// (arrays as for particles), checked against the particles' dimension.
-pub fn read_targets(path: &Path, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
-    // By content, as `read_targets` chose this reader (a zip archive is a .npz).
-    let is_npz = super::content::sniff_quiet(path)? == super::content::Content::Zip;
+/// (arrays as for particles; `is_npz`: the caller found a zip archive), checked against the
+/// particles' dimension.
+pub fn read_targets(path: &Path, is_npz: bool, dim: usize, particles: &Path) -> Result<Vec<f64>, Failure> {
     let (found, coords) = if is_npz {
         Npz::open(path)?.coordinates()?
     } else {
