@@ -436,6 +436,16 @@ pub fn drop_constant_axes(coords: Vec<f64>, stored: usize) -> (usize, Vec<f64>) 
     (dim, cut)
 }
 
+/// The note of a reader that dropped constant axes ([`drop_constant_axes`]): `missing` says what
+/// the file lacks that would have stated the dimension.
+pub fn lower_dimension_note(path: &Path, dim: usize, missing: &str) -> String {
+    let axes = ["y", "z"][dim - 1..].join(" and ");
+    format!(
+        "ksph: note: {}: read as {dim}-D: {missing} and every particle has the same {axes} coordinate",
+        path.display()
+    )
+}
+
 /// The first row of `values` that is not finite: `(row, value)`.
 pub fn first_non_finite(values: &[f64]) -> Option<(usize, f64)> {
     values.iter().position(|v| !v.is_finite()).map(|i| (i, values[i]))

@@ -34,11 +34,10 @@ pub fn read(path: &Path, particle_type: Option<&str>, fields: Option<&[String]>)
     s.group = Some(group_name.to_string());
     s.empty_hint = format!("the group /{group_name} has no particles");
     if stated.is_none() && dim < 3 {
-        let axes = ["y", "z"][dim - 1..].join(" and ");
-        s.notes.push(format!(
-            "ksph: note: {}: read as {dim}-D: /Header has no Dimension attribute and every particle \
-             has the same {axes} coordinate",
-            path.display()
+        s.notes.push(super::lower_dimension_note(
+            path,
+            dim,
+            "/Header has no Dimension attribute",
         ));
     }
     s.coords = coords;
