@@ -7,24 +7,23 @@
 
 use std::path::Path;
 
-/// The largest order with a pair feature (`d1k4`, `d2k4`, `d3k4`); `Cargo.toml` declares one
-/// feature per `d ∈ 1..=3`, `k ∈ 0..=MAX_FEATURE_ORDER`.
-const MAX_FEATURE_ORDER: u32 = 4;
-
 fn main() {
     // The generator is a path dependency: cargo rebuilds this script when it changes, and the
     // script itself only needs rerunning when it or its inputs change.
     println!("cargo::rerun-if-changed=build.rs");
     println!("cargo::rerun-if-changed=codegen/src");
+    println!("cargo::rerun-if-changed=Cargo.toml");
     let out = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
     let enabled = |name: &str| std::env::var_os(format!("CARGO_FEATURE_{}", name.to_uppercase())).is_some();
-    let pairs: Vec<(usize, u32)> = (1..=3)
-        .flat_map(|d| (0..=MAX_FEATURE_ORDER).map(move |k| (d, k)))
+    // The pairs are the manifest's (`ksph_codegen::features`, the one list); each enabled one
+    // reaches this script as `CARGO_FEATURE_D{d}K{k}`.
+    let manifest = ksph_codegen::features::MANIFEST;
+    let pairs: Vec<(usize, u32)> = ksph_codegen::features::pair_features(manifest)
+        .into_iter()
         .filter(|&(d, k)| enabled(&format!("d{d}k{k}")))
         .collect();
-    // The `default` feature must select at least the generator's default pairs (what builds
-    // generated before the pairs were features): a cheap check that `Cargo.toml` and
-    // `ksph_codegen::default_pairs` agree.
+    // The `default` feature must select what the manifest's `default` lists (as the generator
+    // reads it): a cheap check that the generator's reading of `Cargo.toml` is cargo's.
     if enabled("default") {
         for p in ksph_codegen::default_pairs() {
             assert!(
@@ -35,12 +34,18 @@ fn main() {
             );
         }
     }
+    // What `default` selects, for the library's test that the default build generates it.
+    let default = format!("&{:?}\n", ksph_codegen::default_pairs());
+    write_if_changed(&Path::new(&out).join("default_pairs.rs"), &default);
     let files = ksph_codegen::generate(&pairs).unwrap_or_else(|e| panic!("ksph-codegen: {e}"));
     for f in files {
-        let path = Path::new(&out).join(&f.name);
-        // Write only on change, so that an unchanged generator does not force a recompile.
-        if std::fs::read_to_string(&path).ok().as_deref() != Some(f.text.as_str()) {
-            std::fs::write(&path, f.text).unwrap_or_else(|e| panic!("cannot write {}: {e}", path.display()));
-        }
+        write_if_changed(&Path::new(&out).join(&f.name), &f.text);
+    }
+}
+
+/// Writes only on change, so that an unchanged generator does not force a recompile.
+fn write_if_changed(path: &Path, text: &str) {
+    if std::fs::read_to_string(path).ok().as_deref() != Some(text) {
+        std::fs::write(path, text).unwrap_or_else(|e| panic!("cannot write {}: {e}", path.display()));
     }
 }

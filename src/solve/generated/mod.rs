@@ -210,11 +210,11 @@ mod tests {
     /// nothing regresses to the reference path; `full` adds d3k4.
     #[test]
     fn default_and_full_select_what_they_promise() {
-        let default: Vec<(usize, u32)> = (1..=3)
-            .flat_map(|d| (0..=if d == 3 { 3 } else { 4 }).map(move |k| (d, k)))
-            .collect();
+        // What `default` lists in Cargo.toml, as build.rs read it (the pair list is stated once).
+        let default: &[(usize, u32)] = include!(concat!(env!("OUT_DIR"), "/default_pairs.rs"));
+        assert!(default.contains(&(2, 2)) && default.contains(&(3, 3)), "{default:?}");
         if cfg!(feature = "default") {
-            for &(d, k) in &default {
+            for &(d, k) in default {
                 assert!(is_generated(d, k), "default lacks d{d}k{k}");
             }
         }
@@ -222,7 +222,7 @@ mod tests {
             assert_eq!(GENERATED_PAIRS.len(), FEATURES.len());
         }
         if cfg!(feature = "default") && !cfg!(feature = "full") && !cfg!(feature = "d3k4") {
-            assert_eq!(GENERATED_PAIRS, &default[..]);
+            assert_eq!(GENERATED_PAIRS, default);
         }
     }
 }
