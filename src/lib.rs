@@ -74,6 +74,20 @@ pub mod generated {
     pub use crate::solve::generated::{GENERATED_PAIRS, Lu, LuVisitor, is_generated, visit_lu};
 }
 
+/// Which instruction-set level runs the generated kernels, for tests and studies. The level is
+/// chosen once per process: the best this processor has, capped by the environment variable
+/// `KSPH_ISA` (`avx512`, `avx2` or `portable`; a level the processor lacks is never run: the
+/// best available level below the request runs instead; an unrecognised value is ignored).
+///
+/// ```
+/// let levels = ksph::isa::available();
+/// assert_eq!(levels.last(), Some(&"portable"));
+/// assert!(levels.contains(&ksph::isa::active()));
+/// ```
+pub mod isa {
+    pub use crate::simd::{active, available};
+}
+
 /// Spatial indices over a particle set.
 pub mod neighbours {
     pub use crate::search::index::SpatialIndex;

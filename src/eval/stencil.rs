@@ -209,18 +209,21 @@ impl Stencils {
 /// Compiled for AVX-512 too, where the processor has it: the loop along the fields then runs
 /// eight at a time (mul and add stay separate, so every level rounds alike).
 fn apply_one(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
-    match crate::solve::fast::level() {
-        // SAFETY: `level()` returned this level only after detecting the features.
-        #[cfg(target_arch = "x86_64")]
-        crate::solve::fast::Level::Avx512 => unsafe { apply_one_avx512(nbrs, w, rows, values, nf, acc) },
-        _ => apply_one_in(nbrs, w, rows, values, nf, acc),
-    }
+    crate::simd::dispatch(ApplyOne(nbrs, w, rows, values, nf, acc))
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-fn apply_one_avx512(nbrs: &[u32], w: &[f64], rows: usize, values: &[f64], nf: usize, acc: &mut Vec<f64>) {
-    apply_one_in(nbrs, w, rows, values, nf, acc)
+/// [`apply_one`]'s arguments, run at AVX-512 or portable ([`crate::simd::dispatch`]).
+struct ApplyOne<'a>(&'a [u32], &'a [f64], usize, &'a [f64], usize, &'a mut Vec<f64>);
+
+impl crate::simd::WithIsa for ApplyOne<'_> {
+    type Output = ();
+    const LEVELS: crate::simd::Levels = crate::simd::Levels::AVX512_OR_PORTABLE;
+
+    #[inline(always)]
+    fn with<S: crate::simd::Isa>(self, _isa: S) {
+        let ApplyOne(nbrs, w, rows, values, nf, acc) = self;
+        apply_one_in(nbrs, w, rows, values, nf, acc)
+    }
 }
 
 #[inline(always)]

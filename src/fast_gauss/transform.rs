@@ -22,7 +22,68 @@ use super::bound::Plan;
 use super::cluster::{self, Clusters};
 use crate::error::Error;
 use crate::multi_index::{self, MultiIndex};
+use crate::simd::{self, Isa, Level, Levels, WithIsa};
 use rayon::prelude::*;
+
+/// [`GaussTransform::evaluate`] at a level: with AVX2 and FMA (also on AVX-512 processors) the
+/// dot products of the expansion run four lanes wide with fused multiply-adds; elsewhere
+/// `mul_add` would be a slow library call, so the portable level multiplies and adds.
+struct Evaluate<'a> {
+    transform: &'a GaussTransform,
+    target: &'a [f64; 3],
+    out: &'a mut [f64],
+    scratch: &'a mut Scratch,
+}
+
+impl WithIsa for Evaluate<'_> {
+    type Output = usize;
+    const LEVELS: Levels = Levels::AVX2_OR_PORTABLE;
+
+    #[inline(always)]
+    fn with<S: Isa>(self, _isa: S) -> usize {
+        let Evaluate {
+            transform,
+            target,
+            out,
+            scratch,
+        } = self;
+        if S::LEVEL == Level::Portable {
+            transform.evaluate_any::<false>(target, out, scratch)
+        } else {
+            transform.evaluate_any::<true>(target, out, scratch)
+        }
+    }
+}
+
+/// [`GaussTransform::evaluate_batch`] at a level, as [`Evaluate`].
+struct EvaluateBatch<'a> {
+    transform: &'a GaussTransform,
+    targets: &'a [[f64; 3]],
+    out: &'a mut [f64],
+    seen: &'a mut [usize],
+    scratch: &'a mut BatchScratch,
+}
+
+impl WithIsa for EvaluateBatch<'_> {
+    type Output = ();
+    const LEVELS: Levels = Levels::AVX2_OR_PORTABLE;
+
+    #[inline(always)]
+    fn with<S: Isa>(self, _isa: S) {
+        let EvaluateBatch {
+            transform,
+            targets,
+            out,
+            seen,
+            scratch,
+        } = self;
+        if S::LEVEL == Level::Portable {
+            transform.evaluate_batch_any::<false>(targets, out, seen, scratch)
+        } else {
+            transform.evaluate_batch_any::<true>(targets, out, seen, scratch)
+        }
+    }
+}
 
 /// Position of `β` in the graded order of docs/method.md §6 (by degree, then the exponent of x
 /// largest first, then of y).
@@ -280,23 +341,12 @@ impl GaussTransform {
     /// Every moment at `target` into `out` ([`GaussTransform::moment_count`] of them); returns the
     /// number of sources in the clusters used (those within their cluster's cut-off).
     pub fn evaluate(&self, target: &[f64; 3], out: &mut [f64], scratch: &mut Scratch) -> usize {
-        match crate::solve::fast::level() {
-            // SAFETY: `level()` returned this level only after detecting AVX2 and FMA (AVX-512
-            // processors have them too).
-            #[cfg(target_arch = "x86_64")]
-            crate::solve::fast::Level::Avx2 | crate::solve::fast::Level::Avx512 => unsafe {
-                self.evaluate_avx2(target, out, scratch)
-            },
-            _ => self.evaluate_any::<false>(target, out, scratch),
-        }
-    }
-
-    /// [`GaussTransform::evaluate`] compiled for AVX2 and FMA: the dot products of the expansion
-    /// run four lanes wide with fused multiply-adds.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn evaluate_avx2(&self, target: &[f64; 3], out: &mut [f64], scratch: &mut Scratch) -> usize {
-        self.evaluate_any::<true>(target, out, scratch)
+        simd::dispatch(Evaluate {
+            transform: self,
+            target,
+            out,
+            scratch,
+        })
     }
 
     /// The evaluation; `FMA`: the dot products fuse their multiply-adds (only where the
@@ -419,26 +469,13 @@ impl GaussTransform {
         seen: &mut [usize],
         scratch: &mut BatchScratch,
     ) {
-        match crate::solve::fast::level() {
-            // SAFETY: `level()` returned this level only after detecting AVX2 and FMA.
-            #[cfg(target_arch = "x86_64")]
-            crate::solve::fast::Level::Avx2 | crate::solve::fast::Level::Avx512 => unsafe {
-                self.evaluate_batch_avx2(targets, out, seen, scratch)
-            },
-            _ => self.evaluate_batch_any::<false>(targets, out, seen, scratch),
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn evaluate_batch_avx2(
-        &self,
-        targets: &[[f64; 3]],
-        out: &mut [f64],
-        seen: &mut [usize],
-        scratch: &mut BatchScratch,
-    ) {
-        self.evaluate_batch_any::<true>(targets, out, seen, scratch)
+        simd::dispatch(EvaluateBatch {
+            transform: self,
+            targets,
+            out,
+            seen,
+            scratch,
+        })
     }
 
     #[inline(always)]

@@ -1,19 +1,50 @@
 //! Eight `f64` lanes per operation for the generated kernels, in the processor's own vector
-//! registers.
+//! registers, and the one place that decides which instruction set runs.
 //!
 //! The generated loops process [`LANES`] neighbours at a time through the [`Lanes`] trait. Each
-//! instruction-set level ([`Isa`]) has its own type: one AVX-512 register, two AVX2 registers,
-//! or a plain array for any other target. Explicit vector types matter: with plain `[f64; 8]`
-//! arrays the compiler splits the accumulators into scalars and reassembles them badly (measured
-//! 7× slower for the moment loop). Sums over neighbours stay lane-wise until [`Lanes::sum`],
-//! which is why the loop vectorises at all (a scalar floating-point reduction cannot be
-//! reordered by the compiler).
-
-// Lane loops index several arrays in step on purpose: that is the shape the vectoriser maps onto
-// one instruction per operation.
-#![allow(clippy::needless_range_loop)]
+//! instruction-set level ([`Isa`]) has its own file and lane type: one AVX-512 register
+//! (`avx512.rs`), two AVX2 registers (`avx2.rs`), or a plain array for any other target
+//! (`portable.rs`). Explicit vector types matter: with plain `[f64; 8]` arrays the compiler
+//! splits the accumulators into scalars and reassembles them badly (measured 7× slower for the
+//! moment loop). Sums over neighbours stay lane-wise until [`Lanes::sum`], which is why the loop
+//! vectorises at all (a scalar floating-point reduction cannot be reordered by the compiler).
+//!
+//! # Tokens and the one dispatch
+//!
+//! Each level is a token type (pulp's habit): `Avx512`, `Avx2Fma` and [`Portable`]. The x86
+//! tokens have a private field and one constructor, `try_new`, which returns `Some` only when
+//! `is_x86_feature_detected!` found every feature the level is compiled for; a value of the type
+//! is the proof of detection. The x86 tokens and lane types live in private modules: nothing
+//! outside `simd/` can name them, so code outside reaches their lanes only as `S::V` inside
+//! [`WithIsa::with`], which [`dispatch`] calls with a token it holds. The `unsafe` calls into the
+//! `#[target_feature]` instances and the intrinsics in the lane types rest on that, as stated once
+//! in each level's file.
+//!
+//! Every kernel that depends on the level is a [`WithIsa`] (generic over the level, monomorphised,
+//! inlined into each level's `#[target_feature]` instance) run through [`dispatch`], which picks
+//! the level from a choice made once per process; the kernel lists the levels it has instances
+//! for ([`WithIsa::LEVELS`]) and gets the best of them not above the active level.
+//!
+//! # Forcing a level: `KSPH_ISA`
+//!
+//! The environment variable `KSPH_ISA` (`avx512`, `avx2` or `portable`), read once at the first
+//! dispatch, caps the level: the process runs at the best level the processor has that is not
+//! above the request, so a level the processor lacks is never reached (`KSPH_ISA=avx512` on an
+//! AVX2 machine runs AVX2). Unset, empty or unrecognised, it is ignored and the best level runs;
+//! the older `KSPH_NO_SIMD` (any value) means `portable` when `KSPH_ISA` is not set.
+//! [`available`] and [`active`] (public as `ksph::isa`) tell tests and studies which levels exist
+//! and which one runs.
 
 use std::ops::{Add, Mul, Neg, Sub};
+use std::sync::OnceLock;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+mod portable;
+
+pub(crate) use portable::{Portable, V};
 
 /// Neighbours processed per step of the generated loops.
 pub const LANES: usize = 8;
@@ -162,9 +193,12 @@ fn pow2_bits(t: f64) -> u64 {
     t.to_bits().wrapping_sub(SHIFTER.to_bits()).wrapping_add(1022) << 52
 }
 
-/// An instruction-set level: which lane type the generated code runs on.
-pub trait Isa {
+/// An instruction-set level: which lane type the generated code runs on. Implemented by the
+/// level tokens.
+pub trait Isa: Copy + 'static {
     type V: Lanes;
+    /// The level's name in [`available`], [`active`] and `KSPH_ISA`.
+    const LEVEL: Level;
 
     /// `a · b + c` (for the generated code's brevity).
     #[inline(always)]
@@ -173,542 +207,249 @@ pub trait Isa {
     }
 }
 
-/// Any target: plain arrays, two roundings for `a · b + c`.
-pub struct Baseline;
-
-impl Isa for Baseline {
-    type V = V;
+/// The instruction-set levels, lowest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    Portable,
+    Avx2,
+    Avx512,
 }
 
-/// Eight lanes as a plain array, for any target (and for scalar uses of the lane code).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
-pub struct V(pub [f64; LANES]);
+impl Level {
+    /// Every level, best first.
+    const ALL: [Level; 3] = [Level::Avx512, Level::Avx2, Level::Portable];
 
-macro_rules! portable_op {
-    ($trait:ident, $method:ident, $op:tt) => {
-        impl $trait for V {
-            type Output = V;
+    /// The name used by `KSPH_ISA`, [`available`] and [`active`].
+    pub const fn name(self) -> &'static str {
+        match self {
+            Level::Portable => "portable",
+            Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512",
+        }
+    }
+
+    fn parse(s: &str) -> Option<Level> {
+        Level::ALL.into_iter().find(|l| l.name() == s.trim())
+    }
+
+    /// Whether this processor has the level (always, for `Portable`).
+    fn detected(self) -> bool {
+        match self {
+            Level::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => avx2::Avx2Fma::try_new().is_some(),
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => avx512::Avx512::try_new().is_some(),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+}
+
+/// Which levels a kernel has instances for; [`dispatch`] runs the best of them not above the
+/// active level (portable is always among them).
+#[derive(Clone, Copy, Debug)]
+pub struct Levels {
+    avx512: bool,
+    avx2: bool,
+}
+
+impl Levels {
+    /// Every level: the generated kernels.
+    pub const ALL: Levels = Levels {
+        avx512: true,
+        avx2: true,
+    };
+    /// AVX-512 where active, else portable (kernels whose AVX2 build was not worth having).
+    pub const AVX512_OR_PORTABLE: Levels = Levels {
+        avx512: true,
+        avx2: false,
+    };
+    /// AVX2 and FMA at AVX2 or above, else portable (kernels measured no faster with AVX-512).
+    pub const AVX2_OR_PORTABLE: Levels = Levels {
+        avx512: false,
+        avx2: true,
+    };
+}
+
+/// Code that runs at one instruction-set level (pulp's `WithSimd`): `with` is instantiated once
+/// per level in [`Levels`] and inlined into that level's `#[target_feature]` function.
+pub trait WithIsa {
+    type Output;
+    /// The levels to build instances for.
+    const LEVELS: Levels = Levels::ALL;
+    /// Runs at the level of `isa` (a token: its existence proves the processor has the level).
+    fn with<S: Isa>(self, isa: S) -> Self::Output;
+}
+
+/// The tokens this process runs with: those of the active level and of every level below it
+/// that the processor has.
+#[derive(Clone, Copy, Debug)]
+struct Tokens {
+    active: Level,
+    #[cfg(target_arch = "x86_64")]
+    avx512: Option<avx512::Avx512>,
+    #[cfg(target_arch = "x86_64")]
+    avx2: Option<avx2::Avx2Fma>,
+}
+
+/// The level `KSPH_ISA` (or the older `KSPH_NO_SIMD`) asks for, if any.
+fn requested() -> Option<Level> {
+    match std::env::var("KSPH_ISA") {
+        Ok(v) if !v.trim().is_empty() => Level::parse(&v),
+        _ => std::env::var_os("KSPH_NO_SIMD").map(|_| Level::Portable),
+    }
+}
+
+/// Chosen once per process: detection, capped by the request.
+fn tokens() -> &'static Tokens {
+    static TOKENS: OnceLock<Tokens> = OnceLock::new();
+    TOKENS.get_or_init(|| {
+        let cap = requested().unwrap_or(Level::Avx512);
+        #[cfg(target_arch = "x86_64")]
+        let avx512 = if cap >= Level::Avx512 {
+            avx512::Avx512::try_new()
+        } else {
+            None
+        };
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = if cap >= Level::Avx2 {
+            avx2::Avx2Fma::try_new()
+        } else {
+            None
+        };
+        #[cfg(target_arch = "x86_64")]
+        let active = if avx512.is_some() {
+            Level::Avx512
+        } else if avx2.is_some() {
+            Level::Avx2
+        } else {
+            Level::Portable
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let active = Level::Portable;
+        Tokens {
+            active,
+            #[cfg(target_arch = "x86_64")]
+            avx512,
+            #[cfg(target_arch = "x86_64")]
+            avx2,
+        }
+    })
+}
+
+/// Runs `w` at the best of its [`WithIsa::LEVELS`] not above the active level: the one place
+/// that turns the process's choice of level into a call of a `#[target_feature]` instance.
+#[inline(always)]
+pub fn dispatch<W: WithIsa>(w: W) -> W::Output {
+    let _tokens = tokens();
+    #[cfg(target_arch = "x86_64")]
+    {
+        if W::LEVELS.avx512
+            && let Some(t) = _tokens.avx512
+        {
+            return t.vectorize(w);
+        }
+        if W::LEVELS.avx2
+            && let Some(t) = _tokens.avx2
+        {
+            return t.vectorize(w);
+        }
+    }
+    Portable.vectorize(w)
+}
+
+/// The instruction-set levels this processor has, best first (`"avx512"`, `"avx2"`,
+/// `"portable"`): the values `KSPH_ISA` can force.
+pub fn available() -> Vec<&'static str> {
+    Level::ALL
+        .into_iter()
+        .filter(|l| l.detected())
+        .map(Level::name)
+        .collect()
+}
+
+/// The level this process runs the generated kernels at: the best available one, capped by
+/// `KSPH_ISA` (read once).
+pub fn active() -> &'static str {
+    tokens().active.name()
+}
+
+/// `* f64`, `- f64` and negation through the lane operations, for the x86 lane types.
+#[cfg(target_arch = "x86_64")]
+macro_rules! scalar_ops {
+    ($t:ty) => {
+        impl Mul<f64> for $t {
+            type Output = $t;
             #[inline(always)]
-            fn $method(self, o: V) -> V {
-                let mut out = [0.0; LANES];
-                for i in 0..LANES {
-                    out[i] = self.0[i] $op o.0[i];
-                }
-                V(out)
+            fn mul(self, o: f64) -> $t {
+                self * <$t>::splat(o)
+            }
+        }
+        impl Sub<f64> for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn sub(self, o: f64) -> $t {
+                self - <$t>::splat(o)
+            }
+        }
+        impl Neg for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn neg(self) -> $t {
+                <$t>::ZERO - self
             }
         }
     };
 }
 
-portable_op!(Add, add, +);
-portable_op!(Sub, sub, -);
-portable_op!(Mul, mul, *);
-
-impl Mul<f64> for V {
-    type Output = V;
-    #[inline(always)]
-    fn mul(self, o: f64) -> V {
-        self * V::splat(o)
-    }
-}
-
-impl Sub<f64> for V {
-    type Output = V;
-    #[inline(always)]
-    fn sub(self, o: f64) -> V {
-        self - V::splat(o)
-    }
-}
-
-impl Neg for V {
-    type Output = V;
-    #[inline(always)]
-    fn neg(self) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = -self.0[i];
-        }
-        V(out)
-    }
-}
-
-impl V {
-    #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = f(self.0[i]);
-        }
-        V(out)
-    }
-
-    #[inline(always)]
-    fn zip(self, o: V, f: impl Fn(f64, f64) -> f64) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = f(self.0[i], o.0[i]);
-        }
-        V(out)
-    }
-}
-
-impl Lanes for V {
-    const ZERO: V = V([0.0; LANES]);
-
-    #[inline(always)]
-    fn splat(v: f64) -> V {
-        V([v; LANES])
-    }
-
-    #[inline(always)]
-    fn load(s: &[f64]) -> V {
-        let mut out = [0.0; LANES];
-        out.copy_from_slice(&s[..LANES]);
-        V(out)
-    }
-
-    #[inline(always)]
-    fn store(self, s: &mut [f64]) {
-        s[..LANES].copy_from_slice(&self.0);
-    }
-
-    #[inline(always)]
-    fn from_array(a: [f64; LANES]) -> V {
-        V(a)
-    }
-
-    #[inline(always)]
-    fn to_array(self) -> [f64; LANES] {
-        self.0
-    }
-
-    /// Pairwise, as accurate as a sequential sum and shorter.
-    #[inline(always)]
-    fn sum(self) -> f64 {
-        let v = self.0;
-        ((v[0] + v[4]) + (v[2] + v[6])) + ((v[1] + v[5]) + (v[3] + v[7]))
-    }
-
-    #[inline(always)]
-    fn fma(a: V, b: V, c: V) -> V {
-        a * b + c
-    }
-
-    #[inline(always)]
-    fn select_lt(self, bound: V, a: V, b: V) -> V {
-        let mut out = [0.0; LANES];
-        for i in 0..LANES {
-            out[i] = if self.0[i] < bound.0[i] { a.0[i] } else { b.0[i] };
-        }
-        V(out)
-    }
-
-    #[inline(always)]
-    fn min(self, o: V) -> V {
-        self.zip(o, |a, b| if a < b { a } else { b })
-    }
-
-    #[inline(always)]
-    fn max(self, o: V) -> V {
-        self.zip(o, |a, b| if a > b { a } else { b })
-    }
-
-    #[inline(always)]
-    fn abs(self) -> V {
-        self.map(f64::abs)
-    }
-
-    #[inline(always)]
-    fn sqrt(self) -> V {
-        self.map(f64::sqrt)
-    }
-
-    #[inline(always)]
-    fn div(self, o: V) -> V {
-        self.zip(o, |a, b| a / b)
-    }
-
-    #[inline(always)]
-    fn pow2_of_shifted(t: V) -> V {
-        t.map(|v| f64::from_bits(pow2_bits(v)))
-    }
-}
-
 #[cfg(target_arch = "x86_64")]
-pub use x86::{Avx2, Avx512};
+use scalar_ops;
 
-/// The x86-64 vector types. Their methods call intrinsics that need AVX2/FMA or AVX-512; they
-/// are only ever used by code compiled for those features and reached after the processor was
-/// checked to have them (`fast::level`).
-#[cfg(target_arch = "x86_64")]
-mod x86 {
-    use super::{Isa, LANES, Lanes};
-    use std::arch::x86_64::*;
-    use std::ops::{Add, Mul, Neg, Sub};
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-    /// AVX2 with fused multiply-add: eight lanes in two 256-bit registers.
-    pub struct Avx2;
-
-    /// AVX-512: eight lanes in one 512-bit register.
-    pub struct Avx512;
-
-    impl Isa for Avx2 {
-        type V = V2x256;
-    }
-
-    impl Isa for Avx512 {
-        type V = V512;
-    }
-
-    /// Eight lanes in two AVX registers.
-    #[derive(Clone, Copy, Debug)]
-    #[repr(C, align(64))]
-    pub struct V2x256([__m256d; 2]);
-
-    /// Eight lanes in one AVX-512 register.
-    #[derive(Clone, Copy, Debug)]
-    #[repr(transparent)]
-    pub struct V512(__m512d);
-
-    // SAFETY (every `unsafe` block below): the intrinsics need AVX2 + FMA (`V2x256`) or AVX-512F/DQ
-    // (`V512`); these types are only constructed inside functions compiled with those target
-    // features, which run only after `fast::level` detected them. Loads and stores check the
-    // slice length first.
-
-    macro_rules! binary_256 {
-        ($trait:ident, $method:ident, $f:ident) => {
-            impl $trait for V2x256 {
-                type Output = V2x256;
-                #[inline(always)]
-                fn $method(self, o: V2x256) -> V2x256 {
-                    // SAFETY: reached only after `fast::level` detected the features (module note).
-                    unsafe { V2x256([$f(self.0[0], o.0[0]), $f(self.0[1], o.0[1])]) }
-                }
-            }
+    /// Every level the processor has computes what the portable lanes compute.
+    #[test]
+    fn vector_types_agree_with_the_portable_one() {
+        let ops = Ops {
+            a: [-8.9, -3.2, -0.7, 0.0, 0.3, 1.9, 4.2, 12.5],
+            b: [0.5, -1.5, 2.0, -0.25, 3.0, 1.0, -4.0, 0.125],
         };
-    }
-
-    macro_rules! binary_512 {
-        ($trait:ident, $method:ident, $f:ident) => {
-            impl $trait for V512 {
-                type Output = V512;
-                #[inline(always)]
-                fn $method(self, o: V512) -> V512 {
-                    // SAFETY: reached only after `fast::level` detected the features (module note).
-                    unsafe { V512($f(self.0, o.0)) }
-                }
+        let want = Portable.vectorize(ops);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(t) = avx2::Avx2Fma::try_new() {
+                compare(&t.vectorize(ops), &want);
             }
-        };
-    }
-
-    binary_256!(Add, add, _mm256_add_pd);
-    binary_256!(Sub, sub, _mm256_sub_pd);
-    binary_256!(Mul, mul, _mm256_mul_pd);
-    binary_512!(Add, add, _mm512_add_pd);
-    binary_512!(Sub, sub, _mm512_sub_pd);
-    binary_512!(Mul, mul, _mm512_mul_pd);
-
-    macro_rules! scalar_ops {
-        ($t:ty) => {
-            impl Mul<f64> for $t {
-                type Output = $t;
-                #[inline(always)]
-                fn mul(self, o: f64) -> $t {
-                    self * <$t>::splat(o)
-                }
-            }
-            impl Sub<f64> for $t {
-                type Output = $t;
-                #[inline(always)]
-                fn sub(self, o: f64) -> $t {
-                    self - <$t>::splat(o)
-                }
-            }
-            impl Neg for $t {
-                type Output = $t;
-                #[inline(always)]
-                fn neg(self) -> $t {
-                    <$t>::ZERO - self
-                }
-            }
-        };
-    }
-
-    scalar_ops!(V2x256);
-    scalar_ops!(V512);
-
-    impl Lanes for V2x256 {
-        // SAFETY: an all-zero bit pattern is 0.0 in every lane.
-        const ZERO: V2x256 = unsafe { std::mem::transmute::<[f64; LANES], V2x256>([0.0; LANES]) };
-
-        #[inline(always)]
-        fn splat(v: f64) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V2x256([_mm256_set1_pd(v), _mm256_set1_pd(v)]) }
-        }
-
-        #[inline(always)]
-        fn load(s: &[f64]) -> V2x256 {
-            let s = &s[..LANES];
-            // SAFETY: reached only after `fast::level` detected the features (module note); the
-            // slice has `LANES` entries (cut above), so every access is in bounds.
-            unsafe { V2x256([_mm256_loadu_pd(s.as_ptr()), _mm256_loadu_pd(s.as_ptr().add(4))]) }
-        }
-
-        #[inline(always)]
-        fn store(self, s: &mut [f64]) {
-            let s = &mut s[..LANES];
-            // SAFETY: reached only after `fast::level` detected the features (module note); the
-            // slice has `LANES` entries (cut above), so every access is in bounds.
-            unsafe {
-                _mm256_storeu_pd(s.as_mut_ptr(), self.0[0]);
-                _mm256_storeu_pd(s.as_mut_ptr().add(4), self.0[1]);
-            }
-        }
-
-        #[inline(always)]
-        fn sum(self) -> f64 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe {
-                let s = _mm256_add_pd(self.0[0], self.0[1]);
-                let lo = _mm256_castpd256_pd128(s);
-                let hi = _mm256_extractf128_pd::<1>(s);
-                let p = _mm_add_pd(lo, hi);
-                _mm_cvtsd_f64(_mm_add_sd(p, _mm_unpackhi_pd(p, p)))
-            }
-        }
-
-        #[inline(always)]
-        fn fma(a: V2x256, b: V2x256, c: V2x256) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe {
-                V2x256([
-                    _mm256_fmadd_pd(a.0[0], b.0[0], c.0[0]),
-                    _mm256_fmadd_pd(a.0[1], b.0[1], c.0[1]),
-                ])
-            }
-        }
-
-        #[inline(always)]
-        fn select_lt(self, bound: V2x256, a: V2x256, b: V2x256) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe {
-                let m0 = _mm256_cmp_pd::<_CMP_LT_OQ>(self.0[0], bound.0[0]);
-                let m1 = _mm256_cmp_pd::<_CMP_LT_OQ>(self.0[1], bound.0[1]);
-                V2x256([
-                    _mm256_blendv_pd(b.0[0], a.0[0], m0),
-                    _mm256_blendv_pd(b.0[1], a.0[1], m1),
-                ])
-            }
-        }
-
-        #[inline(always)]
-        fn min(self, o: V2x256) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V2x256([_mm256_min_pd(self.0[0], o.0[0]), _mm256_min_pd(self.0[1], o.0[1])]) }
-        }
-
-        #[inline(always)]
-        fn max(self, o: V2x256) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V2x256([_mm256_max_pd(self.0[0], o.0[0]), _mm256_max_pd(self.0[1], o.0[1])]) }
-        }
-
-        #[inline(always)]
-        fn abs(self) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe {
-                let m = _mm256_set1_pd(-0.0);
-                V2x256([_mm256_andnot_pd(m, self.0[0]), _mm256_andnot_pd(m, self.0[1])])
-            }
-        }
-
-        #[inline(always)]
-        fn sqrt(self) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V2x256([_mm256_sqrt_pd(self.0[0]), _mm256_sqrt_pd(self.0[1])]) }
-        }
-
-        #[inline(always)]
-        fn div(self, o: V2x256) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V2x256([_mm256_div_pd(self.0[0], o.0[0]), _mm256_div_pd(self.0[1], o.0[1])]) }
-        }
-
-        #[inline(always)]
-        fn pow2_of_shifted(t: V2x256) -> V2x256 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe {
-                let shifter = _mm256_set1_epi64x(6_755_399_441_055_744.0f64.to_bits() as i64);
-                let bias = _mm256_set1_epi64x(1022);
-                let f = |v: __m256d| {
-                    let n = _mm256_sub_epi64(_mm256_castpd_si256(v), shifter);
-                    _mm256_castsi256_pd(_mm256_slli_epi64::<52>(_mm256_add_epi64(n, bias)))
-                };
-                V2x256([f(t.0[0]), f(t.0[1])])
+            if let Some(t) = avx512::Avx512::try_new() {
+                compare(&t.vectorize(ops), &want);
             }
         }
     }
 
-    impl Lanes for V512 {
-        // SAFETY: an all-zero bit pattern is 0.0 in every lane.
-        const ZERO: V512 = unsafe { std::mem::transmute::<[f64; LANES], V512>([0.0; LANES]) };
-
-        #[inline(always)]
-        fn splat(v: f64) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V512(_mm512_set1_pd(v)) }
-        }
-
-        #[inline(always)]
-        fn load(s: &[f64]) -> V512 {
-            let s = &s[..LANES];
-            // SAFETY: reached only after `fast::level` detected the features (module note); the
-            // slice has `LANES` entries (cut above), so every access is in bounds.
-            unsafe { V512(_mm512_loadu_pd(s.as_ptr())) }
-        }
-
-        #[inline(always)]
-        fn store(self, s: &mut [f64]) {
-            let s = &mut s[..LANES];
-            // SAFETY: reached only after `fast::level` detected the features (module note); the
-            // slice has `LANES` entries (cut above), so every access is in bounds.
-            unsafe { _mm512_storeu_pd(s.as_mut_ptr(), self.0) }
-        }
-
-        #[inline(always)]
-        fn sum(self) -> f64 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { _mm512_reduce_add_pd(self.0) }
-        }
-
-        #[inline(always)]
-        fn fma(a: V512, b: V512, c: V512) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V512(_mm512_fmadd_pd(a.0, b.0, c.0)) }
-        }
-
-        #[inline(always)]
-        fn select_lt(self, bound: V512, a: V512, b: V512) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe {
-                let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, bound.0);
-                V512(_mm512_mask_blend_pd(m, b.0, a.0))
-            }
-        }
-
-        #[inline(always)]
-        fn min(self, o: V512) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V512(_mm512_min_pd(self.0, o.0)) }
-        }
-
-        #[inline(always)]
-        fn max(self, o: V512) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V512(_mm512_max_pd(self.0, o.0)) }
-        }
-
-        #[inline(always)]
-        fn abs(self) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V512(_mm512_abs_pd(self.0)) }
-        }
-
-        #[inline(always)]
-        fn sqrt(self) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V512(_mm512_sqrt_pd(self.0)) }
-        }
-
-        #[inline(always)]
-        fn div(self, o: V512) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { V512(_mm512_div_pd(self.0, o.0)) }
-        }
-
-        #[inline(always)]
-        fn lt_mask(self, bound: V512) -> u8 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, bound.0) }
-        }
-
-        #[inline(always)]
-        fn compress_store(self, mask: u8, dst: &mut [f64]) -> usize {
-            let dst = &mut dst[..LANES];
-            // The register form of compress and a full store: the memory form is microcoded.
-            // SAFETY: reached only after `fast::level` detected the features (module note); the
-            // slice has `LANES` entries (cut above), so every access is in bounds.
-            unsafe { _mm512_storeu_pd(dst.as_mut_ptr(), _mm512_maskz_compress_pd(mask, self.0)) };
-            mask.count_ones() as usize
-        }
-
-        #[inline(always)]
-        fn pow2_of_shifted(t: V512) -> V512 {
-            // SAFETY: reached only after `fast::level` detected the features (module note).
-            unsafe {
-                let shifter = _mm512_set1_epi64(6_755_399_441_055_744.0f64.to_bits() as i64);
-                let n = _mm512_sub_epi64(_mm512_castpd_si512(t.0), shifter);
-                let e = _mm512_add_epi64(n, _mm512_set1_epi64(1022));
-                V512(_mm512_castsi512_pd(_mm512_slli_epi64::<52>(e)))
+    fn compare(got: &[[f64; LANES]; 6], want: &[[f64; LANES]; 6]) {
+        for (g, w) in got.iter().zip(want) {
+            for (x, y) in g.iter().zip(w) {
+                assert!((x - y).abs() <= 4.0 * f64::EPSILON * y.abs().max(1.0), "{g:?} vs {w:?}");
             }
         }
     }
 
-    #[cfg(test)]
-    mod tests {
-        use super::*;
+    #[derive(Clone, Copy)]
+    struct Ops {
+        a: [f64; LANES],
+        b: [f64; LANES],
+    }
 
-        #[test]
-        fn vector_types_agree_with_the_portable_one() {
-            let a: [f64; LANES] = [-8.9, -3.2, -0.7, 0.0, 0.3, 1.9, 4.2, 12.5];
-            let b: [f64; LANES] = [0.5, -1.5, 2.0, -0.25, 3.0, 1.0, -4.0, 0.125];
-            let p = super::super::V(a);
-            let q = super::super::V(b);
-            let want = [
-                (p * q + p).to_array(),
-                p.select_lt(q, p, q).to_array(),
-                p.abs().sqrt().to_array(),
-                (p - 1.0).exp().to_array(),
-                [p.sum(); LANES],
-                compressed(p, q),
-            ];
-            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-                // SAFETY: features checked just above.
-                let got = unsafe { avx2_ops(a, b) };
-                compare(&got, &want);
-            }
-            if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq") {
-                // SAFETY: features checked just above.
-                let got = unsafe { avx512_ops(a, b) };
-                compare(&got, &want);
-            }
-        }
-
-        fn compare(got: &[[f64; LANES]; 6], want: &[[f64; LANES]; 6]) {
-            for (g, w) in got.iter().zip(want) {
-                for (x, y) in g.iter().zip(w) {
-                    assert!((x - y).abs() <= 4.0 * f64::EPSILON * y.abs().max(1.0), "{g:?} vs {w:?}");
-                }
-            }
-        }
-
-        #[target_feature(enable = "avx2,fma")]
-        fn avx2_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 6] {
-            ops::<V2x256>(a, b)
-        }
-
-        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-        fn avx512_ops(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 6] {
-            ops::<V512>(a, b)
-        }
-
+    impl WithIsa for Ops {
+        type Output = [[f64; LANES]; 6];
         #[inline(always)]
-        fn ops<L: Lanes>(a: [f64; LANES], b: [f64; LANES]) -> [[f64; LANES]; 6] {
-            let (p, q) = (L::from_array(a), L::from_array(b));
+        fn with<S: Isa>(self, _: S) -> Self::Output {
+            let (p, q) = (S::V::from_array(self.a), S::V::from_array(self.b));
             [
-                L::fma(p, q, p).to_array(),
+                S::fma(p, q, p).to_array(),
                 p.select_lt(q, p, q).to_array(),
                 p.abs().sqrt().to_array(),
                 (p - 1.0).exp().to_array(),
@@ -716,21 +457,26 @@ mod x86 {
                 compressed(p, q),
             ]
         }
-
-        /// The lanes of `p` below `q`, compressed, then their count in every remaining lane.
-        #[inline(always)]
-        fn compressed<L: Lanes>(p: L, q: L) -> [f64; LANES] {
-            let mut d = [0.0; LANES];
-            let k = p.compress_store(p.lt_mask(q), &mut d);
-            d[k..].fill(k as f64);
-            d
-        }
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+    /// The lanes of `p` below `q`, compressed, then their count in every remaining lane.
+    #[inline(always)]
+    fn compressed<L: Lanes>(p: L, q: L) -> [f64; LANES] {
+        let mut d = [0.0; LANES];
+        let k = p.compress_store(p.lt_mask(q), &mut d);
+        d[k..].fill(k as f64);
+        d
+    }
+
+    #[test]
+    fn levels_parse_by_name_and_the_active_one_is_available() {
+        for l in Level::ALL {
+            assert_eq!(Level::parse(l.name()), Some(l));
+        }
+        assert_eq!(Level::parse("sse9"), None);
+        assert!(available().contains(&active()), "{} not in {:?}", active(), available());
+        assert_eq!(available().last(), Some(&"portable"));
+    }
 
     #[test]
     fn compress_keeps_the_marked_lanes_in_order() {

@@ -7,12 +7,13 @@
 
 use crate::kernel::Kernel;
 use crate::search::neighbourhood::Neighbourhood;
-use crate::simd::{Isa, LANES, Lanes};
+use crate::simd::{self, Isa, LANES, Lanes, WithIsa};
 use crate::solve::batch::Batch;
 use crate::solve::generated::{self, Pair, Source};
 use crate::solve::refine::{self, Refinement};
 use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, finite_or_fail, rescale, unscale};
 use crate::status::Status;
+use std::marker::PhantomData;
 
 /// Copies the neighbourhood into the batch and computes, lane by lane, the scaled offsets
 /// `y_j = (x_j − x)/H` and radial values `G_{m,j} = σ ΔΩ_j h_j^{-d} (H/h_j)^{2m} F_m(q_j)`
@@ -588,77 +589,62 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
     finite_or_fail(weights, Some(fac.rcond)).with_lambda(lambda)
 }
 
-/// Instruction-set levels and the per-level entry points.
-mod isa {
-    /// The best level this processor supports, detected once.
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-    pub(crate) enum Level {
-        Baseline,
-        #[cfg(target_arch = "x86_64")]
-        Avx2,
-        #[cfg(target_arch = "x86_64")]
-        Avx512,
-    }
+/// A job that runs a generated pair's kernels at any instruction-set level.
+pub(crate) trait PairJob {
+    type Output;
+    fn run<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa>(self) -> Self::Output;
+}
 
-    pub(crate) fn level() -> Level {
-        use std::sync::OnceLock;
-        static LEVEL: OnceLock<Level> = OnceLock::new();
-        *LEVEL.get_or_init(|| {
-            #[cfg(target_arch = "x86_64")]
-            {
-                if std::env::var_os("KSPH_NO_SIMD").is_none() {
-                    if is_x86_feature_detected!("avx512f")
-                        && is_x86_feature_detected!("avx512dq")
-                        && is_x86_feature_detected!("avx512vl")
-                        && is_x86_feature_detected!("fma")
-                    {
-                        return Level::Avx512;
-                    }
-                    if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-                        return Level::Avx2;
-                    }
-                }
-            }
-            Level::Baseline
-        })
+/// A [`PairJob`] with its pair chosen: what [`simd::dispatch`] runs at the active level.
+pub(crate) struct AtLevel<J, P, const D: usize, const G: usize, const M: usize>(J, PhantomData<P>);
+
+impl<J: PairJob, P: Pair<D, G, M>, const D: usize, const G: usize, const M: usize> WithIsa for AtLevel<J, P, D, G, M> {
+    type Output = J::Output;
+
+    #[inline(always)]
+    fn with<S: Isa>(self, _isa: S) -> J::Output {
+        self.0.run::<D, G, M, P, S>()
     }
 }
 
-pub(crate) use isa::{Level, level};
+/// Runs `job` on pair `P` through [`simd::dispatch`]: once per batch or group, at every level.
+#[inline]
+pub(crate) fn at_level<J: PairJob, const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(
+    job: J,
+) -> J::Output {
+    simd::dispatch(AtLevel::<J, P, D, G, M>(job, PhantomData))
+}
 
-/// Defines, for a job type and a generic `run::<D, G, M, P, I>(job)`, one entry point per
-/// instruction-set level and the [`PairVisitor`] that picks among them at run time.
+/// Makes a job type with a generic `run::<D, G, M, P, I>(job)` a [`PairJob`] and the
+/// [`PairVisitor`](crate::solve::generated::PairVisitor) that runs it through
+/// [`simd::dispatch`]. (The three instance names are no longer used: `simd/` compiles the
+/// instances; they stay so that callers need not change.)
 macro_rules! per_level {
     ($job:ident, $run:ident, $avx512:ident, $avx2:ident, $baseline:ident, $out:ty) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-        fn $avx512<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::simd::Avx512>(job)
-        }
+        impl $crate::solve::fast::PairJob for $job<'_> {
+            type Output = $out;
 
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        fn $avx2<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::simd::Avx2>(job)
-        }
-
-        fn $baseline<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(job: $job<'_>) -> $out {
-            $run::<D, G, M, P, crate::simd::Baseline>(job)
+            #[inline(always)]
+            fn run<
+                const D: usize,
+                const G: usize,
+                const M: usize,
+                P: $crate::solve::generated::Pair<D, G, M>,
+                I: $crate::simd::Isa,
+            >(
+                self,
+            ) -> $out {
+                $run::<D, G, M, P, I>(self)
+            }
         }
 
         impl $crate::solve::generated::PairVisitor for $job<'_> {
             type Output = $out;
 
-            fn visit<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>>(self) -> $out {
-                match $crate::solve::fast::level() {
-                    // SAFETY: `level()` returned these levels only after detecting the features.
-                    #[cfg(target_arch = "x86_64")]
-                    $crate::solve::fast::Level::Avx512 => unsafe { $avx512::<D, G, M, P>(self) },
-                    // SAFETY: as above, AVX2 and FMA were detected.
-                    #[cfg(target_arch = "x86_64")]
-                    $crate::solve::fast::Level::Avx2 => unsafe { $avx2::<D, G, M, P>(self) },
-                    $crate::solve::fast::Level::Baseline => $baseline::<D, G, M, P>(self),
-                }
+            fn visit<const D: usize, const G: usize, const M: usize, P: $crate::solve::generated::Pair<D, G, M>>(
+                self,
+            ) -> $out {
+                $crate::solve::fast::at_level::<_, D, G, M, P>(self)
             }
         }
     };

@@ -7,6 +7,7 @@
 use crate::kernel::Kernel;
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::Neighbourhood;
+use crate::simd::{Isa, Levels, WithIsa};
 use crate::solve::batch::Batch;
 use crate::solve::refine::Refinement;
 use crate::solve::{fast, reference};
@@ -251,30 +252,30 @@ fn consistent(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]]) -> bool 
         return false;
     }
     let shortest = fields.iter().map(|f| f.len()).min().unwrap_or(usize::MAX);
-    match crate::solve::fast::level() {
-        // SAFETY: `level()` returned this level only after detecting the features.
-        #[cfg(target_arch = "x86_64")]
-        crate::solve::fast::Level::Avx512 => unsafe { neighbours_valid_avx512(nb, shortest) },
-        _ => neighbours_valid(nb, shortest),
-    }
+    crate::simd::dispatch(NeighboursValid { nb, shortest })
 }
 
 /// The per-neighbour half of [`consistent`]: one pass per array with `&` rather than `&&`, so
 /// that there is no early exit to predict and each pass vectorises (compiled for AVX-512 where
 /// the processor has it, this check costs a few per cent of a solve).
-#[inline(always)]
-fn neighbours_valid(nb: &Neighbourhood, shortest: usize) -> bool {
-    let all = |v: &[f64], ok: fn(f64) -> bool| v.iter().fold(true, |acc, &x| acc & ok(x));
-    all(&nb.h, |h| (h > 0.0) & (h < f64::INFINITY))
-        & all(&nb.volume, |v| (0.0..f64::INFINITY).contains(&v))
-        & all(nb.offset.as_flattened(), |o| o.abs() < f64::INFINITY)
-        & nb.index.iter().fold(true, |acc, &j| acc & ((j as usize) < shortest))
+struct NeighboursValid<'a> {
+    nb: &'a Neighbourhood,
+    shortest: usize,
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-fn neighbours_valid_avx512(nb: &Neighbourhood, shortest: usize) -> bool {
-    neighbours_valid(nb, shortest)
+impl WithIsa for NeighboursValid<'_> {
+    type Output = bool;
+    const LEVELS: Levels = Levels::AVX512_OR_PORTABLE;
+
+    #[inline(always)]
+    fn with<S: Isa>(self, _isa: S) -> bool {
+        let NeighboursValid { nb, shortest } = self;
+        let all = |v: &[f64], ok: fn(f64) -> bool| v.iter().fold(true, |acc, &x| acc & ok(x));
+        all(&nb.h, |h| (h > 0.0) & (h < f64::INFINITY))
+            & all(&nb.volume, |v| (0.0..f64::INFINITY).contains(&v))
+            & all(nb.offset.as_flattened(), |o| o.abs() < f64::INFINITY)
+            & nb.index.iter().fold(true, |acc, &j| acc & ((j as usize) < shortest))
+    }
 }
 
 /// Derivatives of several fields at one target: `out[f * rows + i]` is kept derivative `i` of
