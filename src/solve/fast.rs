@@ -9,9 +9,11 @@ use crate::kernel::Kernel;
 use crate::search::neighbourhood::Neighbourhood;
 use crate::simd::{self, Isa, LANES, Lanes, WithIsa};
 use crate::solve::batch::Batch;
+use crate::solve::conditioning::{DATA_STEPS, FieldScale, finite_or_fail, rescale, unscale, worst};
 use crate::solve::generated::{self, Pair, Source};
 use crate::solve::refine::{self, Refinement};
-use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, Workspace, finite_or_fail, rescale, unscale};
+use crate::solve::spec::{Method, Outcome, SystemSpec};
+use crate::solve::workspace::Workspace;
 use crate::status::Status;
 use std::marker::PhantomData;
 
@@ -351,14 +353,6 @@ fn amplification_plain<I: Isa>(w: &[f64], stride: usize, rows: &[usize]) -> f64 
     }))
 }
 
-/// The largest of `sums`, or NaN if any is NaN (an overflowed inverse must not pass a threshold).
-pub(crate) fn worst(sums: impl Iterator<Item = f64>) -> f64 {
-    sums.fold(
-        0.0,
-        |m: f64, s| if s.is_nan() || m.is_nan() { f64::NAN } else { m.max(s) },
-    )
-}
-
 /// `y^α/α!` for every unknown `α` at one scaled offset.
 #[inline(always)]
 fn monomials<const M: usize>(indices: &[[u8; 3]; M], y: [f64; 3]) -> [f64; M] {
@@ -432,11 +426,6 @@ fn correct_against_data<const D: usize, const G: usize, const M: usize, P: Pair<
         last = size;
     }
 }
-
-/// The most steps of refinement against the data: each gains a factor of about `ε κ₁(Â)`, so
-/// four reach full accuracy for every `rcond` above the default threshold (`ε κ₁ ≤ 2e-4`, and
-/// `(2e-4)^4 ≈ 2e-15`).
-pub(crate) const DATA_STEPS: usize = 4;
 
 /// Factors `Â`, checks its condition and (where asked) its amplification, solves for every
 /// right-hand side in `b` and writes the kept derivatives, unscaled (docs/method.md §4), into

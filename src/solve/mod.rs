@@ -7,11 +7,20 @@
 //! every size.
 //!
 //! Imports the foundation, the SIMD layer and neighbour search, never evaluation or audit.
+//!
+//! Inside, the files import one way: `system.rs` (validation, choice of path, the public
+//! re-exports) → `fast.rs` (→ `batch.rs`, `generated/`) and `reference.rs` → the shared
+//! `spec.rs` (what to compute, the outcome), `conditioning.rs` (scaling, the finite check,
+//! refinement steps), `workspace.rs`, `refine.rs`, `lu.rs`. The reference path, the oracle,
+//! imports nothing of the generated path it checks.
 
 pub(crate) mod batch;
+pub(crate) mod conditioning;
 pub(crate) mod fast;
 pub(crate) mod generated;
 pub mod lu;
 pub mod reference;
 pub mod refine;
+pub(crate) mod spec;
 pub mod system;
+pub(crate) mod workspace;

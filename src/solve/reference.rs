@@ -5,8 +5,9 @@
 use crate::kernel::{self, Kernel, derivatives};
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::Neighbourhood;
+use crate::solve::conditioning::{DATA_STEPS, FieldScale, finite_or_fail, rescale, unscale, worst};
 use crate::solve::refine::{self, Refinement};
-use crate::solve::system::{FieldScale, Method, Outcome, SystemSpec, finite_or_fail, rescale, unscale};
+use crate::solve::spec::{Method, Outcome, SystemSpec};
 use crate::status::Status;
 use nalgebra::{DMatrix, DVector};
 
@@ -82,7 +83,7 @@ fn field_vector(nb: &Neighbourhood, field: &[f64]) -> (DVector<f64>, FieldScale)
 /// `Λ̂ = max_α Σ_j |Φ̂_{αj}|` over the kept rows of the scaled weights `Φ̂ = Â⁻¹ W`
 /// (docs/method.md §10), summed in neighbour order.
 fn amplification(phi: &DMatrix<f64>, rows: &[usize]) -> f64 {
-    crate::solve::fast::worst(rows.iter().map(|&r| phi.row(r).iter().map(|v| v.abs()).sum()))
+    worst(rows.iter().map(|&r| phi.row(r).iter().map(|v| v.abs()).sum()))
 }
 
 /// The kept-row amplification of the scaled system, and whether it passes the threshold; `None`
@@ -174,7 +175,7 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
             // r_j = f_j − Σ_α ĉ_α y_j^α/α! in twice the working precision, projected like the
             // data, solved with the same factors, while the correction shrinks.
             let mut last = f64::INFINITY;
-            for _ in 0..crate::solve::fast::DATA_STEPS {
+            for _ in 0..DATA_STEPS {
                 let r = DVector::from_iterator(
                     nb.len(),
                     (0..nb.len()).map(|j| {
