@@ -10,7 +10,15 @@
 //!
 //! ```sh
 //! cargo run --release -p ksph-studies --example release_agreement
+//! # every instruction-set level this processor has, one run each (what .ci/run does):
+//! for l in $(target/release/examples/release_agreement --available); do
+//!   KSPH_ISA=$l target/release/examples/release_agreement
+//! done
 //! ```
+//!
+//! It prints the level it ran at (`ksph::isa::active`); with `KSPH_ISA` set to a level the
+//! processor has, a run at any other level is a failure, so a loop over `--available` checks
+//! each level's generated code.
 //!
 //! Bounds (tests/agreement.rs): `|r₁/r₂ − 1| ≤ max(10⁻⁶, 100 ε κ)` for `rcond`, and per scaled
 //! derivative `|c₁ − c₂| H^{|α|} ≤ 2 (n + 4M) ε κ (max|f| + max_α |c_α| H^{|α|})`, with `κ` the
@@ -95,6 +103,21 @@ fn pair(d: usize, k: u32) -> Pair {
 }
 
 fn main() {
+    if std::env::args().nth(1).as_deref() == Some("--available") {
+        for level in ksph::isa::available() {
+            println!("{level}");
+        }
+        return;
+    }
+    let level = ksph::isa::active();
+    println!("instruction set: {level} (available: {})", ksph::isa::available().join(", "));
+    if let Ok(want) = std::env::var("KSPH_ISA")
+        && ksph::isa::available().contains(&want.as_str())
+        && want != level
+    {
+        eprintln!("release_agreement: KSPH_ISA={want} but the generated code ran at {level}");
+        std::process::exit(1);
+    }
     let mut failed = false;
     println!("generated against reference, optimised build: worst difference / bound per (d, k)");
     for &(d, k) in ksph::generated::GENERATED_PAIRS {
@@ -113,7 +136,7 @@ fn main() {
         );
     }
     if failed {
-        eprintln!("release_agreement: the optimised generated path disagrees with the reference path");
+        eprintln!("release_agreement: the optimised generated path ({level}) disagrees with the reference path");
         std::process::exit(1);
     }
 }

@@ -6,6 +6,7 @@ mod common;
 mod extremes;
 mod fast_gauss;
 mod fuzz;
+mod isa;
 mod kernels;
 mod layers;
 mod periodic;

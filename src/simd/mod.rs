@@ -327,7 +327,10 @@ fn tokens() -> &'static Tokens {
             Level::Portable
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let active = Level::Portable;
+        let active = {
+            let _ = cap;
+            Level::Portable
+        };
         Tokens {
             active,
             #[cfg(target_arch = "x86_64")]

@@ -2,7 +2,7 @@
 //! moment-based assembly and LU of the target's `(d, k)` pair (docs/method.md §3–§5).
 //!
 //! Everything from the batch to the solution is inlined into one function per instruction-set
-//! level ([`isa`]), so the same generated code runs with AVX-512 or AVX2 and fused multiply-adds
+//! level (through [`simd::dispatch`], see [`per_level`]), so the same generated code runs with AVX-512 or AVX2 and fused multiply-adds
 //! where the processor has them, and with baseline SSE2 elsewhere.
 
 use crate::kernel::Kernel;
