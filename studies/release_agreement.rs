@@ -110,7 +110,10 @@ fn main() {
         return;
     }
     let level = ksph::isa::active();
-    println!("instruction set: {level} (available: {})", ksph::isa::available().join(", "));
+    println!(
+        "instruction set: {level} (available: {})",
+        ksph::isa::available().join(", ")
+    );
     if let Ok(want) = std::env::var("KSPH_ISA")
         && ksph::isa::available().contains(&want.as_str())
         && want != level

@@ -197,7 +197,7 @@ fn pow2_bits(t: f64) -> u64 {
 /// level tokens.
 pub trait Isa: Copy + 'static {
     type V: Lanes;
-    /// The level's name in [`available`], [`active`] and `KSPH_ISA`.
+    /// Which level this is (its name is what [`available`], [`active`] and `KSPH_ISA` use).
     const LEVEL: Level;
 
     /// `a · b + c` (for the generated code's brevity).
