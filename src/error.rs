@@ -103,10 +103,153 @@ pub enum Error {
     BadTolerance { value: f64 },
     #[error("the fast Gauss transform serves the kernel gaussian-uncut, not {kernel}{hint}")]
     FastGaussKernel { kernel: &'static str, hint: &'static str },
-    #[error("the fast Gauss transform cannot serve order {order} at tolerance {tolerance:e}: {why}")]
+    #[error(
+        "the fast Gauss transform cannot serve order {order} at tolerance {tolerance:e}: {why}; lower the order or loosen the tolerance"
+    )]
     FastGaussOrder { order: u32, tolerance: f64, why: String },
     #[error("the fast Gauss transform does not support {what}")]
+    /// A request the backend cannot serve whatever the configuration (stencils).
     FastGaussUnsupported { what: &'static str },
+    #[error("the fast Gauss transform does not support {what}")]
+    /// A configuration option the backend cannot serve: `with` names the option, `what` says
+    /// what it asked for (`iterative refinement`, `adaptive support`, …).
+    FastGaussConflict { with: Param, what: &'static str },
     #[error("the curl is not defined in {dim}-D (it is a scalar, the vorticity, in 2-D and a vector in 3-D)")]
     CurlDimension { dim: usize },
+}
+
+/// What an [`Error`] is about: a configuration field, a part of the request or an input. The
+/// library's message is complete on its own; a front end prints it after its own name for the
+/// parameter (`--rcond-min`, `rcond_min`), so that no refusal is written twice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Param {
+    /// `Config::kernel`.
+    Kernel,
+    /// `Config::order`.
+    Order,
+    /// The one smoothing length of `Smoothing::Fixed(h)`.
+    SmoothingLength,
+    /// The neighbour count of `Smoothing::Adaptive`.
+    Neighbours,
+    /// `Config::method` (plain SPH or corrected).
+    Method,
+    /// `Config::backend`: the fast Gauss transform's tolerance, or a request it cannot serve.
+    Backend,
+    /// `Config::rcond_min`.
+    RcondMin,
+    /// `Config::lambda_max`.
+    LambdaMax,
+    /// `Config::amplification` (on without a `lambda_max`).
+    Amplification,
+    /// The derivatives and columns asked for: `Config::derivatives`, `columns`,
+    /// `vector_columns`, a `Request`'s names.
+    Derivatives,
+    /// `Config::vectors`: the vector fields among the fields.
+    Vectors,
+    /// `Config::refine`.
+    Refine,
+    /// `Config::fallback`.
+    Fallback,
+    /// `Config::support` (its growth and limit).
+    Support,
+    /// The particles' coordinates (and their dimension).
+    Positions,
+    /// The particles' volumes.
+    Volumes,
+    /// The per-particle smoothing lengths (`Smoothing::PerParticle`).
+    SmoothingLengths,
+    /// The fields evaluated (one value per particle each).
+    Fields,
+    /// The targets' coordinates.
+    Targets,
+    /// The periodic box.
+    PeriodicBox,
+}
+
+impl Param {
+    /// Every parameter, for the tables that name them (each front end has one).
+    pub const ALL: [Param; 20] = [
+        Param::Kernel,
+        Param::Order,
+        Param::SmoothingLength,
+        Param::Neighbours,
+        Param::Method,
+        Param::Backend,
+        Param::RcondMin,
+        Param::LambdaMax,
+        Param::Amplification,
+        Param::Derivatives,
+        Param::Vectors,
+        Param::Refine,
+        Param::Fallback,
+        Param::Support,
+        Param::Positions,
+        Param::Volumes,
+        Param::SmoothingLengths,
+        Param::Fields,
+        Param::Targets,
+        Param::PeriodicBox,
+    ];
+}
+
+impl Error {
+    /// The parameter this error is about, where there is one (`None` for limits of the machinery,
+    /// such as an MPI message too long). A refusal that involves two parameters names the one to
+    /// change: a smoothing length too wide for the periodic box names the smoothing length.
+    pub fn parameter(&self) -> Option<Param> {
+        use Param as P;
+        Some(match self {
+            Error::EmptyParticleSet | Error::Dimension { .. } => P::Positions,
+            Error::Length { what, .. } => return length_parameter(what),
+            Error::NonFinite { what, item, .. } => match *item {
+                "target" => P::Targets,
+                "particle" if what.starts_with("coordinate") => P::Positions,
+                "particle" if what.starts_with("volume") => P::Volumes,
+                "particle" if what.starts_with("smoothing length") => P::SmoothingLengths,
+                "particle" if what.starts_with("the value of field") => P::Fields,
+                _ => return None,
+            },
+            Error::NonPositiveVolume { .. } => P::Volumes,
+            Error::NonPositiveSmoothingLength { .. } | Error::MissingSmoothingLengths => P::SmoothingLengths,
+            Error::BadSmoothingLength { .. } => P::SmoothingLength,
+            Error::UnknownKernel { .. } | Error::FastGaussKernel { .. } => P::Kernel,
+            Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } | Error::FastGaussOrder { .. } => P::Order,
+            Error::TooFewNeighboursRequested { .. } => P::Neighbours,
+            Error::TargetDimension { .. } => P::Targets,
+            Error::BadDerivative { .. }
+            | Error::UnknownQuantity { .. }
+            | Error::OrderBelowRequest { .. }
+            | Error::CurlDimension { .. } => P::Derivatives,
+            Error::BadThreshold { .. } => P::RcondMin,
+            Error::BadSupportGrowth { .. } => P::Support,
+            Error::BadLambdaThreshold { .. } => P::LambdaMax,
+            Error::BadBox { .. } | Error::OutsideBox { .. } => P::PeriodicBox,
+            Error::SupportExceedsBox { item, .. } => match item {
+                None => P::SmoothingLength,
+                Some(("target", _)) => P::Neighbours,
+                Some(_) => P::SmoothingLengths,
+            },
+            Error::BadVector { .. } | Error::NeedsVector { .. } => P::Vectors,
+            Error::BadTolerance { .. } | Error::FastGaussUnsupported { .. } => P::Backend,
+            Error::FastGaussConflict { with, .. } => *with,
+        })
+    }
+}
+
+/// Which input a length mismatch is about, from the `what` its layer wrote (`the volumes`,
+/// `field 2`, `the particle coordinates (2 per particle)`, …).
+fn length_parameter(what: &str) -> Option<Param> {
+    const PREFIXES: [(&str, Param); 6] = [
+        ("the particle ", Param::Positions),
+        ("the target ", Param::Targets),
+        ("the volumes", Param::Volumes),
+        ("the smoothing lengths", Param::SmoothingLengths),
+        ("field ", Param::Fields),
+        ("the periodic box", Param::PeriodicBox),
+    ];
+    PREFIXES
+        .iter()
+        .find(|(p, _)| what.starts_with(p))
+        .map(|&(_, param)| param)
 }

@@ -80,7 +80,7 @@ pub mod neighbours {
 }
 
 pub use approximator::{Approximator, Config, Fallback, Support};
-pub use error::Error;
+pub use error::{Error, Param};
 pub use evaluation::Evaluation;
 pub use generated::is_generated;
 pub use kernel::{Kernel, KernelKind};

@@ -8,6 +8,7 @@ mod fast_gauss;
 mod fuzz;
 mod kernels;
 mod layers;
+mod parameter;
 mod periodic;
 mod reproduction;
 mod request;

@@ -2,7 +2,7 @@
 //! library's `Approximator` over them (cheap: validation and the kernel's tables) with the
 //! derivatives the call asks for, and runs it with the GIL released.
 
-use crate::errors::{config_error, input_error, value_error};
+use crate::errors::{error, input_error, value_error};
 use crate::output::Columns;
 use crate::stencils::NativeStencils;
 use crate::threads::Threads;
@@ -66,14 +66,12 @@ impl NativeApproximator {
             return Ok(self.config.clone());
         };
         let dim = self.particles.dim();
-        let request: Request = list.parse().map_err(|e| config_error(&e))?;
-        let order = request
-            .order_with(Some(self.config.order))
-            .map_err(|e| config_error(&e))?;
+        let request: Request = list.parse().map_err(|e| error(&e))?;
+        let order = request.order_with(Some(self.config.order)).map_err(|e| error(&e))?;
         debug_assert_eq!(order, self.config.order);
         // Vector operators (`divergence`, `curl`, …) need vector fields, which the package does
         // not take yet: refused by name rather than silently dropped.
-        if !request.vector_columns(dim).map_err(|e| config_error(&e))?.is_empty() {
+        if !request.vector_columns(dim).map_err(|e| error(&e))?.is_empty() {
             let name = list
                 .split(',')
                 .map(str::trim)
@@ -84,13 +82,13 @@ impl NativeApproximator {
                  yet (ask for the components' derivatives, e.g. derivs=\"gradient\")"
             )));
         }
-        let derivatives = request.derivatives(dim).map_err(|e| config_error(&e))?;
-        let columns = request.columns(dim).map_err(|e| config_error(&e))?;
+        let derivatives = request.derivatives(dim).map_err(|e| error(&e))?;
+        let columns = request.columns(dim).map_err(|e| error(&e))?;
         Ok(self.config.clone().derivatives(derivatives).columns(columns))
     }
 
     fn approximator(&self, derivs: Option<&str>) -> PyResult<Approximator<'_>> {
-        Approximator::new(&self.particles, self.config(derivs)?).map_err(|e| config_error(&e))
+        Approximator::new(&self.particles, self.config(derivs)?).map_err(|e| error(&e))
     }
 
     /// The particles' coordinates, row-major (the targets when none are given).
@@ -137,18 +135,16 @@ impl NativeApproximator {
             .as_ref()
             .map(|v| contiguous("smoothing_lengths", v))
             .transpose()?;
-        let kind: KernelKind = kernel.parse().map_err(|e| config_error(&e))?;
+        let kind: KernelKind = kernel.parse().map_err(|e| error(&e))?;
         // Validation reads every number: without the GIL for large sets.
         let start = Instant::now();
         let particles = py.detach(|| -> PyResult<ParticleSet> {
-            let mut set = ParticleSet::new(dim, coords).map_err(|e| value_error("positions", e))?;
+            let mut set = ParticleSet::new(dim, coords).map_err(|e| error(&e))?;
             if let Some(v) = volumes {
-                set = set.with_volumes(v.to_vec()).map_err(|e| value_error("volumes", e))?;
+                set = set.with_volumes(v.to_vec()).map_err(|e| error(&e))?;
             }
             if let Some(hs) = hs {
-                set = set
-                    .with_smoothing_lengths(hs.to_vec())
-                    .map_err(|e| value_error("smoothing_lengths", e))?;
+                set = set.with_smoothing_lengths(hs.to_vec()).map_err(|e| error(&e))?;
             }
             Ok(set)
         })?;

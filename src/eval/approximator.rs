@@ -1,63 +1,23 @@
 //! The public entry point: a particle set, a configuration, and evaluation of fields or stencils
 //! at many targets in parallel.
 
-use crate::error::Error;
+pub use crate::eval::config::{Config, Fallback, MAX_ORDER, Support};
+pub use crate::eval::path::Path;
+
+use crate::error::{Error, Param};
 use crate::eval::evaluation::Evaluation;
-use crate::eval::request::{Column, Vector, VectorColumn};
+use crate::eval::request::Column;
 use crate::eval::stencil::Stencils;
-use crate::kernel::{Kernel, KernelKind};
+use crate::kernel::Kernel;
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::{self, GatherScratch, Neighbourhood, Smoothing};
 use crate::search::particles::{self, ParticleSet};
-use crate::solve::refine::Refinement;
-use crate::solve::system::{self, Backend, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, Workspace};
+use crate::solve::system::{self, Backend, Method, Outcome, SystemSpec, Workspace};
 use crate::status::Status;
 use rayon::prelude::*;
 
-/// The highest order accepted (`M = 286` unknowns in 3-D); generated code covers the orders used
-/// in practice and the reference path the rest.
-pub const MAX_ORDER: u32 = 10;
-
 /// Targets handed to one worker at a time.
 const CHUNK: usize = 256;
-
-/// What `Backend::FastGauss` needs, checked before any work (docs/fast-gauss.md, "What it
-/// serves"): a tolerance in (0, 1), the uncut Gaussian, a fixed `h`, an order whose moments the
-/// expansion can serve at that tolerance, and none of the options that need per-neighbour weights.
-fn check_fast_gauss(config: &Config, particles: &ParticleSet, tolerance: f64, dim: usize) -> Result<(), Error> {
-    crate::fast_gauss::check_tolerance(tolerance)?;
-    if config.kernel != KernelKind::GaussianUncut {
-        let hint = crate::fast_gauss::kernel_hint(config.kernel);
-        return Err(Error::FastGaussKernel {
-            kernel: config.kernel.name(),
-            hint,
-        });
-    }
-    crate::fast_gauss::plan_for_order(tolerance, dim, config.order)?;
-    let unsupported = |what| Err(Error::FastGaussUnsupported { what });
-    if !matches!(config.smoothing, Smoothing::Fixed(_)) {
-        return unsupported(crate::fast_gauss::ONE_WIDTH_ONLY);
-    }
-    if config.method != Method::Corrected {
-        return unsupported("plain SPH (it serves the corrected method)");
-    }
-    if particles.periodic_box().is_some() {
-        return unsupported("periodic boxes");
-    }
-    if config.amplification {
-        return unsupported("the amplification indicator (it forms no per-neighbour weights)");
-    }
-    if config.refine != Refinement::None {
-        return unsupported("iterative refinement");
-    }
-    if config.fallback != Fallback::None {
-        return unsupported("the lower-order fallback");
-    }
-    if config.support != Support::Fixed {
-        return unsupported("adaptive support");
-    }
-    Ok(())
-}
 
 /// One chunk of targets and its output slices, as the parallel loop hands them out.
 type ChunkItem<'a> = (
@@ -67,216 +27,6 @@ type ChunkItem<'a> = (
         &'a mut [u32],
     ),
 );
-
-/// What to compute: kernel, order, smoothing length, method and thresholds.
-#[derive(Clone, Debug, PartialEq)]
-#[non_exhaustive]
-pub struct Config {
-    pub kernel: KernelKind,
-    pub order: u32,
-    pub smoothing: Smoothing,
-    pub method: Method,
-    pub backend: Backend,
-    /// Targets whose `1/κ₁(Â)` is below this are [`crate::Status::IllConditioned`].
-    pub rcond_min: f64,
-    /// Where [`Config::amplification`](struct.Config.html#structfield.amplification) is on,
-    /// targets whose amplification indicator `Λ̂` (docs/method.md §10) is above this are
-    /// [`crate::Status::UnstableStencil`]. `None` (the default): [`system::default_lambda_max`] of
-    /// the highest kept derivative order, `10^{m+1}`; `Some(f64::INFINITY)` reports `Λ̂` without
-    /// judging it. Must be positive (the value row alone has `Λ̂ ≥ 1`: its weights sum to 1).
-    pub lambda_max: Option<f64>,
-    /// Compute the amplification indicator `Λ̂` at every target and judge it against
-    /// `lambda_max` (off by default: it costs about half an evaluation again, docs/performance.md,
-    /// "The amplification indicator"). Off, no target is judged by `Λ̂` and
-    /// [`Evaluation::lambda`] is `None`. [`Config::lambda_max`](Config::lambda_max()) turns it on.
-    pub amplification: bool,
-    /// The derivatives to keep (`None`: all up to `order`).
-    pub derivatives: Option<Vec<MultiIndex>>,
-    /// The columns the caller reads ([`crate::Request::columns`], [`Column::value`]; `None`: one
-    /// per kept derivative). A column that sums derivatives (the Laplacian) is checked like a
-    /// derivative: where the sum overflows `f64` though every part is finite, the target is
-    /// [`Status::NonFinite`] and has no numbers (docs/method.md §9). Every part of every column must
-    /// be kept.
-    pub columns: Option<Vec<Column>>,
-    /// The vector fields among the fields (docs/method.md §11): each names `dim` fields of an
-    /// evaluation, its components in axis order. Checked when the `Approximator` is built (one
-    /// component per axis, no field twice) and at evaluation (every component among the fields).
-    pub vectors: Vec<Vector>,
-    /// The columns the caller reads per vector ([`crate::Request::vector_columns`],
-    /// [`VectorColumn::value`]): where one overflows `f64` though every term is finite, the
-    /// target is [`Status::NonFinite`], as for [`Config::columns`](struct.Config.html#structfield.columns).
-    /// Every term must be kept; a vector column needs at least one vector.
-    pub vector_columns: Vec<VectorColumn>,
-    /// One step of iterative refinement per solve ([`Refinement`]; off by default):
-    /// [`Refinement::Compensated`] refines the solve of the assembled system,
-    /// [`Refinement::Data`] the fit to the data (docs/stability.md, "Accuracy helpers"). Applies to
-    /// [`Approximator::evaluate`], not to stencils; plain SPH has no system to refine.
-    pub refine: Refinement,
-    /// What to do with targets that fail at `order` ([`Fallback::None`] by default).
-    pub fallback: Fallback,
-    /// Whether a failing target may see more particles ([`Support::Fixed`] by default).
-    pub support: Support,
-}
-
-/// The cure at boundaries (docs/stability.md, "Adaptive support"): a target that is
-/// `too_few_neighbors`, `ill_conditioned` or `unstable_stencil` is solved again with a larger
-/// smoothing length, `h · growth^i` for `i = 1, 2, …` while `growth^i ≤ max_factor`, and keeps the
-/// first that is `ok` ([`Evaluation::scale`] is then the `h` used). A wider support sees more
-/// particles, which is what a target at a face or corner lacks; it also widens the truncation
-/// error by `growth^{i(k+1)}`, which is why it is opt-in and bounded.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[non_exhaustive]
-pub enum Support {
-    /// One smoothing length per target, as the [`Smoothing`] says (the default).
-    #[default]
-    Fixed,
-    /// Grow `h` at failing targets, by `growth > 1` per step up to `max_factor` times the original
-    /// (`Support::adaptive()`: 1.25 and 2). Applies to [`Smoothing::Fixed`] and
-    /// [`Smoothing::Adaptive`] (whose per-target `h` grows), to [`Approximator::evaluate`] and
-    /// not to plain SPH or stencils.
-    Adaptive { growth: f64, max_factor: f64 },
-}
-
-impl Support {
-    /// `Adaptive { growth: 1.25, max_factor: 2.0 }`: at most three retries (1.25, 1.5625, 1.95).
-    pub fn adaptive() -> Support {
-        Support::Adaptive {
-            growth: 1.25,
-            max_factor: 2.0,
-        }
-    }
-
-    /// The factors to try, in order.
-    fn factors(self) -> Vec<f64> {
-        match self {
-            Support::Fixed => Vec::new(),
-            Support::Adaptive { growth, max_factor } => {
-                let mut out = Vec::new();
-                let mut f = growth;
-                while f <= max_factor * (1.0 + 1e-12) && out.len() < 64 {
-                    out.push(f);
-                    f *= growth;
-                }
-                out
-            }
-        }
-    }
-}
-
-/// What to do with a target whose system fails at the configured order.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum Fallback {
-    /// Report the failure (the default, strict).
-    #[default]
-    None,
-    /// Retry targets that are `ill_conditioned` or `too_few_neighbors` at order `k` at orders
-    /// `k − 1, …, 0` (never below the lowest kept derivative), on the same neighbourhood, and keep
-    /// the first that is `ok`: its status, rcond and derivatives, with the kept derivatives above
-    /// it absent ([`Evaluation::order_used`], [`Evaluation::get`]). A target that fails at every
-    /// order keeps its status at `k`. `non_finite` targets are not retried (a lower order would
-    /// hide an overflow, not cure it). Applies to [`Approximator::evaluate`], not to stencils,
-    /// and not to plain SPH, whose only failure (no neighbour at all) no order cures.
-    LowerOrder,
-}
-
-impl Config {
-    /// Corrected SPH of order `order`, all derivatives, default threshold.
-    pub fn new(kernel: KernelKind, order: u32, smoothing: Smoothing) -> Config {
-        Config {
-            kernel,
-            order,
-            smoothing,
-            method: Method::Corrected,
-            backend: Backend::Auto,
-            rcond_min: DEFAULT_RCOND_MIN,
-            lambda_max: None,
-            amplification: false,
-            derivatives: None,
-            columns: None,
-            vectors: Vec::new(),
-            vector_columns: Vec::new(),
-            refine: Refinement::None,
-            fallback: Fallback::None,
-            support: Support::Fixed,
-        }
-    }
-
-    /// See [`Config::amplification`](struct.Config.html#structfield.amplification).
-    pub fn amplification(mut self, on: bool) -> Config {
-        self.amplification = on;
-        self
-    }
-
-    /// See [`Support`].
-    pub fn support(mut self, support: Support) -> Config {
-        self.support = support;
-        self
-    }
-
-    pub fn method(mut self, method: Method) -> Config {
-        self.method = method;
-        self
-    }
-
-    pub fn backend(mut self, backend: Backend) -> Config {
-        self.backend = backend;
-        self
-    }
-
-    pub fn rcond_min(mut self, rcond_min: f64) -> Config {
-        self.rcond_min = rcond_min;
-        self
-    }
-
-    /// See [`Config::lambda_max`](struct.Config.html#structfield.lambda_max); also turns the
-    /// amplification indicator on.
-    pub fn lambda_max(mut self, lambda_max: f64) -> Config {
-        self.lambda_max = Some(lambda_max);
-        self.amplification = true;
-        self
-    }
-
-    pub fn derivatives(mut self, derivatives: Vec<MultiIndex>) -> Config {
-        self.derivatives = Some(derivatives);
-        self
-    }
-
-    /// See [`Config::columns`](struct.Config.html#structfield.columns).
-    pub fn columns(mut self, columns: Vec<Column>) -> Config {
-        self.columns = Some(columns);
-        self
-    }
-
-    /// See [`Config::vectors`](struct.Config.html#structfield.vectors) and
-    /// [`Config::vector_columns`](struct.Config.html#structfield.vector_columns).
-    pub fn vectors(mut self, vectors: Vec<Vector>, columns: Vec<VectorColumn>) -> Config {
-        self.vectors = vectors;
-        self.vector_columns = columns;
-        self
-    }
-
-    /// See [`Config::refine`](struct.Config.html#structfield.refine); `true` means
-    /// [`Refinement::Compensated`].
-    pub fn refine(mut self, refine: impl Into<Refinement>) -> Config {
-        self.refine = refine.into();
-        self
-    }
-
-    pub fn fallback(mut self, fallback: Fallback) -> Config {
-        self.fallback = fallback;
-        self
-    }
-}
-
-/// The threshold on `Λ̂` for `spec`'s kept rows: the configured one, or the default of the
-/// highest kept order.
-fn lambda_max_for(config: &Config, spec: &SystemSpec) -> f64 {
-    config.lambda_max.unwrap_or_else(|| {
-        let highest = spec.kept().iter().map(|a| a.degree()).max().unwrap_or(0);
-        system::default_lambda_max(highest)
-    })
-}
 
 /// Every field has one finite value per particle: the first that does not names the field and the
 /// particle. Shared by the approximator and [`Stencils::apply`].
@@ -328,24 +78,20 @@ pub struct Approximator<'p> {
     particles: &'p ParticleSet,
     config: Config,
     spec: SystemSpec,
+    /// Decided once, here; every evaluation reads it ([`Approximator::path`]).
+    path: Path,
 }
 
 impl<'p> Approximator<'p> {
-    /// Validates `config` against `particles`.
+    /// Validates `config` ([`Config::check`]) and then against `particles`: what needs their
+    /// dimension (the neighbour count an order needs, the kept derivatives and columns, the
+    /// vectors' components, the fast-Gauss plan), their smoothing lengths or their periodic box.
     pub fn new(particles: &'p ParticleSet, config: Config) -> Result<Approximator<'p>, Error> {
+        config.check()?;
         let dim = particles.dim();
-        if config.order > MAX_ORDER {
-            return Err(Error::OrderTooHigh {
-                order: config.order,
-                max: MAX_ORDER,
-            });
-        }
         let kernel = Kernel::new(config.kernel, dim, config.order)?;
         let unknowns = multi_index::count(dim, config.order);
         match config.smoothing {
-            Smoothing::Fixed(h) if !(h.is_finite() && h > 0.0) => {
-                return Err(Error::BadSmoothingLength { value: h });
-            }
             Smoothing::PerParticle if particles.smoothing_lengths().is_none() => {
                 return Err(Error::MissingSmoothingLengths);
             }
@@ -361,11 +107,6 @@ impl<'p> Approximator<'p> {
                 }
             }
             _ => {}
-        }
-        if !(0.0..1.0).contains(&config.rcond_min) {
-            return Err(Error::BadThreshold {
-                value: config.rcond_min,
-            });
         }
         if let Some(b) = particles.periodic_box() {
             let support = kernel.support_radius();
@@ -389,75 +130,15 @@ impl<'p> Approximator<'p> {
                 _ => {}
             }
         }
-        if let Support::Adaptive { growth, max_factor } = config.support
-            && !(growth > 1.0 && growth.is_finite() && max_factor >= growth && max_factor.is_finite())
-        {
-            return Err(Error::BadSupportGrowth { growth, max_factor });
-        }
-        if let Some(value) = config.lambda_max
-            && (value.is_nan() || value <= 0.0)
-        {
-            return Err(Error::BadLambdaThreshold { value });
-        }
-        let all = multi_index::up_to(dim, config.order);
-        let rows = match &config.derivatives {
-            None => (0..all.len()).collect(),
-            Some(wanted) => wanted
-                .iter()
-                .map(|alpha| {
-                    all.iter().position(|a| a == alpha).ok_or_else(|| Error::BadDerivative {
-                        name: format!(
-                            "{} (order {} is above {})",
-                            alpha.letters(),
-                            alpha.degree(),
-                            config.order
-                        ),
-                        dim,
-                    })
-                })
-                .collect::<Result<Vec<_>, _>>()?,
-        };
-        if let Some(columns) = &config.columns {
-            let kept: Vec<MultiIndex> = rows.iter().map(|&r| all[r]).collect();
-            for column in columns {
-                if let Some(alpha) = column.parts(dim).into_iter().find(|a| !kept.contains(a)) {
-                    return Err(Error::BadDerivative {
-                        name: format!(
-                            "{} (column {} needs it and it is not kept)",
-                            alpha.letters(),
-                            column.name("f")
-                        ),
-                        dim,
-                    });
-                }
-            }
-        }
-        for v in &config.vectors {
-            v.check(dim, None)?;
-        }
-        if let Some(column) = config.vector_columns.first()
-            && config.vectors.is_empty()
-        {
-            return Err(Error::NeedsVector {
-                name: column.operator().into(),
-            });
-        }
-        for column in &config.vector_columns {
-            column.check(dim)?;
-            let kept: Vec<MultiIndex> = rows.iter().map(|&r| all[r]).collect();
-            if let Some((_, alpha, _)) = column.terms(dim).into_iter().find(|t| !kept.contains(&t.1)) {
-                return Err(Error::BadDerivative {
-                    name: format!(
-                        "{} (column {} needs it and it is not kept)",
-                        alpha.letters(),
-                        column.name(config.vectors[0].name(), dim)
-                    ),
-                    dim,
+        let rows = config.kept_rows(dim)?;
+        if let Backend::FastGauss { tolerance } = config.backend {
+            if particles.periodic_box().is_some() {
+                return Err(Error::FastGaussConflict {
+                    with: Param::PeriodicBox,
+                    what: "periodic boxes",
                 });
             }
-        }
-        if let Backend::FastGauss { tolerance } = config.backend {
-            check_fast_gauss(&config, particles, tolerance, dim)?;
+            crate::fast_gauss::plan_for_order(tolerance, dim, config.order)?;
         }
         let mut spec = SystemSpec::new(kernel, config.order);
         spec.method = config.method;
@@ -465,13 +146,21 @@ impl<'p> Approximator<'p> {
         spec.rcond_min = config.rcond_min;
         spec.rows = rows;
         spec.refine = config.refine;
-        spec.lambda_max = lambda_max_for(&config, &spec);
+        spec.lambda_max = config.lambda_max_for(&spec);
         spec.amplification = config.amplification;
+        let path = Path::choose(&config, &spec);
         Ok(Approximator {
             particles,
             config,
             spec,
+            path,
         })
+    }
+
+    /// The evaluation path chosen for this configuration: the fused pipeline, per target or
+    /// the fast Gauss transform ([`Path`]).
+    pub fn path(&self) -> Path {
+        self.path
     }
 
     pub fn config(&self) -> &Config {
@@ -585,18 +274,14 @@ impl<'p> Approximator<'p> {
     ) -> Result<Evaluation, Error> {
         self.check_fields(fields)?;
         let targets = self.targets(targets)?;
-        if let (Backend::FastGauss { tolerance }, Smoothing::Fixed(h)) = (self.config.backend, self.config.smoothing) {
-            let mut eval = crate::eval::fast_gauss::evaluate(self, h, tolerance, &targets, fields, progress)?;
-            self.check_columns(&mut eval);
-            return Ok(eval);
-        }
-        // Refinement against the data reads each neighbourhood twice: the per-target path,
-        // which keeps it in a batch, does that cheaper than the fused pipeline.
-        let mut eval = match (self.config.smoothing, self.config.method) {
-            (Smoothing::Fixed(h), Method::Corrected) if self.config.refine != Refinement::Data => {
-                crate::eval::pipeline::evaluate(self, h, &targets, fields, progress)
+        let mut eval = match self.path {
+            Path::FastGauss { h, tolerance } => {
+                let mut eval = crate::eval::fast_gauss::evaluate(self, h, tolerance, &targets, fields, progress)?;
+                self.check_columns(&mut eval);
+                return Ok(eval);
             }
-            _ => None,
+            Path::Pipeline { h } => crate::eval::pipeline::evaluate(self, h, &targets, fields, progress),
+            Path::PerTarget => None,
         }
         .unwrap_or_else(|| self.evaluate_per_target(&targets, fields, progress));
         self.check_adaptive_support((0..eval.len()).map(|t| (eval.scale(t), eval.neighbour_count(t))))?;
@@ -804,7 +489,7 @@ impl<'p> Approximator<'p> {
                 spec.method = self.spec.method;
                 spec.backend = self.spec.backend;
                 spec.rcond_min = self.spec.rcond_min;
-                spec.lambda_max = lambda_max_for(&self.config, &spec);
+                spec.lambda_max = self.config.lambda_max_for(&spec);
                 spec.amplification = self.spec.amplification;
                 spec.refine = self.spec.refine;
                 spec.rows = rows;
@@ -860,7 +545,7 @@ impl<'p> Approximator<'p> {
     /// Stencil weights (docs/method.md §5) at each target, for the kept derivatives. Not on the
     /// fast-Gauss backend, which forms no per-neighbour weights.
     pub fn stencils(&self, targets: &[f64]) -> Result<Stencils, Error> {
-        if matches!(self.config.backend, Backend::FastGauss { .. }) {
+        if let Path::FastGauss { .. } = self.path {
             return Err(Error::FastGaussUnsupported {
                 what: "stencils (it forms no per-neighbour weights)",
             });

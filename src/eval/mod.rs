@@ -9,8 +9,10 @@
 //! Imports every layer below it (foundation, SIMD, search, solve, fast_gauss), never the audit.
 
 pub mod approximator;
+pub mod config;
 pub mod evaluation;
 pub(crate) mod fast_gauss;
+pub mod path;
 pub(crate) mod pipeline;
 pub mod request;
 #[cfg(feature = "sparse")]
