@@ -2,50 +2,16 @@
 //! library's `Approximator` over them (cheap: validation and the kernel's tables) with the
 //! derivatives the call asks for, and runs it with the GIL released.
 
+use crate::arrays::{contiguous, field_slices, target_slice};
 use crate::errors::{error, input_error, value_error};
 use crate::output::Columns;
 use crate::stencils::NativeStencils;
 use crate::threads::Threads;
 use ksph::{Approximator, Config, Fallback, KernelKind, Method, ParticleSet, Request, Smoothing};
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::time::Instant;
-
-/// A C-contiguous array's data (the Python half always hands such arrays over).
-pub fn contiguous<'a, D: numpy::ndarray::Dimension>(
-    name: &str,
-    a: &'a numpy::PyReadonlyArray<'_, f64, D>,
-) -> PyResult<&'a [f64]> {
-    a.as_slice()
-        .map_err(|_| PyTypeError::new_err(format!("{name}: expected a C-contiguous float64 array")))
-}
-
-/// The fields' data, one slice per field.
-pub fn field_slices<'a>(fields: &'a [PyReadonlyArray1<'_, f64>], names: &[String]) -> PyResult<Vec<&'a [f64]>> {
-    fields
-        .iter()
-        .enumerate()
-        .map(|(f, a)| contiguous(names.get(f).map_or("fields", String::as_str), a))
-        .collect()
-}
-
-/// A target array's data, checked to be `(t, dim)`.
-pub fn target_slice<'a>(targets: &'a Option<PyReadonlyArray2<'_, f64>>, dim: usize) -> PyResult<Option<&'a [f64]>> {
-    match targets {
-        None => Ok(None),
-        Some(t) => {
-            if t.shape()[1] != dim {
-                return Err(value_error(
-                    "targets",
-                    format!("expected shape (t, {dim}) for {dim}-D particles, got {:?}", t.shape()),
-                ));
-            }
-            contiguous("targets", t).map(Some)
-        }
-    }
-}
 
 #[pyclass(frozen, name = "Approximator", module = "ksph._ksph")]
 pub struct NativeApproximator {

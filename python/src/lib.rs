@@ -8,6 +8,7 @@
 //! Not for direct use: `import ksph` is the API (`help(ksph)`).
 
 mod approximator;
+mod arrays;
 mod audit;
 mod errors;
 mod output;

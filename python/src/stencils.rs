@@ -2,7 +2,7 @@
 //! fields with the GIL released, and exported as the three CSR arrays of one derivative or of
 //! the Laplacian (`Stencils::to_csr`), which the Python half hands to `scipy.sparse`.
 
-use crate::approximator::field_slices;
+use crate::arrays::field_slices;
 use crate::errors::{input_error, value_error};
 use crate::output::{Columns, derivative_names, status_code};
 use crate::threads::Threads;

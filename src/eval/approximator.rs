@@ -4,52 +4,23 @@
 pub use crate::eval::config::{Config, Fallback, MAX_ORDER, Support};
 pub use crate::eval::path::Path;
 
+/// Used by the distributed layer.
+pub(crate) use crate::eval::inputs::check_fields;
+
 use crate::error::{Error, Param};
 use crate::eval::evaluation::Evaluation;
+use crate::eval::inputs::target_points;
+use crate::eval::problem::Problem;
 use crate::eval::request::Column;
 use crate::eval::stencil::Stencils;
+use crate::eval::{chunks, retry};
 use crate::kernel::Kernel;
 use crate::multi_index::{self, MultiIndex};
-use crate::search::neighbourhood::{self, GatherScratch, Neighbourhood, Smoothing};
-use crate::search::particles::{self, ParticleSet};
-use crate::solve::system::{self, Backend, Method, Outcome, SystemSpec, Workspace};
+use crate::search::neighbourhood::{GatherScratch, Neighbourhood, Smoothing};
+use crate::search::particles::ParticleSet;
+use crate::solve::system::{Backend, Method, SystemSpec};
 use crate::status::Status;
 use rayon::prelude::*;
-
-/// Targets handed to one worker at a time.
-const CHUNK: usize = 256;
-
-/// One chunk of targets and its output slices, as the parallel loop hands them out.
-type ChunkItem<'a> = (
-    usize,
-    (
-        ((&'a mut [Outcome], Option<&'a mut [f64]>), &'a mut [f64]),
-        &'a mut [u32],
-    ),
-);
-
-/// Every field has one finite value per particle: the first that does not names the field and the
-/// particle. Shared by the approximator and [`Stencils::apply`].
-pub(crate) fn check_fields(fields: &[&[f64]], particles: usize) -> Result<(), Error> {
-    for (f, field) in fields.iter().enumerate() {
-        if field.len() != particles {
-            return Err(Error::Length {
-                what: format!("field {f}"),
-                expected: particles,
-                found: field.len(),
-            });
-        }
-        if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(Error::NonFinite {
-                what: format!("the value of field {f}"),
-                item: "particle",
-                index,
-                value,
-            });
-        }
-    }
-    Ok(())
-}
 
 /// Evaluates fields and derivatives over one particle set.
 ///
@@ -148,7 +119,9 @@ impl<'p> Approximator<'p> {
         spec.refine = config.refine;
         spec.lambda_max = config.lambda_max_for(&spec);
         spec.amplification = config.amplification;
-        let path = Path::choose(&config, &spec);
+        let path = Path::of(&config, dim);
+        // The pipeline runs generated code only; `Path::of` reads that off the configuration.
+        debug_assert!(!matches!(path, Path::Pipeline { .. }) || spec.uses_generated_code());
         Ok(Approximator {
             particles,
             config,
@@ -186,6 +159,15 @@ impl<'p> Approximator<'p> {
         self.spec.uses_generated_code()
     }
 
+    /// The backends' view of this approximator.
+    fn problem(&self) -> Problem<'_> {
+        Problem {
+            particles: self.particles,
+            config: &self.config,
+            spec: &self.spec,
+        }
+    }
+
     fn check_fields(&self, fields: &[&[f64]]) -> Result<(), Error> {
         check_fields(fields, self.particles.len())?;
         for v in &self.config.vectors {
@@ -195,19 +177,7 @@ impl<'p> Approximator<'p> {
     }
 
     pub(crate) fn targets(&self, targets: &[f64]) -> Result<Vec<[f64; 3]>, Error> {
-        let dim = self.particles.dim();
-        if !targets.len().is_multiple_of(dim) {
-            return Err(Error::TargetDimension {
-                expected: dim,
-                found: targets.len() % dim,
-            });
-        }
-        let mut points = particles::points(dim, targets, "target")?;
-        if let Some(b) = self.particles.periodic_box() {
-            // A target stands for its images; the searches want the one in the box.
-            points.iter_mut().for_each(|x| b.wrap_point(x));
-        }
-        Ok(points)
+        target_points(self.particles, targets)
     }
 
     /// In a periodic box with adaptive smoothing, refuses the first target whose support
@@ -234,14 +204,7 @@ impl<'p> Approximator<'p> {
 
     /// Gathers the neighbourhood of `x` into `nb`.
     pub fn neighbourhood(&self, x: &[f64; 3], nb: &mut Neighbourhood) {
-        neighbourhood::gather(
-            self.particles,
-            self.spec.kernel.support_radius(),
-            self.config.smoothing,
-            x,
-            nb,
-            &mut GatherScratch::default(),
-        );
+        self.problem().gather(x, nb, &mut GatherScratch::default());
     }
 
     /// Every kept derivative of every field at each target (row-major `n × dim` coordinates).
@@ -276,20 +239,21 @@ impl<'p> Approximator<'p> {
         let targets = self.targets(targets)?;
         let mut eval = match self.path {
             Path::FastGauss { h, tolerance } => {
-                let mut eval = crate::eval::fast_gauss::evaluate(self, h, tolerance, &targets, fields, progress)?;
+                let mut eval =
+                    crate::eval::fast_gauss::evaluate(self.problem(), h, tolerance, &targets, fields, progress)?;
                 self.check_columns(&mut eval);
                 return Ok(eval);
             }
-            Path::Pipeline { h } => crate::eval::pipeline::evaluate(self, h, &targets, fields, progress),
+            Path::Pipeline { h } => crate::eval::pipeline::evaluate(self.problem(), h, &targets, fields, progress),
             Path::PerTarget => None,
         }
-        .unwrap_or_else(|| self.evaluate_per_target(&targets, fields, progress));
+        .unwrap_or_else(|| chunks::per_target(self.problem(), &targets, fields, progress));
         self.check_adaptive_support((0..eval.len()).map(|t| (eval.scale(t), eval.neighbour_count(t))))?;
         if self.config.method == Method::Corrected && !matches!(self.config.smoothing, Smoothing::PerParticle) {
-            self.grow_support(&mut eval, &targets, fields);
+            retry::grow_support(self.problem(), &mut eval, &targets, fields);
         }
         if self.config.fallback == Fallback::LowerOrder && self.config.method == Method::Corrected {
-            self.lower_order(&mut eval, &targets, fields);
+            retry::lower_order(self.problem(), &mut eval, &targets, fields);
         }
         self.check_columns(&mut eval);
         Ok(eval)
@@ -332,216 +296,6 @@ impl<'p> Approximator<'p> {
         }
     }
 
-    /// The general path: one gathered neighbourhood and one `system::solve` per target.
-    fn evaluate_per_target(
-        &self,
-        targets: &[[f64; 3]],
-        fields: &[&[f64]],
-        progress: &(dyn Fn(usize) + Sync),
-    ) -> Evaluation {
-        let n = targets.len();
-        let width = fields.len() * self.spec.rows.len();
-        let mut values = vec![0.0; n * width];
-        let mut outcomes = vec![
-            Outcome {
-                status: crate::Status::Ok,
-                rcond: None,
-                lambda: None,
-            };
-            n
-        ];
-        let mut scales = vec![0.0; n];
-        let mut counts = vec![0u32; n];
-        let done = std::sync::atomic::AtomicUsize::new(0);
-        let run_chunk = |(c, (((outs, vals), scs), cnts)): ChunkItem<'_>,
-                         state: &mut (Workspace, Neighbourhood, GatherScratch)| {
-            let (ws, nb, scratch) = state;
-            let mut empty: [f64; 0] = [];
-            let vals = vals.map_or(&mut empty[..], |v| v);
-            for (i, outcome) in outs.iter_mut().enumerate() {
-                let x = &targets[c * CHUNK + i];
-                neighbourhood::gather(
-                    self.particles,
-                    self.spec.kernel.support_radius(),
-                    self.config.smoothing,
-                    x,
-                    nb,
-                    scratch,
-                );
-                let out = &mut vals[i * width..(i + 1) * width];
-                *outcome = system::solve_checked(nb, &self.spec, fields, ws, out);
-                scs[i] = nb.scale;
-                cnts[i] = nb.len() as u32;
-            }
-            let total = done.fetch_add(outs.len(), std::sync::atomic::Ordering::Relaxed) + outs.len();
-            progress(total);
-        };
-        let init = || (Workspace::default(), Neighbourhood::default(), GatherScratch::default());
-        let val_chunks: Vec<Option<&mut [f64]>> = if width == 0 {
-            (0..n.div_ceil(CHUNK)).map(|_| None).collect()
-        } else {
-            values.chunks_mut(CHUNK * width).map(Some).collect()
-        };
-        outcomes
-            .par_chunks_mut(CHUNK)
-            .zip(val_chunks)
-            .zip(scales.par_chunks_mut(CHUNK))
-            .zip(counts.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each_init(init, |state, item| run_chunk(item, state));
-        Evaluation {
-            derivatives: self.spec.kept(),
-            n_fields: fields.len(),
-            values,
-            outcomes,
-            scales,
-            neighbours: counts,
-            order: self.config.order,
-            order_used: None,
-        }
-    }
-
-    /// [`Support::Adaptive`]: re-solves the targets that failed for lack of neighbours, of
-    /// conditioning or of stability with larger smoothing lengths, one gather and
-    /// `system::solve` per target and factor (they are few; the targets that were ok are not
-    /// touched).
-    fn grow_support(&self, eval: &mut Evaluation, targets: &[[f64; 3]], fields: &[&[f64]]) {
-        let factors = self.config.support.factors();
-        if factors.is_empty() {
-            return;
-        }
-        let failed: Vec<usize> = (0..eval.len())
-            .filter(|&t| {
-                matches!(
-                    eval.status(t),
-                    Status::IllConditioned | Status::TooFewNeighbours | Status::UnstableStencil
-                )
-            })
-            .collect();
-        let width = fields.len() * self.spec.rows.len();
-        let support = self.spec.kernel.support_radius();
-        let init = || (Workspace::default(), Neighbourhood::default(), GatherScratch::default());
-        let cured: Vec<(usize, Outcome, Vec<f64>, f64, u32)> = failed
-            .par_iter()
-            .map_init(init, |(ws, nb, scratch), &t| {
-                // The target's own h: the fixed one, or the adaptive one its neighbours gave.
-                let h0 = match self.config.smoothing {
-                    Smoothing::Fixed(h) => h,
-                    _ => {
-                        neighbourhood::gather(self.particles, support, self.config.smoothing, &targets[t], nb, scratch);
-                        nb.scale
-                    }
-                };
-                let mut out = vec![0.0; width];
-                for &f in &factors {
-                    // In a periodic box the support may not grow past half the box (docs/method.md §11).
-                    if let Some(b) = self.particles.periodic_box()
-                        && b.check_support(String::new, None, h0 * f, support * h0 * f).is_err()
-                    {
-                        break;
-                    }
-                    let smoothing = Smoothing::Fixed(h0 * f);
-                    neighbourhood::gather(self.particles, support, smoothing, &targets[t], nb, scratch);
-                    let outcome = system::solve_checked(nb, &self.spec, fields, ws, &mut out);
-                    if outcome.status.is_ok() {
-                        return Some((t, outcome, out, nb.scale, nb.len() as u32));
-                    }
-                }
-                None
-            })
-            .flatten()
-            .collect();
-        for (t, outcome, row, scale, count) in cured {
-            eval.outcomes[t] = outcome;
-            eval.values[t * width..(t + 1) * width].copy_from_slice(&row);
-            eval.scales[t] = scale;
-            eval.neighbours[t] = count;
-        }
-    }
-
-    /// [`Fallback::LowerOrder`]: re-solves the targets that failed for lack of neighbours or of
-    /// conditioning at lower orders, one `system::solve` per target and order (they are few; the
-    /// targets that were ok are not touched).
-    fn lower_order(&self, eval: &mut Evaluation, targets: &[[f64; 3]], fields: &[&[f64]]) {
-        let failed: Vec<usize> = (0..eval.len())
-            .filter(|&t| matches!(eval.status(t), Status::IllConditioned | Status::TooFewNeighbours))
-            .collect();
-        if failed.is_empty() {
-            return;
-        }
-        let dim = self.particles.dim();
-        let kept = self.spec.kept();
-        // Per lower order: its spec (keeping the kept derivatives that exist at that order) and
-        // where each of its rows goes among the kept derivatives.
-        let lower: Vec<(u32, SystemSpec, Vec<usize>)> = (0..self.config.order)
-            .rev()
-            .filter_map(|k| {
-                let all = multi_index::up_to(dim, k);
-                let (rows, positions): (Vec<usize>, Vec<usize>) = kept
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, alpha)| all.iter().position(|a| a == alpha).map(|r| (r, i)))
-                    .unzip();
-                if rows.is_empty() {
-                    return None;
-                }
-                let mut spec = SystemSpec::new(Kernel::new(self.config.kernel, dim, k).ok()?, k);
-                spec.method = self.spec.method;
-                spec.backend = self.spec.backend;
-                spec.rcond_min = self.spec.rcond_min;
-                spec.lambda_max = self.config.lambda_max_for(&spec);
-                spec.amplification = self.spec.amplification;
-                spec.refine = self.spec.refine;
-                spec.rows = rows;
-                Some((k, spec, positions))
-            })
-            .collect();
-        let (nf, width) = (fields.len(), kept.len());
-        let init = || {
-            (
-                Workspace::default(),
-                Neighbourhood::default(),
-                GatherScratch::default(),
-                Vec::new(),
-            )
-        };
-        let rescued: Vec<(usize, u32, Outcome, Vec<f64>)> = failed
-            .par_iter()
-            .map_init(init, |(ws, nb, scratch, out), &t| {
-                let support = self.spec.kernel.support_radius();
-                neighbourhood::gather(self.particles, support, self.config.smoothing, &targets[t], nb, scratch);
-                for (k, spec, positions) in &lower {
-                    out.clear();
-                    out.resize(nf * spec.rows.len(), 0.0);
-                    let outcome = system::solve_checked(nb, spec, fields, ws, out);
-                    if outcome.status.is_ok() {
-                        // Derivatives above order k stay 0 and are never shown (`Evaluation::get`).
-                        let mut row = vec![0.0; nf * width];
-                        for f in 0..nf {
-                            for (i, &p) in positions.iter().enumerate() {
-                                row[f * width + p] = out[f * spec.rows.len() + i];
-                            }
-                        }
-                        return Some((t, *k, outcome, row));
-                    }
-                }
-                None
-            })
-            .flatten()
-            .collect();
-        if rescued.is_empty() {
-            return;
-        }
-        let order_used = eval
-            .order_used
-            .get_or_insert_with(|| vec![self.config.order; targets.len()]);
-        for (t, k, outcome, row) in rescued {
-            order_used[t] = k;
-            eval.outcomes[t] = outcome;
-            eval.values[t * nf * width..(t + 1) * nf * width].copy_from_slice(&row);
-        }
-    }
-
     /// Stencil weights (docs/method.md §5) at each target, for the kept derivatives. Not on the
     /// fast-Gauss backend, which forms no per-neighbour weights.
     pub fn stencils(&self, targets: &[f64]) -> Result<Stencils, Error> {
@@ -551,7 +305,7 @@ impl<'p> Approximator<'p> {
             });
         }
         let targets = self.targets(targets)?;
-        let stencils = Stencils::build(self, &targets);
+        let stencils = Stencils::build(self.problem(), &targets);
         self.check_adaptive_support((0..stencils.len()).map(|t| (stencils.scale(t), stencils.neighbour_count(t))))?;
         Ok(stencils)
     }

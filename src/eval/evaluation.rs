@@ -25,6 +25,31 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
+    /// The one constructor: `values` is `(target, field, derivative)`-major, every target at
+    /// `order` (the lower-order fallback records its own orders afterwards).
+    pub(crate) fn new(
+        derivatives: Vec<MultiIndex>,
+        n_fields: usize,
+        values: Vec<f64>,
+        outcomes: Vec<Outcome>,
+        scales: Vec<f64>,
+        neighbours: Vec<u32>,
+        order: u32,
+    ) -> Evaluation {
+        debug_assert_eq!(values.len(), outcomes.len() * n_fields * derivatives.len());
+        debug_assert!(scales.len() == outcomes.len() && neighbours.len() == outcomes.len());
+        Evaluation {
+            derivatives,
+            n_fields,
+            values,
+            outcomes,
+            scales,
+            neighbours,
+            order,
+            order_used: None,
+        }
+    }
+
     /// Number of targets.
     pub fn len(&self) -> usize {
         self.outcomes.len()

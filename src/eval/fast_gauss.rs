@@ -1,10 +1,10 @@
-//! [`Approximator::evaluate`] on the fast-Gauss backend ([`crate::fast_gauss`],
+//! [`Approximator::evaluate`](crate::Approximator::evaluate) on the fast-Gauss backend ([`crate::fast_gauss`],
 //! docs/fast-gauss.md): one transform of the particles' weights, then every target's moments
 //! and solve, in parallel.
 
 use crate::error::Error;
-use crate::eval::approximator::Approximator;
 use crate::eval::evaluation::Evaluation;
+use crate::eval::problem::Problem;
 use crate::fast_gauss::solve::{Assembly, solve_one};
 use crate::fast_gauss::{BatchScratch, GaussTransform};
 use crate::multi_index;
@@ -18,18 +18,17 @@ type Solved = (usize, Outcome, u32, Vec<f64>);
 /// Targets evaluated together (sorted by cell, so that they share clusters).
 const CHUNK: usize = 128;
 
-/// [`Approximator::evaluate`] on the fast-Gauss backend (checked by `Approximator::new`:
+/// [`Approximator::evaluate`](crate::Approximator::evaluate) on the fast-Gauss backend (checked by `Approximator::new`:
 /// the uncut Gaussian, a fixed `h`, the corrected method).
 pub(crate) fn evaluate(
-    approx: &Approximator<'_>,
+    problem: Problem<'_>,
     h: f64,
     tolerance: f64,
     targets: &[[f64; 3]],
     fields: &[&[f64]],
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Evaluation, Error> {
-    let spec = approx.spec();
-    let particles = approx.particles();
+    let Problem { particles, spec, .. } = problem;
     let dim = particles.dim();
     let k = spec.order;
     let sigma = spec.kernel.normalisation();
@@ -96,14 +95,13 @@ pub(crate) fn evaluate(
         counts[t] = count;
         values[t * width..(t + 1) * width].copy_from_slice(&row);
     }
-    Ok(Evaluation {
-        derivatives: spec.kept(),
-        n_fields: fields.len(),
+    Ok(Evaluation::new(
+        spec.kept(),
+        fields.len(),
         values,
         outcomes,
-        scales: vec![h; n],
-        neighbours: counts,
-        order: k,
-        order_used: None,
-    })
+        vec![h; n],
+        counts,
+        k,
+    ))
 }

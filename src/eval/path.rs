@@ -2,8 +2,9 @@
 
 use crate::eval::config::Config;
 use crate::search::neighbourhood::Smoothing;
+use crate::solve::generated::is_generated;
 use crate::solve::refine::Refinement;
-use crate::solve::system::{Backend, Method, SystemSpec};
+use crate::solve::system::{Backend, Method};
 
 /// How [`Approximator::evaluate`](crate::Approximator::evaluate) computes its targets
 /// ([`Approximator::path`](crate::Approximator::path)). Stencils always gather per target.
@@ -20,15 +21,17 @@ pub enum Path {
 }
 
 impl Path {
-    /// The path of `config` with the system `spec` (`Config::check` has passed).
-    pub(crate) fn choose(config: &Config, spec: &SystemSpec) -> Path {
+    /// The path of `config` in `dim` dimensions (`Config::check` has passed): what
+    /// `Approximator::new` stores, and what the distributed layer, which lays out its ghost cells
+    /// by it, can ask before any approximator exists.
+    pub(crate) fn of(config: &Config, dim: usize) -> Path {
+        // As `SystemSpec::uses_generated_code`: the pipeline runs generated code only.
+        let generated = config.backend == Backend::Auto && is_generated(dim, config.order);
         match (config.backend, config.smoothing, config.method) {
             (Backend::FastGauss { tolerance }, Smoothing::Fixed(h), _) => Path::FastGauss { h, tolerance },
             // Refinement against the data reads each neighbourhood twice: the per-target path,
             // which keeps it in a batch, does that cheaper than the fused pipeline.
-            (_, Smoothing::Fixed(h), Method::Corrected)
-                if config.refine != Refinement::Data && spec.uses_generated_code() =>
-            {
+            (_, Smoothing::Fixed(h), Method::Corrected) if config.refine != Refinement::Data && generated => {
                 Path::Pipeline { h }
             }
             _ => Path::PerTarget,

@@ -6,8 +6,8 @@
 //! periodic box each candidate also carries the periods `σ` its offset loses (`cells.rs`), and
 //! the offset is `(x_j − x) − σ`, the nearest image (§11).
 
-use crate::eval::approximator::Approximator;
 use crate::eval::evaluation::Evaluation;
+use crate::eval::problem::Problem;
 use crate::kernel::Kernel;
 use crate::search::cells::SortedParticles;
 use crate::simd::{Isa, LANES, Lanes};
@@ -439,14 +439,13 @@ per_level!(GroupJob, run_group, group_avx512, group_avx2, group_baseline, ());
 /// Evaluates on the fused pipeline, or returns `None` when it does not apply (no generated code
 /// for the pair, or a grid that would be too sparse).
 pub(crate) fn evaluate(
-    approx: &Approximator<'_>,
+    problem: Problem<'_>,
     h: f64,
     targets: &[[f64; 3]],
     fields: &[&[f64]],
     progress: &(dyn Fn(usize) + Sync),
 ) -> Option<Evaluation> {
-    let spec = approx.spec();
-    let particles = approx.particles();
+    let Problem { particles, spec, .. } = problem;
     let dim = particles.dim();
     if !spec.uses_generated_code() {
         return None;
@@ -528,16 +527,15 @@ pub(crate) fn evaluate(
         let m = chunk[chunk.len() - 1].1 - chunk[0].0;
         progress(done.fetch_add(m, std::sync::atomic::Ordering::Relaxed) + m);
     });
-    Some(Evaluation {
-        derivatives: spec.kept(),
-        n_fields: fields.len(),
+    Some(Evaluation::new(
+        spec.kept(),
+        fields.len(),
         values,
         outcomes,
-        scales: vec![h; n],
+        vec![h; n],
         neighbours,
-        order: spec.order,
-        order_used: None,
-    })
+        spec.order,
+    ))
 }
 
 #[cfg(test)]

@@ -20,11 +20,8 @@
 //! ```
 
 use crate::error::Error;
-use crate::eval::approximator::Config;
 use crate::eval::evaluation::Evaluation;
-use crate::kernel::KernelKind;
 use crate::multi_index::{self, MultiIndex};
-use crate::search::neighbourhood::Smoothing;
 use std::str::FromStr;
 
 /// The valid names, for error messages and help texts.
@@ -520,63 +517,14 @@ impl Request {
             .filter(|a| parts.contains(a))
             .collect())
     }
-
-    /// A [`Config`] that keeps only the requested rows, at [`Request::order_with`]`(order)`, and
-    /// knows the columns: a target whose Laplacian overflows `f64` is `non_finite`
-    /// ([`Config::columns`](crate::Config#structfield.columns)). A request with a vector operator
-    /// needs its vectors: [`Request::config_with_vectors`].
-    pub fn config(
-        &self,
-        kernel: KernelKind,
-        order: Option<u32>,
-        smoothing: Smoothing,
-        dim: usize,
-    ) -> Result<Config, Error> {
-        self.config_with_vectors(kernel, order, smoothing, dim, Vec::new())
-    }
-
-    /// [`Request::config`] for fields among which `vectors` are vector fields: the vector
-    /// operators asked for get columns per vector, and a target where one overflows `f64` is
-    /// `non_finite` ([`Config::vector_columns`](crate::Config#structfield.vector_columns)). A
-    /// vector operator without any vector is an [`Error::NeedsVector`]; vectors without a vector
-    /// operator are only checked.
-    ///
-    /// ```
-    /// use ksph::{KernelKind, Request, Smoothing, Vector};
-    /// let r: Request = "divergence,curl".parse()?;
-    /// let vel = Vector::new("vel", &[0, 1]);
-    /// let config = r.config_with_vectors(KernelKind::WendlandC4, None, Smoothing::Fixed(0.1), 2, vec![vel])?;
-    /// assert_eq!(config.order, 1);
-    /// let names: Vec<String> = config.vector_columns.iter().map(|c| c.name("vel", 2)).collect();
-    /// assert_eq!(names, ["vel_divergence", "vel_curl"]);
-    /// # Ok::<(), ksph::Error>(())
-    /// ```
-    pub fn config_with_vectors(
-        &self,
-        kernel: KernelKind,
-        order: Option<u32>,
-        smoothing: Smoothing,
-        dim: usize,
-        vectors: Vec<Vector>,
-    ) -> Result<Config, Error> {
-        let order = self.order_with(order)?;
-        let vector_columns = self.vector_columns(dim)?;
-        if let (Some(q), true) = (self.vector_operator(), vectors.is_empty()) {
-            return Err(Error::NeedsVector { name: q.name() });
-        }
-        for v in &vectors {
-            v.check(dim, None)?;
-        }
-        Ok(Config::new(kernel, order, smoothing)
-            .derivatives(self.derivatives(dim)?)
-            .columns(self.columns(dim)?)
-            .vectors(vectors, vector_columns))
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::config::Config;
+    use crate::kernel::KernelKind;
+    use crate::search::neighbourhood::Smoothing;
 
     fn names(r: &str, dim: usize) -> Vec<String> {
         let r: Request = r.parse().unwrap();

@@ -2,10 +2,10 @@
 //! `φ_{α j}` with `D^α f(x) = Σ_j φ_{α j} f_j`, and apply them to any number of fields.
 
 use crate::error::Error;
-use crate::eval::approximator::Approximator;
 use crate::eval::evaluation::Evaluation;
+use crate::eval::problem::Problem;
 use crate::multi_index::MultiIndex;
-use crate::search::neighbourhood::{self, GatherScratch, Neighbourhood};
+use crate::search::neighbourhood::{GatherScratch, Neighbourhood};
 use crate::solve::system::{self, Outcome, Workspace};
 use rayon::prelude::*;
 
@@ -33,11 +33,8 @@ struct Part {
 }
 
 impl Stencils {
-    pub(crate) fn build(approx: &Approximator<'_>, targets: &[[f64; 3]]) -> Stencils {
-        let spec = approx.spec();
-        let support = spec.kernel.support_radius();
-        let smoothing = approx.config().smoothing;
-        let particles = approx.particles();
+    pub(crate) fn build(problem: Problem<'_>, targets: &[[f64; 3]]) -> Stencils {
+        let Problem { particles, spec, .. } = problem;
         let parts: Vec<Part> = targets
             .par_chunks(256)
             .map_init(
@@ -58,7 +55,7 @@ impl Stencils {
                         scales: Vec::with_capacity(chunk.len()),
                     };
                     for x in chunk {
-                        neighbourhood::gather(particles, support, smoothing, x, nb, scratch);
+                        problem.gather(x, nb, scratch);
                         let outcome = system::stencil_checked(nb, spec, ws, w);
                         part.counts.push(nb.len());
                         part.neighbours.extend_from_slice(&nb.index);
@@ -153,7 +150,7 @@ impl Stencils {
     /// `D^α f` of every field at every target: one pass over the weights whatever the number of
     /// fields (the fields are interleaved first, so each neighbour's values are adjacent).
     pub fn apply(&self, fields: &[&[f64]]) -> Result<Evaluation, Error> {
-        crate::eval::approximator::check_fields(fields, self.n_particles)?;
+        crate::eval::inputs::check_fields(fields, self.n_particles)?;
         let nf = fields.len();
         let rows = self.derivatives.len();
         let mut interleaved = vec![0.0; self.n_particles * nf];
@@ -186,16 +183,15 @@ impl Stencils {
                 values[t * width..(t + 1) * width].fill(0.0);
             }
         }
-        Ok(Evaluation {
-            derivatives: self.derivatives.clone(),
-            n_fields: nf,
+        Ok(Evaluation::new(
+            self.derivatives.clone(),
+            nf,
             values,
             outcomes,
-            scales: self.scales.clone(),
-            neighbours: self.offsets.windows(2).map(|w| (w[1] - w[0]) as u32).collect(),
-            order: self.order,
-            order_used: None,
-        })
+            self.scales.clone(),
+            self.offsets.windows(2).map(|w| (w[1] - w[0]) as u32).collect(),
+            self.order,
+        ))
     }
 }
 
