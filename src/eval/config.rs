@@ -34,14 +34,16 @@ pub struct Config {
     /// Compute the amplification indicator `Λ̂` at every target and judge it against
     /// `lambda_max` (off by default: it costs about half an evaluation again, docs/performance.md,
     /// "The amplification indicator"). Off, no target is judged by `Λ̂` and
-    /// [`Evaluation::lambda`](crate::Evaluation::lambda) is `None`. [`Config::lambda_max`](Config::lambda_max()) turns it on.
+    /// [`Evaluation::lambda`](crate::Evaluation::lambda) is `None`.
+    /// [`Config::lambda_max`](Config::lambda_max()) turns it on.
     pub amplification: bool,
     /// The derivatives to keep (`None`: all up to `order`).
     pub derivatives: Option<Vec<MultiIndex>>,
     /// The columns the caller reads ([`crate::Request::columns`], [`Column::value`]; `None`: one
     /// per kept derivative). A column that sums derivatives (the Laplacian) is checked like a
     /// derivative: where the sum overflows `f64` though every part is finite, the target is
-    /// [`Status::NonFinite`](crate::Status::NonFinite) and has no numbers (docs/method.md §9). Every part of every column must
+    /// [`Status::NonFinite`](crate::Status::NonFinite) and has no numbers (docs/method.md §9).
+    /// Every part of every column must
     /// be kept.
     pub columns: Option<Vec<Column>>,
     /// The vector fields among the fields (docs/method.md §11): each names `dim` fields of an
@@ -50,13 +52,15 @@ pub struct Config {
     pub vectors: Vec<Vector>,
     /// The columns the caller reads per vector ([`crate::Request::vector_columns`],
     /// [`VectorColumn::value`]): where one overflows `f64` though every term is finite, the
-    /// target is [`Status::NonFinite`](crate::Status::NonFinite), as for [`Config::columns`](struct.Config.html#structfield.columns).
+    /// target is [`Status::NonFinite`](crate::Status::NonFinite), as for
+    /// [`Config::columns`](struct.Config.html#structfield.columns).
     /// Every term must be kept; a vector column needs at least one vector.
     pub vector_columns: Vec<VectorColumn>,
     /// One step of iterative refinement per solve ([`Refinement`]; off by default):
     /// [`Refinement::Compensated`] refines the solve of the assembled system,
     /// [`Refinement::Data`] the fit to the data (docs/stability.md, "Accuracy helpers"). Applies to
-    /// [`Approximator::evaluate`](crate::Approximator::evaluate), not to stencils; plain SPH has no system to refine.
+    /// [`Approximator::evaluate`](crate::Approximator::evaluate), not to stencils; plain SPH has
+    /// no system to refine.
     pub refine: Refinement,
     /// What to do with targets that fail at `order` ([`Fallback::None`] by default).
     pub fallback: Fallback,
@@ -67,7 +71,8 @@ pub struct Config {
 /// The cure at boundaries (docs/stability.md, "Adaptive support"): a target that is
 /// `too_few_neighbors`, `ill_conditioned` or `unstable_stencil` is solved again with a larger
 /// smoothing length, `h · growth^i` for `i = 1, 2, …` while `growth^i ≤ max_factor`, and keeps the
-/// first that is `ok` ([`Evaluation::scale`](crate::Evaluation::scale) is then the `h` used). A wider support sees more
+/// first that is `ok` ([`Evaluation::scale`](crate::Evaluation::scale) is then the `h` used). A
+/// wider support sees more
 /// particles, which is what a target at a face or corner lacks; it also widens the truncation
 /// error by `growth^{i(k+1)}`, which is why it is opt-in and bounded.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -78,7 +83,8 @@ pub enum Support {
     Fixed,
     /// Grow `h` at failing targets, by `growth > 1` per step up to `max_factor` times the original
     /// (`Support::adaptive()`: 1.25 and 2). Applies to [`Smoothing::Fixed`] and
-    /// [`Smoothing::Adaptive`] (whose per-target `h` grows), to [`Approximator::evaluate`](crate::Approximator::evaluate) and
+    /// [`Smoothing::Adaptive`] (whose per-target `h` grows), to
+    /// [`Approximator::evaluate`](crate::Approximator::evaluate) and
     /// not to plain SPH or stencils.
     Adaptive { growth: f64, max_factor: f64 },
 }
@@ -119,9 +125,11 @@ pub enum Fallback {
     /// Retry targets that are `ill_conditioned` or `too_few_neighbors` at order `k` at orders
     /// `k − 1, …, 0` (never below the lowest kept derivative), on the same neighbourhood, and keep
     /// the first that is `ok`: its status, rcond and derivatives, with the kept derivatives above
-    /// it absent ([`Evaluation::order_used`](crate::Evaluation::order_used), [`Evaluation::get`](crate::Evaluation::get)). A target that fails at every
+    /// it absent ([`Evaluation::order_used`](crate::Evaluation::order_used),
+    /// [`Evaluation::get`](crate::Evaluation::get)). A target that fails at every
     /// order keeps its status at `k`. `non_finite` targets are not retried (a lower order would
-    /// hide an overflow, not cure it). Applies to [`Approximator::evaluate`](crate::Approximator::evaluate), not to stencils,
+    /// hide an overflow, not cure it). Applies to
+    /// [`Approximator::evaluate`](crate::Approximator::evaluate), not to stencils,
     /// and not to plain SPH, whose only failure (no neighbour at all) no order cures.
     LowerOrder,
 }
@@ -387,7 +395,8 @@ impl Request {
     /// use ksph::{KernelKind, Request, Smoothing, Vector};
     /// let r: Request = "divergence,curl".parse()?;
     /// let vel = Vector::new("vel", &[0, 1]);
-    /// let config = r.config_with_vectors(KernelKind::WendlandC4, None, Smoothing::Fixed(0.1), 2, vec![vel])?;
+    /// let config = r.config_with_vectors(KernelKind::WendlandC4, None, Smoothing::Fixed(0.1), 2,
+    /// vec![vel])?;
     /// assert_eq!(config.order, 1);
     /// let names: Vec<String> = config.vector_columns.iter().map(|c| c.name("vel", 2)).collect();
     /// assert_eq!(names, ["vel_divergence", "vel_curl"]);
