@@ -317,3 +317,37 @@ fn fast_gauss_refusals_say_what_to_do() {
         "the fast Gauss transform does not support iterative refinement"
     );
 }
+
+/// The evaluation path is decided once, from the configuration.
+#[test]
+fn the_path_is_decided_by_the_configuration() {
+    use ksph::Refinement;
+    use ksph::approximator::Path;
+    let (particles, _) = lattice();
+    let path = |config: Config| Approximator::new(&particles, config).unwrap().path();
+    let fused = if ksph::is_generated(2, 2) {
+        Path::Pipeline { h: 0.5 }
+    } else {
+        Path::PerTarget
+    };
+    assert_eq!(path(wendland(2)), fused);
+    assert_eq!(path(wendland(2).refine(Refinement::Compensated)), fused);
+    assert_eq!(path(wendland(2).refine(Refinement::Data)), Path::PerTarget);
+    assert_eq!(path(wendland(2).backend(Backend::Reference)), Path::PerTarget);
+    assert_eq!(path(wendland(2).method(Method::PlainSph)), Path::PerTarget);
+    assert_eq!(
+        path(Config::new(
+            KernelKind::WendlandC4,
+            2,
+            Smoothing::Adaptive { neighbours: 12 }
+        )),
+        Path::PerTarget
+    );
+    assert_eq!(
+        path(fast_gauss()),
+        Path::FastGauss {
+            h: 0.5,
+            tolerance: 1e-6
+        }
+    );
+}
