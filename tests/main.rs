@@ -9,6 +9,7 @@ mod fuzz;
 mod isa;
 mod kernels;
 mod layers;
+mod parameter;
 mod periodic;
 mod reproduction;
 mod request;
