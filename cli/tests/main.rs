@@ -28,6 +28,7 @@ mod inputs;
 mod laplacian;
 #[cfg(feature = "mpi")]
 mod mpi;
+mod mpi_identity;
 mod output_safety;
 mod periodic;
 mod readme;

@@ -79,7 +79,7 @@ fn per_rank(stderr: &str) -> Vec<(usize, usize)> {
 
 /// Uniform pseudo-random points in the unit box (a fixed LCG: the same scene every run), with
 /// two fields and, if `with_h`, smoothing lengths between `h` and `1.5 h`.
-fn scene(dim: usize, n: usize, with_h: Option<f64>, seed: u64) -> String {
+pub(crate) fn scene(dim: usize, n: usize, with_h: Option<f64>, seed: u64) -> String {
     let mut state = seed;
     let mut next = || {
         state = state
@@ -109,7 +109,7 @@ fn scene(dim: usize, n: usize, with_h: Option<f64>, seed: u64) -> String {
 /// Runs `args` as one process and under `mpirun` at every rank count, and requires the same
 /// bytes; for more than one rank, every rank must own particles and hold ghosts (a run that left
 /// everything on one rank would be identical trivially).
-fn same_bytes(name: &str, csv: &str, args: &[&str]) {
+pub(crate) fn same_bytes(name: &str, csv: &str, args: &[&str]) {
     let dir = Dir::new(name);
     let particles = dir.write("p.csv", csv);
     same_output(name, &dir, &particles, args);
