@@ -248,11 +248,14 @@ pub(super) fn splitters<C: CommunicatorCollectives>(comm: &C, keys: &[u128], tot
     out
 }
 
+/// A window of the grid: its first cell and its cell count along each axis (`Grid::windowed`).
+pub(super) type Window = ([usize; 3], [usize; 3]);
+
 /// The cells of the whole grid a rank's cell list must store: the bounding box of the cells of
 /// `points` (its owned particles and targets) and `reach` cells around it, clamped along an open
 /// axis, the whole axis along a periodic one when it would wrap onto itself. `(first, count)` per
 /// axis.
-pub(super) fn window_of(grid: &Grid, points: impl Iterator<Item = [f64; 3]>, reach: usize) -> ([usize; 3], [usize; 3]) {
+pub(super) fn window_of(grid: &Grid, points: impl Iterator<Item = [f64; 3]>, reach: usize) -> Window {
     let dim = grid.dim;
     let mut lo = [usize::MAX; 3];
     let mut hi = [0usize; 3];

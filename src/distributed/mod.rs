@@ -52,7 +52,7 @@ use crate::neighbourhood::Smoothing;
 use crate::particles::ParticleSet;
 use crate::periodic::PeriodicBox;
 use crate::search::particles::Frame;
-use decomposition::{Decomposition, layout, splitters, window_of};
+use decomposition::{Decomposition, Window, layout, splitters, window_of};
 use exchange::{OwnedTargets, ghost_exchange, lend_a_particle, scatter_particles, scatter_targets, send_back};
 use local::{empty_evaluation, farthest_needed, merged};
 use mpi::collective::SystemOperation;
@@ -401,7 +401,7 @@ fn store_window<C: Communicator>(
     lent: bool,
     periodic: Option<&PeriodicBox>,
     stats: &mut Stats,
-) -> Result<Option<([usize; 3], [usize; 3])>, DistributedError> {
+) -> Result<Option<Window>, DistributedError> {
     if !reach.pipeline || lent || owned.len() + targets.len() == 0 {
         agree(comm, Ok(()))?;
         return Ok(None);
