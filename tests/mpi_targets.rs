@@ -93,6 +93,9 @@ struct Case {
 enum Scene {
     /// Uniform in the unit box but for a void (a ball of radius 0.15 around 0.3, 0.6, …).
     Holed(usize),
+    /// Uniform in the lower-left and upper-right quarters of the unit square: the empty quarters'
+    /// blocks are owned by a rank whose particles lie elsewhere, beside another rank's particles.
+    Quarters(usize),
     /// Three particles, at the corners of the unit square away from the origin: with more ranks
     /// than particles rank 0 owns the blocks around the origin and no particle, and its targets
     /// see none (it is lent one).
@@ -101,7 +104,23 @@ enum Scene {
 
 const C4: KernelKind = KernelKind::WendlandC4;
 
-const CASES: [Case; 12] = [
+const CASES: [Case; 14] = [
+    Case {
+        name: "fixed h, 2-D, two quarters (empty blocks beside another rank's particles)",
+        dim: 2,
+        scene: Scene::Quarters(1600),
+        periodic: false,
+        per_particle_h: None,
+        config: |_| Config::new(C4, 2, Smoothing::Fixed(0.03)),
+    },
+    Case {
+        name: "neighbour count, 2-D, two quarters",
+        dim: 2,
+        scene: Scene::Quarters(1600),
+        periodic: false,
+        per_particle_h: None,
+        config: |_| Config::new(C4, 1, Smoothing::Adaptive { neighbours: 12 }),
+    },
     Case {
         name: "fixed h, 2-D, open",
         dim: 2,
@@ -243,6 +262,12 @@ fn problem(case: &Case) -> Problem {
                 }
             }
         }
+        Scene::Quarters(n) => {
+            for i in 0..n {
+                let shift = if i % 2 == 0 { 0.0 } else { 0.5 };
+                coords.extend((0..dim).map(|_| shift + 0.5 * rng.next()));
+            }
+        }
         Scene::Three => {
             for corner in [[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]] {
                 coords.extend(&corner[..dim]);
@@ -373,7 +398,7 @@ fn rank() -> ExitCode {
             }
         }
         let wrong_anywhere = sum(&world, wrong.len() as u64);
-        let spread = spread(&world, &stats, matches!(case.scene, Scene::Holed(_)));
+        let spread = spread(&world, &stats, !matches!(case.scene, Scene::Three));
         // Ranks whose targets saw no particle (they were lent one): with more ranks than
         // particles and a fine grid (fixed h) there must be one, or the case does not test what
         // it is for.
