@@ -151,7 +151,7 @@ const CASES: [Case; 14] = [
         scene: Scene::Holed(900),
         periodic: false,
         per_particle_h: None,
-        config: |_| Config::new(C4, 2, Smoothing::Fixed(0.045)).support(ksph::Support::adaptive()),
+        config: |_| Config::new(C4, 2, Smoothing::Fixed(0.028)).support(ksph::Support::adaptive()),
     },
     Case {
         name: "fixed h, fallback and refinement against the data, 2-D, open",

@@ -20,12 +20,12 @@ fn with_w(csv: &str, dim: usize) -> String {
 
 #[test]
 fn adaptive_support_fixed_h_and_neighbour_count() {
-    // A small h at order 2: targets at the faces and corners fail and are grown.
+    // A small h at order 2 (0.85 spacings): most targets fail and are grown.
     let csv = scene(2, 1500, None, 11);
     same_bytes(
         "adaptive2",
         &csv,
-        &["--order", "2", "--h", "0.032", "--support", "adaptive"],
+        &["--order", "2", "--h", "0.022", "--support", "adaptive"],
     );
     let csv = scene(3, 2000, None, 12);
     same_bytes(
