@@ -17,7 +17,7 @@
 //! 3. ghosts: every owned cell sends its whole particles to the owners of the cells within
 //!    `reach` cells of it (whole cells, so each rank's cell list holds exactly the candidates the
 //!    single-process one holds around the cells it owns, with or without particles);
-//! 4. each rank builds a [`ParticleSet`](crate::particles::ParticleSet) of its owned and ghost
+//! 4. each rank builds a [`ParticleSet`] of its owned and ghost
 //!    particles in global index order, laid out in the global frame, and evaluates its targets
 //!    with the unchanged [`Approximator`]: a target's result depends only on its neighbours and
 //!    the order they are summed in, and both are the single-process ones;
