@@ -466,10 +466,22 @@ fn a_bad_target_fails_everywhere<C: CommunicatorCollectives>(comm: &C) -> bool {
             false
         }
     };
-    let fine = sum(comm, ok as u64) == comm.size() as u64;
+    // The fast Gauss transform is refused by name on every rank (not a wrong result).
+    let mut fast = config.clone();
+    fast.backend = ksph::Backend::FastGauss { tolerance: 1e-8 };
+    let refused = match evaluate_at(comm, &share, &[0.5, 0.5], None, &fast) {
+        Err(DistributedError::Here(e @ ksph::Error::FastGaussUnsupported { .. })) => {
+            e.to_string().contains("distributed")
+        }
+        other => {
+            eprintln!("rank {me}: the fast Gauss transform gave {other:?}");
+            false
+        }
+    };
+    let fine = sum(comm, (ok && refused) as u64) == comm.size() as u64;
     if me == 0 {
         println!(
-            "{} a bad target on rank 0 fails on every rank",
+            "{} a bad target on rank 0 fails on every rank; the fast Gauss transform is refused",
             if fine { "ok" } else { "FAILED" }
         );
     }

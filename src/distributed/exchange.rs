@@ -54,6 +54,8 @@ pub(super) struct OwnedTargets {
     pub offsets: Vec<u64>,
     /// How many this rank handed in (and gets results for).
     pub handed_in: usize,
+    /// Whether the targets are the owned particles themselves (`evaluate_at_particles`).
+    pub at_particles: bool,
 }
 
 impl OwnedTargets {
@@ -89,6 +91,7 @@ impl OwnedTargets {
                 .collect(),
             offsets,
             handed_in,
+            at_particles: true,
         }
     }
 }
@@ -138,6 +141,7 @@ pub(super) fn scatter_targets<C: Communicator>(
             .collect(),
         offsets,
         handed_in: n,
+        at_particles: false,
     })
 }
 

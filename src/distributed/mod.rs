@@ -231,6 +231,13 @@ fn check(
     if !(1..=3).contains(&dim) {
         return Err(Error::Dimension { dim });
     }
+    if let crate::Backend::FastGauss { .. } = config.backend {
+        // Its expansions sum over every particle in another order than a neighbourhood's: a
+        // rank's share of them would not give one process's bits.
+        return Err(Error::FastGaussUnsupported {
+            what: "a distributed evaluation (ksph::distributed)",
+        });
+    }
     let kernel = Kernel::new(config.kernel, dim, config.order)?;
     if let Wanted::Points(targets) = wanted {
         // `Approximator::evaluate`'s checks of its targets, in its order.
@@ -407,9 +414,11 @@ fn store_window<C: Communicator>(
         return Ok(None);
     }
     let grid = &decomposition.grid;
+    // Targets at the particles are among them already.
+    let apart = if targets.at_particles { 0 } else { targets.len() };
     let points = (0..owned.len())
         .map(|i| owned.position(i))
-        .chain((0..targets.len()).map(|i| targets.located(i, periodic)));
+        .chain((0..apart).map(|i| targets.located(i, periodic)));
     let window = window_of(grid, points, reach.cells);
     let stored = grid.windowed(window.0, window.1);
     let cells: usize = window.1[..grid.dim].iter().product();
