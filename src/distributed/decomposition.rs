@@ -127,6 +127,27 @@ impl Decomposition {
         self.owner_of_key(self.key(b))
     }
 
+    /// Whether block `b` holds a cell within `reach` cells of cell `c` along every axis (wrapping
+    /// along a periodic axis): the test [`Decomposition::window_blocks`] makes, for one block.
+    pub fn block_within(&self, b: [usize; 3], c: [usize; 3], reach: usize) -> bool {
+        (0..self.dim).all(|axis| {
+            let n = self.grid.counts[axis];
+            if 2 * reach + 1 >= n {
+                return true;
+            }
+            let (lo, hi) = (b[axis] * self.block, ((b[axis] + 1) * self.block).min(n) - 1);
+            let c = c[axis];
+            if (lo..=hi).contains(&c) {
+                true
+            } else if self.grid.period()[axis].is_some() {
+                // The cyclic distance to the block's nearer end.
+                ((lo + n - c) % n).min((c + n - hi) % n) <= reach
+            } else {
+                c + reach >= lo && c <= hi + reach
+            }
+        })
+    }
+
     /// Along `axis`, the blocks holding the cells within `reach` cells of cell `c` (wrapping
     /// along a periodic axis, clamped along an open one), appended to `out`.
     pub fn window_blocks(&self, axis: usize, c: usize, reach: usize, out: &mut Vec<usize>) {

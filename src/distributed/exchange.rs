@@ -145,13 +145,15 @@ pub(super) fn scatter_targets<C: Communicator>(
     })
 }
 
-/// Sends copies of the owned particles whose cells lie within `cells` cells of another rank's
-/// block to that rank (or every particle to every rank), and returns the ghosts received.
+/// Sends copies of the owned particles whose cells lie within `cells[r]` cells of a block of
+/// rank `r` to that rank (or every particle to every rank), and returns the ghosts received.
+/// `cells` is one reach for every rank in the first exchange; the neighbour count's second
+/// exchange widens it only for the ranks whose targets need it.
 pub(super) fn ghost_exchange<C: Communicator>(
     comm: &C,
     d: &Decomposition,
     owned: &Records,
-    cells: usize,
+    cells: &[usize],
     everything: bool,
     stats: &mut Stats,
 ) -> Result<Records, DistributedError> {
@@ -160,42 +162,47 @@ pub(super) fn ghost_exchange<C: Communicator>(
     let me = comm.rank() as usize;
     let layout = owned.layout;
     let mut outbox = Outbox::new(ranks, layout.stride());
+    // A reach beyond the grid: that rank gets every particle, without looking at blocks.
+    let boundless = |c: usize| everything || 2 * c + 1 >= usize::MAX / 8;
+    let to_all: Vec<usize> = (0..ranks).filter(|&r| r != me && boundless(cells[r])).collect();
+    let widest = (0..ranks)
+        .filter(|&r| r != me && !boundless(cells[r]))
+        .map(|r| cells[r])
+        .max();
     let mut owner_cache: BlockMap<usize> = BlockMap::default();
     // Per block: whether every block near it is ours (then its particles send nothing).
     let mut quiet: BlockMap<bool> = BlockMap::default();
-    // The blocks a cell's window can reach along each axis: `cells` cells are at most
-    // ⌈cells / block⌉ blocks away, one more across a periodic face whose last block is partial.
+    // The blocks a cell's window can reach along each axis: `widest` cells are at most
+    // ⌈widest / block⌉ blocks away, one more across a periodic face whose last block is partial.
     let span: [usize; 3] = std::array::from_fn(|a| {
         let n = d.grid.counts[a];
         let partial = d.grid.period()[a].is_some() && !n.is_multiple_of(d.block);
-        cells.div_ceil(d.block) + partial as usize
+        widest.unwrap_or(0).div_ceil(d.block) + partial as usize
     });
     let mut axes: [Vec<usize>; 3] = Default::default();
     let mut dest: Vec<usize> = Vec::new();
     for i in 0..owned.len() {
         let p = owned.position(i);
         dest.clear();
-        if everything || 2 * cells + 1 >= usize::MAX / 8 {
-            dest.extend((0..ranks).filter(|&r| r != me));
-        } else {
+        dest.extend_from_slice(&to_all);
+        if let Some(w) = widest {
             let c = d.grid.cell_of(&p);
             let b = [c[0] / d.block, c[1] / d.block, c[2] / d.block];
             let is_quiet = *quiet
                 .entry(b)
                 .or_insert_with(|| block_is_quiet(d, b, span, me, &mut owner_cache));
-            if is_quiet {
-                continue;
-            }
-            for (axis, out) in axes.iter_mut().enumerate() {
-                d.window_blocks(axis, c[axis], cells, out);
-            }
-            for &bz in &axes[2] {
-                for &by in &axes[1] {
-                    for &bx in &axes[0] {
-                        let nb = [bx, by, bz];
-                        let r = *owner_cache.entry(nb).or_insert_with(|| d.owner_of_block(nb));
-                        if r != me && !dest.contains(&r) {
-                            dest.push(r);
+            if !is_quiet {
+                for (axis, out) in axes.iter_mut().enumerate() {
+                    d.window_blocks(axis, c[axis], w, out);
+                }
+                for &bz in &axes[2] {
+                    for &by in &axes[1] {
+                        for &bx in &axes[0] {
+                            let nb = [bx, by, bz];
+                            let r = *owner_cache.entry(nb).or_insert_with(|| d.owner_of_block(nb));
+                            if r != me && !dest.contains(&r) && (cells[r] == w || d.block_within(nb, c, cells[r])) {
+                                dest.push(r);
+                            }
                         }
                     }
                 }

@@ -344,7 +344,7 @@ fn decompose<C: CommunicatorCollectives>(
 
 /// The ghosts of the first exchange, and for a neighbour count the second look: if a target's
 /// `N + 1`-th nearest particle (an upper bound from what the rank holds) lies beyond the ghost
-/// cells anywhere, a second exchange widens them to it.
+/// cells anywhere, a second exchange widens them, for each rank as far as its own targets need.
 #[allow(clippy::too_many_arguments)]
 fn gather_ghosts<C: CommunicatorCollectives>(
     comm: &C,
@@ -357,7 +357,8 @@ fn gather_ghosts<C: CommunicatorCollectives>(
     config: &Config,
     stats: &mut Stats,
 ) -> Result<Records, DistributedError> {
-    let mut ghosts = ghost_exchange(comm, decomposition, owned, reach.cells, everything, stats)?;
+    let ranks = comm.size() as usize;
+    let mut ghosts = ghost_exchange(comm, decomposition, owned, &vec![reach.cells; ranks], everything, stats)?;
     stats.ghost_exchanges = 1;
     let Smoothing::Adaptive { neighbours } = config.smoothing else {
         return Ok(ghosts);
@@ -375,19 +376,24 @@ fn gather_ghosts<C: CommunicatorCollectives>(
         }
         _ => f64::INFINITY,
     };
-    let mut widest = 0.0f64;
-    comm.all_reduce_into(&needed, &mut widest, SystemOperation::max());
+    let mut needs = vec![0.0f64; ranks];
+    comm.all_gather_into(&needed, &mut needs[..]);
     // The ghost cells cover `cells` widths around the target's own cell: at least
     // `cells · width` from the target (a safety cell for rounding at the faces).
     let width = decomposition.grid.min_width();
+    let covered = (reach.cells as f64 - 1.0) * width;
     stats.decomposition += t.elapsed().as_secs_f64();
-    if widest > (reach.cells as f64 - 1.0) * width {
-        let cells = if widest.is_finite() {
-            ((widest / width).ceil() as usize).saturating_add(1)
-        } else {
-            usize::MAX / 4
-        };
-        ghosts = ghost_exchange(comm, decomposition, owned, cells, false, stats)?;
+    if needs.iter().any(|&w| w > covered) {
+        // Each rank's own reach: a target far from every particle widens only its owner's.
+        let cells: Vec<usize> = needs
+            .iter()
+            .map(|&w| match w {
+                _ if w <= covered => reach.cells,
+                _ if w.is_finite() => ((w / width).ceil() as usize).saturating_add(1).max(reach.cells),
+                _ => usize::MAX / 4,
+            })
+            .collect();
+        ghosts = ghost_exchange(comm, decomposition, owned, &cells, false, stats)?;
         stats.ghost_exchanges = 2;
     }
     Ok(ghosts)
