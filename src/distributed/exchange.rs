@@ -129,7 +129,9 @@ pub(super) fn scatter_targets<C: Communicator>(
         out.extend(c.iter().map(|v| v.to_bits()));
     }
     stats.decomposition += t.elapsed().as_secs_f64();
+    let t = Instant::now();
     let words = agree(comm, outbox.exchange(comm, stats))?;
+    stats.exchange += t.elapsed().as_secs_f64();
     let mut records: Vec<&[u64]> = words.chunks_exact(1 + dim).collect();
     records.sort_unstable_by_key(|r| r[0]);
     Ok(OwnedTargets {

@@ -167,12 +167,8 @@ fn run<C: CommunicatorCollectives>(
     stats.exchange += t.elapsed().as_secs_f64();
     let targets = match wanted {
         Wanted::Particles => OwnedTargets::of_particles(&owned, global.offsets, share.len()),
-        Wanted::Points(points) => {
-            let t = Instant::now();
-            let targets = scatter_targets(comm, points, dim, &decomposition, periodic, &mut stats)?;
-            stats.exchange += t.elapsed().as_secs_f64();
-            targets
-        }
+        // (It times its routing as decomposition and its exchange as exchange.)
+        Wanted::Points(points) => scatter_targets(comm, points, dim, &decomposition, periodic, &mut stats)?,
     };
     stats.targets = targets.len();
 
