@@ -3,33 +3,22 @@
 //! shows the method on a built-in scene, `ksph tradeoff` measures what each order and kernel
 //! costs and buys, `ksph audit` checks a layout's polynomial reproduction.
 //!
-//! This file holds the clap definitions, the dispatch to the subcommands, and the one way a bad
-//! request is reported (`ksph: error: …` on stderr, exit status 2), so that every subcommand
-//! fails alike. It is a crate of its own so that the library carries none of its dependencies.
+//! This file parses and dispatches. The rooms, each importing only those listed before it:
+//! `failure` (the one error type), `flags` (clap's argument groups and what they name),
+//! `input` (particle files, snapshots, targets, grids, the box), `output` (every writer: stdout,
+//! files, figures, tables), `commands` (one module per subcommand). It is a crate of its own so
+//! that the library carries none of its dependencies.
 
-mod approx;
-mod audit;
-mod box_flags;
-mod csv_input;
-mod csv_output;
-mod demo;
-#[cfg(feature = "mpi")]
-mod distributed;
-mod fonts;
-mod grid;
-mod image;
+mod commands;
+mod failure;
+mod flags;
+mod input;
 mod output;
-mod plot;
-mod progress;
-mod snapshot;
-mod table;
-mod timings;
-mod tradeoff;
-mod vector_flags;
-mod vtk;
 
-use clap::{Args, Parser, Subcommand};
-use std::path::PathBuf;
+use clap::{Parser, Subcommand};
+use commands::{approx, audit, demo, tradeoff};
+use failure::{EXIT_BAD_INPUT, Failure};
+use flags::{ApproxArgs, AuditArgs, TradeoffArgs};
 use std::process::ExitCode;
 
 /// Corrected SPH: fields and every derivative up to order k on scattered particles.
@@ -52,7 +41,7 @@ enum Command {
     /// F_x, F_y, F_xx, F_xy, … (docs/method.md §6), or only those --derivs names, then `rcond`,
     /// `lambda`, `h_used` (only with --support adaptive), `order_used` (only with --fallback
     /// lower-order) and `status`.
-    #[command(after_long_help = APPROX_AFTER_HELP)]
+    #[command(after_long_help = flags::approx::AFTER_HELP)]
     Approx(Box<ApproxArgs>),
     /// Run Franke's function on 10⁴ Halton points through plain and corrected SPH and print the
     /// errors and timings (the default when no subcommand is given).
@@ -63,257 +52,22 @@ enum Command {
     /// and errors of f, ∇f, the Hessian and the Laplacian in the interior and the boundary band,
     /// convergence rates over a resolution sequence, and the cheapest configuration that meets a
     /// tolerance (--want).
-    #[command(after_long_help = tradeoff::AFTER_HELP)]
-    Tradeoff(tradeoff::TradeoffArgs),
+    #[command(after_long_help = flags::tradeoff::AFTER_HELP)]
+    Tradeoff(TradeoffArgs),
     /// Audit whether a particle layout reproduces polynomials to the order asked for.
     ///
     /// Per monomial, the scaled reproduction errors of the value and every derivative; the
     /// distribution of rcond; the statuses; the moment defects of the uncorrected kernel.
-    #[command(after_long_help = audit::AFTER_HELP)]
-    Audit(audit::AuditArgs),
+    #[command(after_long_help = flags::audit::AFTER_HELP)]
+    Audit(AuditArgs),
 }
-
-const APPROX_AFTER_HELP: &str = "\
---derivs keeps only the rows of each system that the listed derivatives need (docs/method.md §5):
-`--derivs gradient --order 2` writes F_x, F_y equal to those of a full order-2 run (with --lambda,
-lambda and its default threshold are taken over the derivatives kept, so a target near the
-threshold can be unstable_stencil in one run and not in the other); without --order the order is
-the highest one listed (1 for the gradient), which solves smaller systems but is less accurate
-(error O(h^(k+1-|α|))). --derivs laplacian writes one column F_laplacian.
-
-Vector fields (docs/method.md §11): `--vector vel=u,v --derivs divergence,curl` writes
-vel_divergence (u_x + v_y) and vel_curl (v_x − u_y; in 3-D vel_curl_x, vel_curl_y, vel_curl_z);
-gradient-tensor writes vel_grad_xx, vel_grad_xy (∂u/∂y), …, strain-rate vel_strain_xx,
-vel_strain_xy ((u_y + v_x)/2), … for i ≤ j. A target where such a sum overflows is non_finite.
-
-Periodic boxes (docs/method.md §11): `--periodic --box 0,0:1,1` makes the unit square periodic;
-every particle must lie in the box (a particle outside is an error naming its line), targets may
-lie anywhere (each stands for its image in the box). The kernel's support R·h must be at most
-half the box length along every periodic axis, else the run is refused. A snapshot whose header
-says its box is periodic (SWIFT, GADGET) is wrapped around [0, BoxSize] without a flag;
-`--periodic` alone takes the header's box too, and `--no-periodic` treats it as open.
-
-A target that is not ok (too_few_neighbors, ill_conditioned, unstable_stencil, non_finite) has
-empty derivative cells; its rcond is still given (0 where no system was formed). Numbers are
-written in shortest round-trip form; nan and inf are never written. (In .npz, .npy, HDF5 and .vti
-output, whose arrays have no empty cells, a target that is not ok holds NaN, the arrays' no-data
-value, and its status says why.) A one-line summary of the statuses goes to stderr.
-
-With --lambda (or --lambda-max X; corrected method only), lambda is the amplification indicator
-Λ̂ = max_α H^|α| Σ_j |φ_αj| of the target's stencil over the written derivatives (docs/method.md
-§10): how much the weights can amplify errors in the data and the truncation error, about 1-10 for
-a healthy value stencil and growing like 10^m for m-th derivatives. A target whose Λ̂ is above the
-threshold (--lambda-max, default 10^(m+1) for a highest written order m) is unstable_stencil: its
-system was solved (rcond and lambda are given) but its numbers are not trusted. It costs about half
-an evaluation again, so it is off by default: without either flag the lambda column is empty and no
-target is unstable_stencil. The column is also empty where no weights were formed
-(too_few_neighbors, ill_conditioned). ksph audit always computes Λ̂; ksph tradeoff reports it
-without judging it.
-
-With --support adaptive, a target that is too_few_neighbors, ill_conditioned or (with --lambda)
-unstable_stencil is solved again with larger smoothing lengths (the steps are in --support's help)
-and keeps the first that is ok; a column h_used (after lambda) gives the h each target's numbers,
-status, rcond and lambda come from. A wider support costs accuracy (the truncation error grows like
-h^(k+1-|α|)), which is why it is opt-in.
-
---refine (or --refine system) refines the solve of each target's assembled system (the residual in
-twice the working precision); --refine data refines the fit to the data instead (the residual of
-the fit at the neighbours, projected like the data), which also corrects the rounding of the
-assembly and brings minimal stencils to the accuracy of a QR solve of the same fit.
-
-With --fast-gauss TOL (kernel gaussian-uncut, one --h), the moments of each target's system come
-from the fast Gauss transform (truncated Taylor expansions about clusters of particles), each
-within TOL·Σ|weights| of the direct sum, and the system is solved as on the direct path; the cost
-per target does not grow with h/Δx. The options that need per-neighbour weights or more than one h
-are refused (--neighbors, an h column, --plain, --periodic or a periodic snapshot box, --lambda,
---lambda-max, --refine, --fallback lower-order, --support adaptive), as are orders above 4 and
-tolerances the expansion's rounding cannot meet. A note on stderr gives the transform's plan.
-
-With --fallback lower-order, a column order_used (just before status) gives the order each
-target was solved at; a target rescued at a lower order is ok, with its rcond at that order and
-empty cells for the derivatives above it, and the summary says how many were. A target that
-fails at every order keeps its status, rcond and order_used at --order.
-
-Exit status: 0 when the run completed (even if some targets are not ok), 1 with --strict when
-any target is not ok (targets rescued by --fallback or --support adaptive count as ok), 2 for bad input or usage (one message on stderr, nothing on stdout).";
-
-/// The help of `--lambda-max`, shared by `approx` and `audit`; `then` ends it (what the flag
-/// does besides, in that subcommand).
-fn lambda_max_help(then: &str) -> String {
-    format!(
-        "Targets whose amplification indicator Λ̂ (the lambda column) is above X are unstable_stencil \
-         (X > 0, inf: never; corrected method only; default 10^(m+1) with m the highest derivative order computed: {} at order 1, {} at order 2){then}",
-        ksph::system::default_lambda_max(1),
-        ksph::system::default_lambda_max(2)
-    )
-}
-
-fn support_help() -> String {
-    let (growth, max_factor) = match ksph::Support::adaptive() {
-        ksph::Support::Adaptive { growth, max_factor } => (growth, max_factor),
-        // `Support` may grow (it is non-exhaustive); `adaptive()` is documented as this variant.
-        _ => (f64::NAN, f64::NAN),
-    };
-    format!(
-        "fixed (default): one h per target, as --h, --neighbors or the h column give it. adaptive: retry \
-         too_few_neighbors, ill_conditioned and (with --lambda) unstable_stencil targets with h grown by {growth} per step up to \
-         {max_factor} times its own (needs --h or --neighbors); adds an h_used column"
-    )
-}
-
-fn rcond_min_help() -> String {
-    format!(
-        "Targets whose reciprocal condition number is below X are ill_conditioned (X in [0, 1); default {:e})",
-        ksph::system::DEFAULT_RCOND_MIN
-    )
-}
-
-/// The options of `ksph approx`.
-#[derive(Args, Debug)]
-pub struct ApproxArgs {
-    /// Particles: a CSV (coordinates, optional `vol` and `h`, fields), a .npz of the same arrays,
-    /// or an HDF5 snapshot of SWIFT, GADGET or PySPH (volumes m/ρ, smoothing lengths converted to
-    /// ksph's h: docs/formats.md).
-    #[arg(long, value_name = "P.csv")]
-    pub particles: PathBuf,
-    /// Targets: a CSV (its coordinate columns are read, other columns ignored), a .npy of n × d
-    /// coordinates, or a .npz with `x[,y[,z]]` or coords (default: the particles).
-    #[arg(long, value_name = "T.csv")]
-    pub targets: Option<PathBuf>,
-    #[command(flatten)]
-    pub input: snapshot::InputArgs,
-    #[command(flatten)]
-    pub grid: grid::GridArgs,
-    /// Highest derivative order k (optional with --derivs, which sets the least order that
-    /// covers the requested derivatives; a higher K buys accuracy, a lower one is an error).
-    #[arg(long, value_name = "K", required_unless_present = "derivs")]
-    pub order: Option<u32>,
-    /// Compute and write only these derivatives of every field, comma-separated: value (or f),
-    /// gradient, hessian, laplacian, or a derivative's letters without the field name (x, y,
-    /// xy, xxz; f_x, f_xy are accepted too). Columns in docs/method.md §6 order, each once, then
-    /// F_laplacian (F_xx + F_yy + F_zz) if asked for. For the fields grouped by --vector:
-    /// divergence, curl (or vorticity; a scalar in 2-D), gradient-tensor (∂u_i/∂x_j),
-    /// strain-rate (its symmetric part), written per vector after every field's columns.
-    #[arg(long, value_name = "LIST")]
-    pub derivs: Option<String>,
-    /// Kernel: gaussian, gaussian-uncut, cubic-spline, quintic-spline, wendland-c2, wendland-c4,
-    /// wendland-c6.
-    // A string, not a clap enum, so that an unknown name gets the library's own message.
-    #[arg(long, value_name = "NAME")]
-    pub kernel: String,
-    /// One smoothing length for every particle and target.
-    // Values starting with '-' (`-1`, `-1e-3`) are taken as values so that they reach the
-    // library's "must be > 0" check instead of being read as an unknown flag.
-    #[arg(
-        long = "h",
-        value_name = "H",
-        allow_hyphen_values = true,
-        conflicts_with = "neighbours"
-    )]
-    pub h: Option<f64>,
-    /// A per-target smoothing length that takes the N nearest particles.
-    #[arg(long = "neighbors", value_name = "N", visible_alias = "neighbours")]
-    pub neighbours: Option<usize>,
-    /// Write the output here instead of stdout, in the format of its extension: .csv, .npz,
-    /// .npy (one quantity), .h5/.hdf5, .vti (with --grid). A file is written under a temporary
-    /// name and renamed when complete (a symlink's target, the link kept); a device or FIFO
-    /// (/dev/null, /dev/stdout) is written through; `-` is stdout (CSV).
-    #[arg(long, value_name = "O.csv")]
-    pub out: Option<PathBuf>,
-    /// Plain (uncorrected) SPH sums instead of the corrected method.
-    #[arg(long)]
-    pub plain: bool,
-    // The default is the library's, so the help text is built from it.
-    #[arg(long, value_name = "X", allow_hyphen_values = true, help = rcond_min_help())]
-    pub rcond_min: Option<f64>,
-    /// Compute the amplification indicator Λ̂ (the lambda column) and judge every target by it,
-    /// with the default threshold 10^(m+1) unless --lambda-max says otherwise (corrected method
-    /// only). Costs about half an evaluation again (docs/performance.md); off by default.
-    #[arg(long, conflicts_with = "plain")]
-    pub lambda: bool,
-    // Values starting with '-' reach the "must be > 0" check; "inf" is a number to clap and Rust.
-    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "plain", help = lambda_max_help("; computes Λ̂ as --lambda does"))]
-    pub lambda_max: Option<f64>,
-    /// Exit with status 1 when any target is not ok (too_few_neighbors, ill_conditioned,
-    /// unstable_stencil, non_finite).
-    #[arg(long)]
-    pub strict: bool,
-    /// One step of iterative refinement per target. system (also --refine alone): the residual
-    /// b̂ − Âĉ of the assembled system in twice the working precision, solved with the same LU
-    /// factors, added to the solution. data: the residual of the fit at the neighbours,
-    /// f_j − Σ_α ĉ_α y_j^α/α!, projected like the data; on minimal stencils it reaches the
-    /// accuracy of a QR solve of the same fit.
-    #[arg(
-        long,
-        value_name = "MODE",
-        num_args = 0..=1,
-        default_missing_value = "system",
-        conflicts_with = "plain",
-        value_parser = ["system", "data"]
-    )]
-    pub refine: Option<String>,
-    // The steps are the library's, so the help text is built from them.
-    #[arg(long, value_name = "MODE", conflicts_with = "plain", value_parser = ["fixed", "adaptive"], help = support_help())]
-    pub support: Option<String>,
-    /// none (default): report failed targets. lower-order: retry ill_conditioned and
-    /// too_few_neighbors targets at orders K−1, …, 0; adds an order_used column.
-    #[arg(long, value_name = "MODE", conflicts_with = "plain", value_parser = ["none", "lower-order"])]
-    pub fallback: Option<String>,
-    /// The particles live in a periodic box (given by --box): searches wrap around it and
-    /// offsets are nearest images (docs/method.md §11). Alone, every axis is periodic; a list
-    /// names the periodic axes (`--periodic x` for a channel periodic along x only).
-    #[arg(long, value_name = "AXES", num_args = 0..=1, default_missing_value = "all", require_equals = false)]
-    pub periodic: Option<String>,
-    /// The periodic box as its lower and upper corners, one coordinate per axis:
-    /// `--box 0,0:1,1` is the unit square, `--box 0,0,0:2,1,1` a 3-D box twice as long along x.
-    #[arg(
-        long = "box",
-        value_name = "LO:HI",
-        requires = "periodic",
-        allow_hyphen_values = true
-    )]
-    pub periodic_box: Option<String>,
-    /// Treat the box as open even where the snapshot's header says it is periodic (without
-    /// --periodic, a periodic header box is wrapped: SWIFT's `InitialConditions:periodic`,
-    /// GADGET's `PERIODIC`, with `BoxSize`).
-    #[arg(long, conflicts_with_all = ["periodic", "periodic_box"])]
-    pub no_periodic: bool,
-    /// Evaluate on the fast Gauss transform with this tolerance in (0, 1): every moment of every
-    /// target's system within TOL·Σ|weights| of the direct sum (docs/fast-gauss.md). Needs
-    /// --kernel gaussian-uncut, one --h, order ≤ 4; not with --neighbors, an h column, --plain,
-    /// --periodic, --lambda, --lambda-max, --refine, --fallback lower-order, --support adaptive.
-    // Values starting with '-' reach the "(0, 1)" check instead of being read as a flag.
-    #[arg(long, value_name = "TOL", allow_hyphen_values = true)]
-    pub fast_gauss: Option<f64>,
-    /// A vector field: its component columns in axis order, optionally named (`--vector u,v`,
-    /// `--vector vel=vx,vy,vz`; default name: the component names joined, `uv`). Repeatable.
-    /// Its operators are asked for in --derivs (divergence, curl, gradient-tensor, strain-rate);
-    /// the components also get the per-field columns like any field.
-    #[arg(long = "vector", value_name = "[NAME=]U,V[,W]")]
-    pub vectors: Vec<String>,
-}
-
-/// A request that cannot be carried out: bad input, a bad flag, an unwritable output. The
-/// message is complete (it names the file, line and column where there is one).
-#[derive(Debug)]
-pub struct Failure(pub String);
-
-/// Exit status for bad input, the same as clap's for usage errors.
-const EXIT_BAD_INPUT: u8 = 2;
 
 /// Parses the command line and runs the subcommand.
 fn main() -> ExitCode {
     // `exit` prints clap's message and exits 2 for usage errors, 0 for --help and --version.
     let cli = Cli::try_parse().unwrap_or_else(|e| e.exit());
     let result = match cli.command {
-        Some(Command::Approx(args)) => {
-            // Under `mpirun` (a build with the feature `mpi`): every rank runs its share.
-            #[cfg(feature = "mpi")]
-            if distributed::launched() {
-                return distributed::run(&args);
-            }
-            approx::run(&args)
-        }
+        Some(Command::Approx(args)) => approx::run(&args),
         Some(Command::Demo) | None => demo::run(),
         Some(Command::Tradeoff(args)) => tradeoff::run(&args),
         Some(Command::Audit(args)) => audit::run(&args),

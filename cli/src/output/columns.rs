@@ -2,7 +2,7 @@
 //! number), the form the array formats and the pictures take them in, and the unit attributes a
 //! derivative column inherits from its field and the coordinates (docs/formats.md, "Units").
 
-use crate::snapshot::{AttrValue, Attrs};
+use crate::input::snapshot::{AttrValue, Attrs};
 use ksph::{Column, Evaluation};
 
 /// One output column: its name (`Density_x`), its derivative degree (0 for the value, 2 for the

@@ -6,7 +6,7 @@
 //! axes' cell centres and the slices as attributes.
 
 use super::{Results, derivative_units, status_code, status_legend};
-use crate::snapshot::{AttrValue, Attrs};
+use crate::input::snapshot::{AttrValue, Attrs};
 use hdf5::Location;
 use hdf5::types::VarLenUnicode;
 use std::path::Path;

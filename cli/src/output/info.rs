@@ -3,8 +3,8 @@
 //! fast Gauss transform's tolerance when it ran.
 
 use super::RunInfo;
-use crate::box_flags::BoxChoice;
-use crate::snapshot::Snapshot;
+use crate::input::periodic::BoxChoice;
+use crate::input::snapshot::Snapshot;
 use ksph::{Backend, Config, Smoothing};
 
 impl RunInfo {

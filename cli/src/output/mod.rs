@@ -1,6 +1,8 @@
-//! Writing results in the input's world: CSV (stdout or a file), `.npz`, `.npy` (one quantity),
-//! HDF5 and, for grids, VTK image data (`.vti`). The format is chosen by the extension of
-//! `--out`. Every output is written as `safe_file` says: a file under a temporary name beside
+//! Everything written. The results of `approx` in the input's world: CSV (stdout or a file),
+//! `.npz`, `.npy` (one quantity), HDF5 and, for grids, VTK image data (`.vti`) and maps
+//! (`image`), the format chosen by the extension of `--out`; the other subcommands' files:
+//! `vtu` (audit), `tradeoff` (CSV, JSON, SVG), `plot` (SVG figures), `table` (text tables);
+//! `progress` and `timings` on stderr. Every output is written as `safe_file` says: a file under a temporary name beside
 //! its target (links followed) and renamed when complete, so that a failed run leaves nothing
 //! that looks like a result; a device or pipe written through.
 //!
@@ -12,19 +14,28 @@
 #![cfg_attr(not(feature = "hdf5"), allow(dead_code, unused_imports))]
 
 mod columns;
+pub mod csv;
+pub mod fonts;
 #[cfg(feature = "hdf5")]
 mod hdf5;
+pub mod image;
 mod info;
 mod npz;
+pub mod plot;
+pub mod progress;
 pub mod safe_file;
+pub mod table;
+pub mod timings;
+pub mod tradeoff;
 mod vti;
+pub mod vtu;
 
 pub use columns::{ColumnData, column_data, derivative_units};
 pub use safe_file::{Need, OutputFile};
 
-use super::Failure;
-use super::grid::Grid;
-use super::snapshot::Snapshot;
+use crate::failure::Failure;
+use crate::input::grid::Grid;
+use crate::input::snapshot::Snapshot;
 use ksph::{Column, Evaluation, Status};
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -91,9 +102,9 @@ pub struct Results<'a> {
     pub at_particles: bool,
     pub evaluation: &'a Evaluation,
     /// The vector fields and their columns (docs/method.md §11).
-    pub vectors: &'a super::csv_output::VectorOutput<'a>,
+    pub vectors: &'a crate::output::csv::VectorOutput<'a>,
     /// The optional columns (`h_used`, `order_used`).
-    pub extra: super::csv_output::Extra,
+    pub extra: crate::output::csv::Extra,
     pub info: RunInfo,
 }
 
@@ -240,7 +251,7 @@ fn hdf5_reason(e: &::hdf5::Error, temp: &Path) -> String {
 }
 
 fn write_csv<W: Write>(mut out: W, r: &Results) -> std::io::Result<()> {
-    super::csv_output::write(
+    crate::output::csv::write(
         &mut out,
         r.header,
         r.dim,

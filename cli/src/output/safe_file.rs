@@ -12,7 +12,7 @@
 //! - A reader that went away (EPIPE) ends the program quietly with status 141, as SIGPIPE would
 //!   in a C program: [`broken_pipe`], after removing this process's temporaries.
 
-use crate::Failure;
+use crate::failure::Failure;
 use std::fmt::Display;
 use std::fs::{self, File, OpenOptions, Permissions};
 use std::io::{self, Write};

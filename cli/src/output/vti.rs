@@ -6,8 +6,8 @@
 //! says how the file was made.
 
 use super::{Results, status_code};
-use crate::grid::Grid;
-use crate::vtk::VtkArray;
+use crate::input::grid::Grid;
+use crate::output::vtu::VtkArray;
 use quick_xml::events::{BytesDecl, BytesText, Event};
 use std::io::Write;
 

@@ -1,0 +1,7 @@
+//! The files and tables of `ksph tradeoff`: text tables on stdout, `--out` as CSV or JSON,
+//! `--plot` as SVG.
+
+pub mod csv;
+pub mod json;
+pub mod svg;
+pub mod tables;
