@@ -228,9 +228,9 @@ fn approx_refusals_name_their_flag_before_any_work() {
         (
             run_with("gaussian-uncut", "2", None, &["--fast-gauss", "1e-8"]),
             vec![
-                "--fast-gauss 1e-8 needs one smoothing length",
-                "give --h H",
-                "per-particle h column",
+                "--fast-gauss 1e-8 with the per-particle h column",
+                "adaptive or per-particle smoothing lengths",
+                "give one --h H",
             ],
         ),
         (
@@ -671,7 +671,7 @@ fn tradeoff_want_names_a_fast_gauss_row_and_csv_carries_them() {
     assert!(
         run.stdout.contains(
             "note: gaussian-uncut fast-gauss 1e-8: orders 5..=5 skipped (the fast Gauss transform cannot serve \
-             order 5 at tolerance 1e-8: it serves orders up to 4)"
+             order 5 at tolerance 1e-8: it serves orders up to 4; lower the order or loosen the tolerance)"
         ),
         "{}",
         run.stdout
@@ -728,7 +728,7 @@ fn tradeoff_skips_unserved_orders_and_refuses_bad_requests() {
     );
     let note = format!(
         "note: gaussian-uncut fast-gauss 1e-12: orders {first}..=4 skipped (the fast Gauss transform cannot serve \
-         order {first} at tolerance 1e-12: {why})"
+         order {first} at tolerance 1e-12: {why}; lower the order or loosen the tolerance)"
     );
     assert!(run.stdout.contains(&note), "{note:?} missing from:\n{}", run.stdout);
     let orders: Vec<u64> = measurements(&json(&text))
@@ -747,7 +747,7 @@ fn tradeoff_skips_unserved_orders_and_refuses_bad_requests() {
         (
             vec!["--fast-gauss", "1e-8", "--neighbors", "20"],
             vec![
-                "--fast-gauss 1e-8 --neighbors 20",
+                "--neighbors 20 --fast-gauss 1e-8",
                 "adaptive or per-particle smoothing",
                 "--support-over-dx",
             ],

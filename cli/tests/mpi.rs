@@ -425,3 +425,132 @@ fn unsupported_flags_are_refused() {
     assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
     assert!(!std::path::Path::new(&out).exists());
 }
+
+/// `--targets`: each rank evaluates its rows of the targets file (points inside, on the edge of
+/// and outside the particles' box, in no particular order), and the output is one process's,
+/// byte for byte.
+#[test]
+fn targets_file_2d_and_3d() {
+    for (dim, n, h) in [(2usize, 1500usize, "0.06"), (3, 2000, "0.12")] {
+        let name = format!("targets{dim}");
+        let dir = Dir::new(&name);
+        let particles = dir.write("p.csv", scene(dim, n, None, 21 + dim as u64));
+        let axes = ["x", "y", "z"];
+        let mut text = axes[..dim].join(",") + "\n";
+        let mut state = 7u64 + dim as u64;
+        for _ in 0..777 {
+            let row: Vec<String> = (0..dim)
+                .map(|_| {
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    // [-0.1, 1.1): some targets lie outside the particles' box.
+                    fmt(-0.1 + 1.2 * (state >> 11) as f64 / (1u64 << 53) as f64)
+                })
+                .collect();
+            text += &(row.join(",") + "\n");
+        }
+        let targets = dir.write("t.csv", text);
+        same_output(
+            &name,
+            &dir,
+            &particles,
+            &["--order", "2", "--h", h, "--targets", &targets],
+        );
+        same_output(
+            &format!("{name}p"),
+            &dir,
+            &particles,
+            &[
+                "--order",
+                "1",
+                "--h",
+                h,
+                "--targets",
+                &targets,
+                "--periodic",
+                "--box",
+                &format!("{}:{}", vec!["0"; dim].join(","), vec!["1"; dim].join(",")),
+            ],
+        );
+    }
+}
+
+/// `--grid`: each rank evaluates its part of the grid's points, the grid spanning every rank's
+/// particles (their global bounding box, or --extent, or the box), byte for byte one process's.
+#[test]
+fn grid_2d_and_sliced_3d() {
+    let csv = scene(2, 1500, None, 31);
+    same_bytes("grid2", &csv, &["--order", "2", "--h", "0.06", "--grid", "37x23"]);
+    same_bytes(
+        "grid2e",
+        &csv,
+        &[
+            "--order",
+            "1",
+            "--h",
+            "0.06",
+            "--grid",
+            "16x16",
+            "--extent",
+            "-0.2:1.2,0.1:0.9",
+        ],
+    );
+    same_bytes(
+        "grid2p",
+        &csv,
+        &[
+            "--order",
+            "2",
+            "--h",
+            "0.06",
+            "--grid",
+            "20x20",
+            "--periodic",
+            "--box",
+            "0,0:1,1",
+        ],
+    );
+    let csv = scene(3, 2000, None, 32);
+    same_bytes(
+        "grid3s",
+        &csv,
+        &["--order", "2", "--h", "0.12", "--grid", "15x17", "--slice", "z=0.5"],
+    );
+}
+
+/// What a grid needs that one CSV written by every rank cannot hold is refused by name.
+#[test]
+fn grid_image_is_refused() {
+    let dir = Dir::new("mpi-image");
+    let p = dir.write("p.csv", scene(2, 200, None, 33));
+    let (out, map) = (dir.path("o.csv"), dir.path("m.png"));
+    let run = mpirun(
+        2,
+        &[
+            "--particles",
+            &p,
+            "--kernel",
+            "wendland-c4",
+            "--order",
+            "1",
+            "--h",
+            "0.2",
+            "--grid",
+            "8x8",
+            "--image",
+            &map,
+            "--out",
+            &out,
+        ],
+        &[],
+    );
+    assert_eq!(run.code, Some(2), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("--image is not supported under MPI"),
+        "{}",
+        run.stderr
+    );
+    assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
+    assert!(!std::path::Path::new(&out).exists() && !std::path::Path::new(&map).exists());
+}

@@ -528,17 +528,26 @@ fn extension_is(path: &Path, ext: &str) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case(ext))
 }
 
+/// The configuration the flags make with `smoothing`: the audit always reports Λ̂, whose cost does
+/// not matter for a diagnosis.
+fn audit_config(args: &AuditArgs, kernel: ksph::KernelKind, smoothing: Smoothing) -> Config {
+    let mut config = Config::new(kernel, args.order, smoothing).amplification(true);
+    if let Some(x) = args.rcond_min {
+        config = config.rcond_min(x);
+    }
+    if let Some(x) = args.lambda_max {
+        config = config.lambda_max(x);
+    }
+    config
+}
+
 pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     let given = args.given();
     let kernel = checks::kernel(&args.kernel)?;
-    checks::order_and_thresholds(
-        &given,
-        kernel,
-        args.order,
-        args.kernel.h,
-        args.rcond_min,
-        args.lambda_max,
-    )?;
+    // The library's checks of the flags, before any file is read.
+    audit_config(args, kernel, checks::flag_smoothing(&args.kernel))
+        .check()
+        .map_err(|e| checks::config_failure(&given, e))?;
     if let Some(d) = args.degree
         && d > MAX_ORDER
     {
@@ -575,14 +584,7 @@ pub fn run(args: &AuditArgs) -> Result<ExitCode, Failure> {
     }
     let particles = file.particle_set()?;
     let (smoothing, note) = checks::smoothing(&args.kernel, &args.particles, file.has_smoothing_lengths())?;
-    // The audit always reports Λ̂: its cost does not matter for a diagnosis.
-    let mut config = Config::new(kernel, args.order, smoothing).amplification(true);
-    if let Some(x) = args.rcond_min {
-        config = config.rcond_min(x);
-    }
-    if let Some(x) = args.lambda_max {
-        config = config.lambda_max(x);
-    }
+    let config = audit_config(args, kernel, smoothing);
     let approximator = Approximator::new(&particles, config).map_err(|e| checks::config_failure(&given, e))?;
     let target_coords;
     let (targets, source): (&[f64], String) = match &args.targets {

@@ -184,11 +184,32 @@ impl ApproxArgs {
     }
 
     /// The flags the library's errors can be about, as given.
-    pub fn given(&self) -> Given<'_> {
+    pub fn given(&self) -> Given {
+        let periodic = self.periodic.periodic.as_ref().map(|axes| {
+            let axes = if axes == "all" {
+                String::new()
+            } else {
+                format!(" {axes}")
+            };
+            match &self.periodic.periodic_box {
+                Some(b) => format!("--periodic{axes} --box {b}"),
+                None => format!("--periodic{axes}"),
+            }
+        });
         Given {
             order: self.order_flag(),
-            derivs: self.derivs.as_deref(),
-            kernel: &self.kernel.name,
+            derivs: self.derivs.clone(),
+            kernel: format!("--kernel {}", self.kernel.name),
+            h: self.kernel.h,
+            neighbours: self.kernel.neighbours,
+            rcond_min: self.rcond_min,
+            lambda_max: self.lambda_max,
+            one_width: "give one --h H",
+            refine: self.refine.clone(),
+            fallback: self.fallback.clone(),
+            support: self.support.clone(),
+            periodic,
+            fast_gauss: self.fast_gauss,
         }
     }
 }

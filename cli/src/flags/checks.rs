@@ -1,63 +1,117 @@
-//! What the flags of `approx` and `audit` name, and the library's errors turned back into the
-//! flag they come from: the checks that need no file, so that a typo costs no reading.
+//! The library's errors turned back into the flags they come from: ONE table from
+//! [`ksph::Param`] to the flag that sets it ([`flag`]), used for every configuration error of
+//! `approx`, `audit` and `tradeoff`, and the smoothing length the flags choose. The checks
+//! themselves are the library's (`Config::check`, `Approximator::new`): no refusal is written
+//! here.
 
 use super::shared::KernelArgs;
 use crate::failure::Failure;
-use ksph::approximator::MAX_ORDER;
-use ksph::{Error, Kernel, KernelKind, Smoothing};
+use ksph::{Error, KernelKind, Param, Smoothing};
 use std::path::Path;
 
-/// How the flags an error can be about were given, for messages: `--order 2` or
-/// `--derivs gradient`, the `--derivs` list, the kernel's name.
-pub struct Given<'a> {
+/// The flags as given, for messages: what each parameter's flag says.
+#[derive(Default)]
+pub struct Given {
+    /// `--order 2`, or `--derivs gradient` when it set the order.
     pub order: String,
-    pub derivs: Option<&'a str>,
-    pub kernel: &'a str,
+    pub derivs: Option<String>,
+    /// The kernel's flag and name: `--kernel gaussian`, `--kernels wendland-c4`.
+    pub kernel: String,
+    pub h: Option<f64>,
+    pub neighbours: Option<usize>,
+    pub rcond_min: Option<f64>,
+    pub lambda_max: Option<f64>,
+    pub refine: Option<String>,
+    pub fallback: Option<String>,
+    pub support: Option<String>,
+    /// `--periodic x --box 0,0:1,1`, or where a snapshot's box came from.
+    pub periodic: Option<String>,
+    pub fast_gauss: Option<f64>,
+    /// How to give one smoothing length in this subcommand (`give one --h H`), said when the
+    /// fast Gauss transform refuses any other.
+    pub one_width: &'static str,
 }
 
-/// `--kernel NAME` as a kernel.
+/// The flag that sets `param`, as given; `None` for the inputs (their readers name the file,
+/// line and column) and for a parameter no flag of this subcommand set.
+pub fn flag(param: Param, given: &Given) -> Option<String> {
+    Some(match param {
+        Param::Kernel => given.kernel.clone(),
+        Param::Order => given.order.clone(),
+        Param::SmoothingLength => format!("--h {}", given.h?),
+        Param::Neighbours => format!("--neighbors {}", given.neighbours?),
+        Param::Method => "--plain".into(),
+        Param::Backend => "--fast-gauss".into(),
+        Param::RcondMin => format!("--rcond-min {}", given.rcond_min?),
+        Param::LambdaMax => format!("--lambda-max {}", given.lambda_max?),
+        Param::Amplification => "--lambda".into(),
+        Param::Derivatives => format!("--derivs {}", given.derivs.as_deref()?),
+        Param::Vectors => "--vector".into(),
+        Param::Refine => format!("--refine {}", given.refine.as_deref()?),
+        Param::Fallback => format!("--fallback {}", given.fallback.as_deref()?),
+        Param::Support => format!("--support {}", given.support.as_deref()?),
+        Param::SmoothingLengths => "the per-particle h column".into(),
+        Param::PeriodicBox => given.periodic.clone()?,
+        _ => return None,
+    })
+}
+
+/// What to do instead, where the flag alone does not say.
+fn hint(e: &Error, given: &Given) -> String {
+    match e {
+        Error::FastGaussKernel { .. } => "; use --kernel gaussian-uncut".into(),
+        Error::FastGaussConflict {
+            with: Param::Neighbours | Param::SmoothingLengths,
+            ..
+        } => format!("; {}", given.one_width),
+        Error::NeedsVector { .. } => "; name the component columns of one with --vector U,V[,W]".into(),
+        _ => String::new(),
+    }
+}
+
+/// A configuration error (`Config::check`, `Approximator::new`), after the flag it is about:
+/// `--rcond-min 2: …`; a refusal of the fast Gauss transform names both flags.
+pub fn config_failure(given: &Given, e: Error) -> Failure {
+    // Vector operators asked for without a vector: the culprit is the request.
+    let param = match &e {
+        Error::NeedsVector { .. } => Some(Param::Derivatives),
+        // Inputs are named by their readers; the smoothing-length column only as a conflict.
+        Error::FastGaussConflict { .. } => e.parameter(),
+        _ => e
+            .parameter()
+            .filter(|&p| p != Param::SmoothingLengths && p != Param::PeriodicBox),
+    };
+    let Some(flag) = param.and_then(|p| flag(p, given)) else {
+        return Failure(e.to_string());
+    };
+    let at = match (&e, given.fast_gauss) {
+        // The kernel's smoothness bounds the order.
+        (Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. }, _) => format!("{flag} {}", given.kernel),
+        // A culprit that is not a flag (a header's box, the h column) follows the flag.
+        (Error::FastGaussConflict { .. }, Some(t)) if !flag.starts_with("--") => {
+            format!("--fast-gauss {t:e} with {flag}")
+        }
+        (Error::FastGaussConflict { .. } | Error::FastGaussKernel { .. } | Error::FastGaussOrder { .. }, Some(t)) => {
+            format!("{flag} --fast-gauss {t:e}")
+        }
+        _ => flag,
+    };
+    Failure(format!("{at}: {e}{}", hint(&e, given)))
+}
+
+/// `--kernel NAME` as a kernel (the library's message names the valid ones).
 pub fn kernel(args: &KernelArgs) -> Result<KernelKind, Failure> {
     args.name.parse().map_err(|e: Error| Failure(format!("--kernel: {e}")))
 }
 
-/// The order, the kernel's smoothness at it, the smoothing length and the thresholds, checked as
-/// the library will check them.
-pub fn order_and_thresholds(
-    given: &Given,
-    kernel: KernelKind,
-    order: u32,
-    h: Option<f64>,
-    rcond_min: Option<f64>,
-    lambda_max: Option<f64>,
-) -> Result<(), Failure> {
-    if order > MAX_ORDER {
-        let e = Error::OrderTooHigh { order, max: MAX_ORDER };
-        return Err(Failure(format!("{}: {e}", given.order)));
+/// The smoothing the flags choose before the file is read: `--h`, `--neighbors`, or else the
+/// file's `h` column (whether it has one is known once it is read: [`smoothing`]).
+pub fn flag_smoothing(args: &KernelArgs) -> Smoothing {
+    match (args.h, args.neighbours) {
+        (Some(h), _) => Smoothing::Fixed(h),
+        (None, Some(n)) => Smoothing::Adaptive { neighbours: n },
+        (None, None) => Smoothing::PerParticle,
     }
-    // Smoothness does not depend on the dimension: 1-D stands for any.
-    Kernel::new(kernel, 1, order).map_err(|e| Failure(format!("{} --kernel {}: {e}", given.order, given.kernel)))?;
-    if let Some(h) = h
-        && !(h.is_finite() && h > 0.0)
-    {
-        return Err(Failure(format!("--h {h}: {}", Error::BadSmoothingLength { value: h })));
-    }
-    if let Some(x) = rcond_min
-        && !(0.0..1.0).contains(&x)
-    {
-        return Err(Failure(format!(
-            "--rcond-min {x}: {}",
-            Error::BadThreshold { value: x }
-        )));
-    }
-    if let Some(x) = lambda_max
-        && (x.is_nan() || x <= 0.0)
-    {
-        return Err(Failure(format!(
-            "--lambda-max {x}: {}",
-            Error::BadLambdaThreshold { value: x }
-        )));
-    }
-    Ok(())
 }
 
 /// The smoothing length from the flags and the file, and the note to print if a flag overrides
@@ -78,34 +132,5 @@ pub fn smoothing(
         ))),
         // clap already refuses both; kept so that no combination goes unanswered.
         (Some(_), Some(_)) => Err(Failure("--h and --neighbors exclude each other".into())),
-    }
-}
-
-/// An `Approximator::new` error, with the flag it is about.
-pub fn config_failure(given: &Given, e: Error) -> Failure {
-    let derivs = given.derivs.unwrap_or_default();
-    match e {
-        Error::TooFewNeighboursRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
-        Error::BadThreshold { value } => Failure(format!("--rcond-min {value}: {e}")),
-        Error::BadLambdaThreshold { value } => Failure(format!("--lambda-max {value}: {e}")),
-        Error::BadSmoothingLength { value } => Failure(format!("--h {value}: {e}")),
-        Error::BadDerivative { .. } | Error::CurlDimension { .. } => Failure(format!("--derivs {derivs}: {e}")),
-        Error::NeedsVector { .. } => Failure(format!(
-            "--derivs {derivs}: {e}; name the component columns of one with --vector U,V[,W]"
-        )),
-        Error::BadVector { .. } => Failure(format!("--vector: {e}")),
-        Error::OrderAboveSmoothness { .. } | Error::OrderTooHigh { .. } => {
-            Failure(format!("{} --kernel {}: {e}", given.order, given.kernel))
-        }
-        // `approx`'s fast-Gauss checks refuse these first, with the other flag named; kept so
-        // that the library's refusal still names --fast-gauss.
-        Error::BadTolerance { .. } => Failure(format!("--fast-gauss: {e}")),
-        Error::FastGaussKernel { .. } => Failure(format!(
-            "--kernel {} --fast-gauss: {e}; use --kernel gaussian-uncut",
-            given.kernel
-        )),
-        Error::FastGaussOrder { .. } => Failure(format!("{} --fast-gauss: {e}", given.order)),
-        Error::FastGaussUnsupported { .. } => Failure(format!("--fast-gauss: {e}")),
-        _ => Failure(e.to_string()),
     }
 }

@@ -45,11 +45,13 @@ fn number(text: &str, flag: &str) -> Result<f64, Failure> {
 
 impl Grid {
     /// The grid the flags ask for over the particles of `snapshot`; `known_box` is the box's
-    /// range per axis where the run has one (`--box`, a periodic header box).
+    /// range per axis where the run has one (`--box`, a periodic header box), `bounds` the
+    /// particles' bounding box ([`bounding_box`], over every process).
     pub fn from_args(
         args: &GridArgs,
         snapshot: &Snapshot,
         known_box: Option<&[Option<(f64, f64)>]>,
+        bounds: &[(f64, f64)],
     ) -> Result<Option<Grid>, Failure> {
         let Some(spec) = &args.grid else {
             return Ok(None);
@@ -106,7 +108,7 @@ impl Grid {
         }
         let (lower, upper) = match &args.extent {
             Some(text) => parse_extent(text, &axes)?,
-            None => default_extent(snapshot, &axes, known_box),
+            None => default_extent(snapshot, &axes, known_box, bounds),
         };
         Ok(Some(Grid {
             dim,
@@ -228,6 +230,7 @@ fn default_extent(
     snapshot: &Snapshot,
     axes: &[usize],
     known_box: Option<&[Option<(f64, f64)>]>,
+    bounds: &[(f64, f64)],
 ) -> (Vec<f64>, Vec<f64>) {
     let mut lower = Vec::new();
     let mut upper = Vec::new();
@@ -242,8 +245,7 @@ fn default_extent(
         let (lo, hi) = match from_run.or(from_header) {
             Some(range) => range,
             None => {
-                let values = snapshot.coords.chunks_exact(snapshot.dim).map(|p| p[a]);
-                let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+                let (lo, hi) = bounds[a];
                 if hi > lo { (lo, hi) } else { (lo - 0.5, lo + 0.5) }
             }
         };
@@ -251,4 +253,14 @@ fn default_extent(
         upper.push(hi);
     }
     (lower, upper)
+}
+
+/// The particles' lowest and highest coordinate per axis (`(∞, −∞)` where there are none).
+pub fn bounding_box(snapshot: &Snapshot) -> Vec<(f64, f64)> {
+    (0..snapshot.dim)
+        .map(|a| {
+            let values = snapshot.coords.chunks_exact(snapshot.dim).map(|p| p[a]);
+            values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)))
+        })
+        .collect()
 }

@@ -6,8 +6,8 @@ use crate::flags::ApproxArgs;
 use crate::flags::checks;
 use ksph::fast_gauss::{self, Plan};
 use ksph::{
-    Backend, Column, Config, Error, Fallback, KernelKind, Method, Refinement, Request, Smoothing, Status, Support,
-    Vector, VectorColumn,
+    Backend, Column, Config, Error, Fallback, KernelKind, Method, Param, Refinement, Request, Smoothing, Status,
+    Support, Vector, VectorColumn,
 };
 
 /// What the flags ask for, checked before any file is read.
@@ -42,7 +42,6 @@ pub fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
         (None, Some(k)) => k,
         (None, None) => return Err(Failure("give --order K or --derivs LIST".into())),
     };
-    checks::order_and_thresholds(&given, kernel, order, args.kernel.h, args.rcond_min, args.lambda_max)?;
     let refine = match args.refine.as_deref() {
         None => Refinement::None,
         Some("data") => Refinement::Data,
@@ -50,8 +49,24 @@ pub fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
         Some(_) => Refinement::Compensated,
     };
     let adaptive_support = args.support.as_deref() == Some("adaptive");
-    if let Some(tolerance) = args.fast_gauss {
-        check_fast_gauss(args, kernel, order, tolerance)?;
+    let flags = Flags {
+        kernel,
+        order,
+        request,
+        refine,
+        adaptive_support,
+        fast_gauss: args.fast_gauss,
+    };
+    // The library's checks of everything the flags say, before any file is read (the smoothing
+    // is the file's h column unless --h or --neighbors says otherwise).
+    let failure = |e| checks::config_failure(&given, e);
+    configure(args, &flags, checks::flag_smoothing(&args.kernel))
+        .check()
+        .map_err(failure)?;
+    if args.periodic.periodic.is_some() {
+        // The library refuses a periodic box with the particles; the flag is refused here, before
+        // they are read.
+        fast_gauss_in_a_box(&given)?;
     }
     if adaptive_support && args.kernel.h.is_none() && args.kernel.neighbours.is_none() {
         return Err(Failure(
@@ -60,79 +75,23 @@ pub fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
                 .into(),
         ));
     }
-    Ok(Flags {
-        kernel,
-        order,
-        request,
-        refine,
-        adaptive_support,
-        fast_gauss: args.fast_gauss,
-    })
+    Ok(flags)
 }
 
-/// What `Backend::FastGauss` refuses (`Approximator::new` does the same checks), checked on the
-/// flags alone so that each refusal names its flag and costs no reading. The order's plan needs
-/// the dimension: [`fast_gauss_plan`].
-fn check_fast_gauss(args: &ApproxArgs, kernel: KernelKind, order: u32, tolerance: f64) -> Result<(), Failure> {
-    fast_gauss::check_tolerance(tolerance).map_err(|e| Failure(format!("--fast-gauss: {e}")))?;
-    let flag = format!("--fast-gauss {tolerance:e}");
-    if kernel != KernelKind::GaussianUncut {
-        let e = Error::FastGaussKernel {
-            kernel: kernel.name(),
-            hint: fast_gauss::kernel_hint(kernel),
-        };
-        return Err(Failure(format!(
-            "--kernel {} {flag}: {e}; use --kernel gaussian-uncut",
-            args.kernel.name
-        )));
+/// The library's refusal of the fast Gauss transform in a periodic box, given before the box
+/// reaches it (from `--periodic`, before reading; from a snapshot's header, before the support is
+/// checked against the box), so that the box is named first.
+pub fn fast_gauss_in_a_box(given: &checks::Given) -> Result<(), Failure> {
+    match given.fast_gauss {
+        Some(_) => Err(checks::config_failure(
+            given,
+            Error::FastGaussConflict {
+                with: Param::PeriodicBox,
+                what: "periodic boxes",
+            },
+        )),
+        None => Ok(()),
     }
-    fast_gauss::check_order(order, tolerance).map_err(|e| Failure(format!("{} {flag}: {e}", args.order_flag())))?;
-    let refuse = |given: String, what: &'static str, then: &str| {
-        Err(Failure(format!(
-            "{given} {flag}: {}{then}",
-            Error::FastGaussUnsupported { what }
-        )))
-    };
-    const SMOOTHING: &str = fast_gauss::ONE_WIDTH_ONLY;
-    if let Some(n) = args.kernel.neighbours {
-        return refuse(format!("--neighbors {n}"), SMOOTHING, "; give one --h H");
-    }
-    if args.kernel.h.is_none() {
-        // Without --h the smoothing lengths would be the particle file's h column, per particle.
-        return Err(Failure(format!(
-            "{flag} needs one smoothing length for every particle: give --h H (the fast Gauss transform expands \
-             Gaussians of one width h; the per-particle h column of a particle file is not supported)"
-        )));
-    }
-    if args.plain {
-        return refuse("--plain".into(), "plain SPH (it serves the corrected method)", "");
-    }
-    if let Some(axes) = &args.periodic.periodic {
-        let given = match (axes.as_str(), &args.periodic.periodic_box) {
-            ("all", None) => "--periodic".to_string(),
-            ("all", Some(b)) => format!("--periodic --box {b}"),
-            (a, None) => format!("--periodic {a}"),
-            (a, Some(b)) => format!("--periodic {a} --box {b}"),
-        };
-        return refuse(given, "periodic boxes", "");
-    }
-    const AMPLIFICATION: &str = "the amplification indicator (it forms no per-neighbour weights)";
-    if args.lambda {
-        return refuse("--lambda".into(), AMPLIFICATION, "");
-    }
-    if let Some(x) = args.lambda_max {
-        return refuse(format!("--lambda-max {x}"), AMPLIFICATION, "");
-    }
-    if let Some(mode) = &args.refine {
-        return refuse(format!("--refine {mode}"), "iterative refinement", "");
-    }
-    if args.fallback.as_deref() == Some("lower-order") {
-        return refuse("--fallback lower-order".into(), "the lower-order fallback", "");
-    }
-    if args.support.as_deref() == Some("adaptive") {
-        return refuse("--support adaptive".into(), "adaptive support", "");
-    }
-    Ok(())
 }
 
 /// The transform's plan for `dim` (moments of degree up to `2k`), or the refusal when its rounding
@@ -140,7 +99,7 @@ fn check_fast_gauss(args: &ApproxArgs, kernel: KernelKind, order: u32, tolerance
 pub fn fast_gauss_plan(args: &ApproxArgs, tolerance: f64, dim: usize, order: u32) -> Result<Plan, Failure> {
     fast_gauss::plan_for_order(tolerance, dim, order).map_err(|e| {
         Failure(format!(
-            "{} --fast-gauss {tolerance:e} ({dim}-D): {e}; lower the order or loosen the tolerance",
+            "{} --fast-gauss {tolerance:e} ({dim}-D): {e}",
             args.order_flag()
         ))
     })
@@ -186,36 +145,17 @@ pub struct Setup {
     pub fallback: bool,
 }
 
-/// [`Setup`] for particles of dimension `dim`.
-pub fn setup(
-    args: &ApproxArgs,
-    flags: &Flags,
-    dim: usize,
-    smoothing: Smoothing,
-    vectors: &[Vector],
-) -> Result<Setup, Failure> {
+/// The configuration the flags make with `smoothing`, before the particles' dimension is known
+/// (no derivatives, columns or vectors).
+fn configure(args: &ApproxArgs, flags: &Flags, smoothing: Smoothing) -> Config {
     let method = if args.plain {
         Method::PlainSph
     } else {
         Method::Corrected
     };
-    let mut config = Config::new(flags.kernel, flags.order, smoothing).method(method);
-    // Only the requested rows are kept; `columns` says what is written per field.
-    let mut vector_columns = Vec::new();
-    let columns = match &flags.request {
-        Some(request) => {
-            let failure = |e| Failure(format!("--derivs {}: {e}", args.derivs.as_deref().unwrap_or_default()));
-            let derivatives = request.derivatives(dim).map_err(failure)?;
-            let columns = request.columns(dim).map_err(failure)?;
-            vector_columns = request.vector_columns(dim).map_err(failure)?;
-            // The library checks the columns it is told of: an overflowing Laplacian (or
-            // divergence, curl, …) is non_finite.
-            config = config.derivatives(derivatives).columns(columns.clone());
-            Some(columns)
-        }
-        None => None,
-    };
-    config = config.vectors(vectors.to_vec(), vector_columns.clone());
+    let mut config = Config::new(flags.kernel, flags.order, smoothing)
+        .method(method)
+        .refine(flags.refine);
     if let Some(x) = args.rcond_min {
         config = config.rcond_min(x);
     }
@@ -228,15 +168,43 @@ pub fn setup(
     if flags.adaptive_support {
         config = config.support(Support::adaptive());
     }
-    let fallback = args.fallback.as_deref() == Some("lower-order");
-    if fallback {
+    if args.fallback.as_deref() == Some("lower-order") {
         config = config.fallback(Fallback::LowerOrder);
     }
     if let Some(tolerance) = flags.fast_gauss {
         config = config.backend(Backend::FastGauss { tolerance });
     }
+    config
+}
+
+/// [`Setup`] for particles of dimension `dim`.
+pub fn setup(
+    args: &ApproxArgs,
+    flags: &Flags,
+    dim: usize,
+    smoothing: Smoothing,
+    vectors: &[Vector],
+) -> Result<Setup, Failure> {
+    let mut config = configure(args, flags, smoothing);
+    // Only the requested rows are kept; `columns` says what is written per field.
+    let mut vector_columns = Vec::new();
+    let columns = match &flags.request {
+        Some(request) => {
+            let failure = |e| checks::config_failure(&args.given(), e);
+            let derivatives = request.derivatives(dim).map_err(failure)?;
+            let columns = request.columns(dim).map_err(failure)?;
+            vector_columns = request.vector_columns(dim).map_err(failure)?;
+            // The library checks the columns it is told of: an overflowing Laplacian (or
+            // divergence, curl, …) is non_finite.
+            config = config.derivatives(derivatives).columns(columns.clone());
+            Some(columns)
+        }
+        None => None,
+    };
+    config = config.vectors(vectors.to_vec(), vector_columns.clone());
+    let fallback = args.fallback.as_deref() == Some("lower-order");
     Ok(Setup {
-        config: config.refine(flags.refine),
+        config,
         columns,
         vector_columns,
         fallback,

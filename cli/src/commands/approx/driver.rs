@@ -7,10 +7,10 @@
 use super::checks::{self, Setup, fast_gauss_note, fast_gauss_plan};
 use crate::failure::Failure;
 use crate::flags::ApproxArgs;
-use crate::flags::checks::smoothing;
-use crate::input::grid::Grid;
+use crate::flags::checks::{Given, config_failure, smoothing};
+use crate::input::grid::{Grid, bounding_box};
 use crate::input::periodic::{self, BoxChoice};
-use crate::input::snapshot::{self, HConvention, Snapshot};
+use crate::input::snapshot::{self, HConvention, Part, Snapshot};
 use crate::input::vectors;
 use crate::output::csv::{self as csv_output, VectorOutput};
 use crate::output::image;
@@ -33,8 +33,10 @@ pub struct Work<'a> {
     /// The particles' coordinates, row-major.
     pub coords: &'a [f64],
     pub fields: &'a [&'a [f64]],
-    /// Row-major `n × dim`.
+    /// Row-major `n × dim`: this process's part of the targets.
     pub targets: &'a [f64],
+    /// The targets are the particles themselves (each process's own).
+    pub at_particles: bool,
 }
 
 /// The steps that differ between one process and many.
@@ -50,6 +52,10 @@ pub trait Runner {
     fn read(&self, args: &ApproxArgs) -> Result<Snapshot, Failure>;
     /// The particles over every process, given this one's.
     fn total(&self, mine: usize) -> usize;
+    /// Which part of the targets (a file's rows, a grid's points) this process evaluates.
+    fn part(&self) -> Part;
+    /// The particles' bounding box over every process, given this one's.
+    fn bounds(&self, mine: Vec<(f64, f64)>) -> Vec<(f64, f64)>;
     /// Prints a note on stderr (once, whatever the number of processes).
     fn note(&self, text: &str);
     /// Opens `--out` (a `.npy` holds one of `quantities`; `.vti` needs a grid).
@@ -74,6 +80,24 @@ struct Prepared {
     setup: Setup,
 }
 
+/// The flags as given, with the box as the run has it (from the flags or a snapshot's header).
+fn given_in(args: &ApproxArgs, periodic: Option<&BoxChoice>) -> Given {
+    let mut given = args.given();
+    if let Some(choice) = periodic {
+        given.periodic = Some(choice.source.clone());
+    }
+    given
+}
+
+/// The rows of `part` of row-major `n × dim` coordinates.
+fn rows_of(coords: Vec<f64>, dim: usize, part: Part) -> Vec<f64> {
+    if part == Part::WHOLE {
+        return coords;
+    }
+    let rows = part.rows(coords.len() / dim);
+    coords[rows.start * dim..rows.end * dim].to_vec()
+}
+
 /// A stand-in set for a process that holds no particles (never evaluated): it carries the box.
 fn stand_in(dim: usize, periodic: Option<&BoxChoice>) -> Result<ParticleSet, Failure> {
     let fail = |e: Error| Failure(e.to_string());
@@ -87,21 +111,24 @@ fn stand_in(dim: usize, periodic: Option<&BoxChoice>) -> Result<ParticleSet, Fai
 
 /// The box, the vectors, the smoothing, the grid, the particle set and the configuration, each
 /// checked against the file (errors at its line and column).
-fn prepare(args: &ApproxArgs, flags: &checks::Flags, input: &mut Snapshot, total: usize) -> Result<Prepared, Failure> {
+fn prepare(
+    args: &ApproxArgs,
+    flags: &checks::Flags,
+    input: &mut Snapshot,
+    total: usize,
+    bounds: &[(f64, f64)],
+) -> Result<Prepared, Failure> {
     let dim = input.dim;
     let periodic = periodic::parse(&args.periodic, input)?;
-    if let (Some(choice), Some(tolerance)) = (&periodic, flags.fast_gauss) {
-        // Only a snapshot's header gets here: `--periodic` was refused with the flags.
-        return Err(Failure(format!(
-            "--fast-gauss {tolerance:e} with {}: {}",
-            choice.source,
-            Error::FastGaussUnsupported { what: "periodic boxes" }
-        )));
+    if periodic.is_some() {
+        // Only a snapshot's header gets here with --fast-gauss: `--periodic` was refused with the
+        // flags.
+        checks::fast_gauss_in_a_box(&given_in(args, periodic.as_ref()))?;
     }
     let vectors = vectors::parse(&args.vectors, input)?;
     let (smoothing, smoothing_note) = smoothing(&args.kernel, &args.particles, input.has_smoothing_lengths())?;
     let known_box = periodic.as_ref().map(|c| c.extent.as_slice());
-    let grid = Grid::from_args(&args.grid, input, known_box)?;
+    let grid = Grid::from_args(&args.grid, input, known_box, bounds)?;
     let particles = match (total, input.len()) {
         (0, _) => return Err(input.empty_failure()),
         (_, 0) => stand_in(dim, periodic.as_ref())?,
@@ -138,7 +165,12 @@ pub fn drive<R: Runner>(args: &ApproxArgs, runner: &R) -> Result<ExitCode, Failu
         None => None,
     };
     let total = runner.total(input.len());
-    let prepared = runner.agree(prepare(args, &flags, &mut input, total))?;
+    // A grid spans the particles of every process (unless a box or --extent says otherwise).
+    let bounds = match args.grid.grid {
+        Some(_) => runner.bounds(bounding_box(&input)),
+        None => Vec::new(),
+    };
+    let prepared = runner.agree(prepare(args, &flags, &mut input, total, &bounds))?;
     let Prepared {
         periodic,
         vectors,
@@ -148,9 +180,10 @@ pub fn drive<R: Runner>(args: &ApproxArgs, runner: &R) -> Result<ExitCode, Failu
         setup,
     } = prepared;
     // The library's errors, with the flag or file line they come from.
+    let given = given_in(args, periodic.as_ref());
     let failure_of = |e: Error| {
         periodic::support_failure(&args.kernel, &args.periodic, &input, periodic.as_ref(), &e)
-            .unwrap_or_else(|| crate::flags::checks::config_failure(&args.given(), e))
+            .unwrap_or_else(|| config_failure(&given, e))
     };
     let approximator = match input.len() {
         0 => None,
@@ -204,18 +237,21 @@ pub fn drive<R: Runner>(args: &ApproxArgs, runner: &R) -> Result<ExitCode, Failu
         )
         .collect();
     let shown = image::quantity(&args.grid, grid.as_ref(), &quantities)?;
+    // This process's part of the targets; at the particles, its own.
+    let part = runner.part();
     let target_coords;
     let targets: &[f64] = match (&args.targets, &grid) {
         (Some(path), _) => {
-            target_coords = snapshot::read_targets(path, dim, &args.particles)?;
+            target_coords = rows_of(snapshot::read_targets(path, dim, &args.particles)?, dim, part);
             &target_coords
         }
         (None, Some(g)) => {
-            target_coords = g.targets();
+            target_coords = rows_of(g.targets(), dim, part);
             &target_coords
         }
         (None, None) => &input.coords,
     };
+    let at_particles = args.targets.is_none() && grid.is_none();
     // Opened before the work, so that an unwritable path fails at once.
     let out = runner.open(args, grid.is_some(), &quantities)?;
     if let Some(note) = smoothing_note {
@@ -255,6 +291,7 @@ pub fn drive<R: Runner>(args: &ApproxArgs, runner: &R) -> Result<ExitCode, Failu
         coords: &input.coords,
         fields: &fields,
         targets,
+        at_particles,
     };
     let evaluation = runner.evaluate(&work, &failure_of)?;
     timings.mark("evaluate");
@@ -269,7 +306,7 @@ pub fn drive<R: Runner>(args: &ApproxArgs, runner: &R) -> Result<ExitCode, Failu
         header: &header,
         targets,
         grid: grid.as_ref(),
-        at_particles: args.targets.is_none() && grid.is_none(),
+        at_particles,
         evaluation: &evaluation,
         vectors: &vector_output,
         extra,

@@ -31,6 +31,14 @@ impl Runner for Local {
         mine
     }
 
+    fn part(&self) -> Part {
+        Part::WHOLE
+    }
+
+    fn bounds(&self, mine: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+        mine
+    }
+
     fn note(&self, text: &str) {
         eprintln!("{text}");
     }

@@ -1,10 +1,12 @@
 //! `mpirun -np P ksph approx …` (feature `mpi`, docs/distributed.md): the same arguments and
-//! the same output file as one process. Each rank reads a contiguous share of the particle CSV
-//! (byte ranges cut at line starts), checks it as `approx` checks a file, hands it to
-//! `ksph::distributed` (which decomposes, exchanges and evaluates with the unchanged pipeline)
-//! and gets its share's results back; the ranks then write their rows at once (each into a file
-//! of its own, then copied to its byte offset, the sizes of the ranks before it) into a temporary
-//! file that rank 0 renames once every rank has succeeded.
+//! the same output file as one process, through the same driver. This runner supplies what
+//! differs: each rank reads a contiguous share of the particle CSV (byte ranges cut at line
+//! starts) or of an HDF5 snapshot's rows, and its part of the targets (of a `--targets` file's
+//! rows, of a grid's points, or its own particles); `ksph::distributed` decomposes, exchanges and
+//! evaluates with the unchanged pipeline and gives each rank its targets' results; the ranks then
+//! write their rows at once (each into a file of its own, then copied to its byte offset, the
+//! sizes of the ranks before it) into a temporary file that rank 0 renames once every rank has
+//! succeeded.
 //!
 //! Every step that can fail on one rank ends in an agreement: the lowest failing rank's message
 //! is printed once (by rank 0) and every rank exits non-zero. A panic aborts the whole job
@@ -147,6 +149,23 @@ impl Runner for Mpi {
         total as usize
     }
 
+    fn part(&self) -> Part {
+        Part {
+            index: self.rank,
+            count: self.ranks,
+        }
+    }
+
+    fn bounds(&self, mine: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+        let (lo, hi): (Vec<f64>, Vec<f64>) = mine.into_iter().unzip();
+        let (mut lowest, mut highest) = (vec![0.0; lo.len()], vec![0.0; hi.len()]);
+        self.world
+            .all_reduce_into(&lo[..], &mut lowest[..], SystemOperation::min());
+        self.world
+            .all_reduce_into(&hi[..], &mut highest[..], SystemOperation::max());
+        lowest.into_iter().zip(highest).collect()
+    }
+
     fn note(&self, text: &str) {
         if self.rank == 0 {
             eprintln!("{text}");
@@ -185,8 +204,12 @@ impl Runner for Mpi {
                 .filter(|_| matches!(work.config.smoothing, Smoothing::PerParticle)),
             fields: work.fields,
         };
-        let result =
-            ksph::distributed::evaluate_at_particles(&self.world, &share, work.particles.periodic_box(), work.config);
+        let periodic = work.particles.periodic_box();
+        let result = if work.at_particles {
+            ksph::distributed::evaluate_at_particles(&self.world, &share, periodic, work.config)
+        } else {
+            ksph::distributed::evaluate_at(&self.world, &share, work.targets, periodic, work.config)
+        };
         let (evaluation, stats) = self.agree(result.map_err(|e| match e {
             DistributedError::Here(e) => failure_of(e),
             DistributedError::Elsewhere { rank } => Failure(format!("rank {rank} failed")),
@@ -308,11 +331,9 @@ fn unsupported(args: &ApproxArgs) -> Result<(), Failure> {
         // the transform would need every rank's clusters.
         return refuse(&format!("--fast-gauss {tolerance:e}"));
     }
-    if args.targets.is_some() {
-        return refuse("--targets");
-    }
-    if args.grid.grid.is_some() || args.grid.image.is_some() {
-        return refuse("--grid");
+    if args.grid.image.is_some() {
+        // The map is drawn from every target at once.
+        return refuse("--image");
     }
     match args.out.as_deref() {
         None => return refuse("output to stdout (give --out O.csv)"),

@@ -8,6 +8,7 @@ use crate::commands::tradeoff::model::Variant;
 use crate::commands::tradeoff::model::sizing_radius;
 use crate::commands::tradeoff::synthetic::Scene;
 use crate::failure::Failure;
+use crate::flags::checks::{Given, config_failure};
 use ksph::multi_index;
 use ksph::request::Quantity;
 use ksph::{Approximator, Backend, Config, Error, Evaluation, KernelKind, MultiIndex, Neighbourhood};
@@ -28,11 +29,20 @@ pub fn smoothing_for(req: &Request, kernel: KernelKind, dx: f64) -> Smoothing {
     }
 }
 
-pub fn library_failure(flag: &str, e: Error) -> Failure {
-    match e {
-        Error::TooFewNeighboursRequested { requested, .. } => Failure(format!("--neighbors {requested}: {e}")),
-        _ => Failure(format!("{flag}{e}")),
-    }
+/// An `Approximator::new` error with the flag it is about (the one table of `flags::checks`).
+pub fn library_failure(req: &Request, variant: &Variant, e: Error) -> Failure {
+    let given = Given {
+        order: format!("--max-order {}", req.max_order),
+        kernel: format!("--kernels {}", variant.kernel),
+        neighbours: match req.h {
+            HChoice::Adaptive(n) => Some(n),
+            _ => None,
+        },
+        fast_gauss: variant.fast_gauss,
+        one_width: "give --support-over-dx S or --h-over-dx X",
+        ..Given::default()
+    };
+    config_failure(&given, e)
 }
 
 /// Gathers every target's neighbourhood, in parallel chunks as the library does; returns the
@@ -152,7 +162,7 @@ pub fn measure(
     let config = Config::new(variant.kernel, variant.order, smoothing)
         .method(variant.method)
         .lambda_max(f64::INFINITY);
-    let approx = Approximator::new(&scene.particles, config).map_err(|e| library_failure("", e))?;
+    let approx = Approximator::new(&scene.particles, config).map_err(|e| library_failure(req, &variant, e))?;
     let n = scene.len();
     let dim = scene.dim;
     let lib = |e: Error| Failure(e.to_string());
@@ -234,8 +244,7 @@ pub fn measure_fast_gauss(
 ) -> Result<Measurement, Failure> {
     let smoothing = smoothing_for(req, variant.kernel, scene.dx);
     let config = Config::new(variant.kernel, variant.order, smoothing).backend(Backend::FastGauss { tolerance });
-    let approx = Approximator::new(&scene.particles, config)
-        .map_err(|e| library_failure(&format!("--fast-gauss {tolerance:e}: "), e))?;
+    let approx = Approximator::new(&scene.particles, config).map_err(|e| library_failure(req, &variant, e))?;
     let n = scene.len();
     let dim = scene.dim;
     let lib = |e: Error| Failure(e.to_string());

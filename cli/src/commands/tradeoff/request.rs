@@ -9,9 +9,10 @@ use crate::commands::tradeoff::model::fast_gauss_series;
 use crate::commands::tradeoff::model::parse_quantity;
 use crate::failure::Failure;
 use crate::flags::TradeoffArgs;
+use crate::flags::checks::{Given, config_failure};
 use ksph::approximator::MAX_ORDER;
 use ksph::scene::{Layout, TestFunction};
-use ksph::{Error, KernelKind, Method};
+use ksph::{Backend, Config, Error, KernelKind, Method, Smoothing};
 
 pub const DEFAULT_SUPPORT_OVER_DX: f64 = 4.0;
 
@@ -158,6 +159,17 @@ pub fn parse_request(args: &TradeoffArgs) -> Result<Request, Failure> {
     })
 }
 
+/// The flags of `ksph tradeoff` that the fast Gauss transform's refusals name.
+fn given(args: &TradeoffArgs, tolerance: f64) -> Given {
+    Given {
+        kernel: format!("--kernels {}", KernelKind::GaussianUncut),
+        neighbours: args.neighbours,
+        fast_gauss: Some(tolerance),
+        one_width: "give --support-over-dx S or --h-over-dx X",
+        ..Given::default()
+    }
+}
+
 /// `--fast-gauss`: its tolerances (checked, each once), with a variant per order the transform
 /// serves and a note for the orders it does not.
 pub fn fast_gauss_variants(
@@ -169,18 +181,17 @@ pub fn fast_gauss_variants(
 ) -> Result<Vec<f64>, Failure> {
     let mut tolerances = Vec::new();
     for &tolerance in &args.fast_gauss {
-        ksph::fast_gauss::check_tolerance(tolerance).map_err(|e| Failure(format!("--fast-gauss: {e}")))?;
+        let fast =
+            Config::new(KernelKind::GaussianUncut, 0, Smoothing::Fixed(1.0)).backend(Backend::FastGauss { tolerance });
+        fast.check().map_err(|e| config_failure(&given(args, tolerance), e))?;
         if !tolerances.contains(&tolerance) {
             tolerances.push(tolerance);
         }
     }
-    if let (Some(&tolerance), HChoice::Adaptive(n)) = (tolerances.first(), h) {
-        let e = Error::FastGaussUnsupported {
-            what: ksph::fast_gauss::ONE_WIDTH_ONLY,
-        };
-        return Err(Failure(format!(
-            "--fast-gauss {tolerance:e} --neighbors {n}: {e}; give --support-over-dx S or --h-over-dx X"
-        )));
+    if let (Some(&tolerance), HChoice::Adaptive(neighbours)) = (tolerances.first(), h) {
+        let fast = Config::new(KernelKind::GaussianUncut, 0, Smoothing::Adaptive { neighbours })
+            .backend(Backend::FastGauss { tolerance });
+        fast.check().map_err(|e| config_failure(&given(args, tolerance), e))?;
     }
     for &tolerance in &tolerances {
         for order in 0..=args.max_order {
