@@ -398,8 +398,7 @@ fn unsupported_flags_are_refused() {
     assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
     // The fast Gauss transform does not run distributed: refused by name, no output.
     let out = dir.path("o.csv");
-    let run = mpirun(
-        2,
+    refused(
         &[
             "--particles",
             &p,
@@ -414,16 +413,42 @@ fn unsupported_flags_are_refused() {
             "--out",
             &out,
         ],
-        &[],
+        "--fast-gauss 1e-8 is not supported under MPI yet",
+        &[&out],
     );
+    // The map is drawn from every target at once: refused by name, nothing written.
+    let map = dir.path("m.png");
+    refused(
+        &[
+            "--particles",
+            &p,
+            "--kernel",
+            "wendland-c4",
+            "--order",
+            "1",
+            "--h",
+            "0.2",
+            "--grid",
+            "8x8",
+            "--image",
+            &map,
+            "--out",
+            &out,
+        ],
+        "--image is not supported under MPI yet",
+        &[&out, &map],
+    );
+}
+
+/// `args` on 2 ranks fail with one message that contains `needle`, and write none of `outputs`.
+fn refused(args: &[&str], needle: &str, outputs: &[&str]) {
+    let run = mpirun(2, args, &[]);
     assert_eq!(run.code, Some(2), "{}", run.stderr);
-    assert!(
-        run.stderr.contains("--fast-gauss 1e-8 is not supported under MPI yet"),
-        "{}",
-        run.stderr
-    );
+    assert!(run.stderr.contains(needle), "{needle:?} missing from:\n{}", run.stderr);
     assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
-    assert!(!std::path::Path::new(&out).exists());
+    for out in outputs {
+        assert!(!std::path::Path::new(out).exists(), "{out} was written");
+    }
 }
 
 /// `--targets`: each rank evaluates its rows of the targets file (points inside, on the edge of
@@ -517,40 +542,4 @@ fn grid_2d_and_sliced_3d() {
         &csv,
         &["--order", "2", "--h", "0.12", "--grid", "15x17", "--slice", "z=0.5"],
     );
-}
-
-/// What a grid needs that one CSV written by every rank cannot hold is refused by name.
-#[test]
-fn grid_image_is_refused() {
-    let dir = Dir::new("mpi-image");
-    let p = dir.write("p.csv", scene(2, 200, None, 33));
-    let (out, map) = (dir.path("o.csv"), dir.path("m.png"));
-    let run = mpirun(
-        2,
-        &[
-            "--particles",
-            &p,
-            "--kernel",
-            "wendland-c4",
-            "--order",
-            "1",
-            "--h",
-            "0.2",
-            "--grid",
-            "8x8",
-            "--image",
-            &map,
-            "--out",
-            &out,
-        ],
-        &[],
-    );
-    assert_eq!(run.code, Some(2), "{}", run.stderr);
-    assert!(
-        run.stderr.contains("--image is not supported under MPI"),
-        "{}",
-        run.stderr
-    );
-    assert_eq!(run.stderr.matches("ksph: error:").count(), 1, "{}", run.stderr);
-    assert!(!std::path::Path::new(&out).exists() && !std::path::Path::new(&map).exists());
 }

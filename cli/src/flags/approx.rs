@@ -197,19 +197,13 @@ impl ApproxArgs {
             }
         });
         Given {
-            order: self.order_flag(),
             derivs: self.derivs.clone(),
-            kernel: format!("--kernel {}", self.kernel.name),
-            h: self.kernel.h,
-            neighbours: self.kernel.neighbours,
-            rcond_min: self.rcond_min,
-            lambda_max: self.lambda_max,
-            one_width: "give one --h H",
             refine: self.refine.clone(),
             fallback: self.fallback.clone(),
             support: self.support.clone(),
             periodic,
             fast_gauss: self.fast_gauss,
+            ..Given::of(self.order_flag(), &self.kernel, self.rcond_min, self.lambda_max)
         }
     }
 }

@@ -89,15 +89,11 @@ nothing was verified), or, with --strict, when any target is not ok; 2 for bad i
 impl AuditArgs {
     /// The flags the library's errors can be about, as given.
     pub fn given(&self) -> Given {
-        Given {
-            order: format!("--order {}", self.order),
-            kernel: format!("--kernel {}", self.kernel.name),
-            h: self.kernel.h,
-            neighbours: self.kernel.neighbours,
-            rcond_min: self.rcond_min,
-            lambda_max: self.lambda_max,
-            one_width: "give one --h H",
-            ..Given::default()
-        }
+        Given::of(
+            format!("--order {}", self.order),
+            &self.kernel,
+            self.rcond_min,
+            self.lambda_max,
+        )
     }
 }

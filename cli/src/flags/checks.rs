@@ -32,6 +32,23 @@ pub struct Given {
     pub one_width: &'static str,
 }
 
+impl Given {
+    /// What the order, `--kernel`, `--h`, `--neighbors` and the thresholds say, shared by `approx`
+    /// and `audit`.
+    pub fn of(order: String, kernel: &KernelArgs, rcond_min: Option<f64>, lambda_max: Option<f64>) -> Given {
+        Given {
+            order,
+            kernel: format!("--kernel {}", kernel.name),
+            h: kernel.h,
+            neighbours: kernel.neighbours,
+            rcond_min,
+            lambda_max,
+            one_width: "give one --h H",
+            ..Given::default()
+        }
+    }
+}
+
 /// The flag that sets `param`, as given; `None` for the inputs (their readers name the file,
 /// line and column) and for a parameter no flag of this subcommand set.
 pub fn flag(param: Param, given: &Given) -> Option<String> {
