@@ -5,6 +5,7 @@ mod agreement;
 mod common;
 mod extremes;
 mod fast_gauss;
+mod folders;
 mod fuzz;
 mod isa;
 mod kernels;

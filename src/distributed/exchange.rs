@@ -314,15 +314,14 @@ pub(super) fn send_back<C: Communicator>(
         seen += 1;
     }
     debug_assert_eq!(seen, n, "rank {me}: every target's result comes back once");
-    let lowered = order_used.iter().any(|&k| k < eval.order);
-    Ok(Evaluation {
-        derivatives: eval.derivatives.clone(),
+    Ok(Evaluation::new(
+        eval.derivatives.clone(),
         n_fields,
         values,
         outcomes,
         scales,
         neighbours,
-        order: eval.order,
-        order_used: lowered.then_some(order_used),
-    })
+        eval.order,
+    )
+    .with_orders_used(order_used))
 }

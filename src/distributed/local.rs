@@ -101,14 +101,5 @@ pub(super) fn empty_evaluation(dim: usize, config: &Config) -> Evaluation {
         Some(d) => d.clone(),
         None => crate::multi_index::up_to(dim, config.order),
     };
-    Evaluation {
-        derivatives: kept,
-        n_fields: 0,
-        values: Vec::new(),
-        outcomes: Vec::new(),
-        scales: Vec::new(),
-        neighbours: Vec::new(),
-        order: config.order,
-        order_used: None,
-    }
+    Evaluation::new(kept, 0, Vec::new(), Vec::new(), Vec::new(), Vec::new(), config.order)
 }

@@ -2,6 +2,7 @@
 //! the decomposition's grid is laid out for (docs/distributed.md, "The reach").
 
 use crate::approximator::{Config, Support};
+use crate::eval::path::Path;
 use crate::neighbourhood::Smoothing;
 use crate::periodic::PeriodicBox;
 use crate::search::cells::{Grid, REACH};
@@ -29,15 +30,10 @@ pub(super) fn support_factor(config: &Config) -> f64 {
 
 /// Whether every target is evaluated on the fused pipeline alone when its grid exists (fixed
 /// `h`): then no path tests distances on the k-d tree and the pipeline's `REACH` cells suffice.
-///
-/// This re-makes the choice `Approximator::evaluate` makes (`src/eval/approximator.rs`); when the
-/// approximator says which path it takes, this is the one function to replace by that accessor.
+/// The approximator's own decision ([`Path::of`]), and no lower-order fallback (its retries
+/// gather on the k-d tree).
 fn pipeline_only(config: &Config, dim: usize) -> bool {
-    config.method == Method::Corrected
-        && config.refine != crate::Refinement::Data
-        && config.backend == crate::Backend::Auto
-        && crate::is_generated(dim, config.order)
-        && config.fallback == crate::Fallback::None
+    matches!(Path::of(config, dim), Path::Pipeline { .. }) && config.fallback == crate::Fallback::None
 }
 
 /// The reach for `config` over the particles of `frame` (their global bounding box and count),

@@ -50,6 +50,14 @@ impl Evaluation {
         }
     }
 
+    /// `self` with the order each target was solved at (`order_used[t] < order` where the
+    /// lower-order fallback rescued target `t`); kept only if some target is below `order`.
+    pub(crate) fn with_orders_used(mut self, order_used: Vec<u32>) -> Evaluation {
+        debug_assert_eq!(order_used.len(), self.outcomes.len());
+        self.order_used = order_used.iter().any(|&k| k < self.order).then_some(order_used);
+        self
+    }
+
     /// Number of targets.
     pub fn len(&self) -> usize {
         self.outcomes.len()
