@@ -51,7 +51,9 @@ impl Evaluation {
     }
 
     /// `self` with the order each target was solved at (`order_used[t] < order` where the
-    /// lower-order fallback rescued target `t`); kept only if some target is below `order`.
+    /// lower-order fallback rescued target `t`); kept only if some target is below `order`. For
+    /// the distributed layer, which receives the orders with the values.
+    #[cfg(feature = "mpi")]
     pub(crate) fn with_orders_used(mut self, order_used: Vec<u32>) -> Evaluation {
         debug_assert_eq!(order_used.len(), self.outcomes.len());
         self.order_used = order_used.iter().any(|&k| k < self.order).then_some(order_used);
