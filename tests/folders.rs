@@ -215,10 +215,10 @@ fn read_crate(root: &Path, root_file: &str) -> Crate {
             if !reexport {
                 continue;
             }
-            if let (Some(name), Some(full)) = (path.last(), absolute(module, &path)) {
-                if path.len() > 1 {
-                    krate.aliases.insert((module.clone(), name.clone()), full);
-                }
+            if let (Some(name), Some(full)) = (path.last(), absolute(module, &path))
+                && path.len() > 1
+            {
+                krate.aliases.insert((module.clone(), name.clone()), full);
             }
         }
     }
@@ -253,12 +253,12 @@ fn resolve(krate: &Crate, path: &[String], depth: usize) -> ModPath {
             at.push(seg.clone());
             continue;
         }
-        if let Some(target) = krate.aliases.get(&(at.clone(), seg.clone())) {
-            if depth < 8 {
-                let mut full = target.clone();
-                full.extend(path[i + 1..].iter().cloned());
-                return resolve(krate, &full, depth + 1);
-            }
+        if let Some(target) = krate.aliases.get(&(at.clone(), seg.clone()))
+            && depth < 8
+        {
+            let mut full = target.clone();
+            full.extend(path[i + 1..].iter().cloned());
+            return resolve(krate, &full, depth + 1);
         }
         break;
     }
@@ -297,10 +297,10 @@ fn loops(krate: &Crate) -> Vec<String> {
         };
         let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
         for (from, to) in &edges {
-            if let (Some(a), Some(b)) = (node(from), node(to)) {
-                if a != b {
-                    graph.entry(a).or_default().insert(b);
-                }
+            if let (Some(a), Some(b)) = (node(from), node(to))
+                && a != b
+            {
+                graph.entry(a).or_default().insert(b);
             }
         }
         if let Some(cycle) = cycle(&graph) {
@@ -366,7 +366,11 @@ fn no_folder_of_the_library_the_cli_or_python_has_an_import_loop() {
     let mut all = Vec::new();
     for (dir, root) in [("src", "lib.rs"), ("cli/src", "main.rs"), ("python/src", "lib.rs")] {
         let krate = read_crate(&repo().join(dir), root);
-        assert!(krate.files.len() >= 5, "{dir}: only {} modules found", krate.files.len());
+        assert!(
+            krate.files.len() >= 5,
+            "{dir}: only {} modules found",
+            krate.files.len()
+        );
         all.extend(loops(&krate).into_iter().map(|l| format!("{dir}: {l}")));
     }
     assert!(all.is_empty(), "import loops inside folders:\n{}", all.join("\n"));
