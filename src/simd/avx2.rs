@@ -8,7 +8,7 @@
 //! cannot be named elsewhere). Hence the `unsafe` blocks below: each intrinsic runs on a
 //! processor that has it. Loads and stores cut the slice to `LANES` first.
 
-use super::{Isa, LANES, Lanes, Level, WithIsa};
+use super::lanes::{Isa, LANES, Lanes, Level, WithIsa};
 use std::arch::x86_64::*;
 use std::ops::{Add, Mul, Neg, Sub};
 
@@ -65,7 +65,7 @@ binary_256!(Add, add, _mm256_add_pd);
 binary_256!(Sub, sub, _mm256_sub_pd);
 binary_256!(Mul, mul, _mm256_mul_pd);
 
-super::scalar_ops!(V2x256);
+super::lanes::scalar_ops!(V2x256);
 
 impl Lanes for V2x256 {
     // SAFETY: an all-zero bit pattern is 0.0 in every lane.

@@ -9,7 +9,7 @@
 //! below: each intrinsic runs on a processor that has it. Loads and stores cut the slice to
 //! `LANES` first.
 
-use super::{Isa, LANES, Lanes, Level, WithIsa};
+use super::lanes::{Isa, LANES, Lanes, Level, WithIsa};
 use std::arch::x86_64::*;
 use std::ops::{Add, Mul, Neg, Sub};
 
@@ -70,7 +70,7 @@ binary_512!(Add, add, _mm512_add_pd);
 binary_512!(Sub, sub, _mm512_sub_pd);
 binary_512!(Mul, mul, _mm512_mul_pd);
 
-super::scalar_ops!(V512);
+super::lanes::scalar_ops!(V512);
 
 impl Lanes for V512 {
     // SAFETY: an all-zero bit pattern is 0.0 in every lane.

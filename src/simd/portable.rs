@@ -6,7 +6,7 @@
 // one instruction per operation.
 #![allow(clippy::needless_range_loop)]
 
-use super::{Isa, LANES, Lanes, Level, WithIsa, pow2_bits};
+use super::lanes::{Isa, LANES, Lanes, Level, WithIsa, pow2_bits};
 use std::ops::{Add, Mul, Neg, Sub};
 
 /// The portable level's token. It proves nothing, so it is a plain unit struct anyone may build.
