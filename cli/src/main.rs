@@ -5,7 +5,8 @@
 //!
 //! This file parses and dispatches. The rooms, each importing only those listed before it:
 //! `failure` (the one error type), `flags` (clap's argument groups and what they name),
-//! `input` (particle files, snapshots, targets, grids, the box), `output` (every writer: stdout,
+//! `input` (particle files, snapshots, targets, grids, the box), `tradeoff_model` (what `ksph
+//! tradeoff` measures, shared by the command and its writers), `output` (every writer: stdout,
 //! files, figures, tables), `commands` (one module per subcommand). It is a crate of its own so
 //! that the library carries none of its dependencies.
 
@@ -14,6 +15,7 @@ mod failure;
 mod flags;
 mod input;
 mod output;
+mod tradeoff_model;
 
 use clap::{Parser, Subcommand};
 use commands::{approx, audit, demo, tradeoff};

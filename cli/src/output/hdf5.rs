@@ -5,7 +5,8 @@
 //! `status` and `order_used`. A grid's datasets have the grid's shape and the group has its
 //! axes' cell centres and the slices as attributes.
 
-use super::{Results, derivative_units, status_code, status_legend};
+use super::columns::derivative_units;
+use super::results::{Results, status_code, status_legend};
 use crate::input::snapshot::{AttrValue, Attrs};
 use hdf5::Location;
 use hdf5::types::VarLenUnicode;

@@ -2,7 +2,7 @@
 //! smoothing, the h convention of the file, the source, the status counts, the box, and the
 //! fast Gauss transform's tolerance when it ran.
 
-use super::RunInfo;
+use super::results::RunInfo;
 use crate::input::periodic::BoxChoice;
 use crate::input::snapshot::Snapshot;
 use ksph::{Backend, Config, Smoothing};

@@ -2,9 +2,10 @@
 //! `.npz`, `.npy` (one quantity), HDF5 and, for grids, VTK image data (`.vti`) and maps
 //! (`image`), the format chosen by the extension of `--out`; the other subcommands' files:
 //! `vtu` (audit), `tradeoff` (CSV, JSON, SVG), `plot` (SVG figures), `table` (text tables);
-//! `progress` and `timings` on stderr. Every output is written as `safe_file` says: a file under a temporary name beside
-//! its target (links followed) and renamed when complete, so that a failed run leaves nothing
-//! that looks like a result; a device or pipe written through.
+//! `progress` and `timings` on stderr. What the writers of `approx` get is in `results`, below
+//! them and this file, which only chooses and opens. Every output is written as `safe_file` says:
+//! a file under a temporary name beside its target (links followed) and renamed when complete, so
+//! that a failed run leaves nothing that looks like a result; a device or pipe written through.
 //!
 //! In the array formats a target that is not ok has no numbers: its cells hold NaN, the arrays'
 //! "no data" value, and its `status` entry says why (docs/formats.md).
@@ -23,6 +24,7 @@ mod info;
 mod npz;
 pub mod plot;
 pub mod progress;
+mod results;
 pub mod safe_file;
 pub mod table;
 pub mod timings;
@@ -30,13 +32,10 @@ pub mod tradeoff;
 mod vti;
 pub mod vtu;
 
-pub use columns::{ColumnData, column_data, derivative_units};
+pub use results::{Results, RunInfo};
 pub use safe_file::{Need, OutputFile};
 
 use crate::failure::Failure;
-use crate::input::grid::Grid;
-use crate::input::snapshot::Snapshot;
-use ksph::{Column, Evaluation, Status};
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
@@ -61,85 +60,6 @@ impl OutputFormat {
             Some("vti") => OutputFormat::Vti,
             _ => OutputFormat::Csv,
         }
-    }
-}
-
-/// The status codes of the array formats: the index in [`Status::ALL`].
-pub fn status_code(s: Status) -> u8 {
-    Status::ALL.iter().position(|&x| x == s).unwrap_or(0) as u8
-}
-
-/// `0 ok, 1 too_few_neighbors, …`: the meaning of the codes, written beside them.
-pub fn status_legend() -> String {
-    Status::ALL
-        .iter()
-        .enumerate()
-        .map(|(i, s)| format!("{i} {}", s.name()))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// What the array formats say about the run (HDF5 root attributes, `.npz` JSON, `.vti` field
-/// data).
-pub struct RunInfo {
-    pub pairs: Vec<(&'static str, String)>,
-}
-
-/// Everything a writer needs.
-pub struct Results<'a> {
-    pub dim: usize,
-    pub snapshot: &'a Snapshot,
-    pub field_names: &'a [String],
-    pub columns: &'a [Column],
-    /// The CSV header (coordinates, columns, rcond, lambda, `h_used` with the adaptive support,
-    /// `order_used` with the fallback, status).
-    pub header: &'a [String],
-    /// Row-major `n × dim`.
-    pub targets: &'a [f64],
-    /// `Some` when the targets are a grid (their order is the grid's, x fastest).
-    pub grid: Option<&'a Grid>,
-    /// The targets are the particles themselves.
-    pub at_particles: bool,
-    pub evaluation: &'a Evaluation,
-    /// The vector fields and their columns (docs/method.md §11).
-    pub vectors: &'a crate::output::csv::VectorOutput<'a>,
-    /// The optional columns (`h_used`, `order_used`).
-    pub extra: crate::output::csv::Extra,
-    pub info: RunInfo,
-}
-
-impl Results<'_> {
-    /// The group (HDF5) the results go in: the particle type's name when the targets are its
-    /// particles, `Grid` or `Targets` otherwise.
-    pub fn group_name(&self) -> String {
-        match (self.grid, self.at_particles, &self.snapshot.group) {
-            (Some(_), _, _) => "Grid".into(),
-            (None, true, Some(g)) => g.clone(),
-            (None, true, None) => "Particles".into(),
-            (None, false, _) => "Targets".into(),
-        }
-    }
-
-    /// Every output column (field × column, then vector × vector column) with its name and
-    /// values (NaN: no data).
-    pub fn data(&self) -> impl Iterator<Item = ColumnData> + '_ {
-        let fields = self.field_names.iter().enumerate().flat_map(move |(f, name)| {
-            self.columns
-                .iter()
-                .map(move |&c| column_data(self.evaluation, self.dim, f, name, c))
-        });
-        let vectors = self.vectors.vectors.iter().flat_map(move |v| {
-            self.vectors.columns.iter().map(move |&c| ColumnData {
-                name: c.name(v.name(), self.dim),
-                // The units of a vector column are those of its first component's derivative.
-                field: v.components()[0],
-                degree: 1,
-                values: (0..self.evaluation.len())
-                    .map(|t| c.value(self.evaluation, self.dim, t, v).unwrap_or(f64::NAN))
-                    .collect(),
-            })
-        });
-        fields.chain(vectors)
     }
 }
 

@@ -6,8 +6,8 @@
 //! attributes as UTF-8 JSON bytes (`json.loads(bytes(f["attributes_json"]))`). A `.npy` holds one
 //! quantity.
 
+use super::results::{Results, status_code, status_legend};
 use super::safe_file::reason;
-use super::{Results, status_code, status_legend};
 use ndarray::{Array1, ArrayD, IxDyn};
 use ndarray_npy::{NpzWriter, WriteNpyExt};
 use std::fs::File;

@@ -5,7 +5,7 @@
 //! ParaView's own probes use to mark points without data. A comment after the XML declaration
 //! says how the file was made.
 
-use super::{Results, status_code};
+use super::results::{Results, status_code};
 use crate::input::grid::Grid;
 use crate::output::vtu::VtkArray;
 use quick_xml::events::{BytesDecl, BytesText, Event};

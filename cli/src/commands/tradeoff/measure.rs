@@ -1,14 +1,14 @@
 //! Timing and errors of one configuration on one scene, through the public API only.
 
-use crate::commands::tradeoff::model::HChoice;
-use crate::commands::tradeoff::model::Measurement;
-use crate::commands::tradeoff::model::Region;
-use crate::commands::tradeoff::model::Request;
-use crate::commands::tradeoff::model::Variant;
-use crate::commands::tradeoff::model::sizing_radius;
 use crate::commands::tradeoff::synthetic::Scene;
 use crate::failure::Failure;
 use crate::flags::checks::{Given, config_failure};
+use crate::tradeoff_model::HChoice;
+use crate::tradeoff_model::Measurement;
+use crate::tradeoff_model::Region;
+use crate::tradeoff_model::Request;
+use crate::tradeoff_model::Variant;
+use crate::tradeoff_model::sizing_radius;
 use ksph::multi_index;
 use ksph::request::Quantity;
 use ksph::{Approximator, Backend, Config, Error, Evaluation, KernelKind, MultiIndex, Neighbourhood};
@@ -173,7 +173,7 @@ pub fn measure(
         .stencils(&scene.coords[..warm * dim])
         .and_then(|s| s.apply(&fields))
         .map_err(lib)?;
-    let mut m = Measurement::new(variant, scene);
+    let mut m = Measurement::new(variant, scene.len(), scene.dx);
     let mut lambdas = Vec::new();
     let mut passes: Vec<[f64; 3]> = Vec::with_capacity(repeat);
     let mut sum_h = 0.0;
@@ -252,7 +252,7 @@ pub fn measure_fast_gauss(
     // Untimed: starts the thread pool and faults the buffers in.
     let warm = WARM_UP.min(n);
     approx.evaluate(&scene.coords[..warm * dim], &fields).map_err(lib)?;
-    let mut m = Measurement::new(variant, scene);
+    let mut m = Measurement::new(variant, scene.len(), scene.dx);
     let mut passes = Vec::with_capacity(repeat);
     let mut last = None;
     for _ in 0..repeat {

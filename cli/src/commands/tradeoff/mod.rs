@@ -20,19 +20,14 @@
 //! no stencils: they are timed as one [`Approximator::evaluate`] of every target (the assembly +
 //! solve column; no search, apply or Λ̂), their errors are the evaluation's.
 
+pub mod answer;
 pub mod measure;
-pub mod model;
 pub mod request;
-pub mod stats;
 pub mod synthetic;
 
+use crate::commands::tradeoff::answer::answer;
 use crate::commands::tradeoff::measure::measure;
-use crate::commands::tradeoff::model::HChoice;
-use crate::commands::tradeoff::model::Measured;
-use crate::commands::tradeoff::model::Region;
 use crate::commands::tradeoff::request::parse_request;
-use crate::commands::tradeoff::stats::Answer;
-use crate::commands::tradeoff::stats::answer;
 use crate::commands::tradeoff::synthetic::Scene;
 use crate::failure::Failure;
 use crate::flags::TradeoffArgs;
@@ -45,6 +40,10 @@ use crate::output::tradeoff::svg::figure;
 use crate::output::tradeoff::tables::describe_h;
 use crate::output::tradeoff::tables::print_tables;
 use crate::output::{Need, OutputFile};
+use crate::tradeoff_model::HChoice;
+use crate::tradeoff_model::Measured;
+use crate::tradeoff_model::Region;
+use crate::tradeoff_model::stats::Answer;
 use ksph::multi_index;
 use ksph::{Error, Kernel, Method};
 use std::io::Write;

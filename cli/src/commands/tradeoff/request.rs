@@ -1,15 +1,15 @@
 //! The flags of `ksph tradeoff` checked and turned into a [`Request`]: the scene, the kernels, the
 //! configurations and the tolerances of `--want`.
 
-use crate::commands::tradeoff::model::HChoice;
-use crate::commands::tradeoff::model::Request;
-use crate::commands::tradeoff::model::Variant;
-use crate::commands::tradeoff::model::Want;
-use crate::commands::tradeoff::model::fast_gauss_series;
-use crate::commands::tradeoff::model::parse_quantity;
 use crate::failure::Failure;
 use crate::flags::TradeoffArgs;
 use crate::flags::checks::{Given, config_failure};
+use crate::tradeoff_model::HChoice;
+use crate::tradeoff_model::Request;
+use crate::tradeoff_model::Variant;
+use crate::tradeoff_model::Want;
+use crate::tradeoff_model::fast_gauss_series;
+use crate::tradeoff_model::parse_quantity;
 use ksph::approximator::MAX_ORDER;
 use ksph::scene::{Layout, TestFunction};
 use ksph::{Backend, Config, Error, KernelKind, Method, Smoothing};

@@ -1,7 +1,7 @@
 //! The synthetic scene: a layout in the unit cube and a test function with exact derivatives.
 
-use crate::commands::tradeoff::model::Request;
 use crate::failure::Failure;
+use crate::tradeoff_model::Request;
 use ksph::multi_index;
 use ksph::scene::{self};
 use ksph::{MultiIndex, ParticleSet};

@@ -1,7 +1,8 @@
-//! The choice of a reader: the one `--format` names, or the one the file's content shows.
+//! The choice of a reader: the one `--format` names, or the one the file's content shows (and,
+//! built without `hdf5`, the message for an HDF5 file).
 
-use super::Format;
 use super::content::{Content, sniff, unreadable};
+use super::model::Format;
 use crate::failure::Failure;
 use crate::flags::input::InputArgs;
 use std::path::Path;
@@ -46,5 +47,16 @@ fn hdf5_layout(path: &Path) -> Result<Format, Failure> {
 
 #[cfg(not(feature = "hdf5"))]
 fn hdf5_layout(path: &Path) -> Result<Format, Failure> {
-    Err(super::no_hdf5(path))
+    Err(no_hdf5(path))
+}
+
+/// The one message of a build without the `hdf5` feature given an HDF5 file: what to rebuild.
+#[cfg(not(feature = "hdf5"))]
+pub fn no_hdf5(path: &Path) -> Failure {
+    Failure(format!(
+        "{}: an HDF5 file (by its signature), and this ksph was built without HDF5 support: rebuild it \
+         with the `hdf5` feature (`cargo install --path cli --features hdf5`; it needs the HDF5 C \
+         library, on Debian `apt-get install libhdf5-dev pkg-config`), or convert the file to .npz or CSV",
+        path.display()
+    ))
 }

@@ -6,7 +6,7 @@
 //! the kernel's support radius.
 
 use super::hdf5::{H5, attributes, group_attributes, numbers};
-use super::{Attrs, Format, HConvention, Masses, Part, SmoothingLengths, Snapshot};
+use super::model::{Attrs, Format, HConvention, Masses, Part, SmoothingLengths, Snapshot};
 use crate::failure::Failure;
 use std::path::Path;
 
@@ -37,13 +37,13 @@ pub fn read(
     let coordinates = h5.dataset(&group, "Coordinates")?;
     let (dim, coords) = match configured {
         Some(dim) => (dim, h5.read_coordinates(&coordinates, dim)?),
-        None => super::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
+        None => super::checks::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
     };
     let mut s = Snapshot::new(path, Format::Gadget, dim);
     s.group = Some(group_name.to_string());
     s.empty_hint = format!("the group /{group_name} has no particles");
     if configured.is_none() && dim < 3 {
-        s.notes.push(super::lower_dimension_note(
+        s.notes.push(super::checks::lower_dimension_note(
             path,
             dim,
             "the file has no /Config group with TWODIMS or ONEDIMS (GADGET-2 does not record them)",
@@ -58,11 +58,11 @@ pub fn read(
     let volumes = if H5::has(&group, "Masses") {
         let masses = h5.read_vector_of(&group, "Masses", "masses", n)?;
         let m = format!("dataset /{group_name}/Masses");
-        super::volumes_from(path, h5.first_row(), Masses::PerParticle(&masses), &m, &densities, &rho)?
+        super::checks::volumes_from(path, h5.first_row(), Masses::PerParticle(&masses), &m, &densities, &rho)?
     } else {
         let mass = table_mass(&h5, &header, group_name)?;
         let m = format!("/Header attribute MassTable[{}]", type_index(group_name).unwrap_or(0));
-        super::volumes_from(path, h5.first_row(), Masses::One(mass), &m, &densities, &rho)?
+        super::checks::volumes_from(path, h5.first_row(), Masses::One(mass), &m, &densities, &rho)?
     };
     s.volumes = Some(volumes);
     drop(densities);
@@ -70,7 +70,7 @@ pub fn read(
     if H5::has(&group, "SmoothingLength") {
         let what = format!("dataset /{group_name}/SmoothingLength");
         let values = h5.read_vector_of(&group, "SmoothingLength", "smoothing lengths", n)?;
-        super::check_smoothing_lengths(path, h5.first_row(), &values, &what)?;
+        super::checks::check_smoothing_lengths(path, h5.first_row(), &values, &what)?;
         s.smoothing = Some(SmoothingLengths {
             values,
             convention: HConvention::Support,

@@ -3,7 +3,8 @@
 //! `f64` (HDF5 converts `float32` and integers, and decodes SWIFT's lossy n-bit filters), reading
 //! attributes of any numeric or string type, and telling the layouts apart.
 
-use super::{AttrValue, Attrs, Format, Part, Snapshot, quoted};
+use super::checks::quoted;
+use super::model::{AttrValue, Attrs, Format, Part, Snapshot};
 use crate::failure::Failure;
 use hdf5::types::{FixedAscii, FixedUnicode, TypeDescriptor, VarLenAscii, VarLenUnicode};
 use hdf5::{Dataset, Group, Location};
@@ -202,17 +203,17 @@ impl H5 {
             let (values, columns) = self.read_table(&d)?;
             let what = format!("dataset {}", d.name());
             self.check_rows(&d, values.len() / columns.max(1), n)?;
-            super::check_finite(&self.path, self.first_row(), &values, columns, &what)?;
+            super::checks::check_finite(&self.path, self.first_row(), &values, columns, &what)?;
             let units = attributes(&d);
             if columns == 1 && d.ndim() == 1 {
-                s.fields.push(super::Field {
+                s.fields.push(super::model::Field {
                     name: name.clone(),
                     values,
                     source: what,
                     units,
                 });
             } else {
-                super::push_components(s, name, &values, columns, &what, &units);
+                super::checks::push_components(s, name, &values, columns, &what, &units);
             }
         }
         Ok(())
@@ -236,7 +237,7 @@ impl H5 {
             .flat_map(|r| (0..dim).map(move |c| (r, c)))
             .map(|(r, c)| values[r * columns + c])
             .collect();
-        super::check_finite(&self.path, self.first_row(), &coords, dim, &what)?;
+        super::checks::check_finite(&self.path, self.first_row(), &coords, dim, &what)?;
         Ok(coords)
     }
 }

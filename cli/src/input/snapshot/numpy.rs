@@ -3,7 +3,8 @@
 //! `rho`; `h`; every other array a field, an n × c array as components), and targets from a
 //! `.npy` array of n × d coordinates (or n values in 1-D) or a `.npz` with coordinates.
 
-use super::{Field, Format, HConvention, Masses, SmoothingLengths, Snapshot, quoted};
+use super::checks::quoted;
+use super::model::{Field, Format, HConvention, Masses, SmoothingLengths, Snapshot};
 use crate::failure::Failure;
 use crate::input::csv_input::AXES;
 use ndarray::{ArrayD, IxDyn, OwnedRepr};
@@ -156,7 +157,7 @@ impl<'p> Npz<'p> {
                     a.shape
                 )));
             }
-            super::check_finite(self.path, 0, &a.values, dim, "array coords")?;
+            super::checks::check_finite(self.path, 0, &a.values, dim, "array coords")?;
             return Ok((dim, a.values));
         }
         if !self.has("x") {
@@ -177,7 +178,7 @@ impl<'p> Npz<'p> {
             }
             let n = axes.first().map(Vec::len);
             let values = self.read_vector(axis, "coordinate", n)?;
-            super::check_finite(self.path, 0, &values, 1, &format!("array {axis}"))?;
+            super::checks::check_finite(self.path, 0, &values, 1, &format!("array {axis}"))?;
             axes.push(values);
         }
         let dim = axes.len();
@@ -207,7 +208,7 @@ pub fn read_particles(path: &Path, fields: Option<&[String]>) -> Result<Snapshot
     } else if npz.has("m") || npz.has("rho") {
         let m = npz.read_vector("m", "masses", Some(n))?;
         let rho = npz.read_vector("rho", "densities", Some(n))?;
-        s.volumes = Some(super::volumes_from(
+        s.volumes = Some(super::checks::volumes_from(
             path,
             0,
             Masses::PerParticle(&m),
@@ -218,7 +219,7 @@ pub fn read_particles(path: &Path, fields: Option<&[String]>) -> Result<Snapshot
     }
     if npz.has("h") {
         let values = npz.read_vector("h", "smoothing lengths", Some(n))?;
-        super::check_smoothing_lengths(path, 0, &values, "array h")?;
+        super::checks::check_smoothing_lengths(path, 0, &values, "array h")?;
         s.smoothing = Some(SmoothingLengths {
             values,
             convention: HConvention::Ksph,
@@ -263,7 +264,7 @@ pub fn read_particles(path: &Path, fields: Option<&[String]>) -> Result<Snapshot
             }
         };
         npz.check_rows(name, a.shape[0], n)?;
-        super::check_finite(path, 0, &a.values, columns, &what)?;
+        super::checks::check_finite(path, 0, &a.values, columns, &what)?;
         if a.shape.len() == 1 {
             s.fields.push(Field {
                 name: name.clone(),
@@ -272,7 +273,7 @@ pub fn read_particles(path: &Path, fields: Option<&[String]>) -> Result<Snapshot
                 units: Vec::new(),
             });
         } else {
-            super::push_components(&mut s, name, &a.values, columns, &what, &Vec::new());
+            super::checks::push_components(&mut s, name, &a.values, columns, &what, &Vec::new());
         }
     }
     Ok(s)
@@ -297,7 +298,7 @@ pub fn read_targets(path: &Path, is_npz: bool, dim: usize, particles: &Path) -> 
                 )));
             }
         };
-        super::check_finite(path, 0, &a.values, found, "the array")?;
+        super::checks::check_finite(path, 0, &a.values, found, "the array")?;
         (found, a.values)
     };
     if found != dim {

@@ -7,8 +7,9 @@
 //! for every particle (`z` = 0 in a 2-D run) is taken as absent. Nor does it store the domain, so
 //! the box and its periodicity are unknown.
 
+use super::checks::quoted;
 use super::hdf5::{H5, group_attributes, numbers};
-use super::{Format, HConvention, Masses, Part, SmoothingLengths, Snapshot, quoted};
+use super::model::{Format, HConvention, Masses, Part, SmoothingLengths, Snapshot};
 use crate::failure::Failure;
 use std::path::Path;
 
@@ -56,7 +57,7 @@ pub fn read(
     s.group = Some(name.clone());
     s.empty_hint = format!("the particle array {name} has no particles");
     s.coords = (0..n).flat_map(|r| axes.iter().map(move |a| a[r])).collect();
-    super::check_finite(
+    super::checks::check_finite(
         path,
         h5.first_row(),
         &s.coords,
@@ -67,7 +68,7 @@ pub fn read(
 
     let m = h5.read_vector_of(&group, "m", "masses", n)?;
     let rho = h5.read_vector_of(&group, "rho", "densities", n)?;
-    s.volumes = Some(super::volumes_from(
+    s.volumes = Some(super::checks::volumes_from(
         path,
         h5.first_row(),
         Masses::PerParticle(&m),
@@ -79,7 +80,7 @@ pub fn read(
     if H5::has(&group, "h") {
         let what = format!("dataset {arrays}/h");
         let values = h5.read_vector_of(&group, "h", "smoothing lengths", n)?;
-        super::check_smoothing_lengths(path, h5.first_row(), &values, &what)?;
+        super::checks::check_smoothing_lengths(path, h5.first_row(), &values, &what)?;
         s.smoothing = Some(SmoothingLengths {
             values,
             convention: HConvention::Ksph,

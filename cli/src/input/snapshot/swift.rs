@@ -5,7 +5,7 @@
 //! defines as twice the kernel's standard deviation (Dehnen & Aly 2012), not its support.
 
 use super::hdf5::{H5, attributes, group_attributes, numbers};
-use super::{Format, HConvention, Masses, Part, SmoothingLengths, Snapshot};
+use super::model::{Format, HConvention, Masses, Part, SmoothingLengths, Snapshot};
 use crate::failure::Failure;
 use std::path::Path;
 
@@ -33,13 +33,13 @@ pub fn read(
     // Without the header's Dimension, a constant z (and y) means a lower-dimensional run.
     let (dim, coords) = match stated {
         Some(dim) => (dim, h5.read_coordinates(&coordinates, dim)?),
-        None => super::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
+        None => super::checks::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
     };
     let mut s = Snapshot::new(path, Format::Swift, dim);
     s.group = Some(group_name.to_string());
     s.empty_hint = format!("the group /{group_name} has no particles");
     if stated.is_none() && dim < 3 {
-        s.notes.push(super::lower_dimension_note(
+        s.notes.push(super::checks::lower_dimension_note(
             path,
             dim,
             "/Header has no Dimension attribute",
@@ -55,7 +55,7 @@ pub fn read(
         format!("dataset /{group_name}/Masses"),
         format!("dataset /{group_name}/Densities"),
     );
-    s.volumes = Some(super::volumes_from(
+    s.volumes = Some(super::checks::volumes_from(
         path,
         h5.first_row(),
         Masses::PerParticle(&masses),
@@ -68,7 +68,7 @@ pub fn read(
     if H5::has(&group, "SmoothingLengths") {
         let what = format!("dataset /{group_name}/SmoothingLengths");
         let values = h5.read_vector_of(&group, "SmoothingLengths", "smoothing lengths", n)?;
-        super::check_smoothing_lengths(path, h5.first_row(), &values, &what)?;
+        super::checks::check_smoothing_lengths(path, h5.first_row(), &values, &what)?;
         s.smoothing = Some(SmoothingLengths {
             values,
             convention: HConvention::TwiceSigma,

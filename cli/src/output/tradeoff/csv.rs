@@ -1,12 +1,12 @@
 //! `ksph tradeoff --out FILE.csv`: one row per configuration, scene and region.
 
-use crate::commands::tradeoff::model::Measured;
-use crate::commands::tradeoff::model::Measurement;
-use crate::commands::tradeoff::model::Region;
-use crate::commands::tradeoff::model::Request;
-use crate::commands::tradeoff::model::Stat;
-use crate::commands::tradeoff::stats::all_quantities;
 use crate::output::tradeoff::tables::failure_statuses;
+use crate::tradeoff_model::Measured;
+use crate::tradeoff_model::Measurement;
+use crate::tradeoff_model::Region;
+use crate::tradeoff_model::Request;
+use crate::tradeoff_model::Stat;
+use crate::tradeoff_model::stats::all_quantities;
 use std::io::Write;
 
 pub fn write_csv(req: &Request, all: &[Measurement], out: impl Write) -> Result<(), csv::Error> {

@@ -1,20 +1,20 @@
 //! `ksph tradeoff --out FILE.json`: every number as one JSON object.
 
-use crate::commands::tradeoff::model::HChoice;
-use crate::commands::tradeoff::model::Measured;
-use crate::commands::tradeoff::model::Measurement;
-use crate::commands::tradeoff::model::Region;
-use crate::commands::tradeoff::model::Request;
-use crate::commands::tradeoff::model::Stat;
-use crate::commands::tradeoff::model::sizing_radius;
-use crate::commands::tradeoff::stats::Answer;
-use crate::commands::tradeoff::stats::all_quantities;
-use crate::commands::tradeoff::stats::fronts;
-use crate::commands::tradeoff::stats::headline;
-use crate::commands::tradeoff::stats::rate;
-use crate::commands::tradeoff::stats::series_of;
 use crate::flags::TradeoffArgs;
 use crate::output::tradeoff::tables::sized_kernels;
+use crate::tradeoff_model::HChoice;
+use crate::tradeoff_model::Measured;
+use crate::tradeoff_model::Measurement;
+use crate::tradeoff_model::Region;
+use crate::tradeoff_model::Request;
+use crate::tradeoff_model::Stat;
+use crate::tradeoff_model::sizing_radius;
+use crate::tradeoff_model::stats::Answer;
+use crate::tradeoff_model::stats::all_quantities;
+use crate::tradeoff_model::stats::fronts;
+use crate::tradeoff_model::stats::headline;
+use crate::tradeoff_model::stats::rate;
+use crate::tradeoff_model::stats::series_of;
 use serde_json::{Map, Value, json};
 
 pub fn stat_json(s: Option<&Stat>) -> Value {

@@ -1,5 +1,5 @@
 //! The files and tables of `ksph tradeoff`: text tables on stdout, `--out` as CSV or JSON,
-//! `--plot` as SVG.
+//! `--plot` as SVG, all of the measurements in `crate::tradeoff_model`.
 
 pub mod csv;
 pub mod json;

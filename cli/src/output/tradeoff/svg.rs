@@ -1,19 +1,19 @@
 //! `ksph tradeoff --plot FILE.svg`: error against time with the Pareto front, error against h.
 
-use crate::commands::tradeoff::model::Measured;
-use crate::commands::tradeoff::model::Measurement;
-use crate::commands::tradeoff::model::Region;
-use crate::commands::tradeoff::model::Request;
-use crate::commands::tradeoff::model::Stat;
-use crate::commands::tradeoff::model::Variant;
-use crate::commands::tradeoff::model::fast_gauss_series;
-use crate::commands::tradeoff::stats::fronts;
-use crate::commands::tradeoff::stats::headline;
-use crate::commands::tradeoff::stats::rate;
-use crate::commands::tradeoff::stats::series_of;
 use crate::output::plot::{self, Marker, Panel, Series};
 use crate::output::table::fixed;
 use crate::output::tradeoff::tables::describe_h;
+use crate::tradeoff_model::Measured;
+use crate::tradeoff_model::Measurement;
+use crate::tradeoff_model::Region;
+use crate::tradeoff_model::Request;
+use crate::tradeoff_model::Stat;
+use crate::tradeoff_model::Variant;
+use crate::tradeoff_model::fast_gauss_series;
+use crate::tradeoff_model::stats::fronts;
+use crate::tradeoff_model::stats::headline;
+use crate::tradeoff_model::stats::rate;
+use crate::tradeoff_model::stats::series_of;
 use ksph::Method;
 use ksph::request::Quantity;
 

@@ -1,16 +1,16 @@
 //! The text tables `ksph tradeoff` prints on stdout.
 
-use crate::commands::tradeoff::model::HChoice;
-use crate::commands::tradeoff::model::Measured;
-use crate::commands::tradeoff::model::Measurement;
-use crate::commands::tradeoff::model::Region;
-use crate::commands::tradeoff::model::Request;
-use crate::commands::tradeoff::model::Stat;
-use crate::commands::tradeoff::model::sizing_radius;
-use crate::commands::tradeoff::stats::headline;
-use crate::commands::tradeoff::stats::rate;
-use crate::commands::tradeoff::stats::series_of;
 use crate::output::table::{Table, fixed, sci};
+use crate::tradeoff_model::HChoice;
+use crate::tradeoff_model::Measured;
+use crate::tradeoff_model::Measurement;
+use crate::tradeoff_model::Region;
+use crate::tradeoff_model::Request;
+use crate::tradeoff_model::Stat;
+use crate::tradeoff_model::sizing_radius;
+use crate::tradeoff_model::stats::headline;
+use crate::tradeoff_model::stats::rate;
+use crate::tradeoff_model::stats::series_of;
 use ksph::{KernelKind, Status};
 use std::io::Write;
 

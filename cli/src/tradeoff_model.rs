@@ -1,7 +1,11 @@
 //! What `ksph tradeoff` measures and reports: the quantities, regions and error statistics, the
-//! configurations (`Variant`), the request the flags make, and one configuration's measurement.
+//! configurations (`Variant`), the request the flags make, and one configuration's measurement;
+//! `stats` holds what is derived from the measurements. A room of its own, below both the command
+//! (`commands::tradeoff`, which fills it in) and its writers (`output::tradeoff`, which read it),
+//! so that the command imports the writers and never the other way round.
 
-use crate::commands::tradeoff::synthetic::Scene;
+pub mod stats;
+
 use ksph::request::Quantity;
 use ksph::scene::{Layout, TestFunction};
 use ksph::{KernelKind, Method, MultiIndex, Status};
@@ -235,11 +239,12 @@ pub struct Measurement {
 }
 
 impl Measurement {
-    pub fn new(variant: Variant, scene: &Scene) -> Measurement {
+    /// An empty measurement of `variant` on a scene of `n` points spaced `dx`.
+    pub fn new(variant: Variant, n: usize, dx: f64) -> Measurement {
         Measurement {
             variant,
-            n: scene.len(),
-            dx: scene.dx,
+            n,
+            dx,
             h: 0.0,
             neighbours: 0.0,
             times: [0.0; 3],

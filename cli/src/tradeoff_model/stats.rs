@@ -1,14 +1,12 @@
-//! Statistics over the measurements: convergence rates, Pareto fronts, the answer to `--want`.
+//! Statistics over the measurements: convergence rates, Pareto fronts, and the form of the answer
+//! to `--want` (the command finds it: `commands::tradeoff::answer`).
 
-use crate::commands::tradeoff::model::Measured;
-use crate::commands::tradeoff::model::Measurement;
-use crate::commands::tradeoff::model::Region;
-use crate::commands::tradeoff::model::Request;
-use crate::commands::tradeoff::model::Stat;
-use crate::commands::tradeoff::model::VALUE;
-use crate::commands::tradeoff::model::Variant;
-use crate::commands::tradeoff::model::Want;
-use crate::output::table::sci;
+use crate::tradeoff_model::Measurement;
+use crate::tradeoff_model::Region;
+use crate::tradeoff_model::Request;
+use crate::tradeoff_model::Stat;
+use crate::tradeoff_model::VALUE;
+use crate::tradeoff_model::Variant;
 use ksph::multi_index;
 use ksph::request::Quantity;
 use std::collections::BTreeMap;
@@ -97,46 +95,9 @@ pub fn fronts(all: &[Measurement], quantities: &[Quantity]) -> BTreeMap<Quantity
         .collect()
 }
 
+/// The answer to one `--want`.
 pub struct Answer<'m> {
     pub best: Option<&'m Measurement>,
     /// Why nothing met it, when nothing did.
     pub why: String,
-}
-
-pub fn answer<'m>(all: &'m [Measurement], want: &Want) -> Answer<'m> {
-    let q = want.quantity;
-    let cost = |m: &Measurement| m.total() * m.n as f64;
-    let best = all
-        .iter()
-        .filter(|m| m.all_ok() && m.stat(Region::All, q).is_some_and(|s| s.max <= want.tolerance))
-        .min_by(|a, b| cost(a).total_cmp(&cost(b)));
-    let why = if best.is_some() {
-        String::new()
-    } else if !all.iter().any(|m| m.variant.has(q)) {
-        format!(
-            "no configuration computes {} (orders up to {})",
-            q.label(),
-            all.iter().map(|m| m.variant.order).max().unwrap_or(0)
-        )
-    } else {
-        let closest = all
-            .iter()
-            .filter_map(|m| m.stat(Region::All, q).map(|s| (m, s.max)))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        match closest {
-            Some((m, e)) => format!(
-                "the smallest max error was {} ({} at N = {}{})",
-                sci(Some(e)),
-                m.variant.label(),
-                m.n,
-                if m.all_ok() {
-                    String::new()
-                } else {
-                    format!(", {} failed targets", m.failed[&Region::All])
-                }
-            ),
-            None => "no configuration had an ok target".into(),
-        }
-    };
-    Answer { best, why }
 }
