@@ -9,15 +9,15 @@
 //! resolutions it fits the observed convergence rates; `--want` names the cheapest configuration
 //! that met a tolerance; `--out` and `--plot` write the numbers and the two figures.
 //!
-//! Timing uses only the public API: search is [`Approximator::neighbourhood`] for every target
-//! (in parallel, as the library does it), assembly + solve is [`Approximator::stencils`] minus the
+//! Timing uses only the public API: search is [`ksph::Approximator::neighbourhood`] for every target
+//! (in parallel, as the library does it), assembly + solve is [`ksph::Approximator::stencils`] minus the
 //! search, apply is [`ksph::Stencils::apply`] for one field. The errors are those of the applied
 //! stencils; the amplification indicator Λ̂ (median and max per configuration) is the stencils' own
 //! (`Stencils::lambda`, computed with no threshold: reported, never judged), and every status is
 //! counted.
 //!
 //! `--fast-gauss TOL,…` adds rows on the fast Gauss transform (`Backend::FastGauss`), which forms
-//! no stencils: they are timed as one [`Approximator::evaluate`] of every target (the assembly +
+//! no stencils: they are timed as one [`ksph::Approximator::evaluate`] of every target (the assembly +
 //! solve column; no search, apply or Λ̂), their errors are the evaluation's.
 
 pub mod answer;
