@@ -33,25 +33,14 @@ pub fn read(
         None
     };
     let group_name = particle_type.unwrap_or("PartType0");
-    let group = h5.group(group_name)?;
-    let coordinates = h5.dataset(&group, "Coordinates")?;
-    let (dim, coords) = match configured {
-        Some(dim) => (dim, h5.read_coordinates(&coordinates, dim)?),
-        None => super::checks::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
-    };
-    let mut s = Snapshot::new(path, Format::Gadget, dim);
-    s.group = Some(group_name.to_string());
-    s.empty_hint = format!("the group /{group_name} has no particles");
-    if configured.is_none() && dim < 3 {
-        s.notes.push(super::checks::lower_dimension_note(
-            path,
-            dim,
-            "the file has no /Config group with TWODIMS or ONEDIMS (GADGET-2 does not record them)",
-        ));
-    }
-    s.coords = coords;
-    s.coordinate_units = attributes(&coordinates);
-    let n = s.len();
+    let (mut s, group) = h5.positions(
+        path,
+        Format::Gadget,
+        group_name,
+        configured,
+        "the file has no /Config group with TWODIMS or ONEDIMS (GADGET-2 does not record them)",
+    )?;
+    let (n, dim) = (s.len(), s.dim);
 
     let densities = h5.read_vector_of(&group, "Density", "densities", n)?;
     let rho = format!("dataset /{group_name}/Density");

@@ -3,7 +3,7 @@
 //! `f64` (HDF5 converts `float32` and integers, and decodes SWIFT's lossy n-bit filters), reading
 //! attributes of any numeric or string type, and telling the layouts apart.
 
-use super::checks::quoted;
+use super::checks::{drop_constant_axes, lower_dimension_note, quoted};
 use super::model::{AttrValue, Attrs, Format, Part, Snapshot};
 use crate::failure::Failure;
 use hdf5::types::{FixedAscii, FixedUnicode, TypeDescriptor, VarLenAscii, VarLenUnicode};
@@ -220,6 +220,36 @@ impl H5 {
     }
 
     /// Coordinates from an `n × 3` (or `n × d`) dataset, as row-major `n × dim`.
+    /// The positions of the particle group `group_name` (`PartType0`, …, as SWIFT and GADGET
+    /// name them) as a new snapshot of `format`, with the group for its other datasets. `stated`
+    /// is the dimension the file records; where it records none, the file holds three coordinates
+    /// whatever the run's dimension, so constant trailing axes are dropped and a note says why
+    /// (`unstated`).
+    pub fn positions(
+        &self,
+        path: &Path,
+        format: Format,
+        group_name: &str,
+        stated: Option<usize>,
+        unstated: &str,
+    ) -> Result<(Snapshot, Group), Failure> {
+        let group = self.group(group_name)?;
+        let coordinates = self.dataset(&group, "Coordinates")?;
+        let (dim, coords) = match stated {
+            Some(dim) => (dim, self.read_coordinates(&coordinates, dim)?),
+            None => drop_constant_axes(self.read_coordinates(&coordinates, 3)?, 3),
+        };
+        let mut s = Snapshot::new(path, format, dim);
+        s.group = Some(group_name.to_string());
+        s.empty_hint = format!("the group /{group_name} has no particles");
+        if stated.is_none() && dim < 3 {
+            s.notes.push(lower_dimension_note(path, dim, unstated));
+        }
+        s.coords = coords;
+        s.coordinate_units = attributes(&coordinates);
+        Ok((s, group))
+    }
+
     pub fn read_coordinates(&self, d: &Dataset, dim: usize) -> Result<Vec<f64>, Failure> {
         let (values, columns) = self.read_table(d)?;
         if d.ndim() != 2 || columns < dim {

@@ -4,7 +4,7 @@
 //! `Coordinates` (always n × 3), `Masses`, `Densities` and `SmoothingLengths`, which SWIFT
 //! defines as twice the kernel's standard deviation (Dehnen & Aly 2012), not its support.
 
-use super::hdf5::{H5, attributes, group_attributes, numbers};
+use super::hdf5::{H5, group_attributes, numbers};
 use super::model::{Format, HConvention, Masses, Part, SmoothingLengths, Snapshot};
 use crate::failure::Failure;
 use std::path::Path;
@@ -27,27 +27,16 @@ pub fn read(
             )));
         }
     };
-    let group_name = particle_type.unwrap_or("PartType0");
-    let group = h5.group(group_name)?;
-    let coordinates = h5.dataset(&group, "Coordinates")?;
     // Without the header's Dimension, a constant z (and y) means a lower-dimensional run.
-    let (dim, coords) = match stated {
-        Some(dim) => (dim, h5.read_coordinates(&coordinates, dim)?),
-        None => super::checks::drop_constant_axes(h5.read_coordinates(&coordinates, 3)?, 3),
-    };
-    let mut s = Snapshot::new(path, Format::Swift, dim);
-    s.group = Some(group_name.to_string());
-    s.empty_hint = format!("the group /{group_name} has no particles");
-    if stated.is_none() && dim < 3 {
-        s.notes.push(super::checks::lower_dimension_note(
-            path,
-            dim,
-            "/Header has no Dimension attribute",
-        ));
-    }
-    s.coords = coords;
-    s.coordinate_units = attributes(&coordinates);
-    let n = s.len();
+    let group_name = particle_type.unwrap_or("PartType0");
+    let (mut s, group) = h5.positions(
+        path,
+        Format::Swift,
+        group_name,
+        stated,
+        "/Header has no Dimension attribute",
+    )?;
+    let (n, dim) = (s.len(), s.dim);
 
     let masses = h5.read_vector_of(&group, "Masses", "masses", n)?;
     let densities = h5.read_vector_of(&group, "Densities", "densities", n)?;
