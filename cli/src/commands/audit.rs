@@ -16,10 +16,10 @@ use crate::output::progress::Progress;
 use crate::output::safe_file::{self, refuse_stdout};
 use crate::output::table::{Table, sci};
 use crate::output::vtu::VtkArray;
-use crate::output::{Need, OutputFile};
+use crate::output::{Need, OutputFile, status_code};
 use ksph::approximator::MAX_ORDER;
 use ksph::audit::{self, Audit, AuditOptions, Spread, Verdict};
-use ksph::{Approximator, Config, MultiIndex, Smoothing, Status};
+use ksph::{Approximator, Config, MultiIndex, Smoothing};
 use serde_json::{Map, Value, json};
 use std::io::Write;
 use std::path::Path;
@@ -86,10 +86,6 @@ impl Amplification {
         order.truncate(n);
         order
     }
-}
-
-fn status_code(s: Status) -> i32 {
-    Status::ALL.iter().position(|&x| x == s).unwrap_or(0) as i32
 }
 
 fn position(p: &[f64; 3], dim: usize) -> String {
@@ -432,7 +428,7 @@ fn vtu_xml<W: Write>(a: &Audit, lambda: &Amplification, out: W) -> std::io::Resu
     let t = &a.targets;
     let n = t.len();
     let point_data = [
-        VtkArray::i32s("status", t.iter().map(|r| status_code(r.status))),
+        VtkArray::i32s("status", t.iter().map(|r| i32::from(status_code(r.status)))),
         VtkArray::f64s(Some("rcond"), 1, t.iter().map(|r| r.rcond)),
         VtkArray::f64s(Some("lambda"), 1, (0..n).map(|i| lambda.at(i).unwrap_or(0.0))),
         VtkArray::i32s("neighbours", t.iter().map(|r| r.neighbours as i32)),

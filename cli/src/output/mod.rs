@@ -32,7 +32,7 @@ pub mod tradeoff;
 mod vti;
 pub mod vtu;
 
-pub use results::{Results, RunInfo};
+pub use results::{Results, RunInfo, status_code};
 pub use safe_file::{Need, OutputFile};
 
 use crate::failure::Failure;
