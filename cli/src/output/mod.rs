@@ -14,6 +14,7 @@
 // copies, the smoothing-length conventions of SWIFT and GADGET) are unused, not wrong.
 #![cfg_attr(not(feature = "hdf5"), allow(dead_code, unused_imports))]
 
+pub mod audit;
 mod columns;
 pub mod csv;
 pub mod fonts;
@@ -32,7 +33,7 @@ pub mod tradeoff;
 mod vti;
 pub mod vtu;
 
-pub use results::{Results, RunInfo, status_code};
+pub use results::{Results, RunInfo};
 pub use safe_file::{Need, OutputFile};
 
 use crate::failure::Failure;
