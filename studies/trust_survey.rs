@@ -13,7 +13,7 @@
 //! Franke's function.
 //!
 //! A target is *wrongly ok* under a threshold when ksph calls it ok (rcond and `Λ̂` pass) and its
-//! error exceeds 10× the least-squares error (and the rounding floor `1e-13`). Ordinary targets —
+//! error exceeds 10× the least-squares error (or that fit's rounding floor `(n + 4M) ε κ₁`). Ordinary targets —
 //! the particles in the interior, at the edges and at the corners of lattice, jittered, Halton and
 //! random layouts at the advised `h/Δx` — must all pass the threshold.
 //!
@@ -59,6 +59,8 @@ struct Seen {
     unit: f64,
     err: f64,
     wls: f64,
+    /// The fit's own rounding floor `(n + 4M) ε κ₁` (tests/common/least_squares.rs).
+    floor: f64,
 }
 
 impl Seen {
@@ -68,7 +70,12 @@ impl Seen {
     }
 
     fn wrong(&self) -> bool {
-        self.err > 10.0 * self.wls.max(1e-13)
+        self.err > 10.0 * self.yardstick()
+    }
+
+    /// The least-squares error, or its rounding floor if that is larger.
+    fn yardstick(&self) -> f64 {
+        self.wls.max(self.floor)
     }
 }
 
@@ -208,7 +215,9 @@ fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourh
     };
     let values: Vec<f64> = nb.index.iter().map(|&j| s.f[j as usize]).collect();
     let support = approx.spec().kernel.support_radius();
-    let wls = least_squares::fit(nb, k, support, &values).map_or(f64::NAN, |c| scaled_err(&c, false));
+    let fit = least_squares::solve(nb, k, support, &values);
+    let wls = fit.as_ref().map_or(f64::NAN, |c| scaled_err(&c.scaled, false));
+    let floor = fit.as_ref().map_or(f64::NAN, least_squares::Fit::floor);
     Seen {
         status: o.status,
         rcond: o.rcond.unwrap_or(f64::NAN),
@@ -216,6 +225,7 @@ fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourh
         unit: 10f64.powi(k as i32),
         err,
         wls,
+        floor,
     }
 }
 
@@ -378,7 +388,7 @@ fn near_boundary(quick: bool) {
                                 }
                                 if v.ok_under(10.0) && v.wrong() {
                                     examples.push((
-                                        v.err / v.wls.max(1e-13),
+                                        v.err / v.yardstick(),
                                         format!(
                                             "d={d} k={k} {} {kind} {} h/Δx={hdx:.2} {place} δ={delta}: err {} vs least squares {}, Λ̂ {}, rcond {}",
                                             layout.name(),

@@ -62,10 +62,7 @@ fn generated_and_reference_paths_agree() {
     for (d, k) in generated_pairs() {
         let m = unknowns(d, k);
         let alphas = multi_index::up_to(d, k);
-        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-            cases: cases(24),
-            ..Default::default()
-        });
+        let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), cases(24), 1024));
         let strategy = (
             neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0),
             proptest::collection::vec(-1.0..1.0f64, 4 * m + 12),
@@ -176,10 +173,7 @@ fn stencils_agree_with_direct_solves() {
     for (d, k) in [(1, 3), (2, 2), (2, 4), (3, 2), (3, 3)] {
         let m = unknowns(d, k);
         let alphas = multi_index::up_to(d, k);
-        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-            cases: 16,
-            ..Default::default()
-        });
+        let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 16, 1024));
         let strategy = (
             neighbourhood(d, m + 2..3 * m + 12, -3.0..3.0),
             proptest::collection::vec(-1.0..1.0f64, 3 * m + 12),
@@ -233,10 +227,7 @@ fn stencils_agree_with_direct_solves() {
 fn a_reused_workspace_remembers_nothing() {
     for (d, k) in generated_pairs() {
         let m = unknowns(d, k);
-        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-            cases: 8,
-            ..Default::default()
-        });
+        let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 8, 1024));
         let strategy = proptest::collection::vec(
             (
                 neighbourhood(d, m + 2..4 * m + 12, -3.0..3.0),

@@ -64,7 +64,10 @@ fn scene() -> impl Strategy<Value = (usize, Vec<[f64; 3]>, Vec<f64>, Vec<f64>, f
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    // Refused plans (a rounding floor above the tolerance, checked in its own test) are rejected,
+    // not passed: at most 24 per 96 checked, so at least 80 % of the draws are checked (none of 96
+    // was refused on 2026-12-23).
+    #![proptest_config(replay::proptest_config(file!(), 96, 24))]
 
     /// docs/fast-gauss.md, "The bound": `|S̃ − S| ≤ tol · Σ_s |w_s|` for every moment of degree
     /// ≤ g of every weight vector (two here, of degrees g and g/2, as the backend uses them), on
@@ -81,7 +84,7 @@ proptest! {
         let transform = match GaussTransform::new(dim, &points, h, tol, &[(&w1, g), (&w2, g2)]) {
             Ok(t) => t,
             // Only a rounding floor above the tolerance may refuse (checked in its own test).
-            Err(Error::FastGaussOrder { .. }) => return Ok(()),
+            Err(Error::FastGaussOrder { .. }) => return Err(TestCaseError::reject("refused: rounding floor above the tolerance")),
             Err(e) => panic!("{e}"),
         };
         // One target at a time, and all of them as one batch (the backend's way).
@@ -123,10 +126,11 @@ proptest! {
 /// plus the direct path's rounding bound `(n + 4M) ε κ₁ max|f|` (docs/method.md §3).
 #[test]
 fn polynomials_are_reproduced_to_the_tolerance_scaled_bound() {
-    let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-        cases: 40,
-        ..Default::default()
-    });
+    // Draws outside the bound's premises are rejected, not passed: a refused plan, κ₁ > 1e10, or
+    // ‖Â⁻¹‖ ‖E‖ > ½; at most 12 per 40 checked, so at least 77 % of the draws are checked (3 of 43
+    // draws were rejected on 2026-12-23, all for ‖Â⁻¹‖ ‖E‖; 12 or more at that rate has
+    // probability below 1e-4).
+    let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 40, 12));
     let strategy = (1usize..=3, 0u32..=3, 1.2..3.5f64, 0..TOLERANCES.len(), any::<u64>())
         .prop_flat_map(|(d, k, hdx, ti, seed)| (Just(d), Just(k), Just(hdx), Just(ti), Just(seed), polynomial(d, k)));
     let worst = std::cell::Cell::new(0.0f64);
@@ -172,7 +176,9 @@ fn polynomials_are_reproduced_to_the_tolerance_scaled_bound() {
                 .rcond_min(0.0);
             let approx = match Approximator::new(&particles, config) {
                 Ok(a) => a,
-                Err(Error::FastGaussOrder { .. }) => return Ok(()),
+                Err(Error::FastGaussOrder { .. }) => {
+                    return Err(TestCaseError::reject("refused: rounding floor above the tolerance"));
+                }
                 Err(e) => panic!("{e}"),
             };
             let eval = approx.evaluate(&target, &[&f]).unwrap();
@@ -188,9 +194,7 @@ fn polynomials_are_reproduced_to_the_tolerance_scaled_bound() {
             let kernel = Kernel::new(KernelKind::GaussianUncut, d, k).unwrap();
             let (a, _, _) = ksph::reference::assemble(&nb, &kernel, k);
             let kappa = condition(&nb, &kernel, k);
-            if !kappa.is_finite() || kappa > 1e10 {
-                return Ok(());
-            }
+            prop_assume!(kappa.is_finite() && kappa <= 1e10, "κ₁ above 1e10");
             let sigma = kernel.normalisation();
             let q: Vec<f64> = volumes.iter().map(|v| sigma * v / h.powi(d as i32)).collect();
             let mass: f64 = q.iter().sum();
@@ -199,9 +203,8 @@ fn polynomials_are_reproduced_to_the_tolerance_scaled_bound() {
             let e_a = s_a * tol * mass;
             let e_b = s_b * tol * field_mass;
             let inv = inverse_norm(&a);
-            if inv * e_a > 0.5 {
-                return Ok(()); // the perturbation bound needs ‖Â⁻¹‖ ‖E‖ ≤ ½
-            }
+            // The perturbation bound needs ‖Â⁻¹‖ ‖E‖ ≤ ½.
+            prop_assume!(inv * e_a <= 0.5, "‖Â⁻¹‖ ‖E‖ above ½");
             let alphas = multi_index::up_to(d, k);
             let exact: Vec<f64> = alphas.iter().map(|&al| poly.scaled_derivative(al)).collect();
             let c_max = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -225,7 +228,13 @@ fn polynomials_are_reproduced_to_the_tolerance_scaled_bound() {
             Ok(())
         })
         .unwrap();
-    println!("fast-gauss reproduction: worst error / bound = {:.2e}", worst.get());
+    eprintln!("fast-gauss reproduction: worst error / bound = {:.2e}", worst.get());
+    // Every case is within its bound (asserted above); the worst must be a real comparison.
+    assert!(
+        worst.get() > 0.0 && worst.get() <= 1.0,
+        "worst error / bound {:e}",
+        worst.get()
+    );
 }
 
 fn lattice(d: usize, per_side: usize) -> ParticleSet {

@@ -14,7 +14,7 @@ use ksph::multi_index::{self, MultiIndex};
 use ksph::system::{self, Backend, Method, SystemSpec, Workspace};
 use ksph::{Approximator, Config, Error, Evaluation, KernelKind, Neighbourhood, ParticleSet, Smoothing, Stencils};
 use proptest::prelude::*;
-use proptest::test_runner::{Config as RunConfig, TestRunner};
+use proptest::test_runner::TestRunner;
 
 /// Floats that break code: special values, extremes, subnormals, and ordinary ones.
 fn nasty() -> impl Strategy<Value = f64> {
@@ -35,11 +35,7 @@ fn positive_or_nasty() -> impl Strategy<Value = f64> {
 }
 
 fn runner(cases: u32) -> TestRunner {
-    TestRunner::new(RunConfig {
-        cases,
-        failure_persistence: None,
-        ..RunConfig::default()
-    })
+    TestRunner::new(crate::common::replay::proptest_config(file!(), cases, 1024))
 }
 
 fn first_bad(values: &[f64], ok: impl Fn(f64) -> bool) -> Option<(usize, f64)> {

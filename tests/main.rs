@@ -1,5 +1,6 @@
 //! ksph's integration tests, one binary with a module per concern (nalgebra's habit: one test
-//! binary keeps builds fast). The command line's tests live with it, in `cli/tests/`.
+//! binary keeps builds fast). The command line's tests live with it, in `cli/tests/`. Random
+//! cases are fresh every run and replayable (`replay`, tests/common/replay.rs).
 
 mod agreement;
 mod common;
@@ -12,6 +13,7 @@ mod kernels;
 mod layers;
 mod parameter;
 mod periodic;
+mod replay;
 mod reproduction;
 mod request;
 mod sparse;

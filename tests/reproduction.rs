@@ -11,16 +11,17 @@ use proptest::prelude::*;
 
 fn check_pair(d: usize, k: u32, backend: Backend) {
     let m = unknowns(d, k);
-    let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-        cases: 48,
-        ..Default::default()
-    });
+    // Numerically singular draws (κ₁ > 1e13) are rejected, not passed: at most 8 per 48 checked,
+    // so at least 85 % of the draws are checked (1 of 865 draws over all pairs was rejected on
+    // 2026-12-23).
+    let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 48, 8));
     let strategy = (
         neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0),
         polynomial(d, k),
         0..kernels_for(k).len(),
     );
     let worst = std::cell::Cell::new(0.0f64);
+    let skipped = std::cell::Cell::new(0usize);
     runner
         .run(&strategy, |(spec, poly, ki)| {
             let kind = kernels_for(k)[ki];
@@ -29,6 +30,8 @@ fn check_pair(d: usize, k: u32, backend: Backend) {
             let f: Vec<f64> = nb.offset.iter().map(|o| poly.at_offset(o, nb.scale)).collect();
             let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             let kappa = condition(&nb, &kernel, k);
+            skipped.set(skipped.get() + usize::from(!kappa.is_finite() || kappa > 1e13));
+            prop_assume!(kappa.is_finite() && kappa <= 1e13, "numerically singular: nothing to reproduce");
             let mut sys = SystemSpec::new(kernel, k);
             sys.backend = backend;
             sys.rcond_min = 0.0;
@@ -37,9 +40,6 @@ fn check_pair(d: usize, k: u32, backend: Backend) {
             sys.lambda_max = f64::INFINITY;
             let mut out = vec![0.0; m];
             let outcome = system::solve(&nb, &sys, &[&f], &mut Workspace::default(), &mut out);
-            if !kappa.is_finite() || kappa > 1e13 {
-                return Ok(()); // numerically singular: nothing to reproduce
-            }
             prop_assert!(outcome.status.is_ok(), "{:?} with κ = {kappa:e}", outcome);
             for (i, alpha) in multi_index::up_to(d, k).into_iter().enumerate() {
                 let exact = poly.scaled_derivative(alpha);
@@ -60,7 +60,17 @@ fn check_pair(d: usize, k: u32, backend: Backend) {
             Ok(())
         })
         .unwrap();
-    eprintln!("d={d} k={k} {backend:?}: worst observed C = {:.2}", worst.get());
+    eprintln!(
+        "d={d} k={k} {backend:?}: worst observed C = {:.2}, {} rejected",
+        worst.get(),
+        skipped.get()
+    );
+    // The bound's constant n + 4M is a worst case; what is observed is guarded too.
+    assert!(
+        worst.get() <= C_OBSERVED,
+        "d={d} k={k} {backend:?}: observed C = {:.2} above {C_OBSERVED}",
+        worst.get()
+    );
 }
 
 #[test]

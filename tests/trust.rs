@@ -3,7 +3,7 @@
 //! ok with a wrong answer, the adaptive support cures them, and refinement against the data brings
 //! minimal stencils to the accuracy of a column-pivoted QR solve.
 
-use crate::common::{EPS, condition, least_squares};
+use crate::common::{EPS, condition, least_squares, replay};
 use ksph::multi_index;
 use ksph::reference;
 use ksph::scene::{self, Layout, SplitMix64, TestFunction};
@@ -76,7 +76,7 @@ fn near_face_targets_with_large_errors_are_not_ok() {
     let (particles, f, dx) = lattice(3, 16);
     let (k, m) = (2, multi_index::count(3, 2));
     let mut rng = SplitMix64::new(3);
-    let (mut premise, mut checked) = (0usize, 0usize);
+    let (mut premise, mut checked, mut floored) = (0usize, 0usize, 0usize);
     let mut nb = Neighbourhood::default();
     for kind in [KernelKind::WendlandC4, KernelKind::WendlandC6] {
         for delta in [0.01, 0.05, 0.07] {
@@ -91,10 +91,12 @@ fn near_face_targets_with_large_errors_are_not_ok() {
                     let approx = Approximator::new(&particles, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
                     approx.neighbourhood(&x, &mut nb);
                     let values: Vec<f64> = nb.index.iter().map(|&j| f[j as usize]).collect();
-                    let Some(fit) = least_squares::fit(&nb, k, kind.support_radius(), &values) else {
+                    let Some(fit) = least_squares::solve(&nb, k, kind.support_radius(), &values) else {
                         continue;
                     };
-                    let wls = scaled_error(&nb, &f, k, &x, &fit).max(1e-13);
+                    // Below its own rounding floor a least-squares error is no yardstick.
+                    let wls = scaled_error(&nb, &f, k, &x, &fit.scaled).max(fit.floor());
+                    floored += usize::from(scaled_error(&nb, &f, k, &x, &fit.scaled) < fit.floor());
                     let (before, c) = solve_scaled(&nb, kind, k, &f, f64::INFINITY);
                     let err = scaled_error(&nb, &f, k, &x, &c);
                     if before.is_ok() && err > 1000.0 * wls {
@@ -123,6 +125,7 @@ fn near_face_targets_with_large_errors_are_not_ok() {
         "only {premise} wrong targets reported ok without a threshold"
     );
     assert!(checked > 50, "{checked} targets checked");
+    eprintln!("FLOORED {floored} of {checked}");
 }
 
 /// `Λ̂` is the `Σ|w|` of the stencils: with `h` a power of two, unscaling the weights is exact, so
@@ -132,7 +135,14 @@ fn near_face_targets_with_large_errors_are_not_ok() {
 /// rounding of `Φ̂ = Â⁻¹ W`: `(2M κ₁ + M + n) ε max_α Σ_j Σ_r |Â⁻¹_{αr}| |W_{rj}|`.
 #[test]
 fn lambda_is_the_sum_of_absolute_weights() {
-    let mut rng = SplitMix64::new(17);
+    for seed in replay::seeds("lambda_is_the_sum_of_absolute_weights") {
+        lambda_is_the_sum(&seed);
+    }
+}
+
+/// The targets are random (fresh seeds, tests/common/replay.rs).
+fn lambda_is_the_sum(seed: &replay::Seed) {
+    let mut rng = SplitMix64::new(seed.value);
     for (d, k) in [(1, 2), (2, 2), (2, 3), (3, 2)] {
         let h = 0.0625;
         let side = [0, 200, 32, 16][d];
@@ -165,7 +175,7 @@ fn lambda_is_the_sum_of_absolute_weights() {
                             .sum::<f64>()
                     })
                     .fold(0.0, f64::max);
-                let what = format!("d={d} k={k} {backend:?} target {t}");
+                let what = format!("d={d} k={k} {backend:?} target {t}, {seed}");
                 assert_eq!(st.lambda(t).map(f64::to_bits), Some(from_weights.to_bits()), "{what}");
                 let direct = eval.lambda(t).expect("solved");
                 if backend == Backend::Reference {
@@ -233,9 +243,19 @@ fn adaptive_support_recovers_flagged_targets() {
             if cured.status(0).is_ok() {
                 recovered += 1;
                 let used = cured.scale(0);
+                // The steps are h · 1.25^i for 1.25^i ≤ 2: 1.25, 1.5625 and 1.953125, exact in
+                // binary and reached by exact products, so `used` is one of the three products
+                // h · f, each rounded once, bit for bit.
+                let mut steps = vec![];
+                let mut factor = 1.25f64;
+                while factor <= 2.0 {
+                    steps.push(h * factor);
+                    factor *= 1.25;
+                }
+                assert_eq!(steps.len(), 3);
                 assert!(
-                    used > h && used <= 2.0 * h * (1.0 + 1e-12),
-                    "{x:?}: h used {used} for {h}"
+                    steps.iter().any(|s| s.to_bits() == used.to_bits()),
+                    "{x:?}: h used {used:e} for {h:e}, not one of the steps {steps:?}"
                 );
                 assert!(cured.lambda(0).unwrap() <= system::default_lambda_max(k));
             }
@@ -259,10 +279,18 @@ fn adaptive_support_recovers_flagged_targets() {
 /// (docs/stability.md, "Refinement against the data", has how far this is from `10 ε`).
 #[test]
 fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
-    let mut rng = SplitMix64::new(23);
+    for seed in replay::seeds("refinement_against_the_data") {
+        refinement_against_the_data(&seed);
+    }
+}
+
+/// The stencils and polynomials are random (fresh seeds, tests/common/replay.rs).
+fn refinement_against_the_data(seed: &replay::Seed) {
+    let mut rng = SplitMix64::new(seed.value);
     let mut cases = 0;
     // The largest (refined − QR) and (unrefined − QR) excess seen, in units of ε max|f|.
     let (mut worst_refined, mut worst_plain) = (0.0f64, 0.0f64);
+    let mut worst_floor = 0.0f64;
     for (d, k) in [(1usize, 1u32), (1, 2), (2, 1), (2, 2)] {
         let m = multi_index::count(d, k);
         for kind in [KernelKind::WendlandC4, KernelKind::WendlandC2, KernelKind::CubicSpline] {
@@ -316,9 +344,22 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
                         })
                         .collect();
                     let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                    let Some(qr) = least_squares::fit(&nb, k, support, &f) else {
+                    let Some(fit) = least_squares::solve(&nb, k, support, &f) else {
                         continue;
                     };
+                    let qr = &fit.scaled;
+                    // On data of degree ≤ k the fit is exact but for its rounding, which its
+                    // floor bounds (the floor of near_face_targets_with_large_errors_are_not_ok).
+                    for (i, a) in alphas.iter().enumerate() {
+                        let e_qr = (qr[i] - coef[i]).abs();
+                        worst_floor = worst_floor.max(e_qr / (fit.floor() * fmax));
+                        assert!(
+                            e_qr <= fit.floor() * fmax,
+                            "d={d} k={k} {kind} n={n} {a}: QR error {e_qr:e} above its floor {:e} (κ₁ {:e}), {seed}",
+                            fit.floor() * fmax,
+                            fit.kappa
+                        );
+                    }
                     for backend in [Backend::Auto, Backend::Reference] {
                         let mut spec = SystemSpec::new(kernel.clone(), k);
                         // The default rcond threshold: what ksph calls ok.
@@ -333,7 +374,7 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
                         spec.refine = Refinement::Data;
                         let mut refined = vec![0.0; m];
                         let o = system::solve(&nb, &spec, &[&f], &mut Workspace::default(), &mut refined);
-                        assert!(o.status.is_ok());
+                        assert!(o.status.is_ok(), "{seed}");
                         let lambda = o.lambda.expect("amplification was asked for");
                         let t_max = nb
                             .offset
@@ -353,7 +394,7 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
                             let e_ref = (refined[i] - coef[i]).abs();
                             let e_plain = (plain[i] - coef[i]).abs();
                             let what = format!(
-                                "d={d} k={k} {kind} n={n} {backend:?} {a}: refined {e_ref:e}, QR {e_qr:e}, unrefined {e_plain:e}, rcond {:?}",
+                                "d={d} k={k} {kind} n={n} {backend:?} {a}: refined {e_ref:e}, QR {e_qr:e}, unrefined {e_plain:e}, rcond {:?}, {seed}",
                                 o.rcond
                             );
                             worst_refined = worst_refined.max((e_ref - e_qr) / (EPS * fmax));
@@ -370,7 +411,8 @@ fn refinement_against_the_data_reaches_qr_accuracy_on_minimal_stencils() {
     eprintln!(
         "{cases} cases: error above QR's at most {worst_refined:.1} ε max|f| refined, {worst_plain:.1} ε max|f| unrefined"
     );
-    assert!(cases > 300, "{cases} cases");
+    assert!(cases > 300, "{cases} cases, {seed}");
+    eprintln!("QR error / floor at most {worst_floor:.2e}");
 }
 
 /// A threshold that is not positive, and an adaptive support that cannot grow, are refused.

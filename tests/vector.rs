@@ -1,8 +1,9 @@
 //! Vector fields (issue 12, docs/method.md §11): the divergence, curl, gradient tensor and strain
 //! rate of a `Vector` are sums of its components' first derivatives, computed exactly so; they
-//! reproduce polynomial vector fields to the library's bound, stay within the truncation bound
-//! for smooth periodic flows (the Taylor–Green vortex in 2-D, the ABC flow in 3-D, both in a
-//! periodic box), and an overflowing sum makes the target `non_finite`.
+//! reproduce polynomial vector fields to the library's bound, and match the closed forms of smooth
+//! periodic flows (tests/common/flows.rs: the Taylor–Green vortex in 2-D, the ABC flow with
+//! `∇ × u = u` and a Taylor–Green field in 3-D), each column read by its documented name, within
+//! the truncation bound; an overflowing sum makes the target `non_finite`.
 //!
 //! Tolerances:
 //!
@@ -56,6 +57,13 @@ fn exact(column: VectorColumn, dim: usize, grad: &[[f64; 3]; 3]) -> f64 {
 
 #[test]
 fn vector_columns_are_the_sums_of_the_component_derivatives() {
+    for seed in replay::seeds("vector_columns_are_the_sums") {
+        vector_columns_are_the_sums(&seed);
+    }
+}
+
+/// The fields are random (fresh seeds, tests/common/replay.rs).
+fn vector_columns_are_the_sums(seed: &replay::Seed) {
     for dim in [2, 3] {
         let (pts, dx) = layout(Layout::Jittered, dim, 600, 1);
         let coords = flat(&pts, dim);
@@ -64,7 +72,7 @@ fn vector_columns_are_the_sums_of_the_component_derivatives() {
             .with_volumes(vec![dx.powi(dim as i32); pts.len()])
             .unwrap();
         // Fields: a scalar, then the components in a scrambled order.
-        let mut rng = SplitMix64::new(dim as u64);
+        let mut rng = SplitMix64::new(seed.value ^ dim as u64);
         let fields: Vec<Vec<f64>> = (0..=dim)
             .map(|_| {
                 let (a, b, c) = (rng.normal(), rng.normal(), rng.normal());
@@ -129,9 +137,9 @@ fn vector_columns_are_the_sums_of_the_component_derivatives() {
         assert_eq!(names, want);
         let mut ok = 0;
         for t in 0..pe.len() {
-            assert_eq!(pe.status(t), fe.status(t));
+            assert_eq!(pe.status(t), fe.status(t), "{seed}");
             if !fe.status(t).is_ok() {
-                assert!(columns.iter().all(|c| c.value(&pe, dim, t, &vel).is_none()));
+                assert!(columns.iter().all(|c| c.value(&pe, dim, t, &vel).is_none()), "{seed}");
                 continue;
             }
             ok += 1;
@@ -140,21 +148,25 @@ fn vector_columns_are_the_sums_of_the_component_derivatives() {
                 std::array::from_fn(|i| std::array::from_fn(|j| if i < dim && j < dim { g(i, j) } else { 0.0 }));
             for &c in &columns {
                 let v = c.value(&pe, dim, t, &vel).unwrap();
-                assert_eq!(v.to_bits(), exact(c, dim, &grad).to_bits(), "{dim}-D {c:?} target {t}");
+                assert_eq!(
+                    v.to_bits(),
+                    exact(c, dim, &grad).to_bits(),
+                    "{dim}-D {c:?} target {t}, {seed}"
+                );
             }
             // The 2-D curl is v_x − u_y, the divergence u_x + v_y (+ w_z).
             if dim == 2 {
                 let curl = VectorColumn::Curl(2).value(&pe, 2, t, &vel).unwrap();
-                assert_eq!(curl, g(1, 0) - g(0, 1));
+                assert_eq!(curl, g(1, 0) - g(0, 1), "{seed}");
             }
             let div = VectorColumn::Divergence.value(&pe, dim, t, &vel).unwrap();
             let mut want = g(0, 0);
             for i in 1..dim {
                 want += g(i, i);
             }
-            assert_eq!(div, want);
+            assert_eq!(div, want, "{seed}");
         }
-        assert!(ok > pe.len() / 2, "{dim}-D: only {ok} ok");
+        assert!(ok > pe.len() / 2, "{dim}-D: only {ok} ok, {seed}");
     }
 }
 
@@ -200,6 +212,13 @@ impl Poly {
 
 #[test]
 fn polynomial_vector_fields_are_reproduced_to_the_bound() {
+    for seed in replay::seeds("polynomial_vector_fields") {
+        polynomial_vector_fields(&seed);
+    }
+}
+
+/// The polynomials and the targets between the particles are random (fresh seeds).
+fn polynomial_vector_fields(seed: &replay::Seed) {
     let mut worst = 0.0f64;
     for (dim, k, layout_kind) in [
         (2, 1, Layout::Halton),
@@ -214,7 +233,7 @@ fn polynomial_vector_fields_are_reproduced_to_the_bound() {
             .unwrap()
             .with_volumes(vec![dx.powi(dim as i32); pts.len()])
             .unwrap();
-        let mut rng = SplitMix64::new(11 + k as u64);
+        let mut rng = SplitMix64::new(seed.value ^ (11 + k as u64));
         let polys: Vec<Poly> = (0..dim).map(|_| Poly::random(dim, k, &mut rng)).collect();
         let fields: Vec<Vec<f64>> = polys.iter().map(|p| pts.iter().map(|x| p.value(x)).collect()).collect();
         let refs: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
@@ -283,7 +302,7 @@ fn polynomial_vector_fields_are_reproduced_to_the_bound() {
                 let err = (got - want).abs();
                 assert!(
                     err <= tol,
-                    "{dim}-D k={k} {column:?} target {t}: {got:e} against {want:e} ({err:e} > {tol:e})"
+                    "{dim}-D k={k} {column:?} target {t}: {got:e} against {want:e} ({err:e} > {tol:e}), {seed}"
                 );
                 worst = worst.max(err / tol);
             }
@@ -291,77 +310,34 @@ fn polynomial_vector_fields_are_reproduced_to_the_bound() {
         }
         assert!(
             checked > targets.len() / dim / 2,
-            "{dim}-D k={k}: only {checked} checked"
+            "{dim}-D k={k}: only {checked} checked, {seed}"
         );
     }
     eprintln!("polynomial vector fields: worst error/bound {worst:.2e}");
 }
 
-/// A smooth flow in the periodic unit box, with its exact first derivatives and the bound on
-/// its derivatives of order `k + 1`.
-struct Flow {
-    name: &'static str,
-    dim: usize,
-    components: fn(&[f64; 3]) -> [f64; 3],
-    /// `grad[i][j] = ∂u_i/∂x_j`.
-    gradient: fn(&[f64; 3]) -> [[f64; 3]; 3],
-}
-
-const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
-
-/// The Taylor–Green vortex: `u = sin 2πx cos 2πy`, `v = −cos 2πx sin 2πy`; divergence 0,
-/// vorticity `4π sin 2πx sin 2πy`.
-fn taylor_green() -> Flow {
-    Flow {
-        name: "Taylor–Green",
-        dim: 2,
-        components: |p| {
-            let (x, y) = (TWO_PI * p[0], TWO_PI * p[1]);
-            [x.sin() * y.cos(), -x.cos() * y.sin(), 0.0]
-        },
-        gradient: |p| {
-            let (x, y) = (TWO_PI * p[0], TWO_PI * p[1]);
-            [
-                [TWO_PI * x.cos() * y.cos(), -TWO_PI * x.sin() * y.sin(), 0.0],
-                [TWO_PI * x.sin() * y.sin(), -TWO_PI * x.cos() * y.cos(), 0.0],
-                [0.0; 3],
-            ]
-        },
-    }
-}
-
-/// The ABC flow with `A = B = C = 1`: `u = sin 2πz + cos 2πy`, `v = sin 2πx + cos 2πz`,
-/// `w = sin 2πy + cos 2πx`; divergence 0, curl `2π u` (a Beltrami flow).
-fn abc() -> Flow {
-    Flow {
-        name: "ABC",
-        dim: 3,
-        components: |p| {
-            let (x, y, z) = (TWO_PI * p[0], TWO_PI * p[1], TWO_PI * p[2]);
-            [z.sin() + y.cos(), x.sin() + z.cos(), y.sin() + x.cos()]
-        },
-        gradient: |p| {
-            let (x, y, z) = (TWO_PI * p[0], TWO_PI * p[1], TWO_PI * p[2]);
-            [
-                [0.0, -TWO_PI * y.sin(), TWO_PI * z.cos()],
-                [TWO_PI * x.cos(), 0.0, -TWO_PI * z.sin()],
-                [-TWO_PI * x.sin(), TWO_PI * y.cos(), 0.0],
-            ]
-        },
-    }
-}
-
+/// Every vector column against the closed forms of tests/common/flows.rs, read by its documented
+/// name (`u_grad_ab = ∂u_a/∂b`, …), not through `VectorColumn::terms`: the 2-D Taylor–Green vortex
+/// in the unit box at orders 2 and 3, the ABC flow (`∇ × u = u`) and a 3-D Taylor–Green field in
+/// `[0, 2π)³` at order 2, Halton points, periodic. The tolerance is the truncation bound of the
+/// module's header for each component derivative, combined by the column's documented terms.
 #[test]
 fn smooth_periodic_flows_are_within_the_truncation_bound() {
-    for (flow, k, n) in [(taylor_green(), 2, 900), (taylor_green(), 3, 900), (abc(), 2, 1500)] {
+    for (flow, k, n) in [
+        (flows::taylor_green_2d(), 2, 900),
+        (flows::taylor_green_2d(), 3, 900),
+        (flows::abc(), 2, 1500),
+        (flows::taylor_green_3d(), 2, 1500),
+    ] {
         let dim = flow.dim;
-        let (pts, dx) = layout(Layout::Halton, dim, n, 0);
+        let (unit, unit_dx) = layout(Layout::Halton, dim, n, 0);
+        let (pts, dx) = flow.scaled(&unit, unit_dx);
         let coords = flat(&pts, dim);
         let set = ParticleSet::new(dim, &coords)
             .unwrap()
             .with_volumes(vec![dx.powi(dim as i32); pts.len()])
             .unwrap()
-            .with_periodic_box(PeriodicBox::new(&vec![0.0; dim], &vec![1.0; dim]).unwrap())
+            .with_periodic_box(PeriodicBox::new(&vec![0.0; dim], &vec![flow.side; dim]).unwrap())
             .unwrap();
         let values: Vec<[f64; 3]> = pts.iter().map(flow.components).collect();
         let fields: Vec<Vec<f64>> = (0..dim).map(|i| values.iter().map(|v| v[i]).collect()).collect();
@@ -382,7 +358,12 @@ fn smooth_periodic_flows_are_within_the_truncation_bound() {
         let kernel = Kernel::new(kind, dim, k).unwrap();
         let m = unknowns(dim, k);
         let factorial: f64 = (1..=k + 1).map(f64::from).product();
-        let remainder = TWO_PI.powi(k as i32 + 1) / factorial;
+        let remainder = (flow.sup)(k) / factorial;
+        let columns = request.vector_columns(dim).unwrap();
+        let names: Vec<String> = columns
+            .iter()
+            .map(|c| c.name("u", dim)["u_".len()..].to_string())
+            .collect();
         let mut nb = Neighbourhood::default();
         let (mut worst_face, mut worst_inside) = (0.0f64, 0.0f64);
         for (t, x) in pts.iter().enumerate() {
@@ -403,7 +384,6 @@ fn smooth_periodic_flows_are_within_the_truncation_bound() {
                     .sum::<f64>()
                     .powi(k as i32 + 1);
             }
-            let grad = (flow.gradient)(x);
             // Per component i and axis j: the bound on |computed ∂u_i/∂x_j − exact|.
             let mut bound = [[0.0; 3]; 3];
             for i in 0..dim {
@@ -419,23 +399,21 @@ fn smooth_periodic_flows_are_within_the_truncation_bound() {
                     bound[i][j] = truncation + rounding;
                 }
             }
-            let face = (0..dim).any(|a| x[a].min(1.0 - x[a]) < kind.support_radius() * h);
-            for column in request.vector_columns(dim).unwrap() {
+            let grad = (flow.gradient)(x);
+            let face = (0..dim).any(|a| x[a].min(flow.side - x[a]) < kind.support_radius() * h);
+            for (column, name) in columns.iter().zip(&names) {
                 let got = column.value(&eval, dim, t, &u).unwrap();
-                let want = exact(column, dim, &grad);
-                let tol: f64 = column
-                    .terms(dim)
-                    .iter()
-                    .map(|&(ci, alpha, coefficient)| {
-                        let j = (0..3).find(|&j| alpha.0[j] == 1).unwrap();
-                        coefficient.abs() * bound[ci][j]
-                    })
-                    .sum::<f64>()
-                    + EPS * got.abs();
+                let want = flow.closed_form(name, x);
+                // The documented terms' bounds, the rounding of the column's sum and of the
+                // closed form (a few roundings of products of sines and cosines of its terms).
+                let terms = flows::meaning(name, dim);
+                let tol: f64 = terms.iter().map(|&(i, j, c)| c.abs() * bound[i][j]).sum::<f64>()
+                    + EPS * got.abs()
+                    + 8.0 * EPS * terms.iter().map(|&(i, j, c)| (c * grad[i][j]).abs()).sum::<f64>();
                 let err = (got - want).abs();
                 assert!(
                     err <= tol,
-                    "{} k={k} {column:?} at {:?}: {got:e} against {want:e} ({err:e} > {tol:e})",
+                    "{} k={k} u_{name} at {:?}: {got:e} against the closed form {want:e} ({err:e} > {tol:e})",
                     flow.name,
                     &x[..dim]
                 );

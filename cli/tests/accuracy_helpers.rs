@@ -24,10 +24,9 @@ use proptest::prelude::*;
 /// result is within the §3 bound, and within twice the bound of the unrefined one.
 fn refined_reproduction(d: usize, k: u32, backend: Backend) {
     let m = unknowns(d, k);
-    let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-        cases: 16,
-        ..Default::default()
-    });
+    // Numerically singular draws (κ₁ > 1e13) are rejected, not passed: at most 8 per 16 checked
+    // (a third of the draws; MEASURED).
+    let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 16, 8));
     let strategy = (
         neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0),
         polynomial(d, k),
@@ -41,9 +40,10 @@ fn refined_reproduction(d: usize, k: u32, backend: Backend) {
             let f: Vec<f64> = nb.offset.iter().map(|o| poly.at_offset(o, nb.scale)).collect();
             let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             let kappa = condition(&nb, &kernel, k);
-            if !kappa.is_finite() || kappa > 1e13 {
-                return Ok(());
-            }
+            prop_assume!(
+                kappa.is_finite() && kappa <= 1e13,
+                "numerically singular: nothing to reproduce"
+            );
             let bound = c_reproduction(nb.len(), m) * EPS * kappa * fmax;
             let mut sys = SystemSpec::new(kernel, k);
             sys.backend = backend;

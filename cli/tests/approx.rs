@@ -4,7 +4,7 @@
 //! through the CLI, every option, and every kind of bad input (exit 2, one message naming the
 //! file, line and column, nothing on stdout).
 
-use crate::common::{ArgumentRounding, EPS, c_reproduction, condition};
+use crate::common::{ArgumentRounding, C_OBSERVED, EPS, c_reproduction, condition, replay};
 use crate::util::*;
 use ksph::kernel::{Kernel, KernelKind};
 use ksph::neighbourhood::Neighbourhood;
@@ -233,9 +233,16 @@ fn check_reproduction(
 
 #[test]
 fn quadratic_reproduced_to_rounding_on_a_jittered_2d_layout() {
+    for seed in replay::seeds("quadratic_reproduced_on_a_jittered_2d_layout") {
+        quadratic_on_a_jittered_2d_layout(&seed);
+    }
+}
+
+/// The volumes are random (fresh seeds, tests/common/replay.rs).
+fn quadratic_on_a_jittered_2d_layout(seed: &replay::Seed) {
     let dir = Dir::new("repro2");
     let (pts, dx) = scene::layout(Layout::Jittered, 2, 400, 3);
-    let mut rng = SplitMix64::new(11);
+    let mut rng = SplitMix64::new(seed.value);
     let q = |p: &[f64; 3]| {
         let (x, y) = (p[0], p[1]);
         0.3 + 2.0 * x - 3.0 * y + 0.5 * x * x + 1.5 * x * y - 2.0 * y * y
@@ -272,8 +279,16 @@ fn quadratic_reproduced_to_rounding_on_a_jittered_2d_layout() {
     let kernel = Kernel::new(KernelKind::WendlandC4, 2, 2).unwrap();
     let local = |x: &[f64; 3]| brute_neighbourhood(&pts, &vol, 2, x, kernel.support_radius() * h, h);
     let (worst, ok) = check_reproduction(&t, ("q", &f, 2), &["x", "y"], &NAMES_2D[..6], &exact, (&kernel, &local));
-    assert!(ok >= pts.len() * 9 / 10, "only {ok} of {} targets ok", pts.len());
+    assert!(
+        ok >= pts.len() * 9 / 10,
+        "only {ok} of {} targets ok, {seed}",
+        pts.len()
+    );
     eprintln!("2-D order 2 through the CLI: worst observed C = {worst:.2}");
+    assert!(
+        worst <= C_OBSERVED,
+        "2-D order 2 through the CLI: observed C = {worst:.2} above {C_OBSERVED}, {seed}"
+    );
 }
 
 #[test]
@@ -330,6 +345,10 @@ fn quadratic_reproduced_in_3d_with_neighbours() {
     );
     assert!(ok >= pts.len() * 9 / 10, "only {ok} of {} targets ok", pts.len());
     eprintln!("3-D order 2 with --neighbors through the CLI: worst observed C = {worst:.2}");
+    assert!(
+        worst <= C_OBSERVED,
+        "3-D order 2 with --neighbors through the CLI: observed C = {worst:.2} above {C_OBSERVED}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -7,6 +7,7 @@
 //! `.vtu` file parsed back with roxmltree and base64, the SVG map, bad input; and property tests on
 //! random layouts built from the exported strategies.
 
+use crate::common::{C_OBSERVED, replay};
 use crate::util::{Dir, assert_rejected, ksph};
 use ksph::audit::{self, AuditOptions, TargetErrors, Verdict};
 use ksph::kernel::{Kernel, KernelKind};
@@ -991,10 +992,7 @@ fn bad_input_gets_the_same_messages_as_approx() {
 
 #[test]
 fn layout_cases_are_what_they_say() {
-    let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-        cases: 32,
-        ..Default::default()
-    });
+    let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 32, 0));
     runner
         .run(&particle_layout(2, 20..200, -4.0..4.0), |case: LayoutCase| {
             let pts = case.points();
@@ -1024,10 +1022,7 @@ fn layout_cases_are_what_they_say() {
 #[test]
 fn audit_passes_on_random_layouts() {
     for (dim, count, orders, cases) in [(1, 20..80, 0..=4, 12), (2, 60..220, 0..=3, 12), (3, 150..300, 0..=2, 4)] {
-        let mut runner = proptest::test_runner::TestRunner::new(proptest::test_runner::Config {
-            cases,
-            ..Default::default()
-        });
+        let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), cases, 0));
         runner
             .run(&consistency_case(dim, count, -5.0..5.0, orders, 1.3..2.2), |case| {
                 let particles = case.layout.particle_set();
@@ -1043,6 +1038,13 @@ fn audit_passes_on_random_layouts() {
                     report.max_observed_constant()
                 );
                 prop_assert!(report.targets.iter().all(|t| t.status != Status::NonFinite));
+                // The constant observed, far below the bound's n + 4M, is guarded too.
+                prop_assert!(
+                    report.max_observed_constant() <= C_OBSERVED,
+                    "{:?}: observed C = {:.2} above {C_OBSERVED}",
+                    case,
+                    report.max_observed_constant()
+                );
                 Ok(())
             })
             .unwrap();

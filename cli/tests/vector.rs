@@ -1,8 +1,10 @@
 //! `ksph approx --vector [NAME=]U,V[,W]` with the vector operators of `--derivs` (docs/method.md
 //! §11): the columns are named and ordered as documented and hold the library's numbers bit for
-//! bit, an overflowing divergence leaves a `non_finite` row with empty cells, and every bad
-//! vector is refused with one message naming the flag.
+//! bit, match the closed forms of 3-D periodic flows and converge at the method's order, an
+//! overflowing divergence leaves a `non_finite` row with empty cells, and every bad vector is
+//! refused with one message naming the flag.
 
+use crate::common::flows::{self, Flow};
 use crate::util::*;
 use ksph::scene::{self, Layout};
 use ksph::{Approximator, KernelKind, ParticleSet, Request, Smoothing, Vector};
@@ -130,6 +132,87 @@ fn vector_columns_are_named_in_order_and_hold_the_librarys_numbers() {
             table.header
         );
         assert!(table.header.contains(&"u_x".to_string()) && table.header.contains(&"rho_x".to_string()));
+    }
+}
+
+/// The largest error of each vector column of `ksph approx --periodic` on `flow` against its
+/// closed form (tests/common/flows.rs, each column read by its documented name), on a lattice of
+/// `side³` points in the flow's box at order `k`, `h = 2 Δx`; and `Δx`.
+fn closed_form_errors(dir: &Dir, flow: &Flow, side: usize, k: u32) -> (Vec<(String, f64)>, f64) {
+    let (unit, unit_dx) = scene::layout(Layout::Lattice, 3, side.pow(3), 0);
+    let (pts, dx) = flow.scaled(&unit, unit_dx);
+    let rows: Vec<Vec<f64>> = pts
+        .iter()
+        .map(|p| {
+            let u = (flow.components)(p);
+            vec![p[0], p[1], p[2], dx.powi(3), u[0], u[1], u[2]]
+        })
+        .collect();
+    let file = dir.write(
+        &format!("flow{side}.csv"),
+        csv_text(&["x", "y", "z", "vol", "u", "v", "w"], &rows),
+    );
+    let s = fmt(flow.side);
+    let (table, _) = approx_ok(&[
+        "--particles",
+        &file,
+        "--order",
+        &k.to_string(),
+        "--kernel",
+        "wendland-c6",
+        "--h",
+        &fmt(2.0 * dx),
+        "--derivs",
+        "divergence,curl,gradient-tensor,strain-rate",
+        "--vector",
+        "vel=u,v,w",
+        "--periodic",
+        "--box",
+        &format!("0,0,0:{s},{s},{s}"),
+    ]);
+    let columns: Vec<String> = table.header.iter().filter(|c| c.starts_with("vel_")).cloned().collect();
+    assert_eq!(columns.len(), 1 + 3 + 9 + 6, "{:?}", table.header);
+    let errors = columns
+        .iter()
+        .map(|c| {
+            let name = &c["vel_".len()..];
+            let worst = (0..pts.len())
+                .map(|t| {
+                    assert_eq!(table.status(t), "ok", "{} row {t}", flow.name);
+                    (table.num(t, c) - flow.closed_form(name, &pts[t])).abs()
+                })
+                .fold(0.0, f64::max);
+            (c.clone(), worst)
+        })
+        .collect();
+    (errors, dx)
+}
+
+/// The 3-D vector columns of the command line against closed forms: the ABC flow (`∇ × u = u`)
+/// and a Taylor–Green field in the periodic box `[0, 2π)³`, at order 2 on lattices of 10³ and
+/// 14³ points. A first derivative from a stencil reproducing degree `k` is off by the Taylor
+/// remainder of degree `k + 1` through weights of size `1/h`: `O(h^k)` at a fixed `h/Δx`
+/// (docs/method.md §10). So every column's error must fall between the two resolutions at least
+/// as `(Δx₂/Δx₁)^{k − 1/2}` (half an order of margin for the constant's variation; MEASURED
+/// rates), which a column that is wrong — a swapped axis, a sign, a missing term — cannot do: its
+/// error stays of order one.
+#[test]
+fn vector_columns_match_closed_forms_and_converge_at_order_k() {
+    let dir = Dir::new("vector-closed-forms");
+    let k = 2;
+    for flow in [flows::abc(), flows::taylor_green_3d()] {
+        let (coarse, dx1) = closed_form_errors(&dir, &flow, 10, k);
+        let (fine, dx2) = closed_form_errors(&dir, &flow, 14, k);
+        for ((name, e1), (_, e2)) in coarse.iter().zip(&fine) {
+            let rate = (e1 / e2).ln() / (dx1 / dx2).ln();
+            eprintln!("RATE {} {name}: {e1:.3e} -> {e2:.3e}, rate {rate:.2}", flow.name);
+            assert!(
+                *e2 <= e1 * (dx2 / dx1).powf(f64::from(k) - 0.5),
+                "{} {name}: error {e1:e} at Δx {dx1:.4}, {e2:e} at Δx {dx2:.4} (rate {rate:.2} < {})",
+                flow.name,
+                f64::from(k) - 0.5
+            );
+        }
     }
 }
 

@@ -1,9 +1,11 @@
 //! Helpers shared by the test modules.
 
 pub mod fast_gauss_bound;
+pub mod flows;
 pub mod highprec;
 pub mod least_squares;
 pub mod pieces;
+pub mod replay;
 
 use ksph::kernel::{self, Kernel, KernelKind, derivatives};
 use ksph::multi_index;
@@ -42,6 +44,15 @@ pub fn generated_pairs() -> Vec<(usize, u32)> {
 pub fn c_reproduction(n: usize, m: usize) -> f64 {
     (n + 4 * m) as f64
 }
+
+/// A guard on the constant actually observed in docs/method.md §3's bound, far below the
+/// worst-case `n + 4M`: README.md ("What `ok` guarantees") and docs/stability.md ("Forward error")
+/// report at most 7.86 over 13 387 random systems (`studies/forward_error.rs`, the quintic spline
+/// at order 1) and 7.00 from `ksph audit` on a 40 × 40 lattice. Twice the documented bound of 8
+/// leaves room for the tests' own draws (which the study does not cover) while a loss of accuracy
+/// by a factor of 30 on any of them, invisible under `n + 4M` (up to 850× above the observed
+/// maxima), fails.
+pub const C_OBSERVED: f64 = 16.0;
 
 /// `M`.
 pub fn unknowns(d: usize, k: u32) -> usize {
