@@ -49,9 +49,12 @@ fn check_pair(d: usize, k: u32, backend: Backend) {
                 }
                 let err = (got - exact).abs();
                 let ratio = err / (EPS * kappa * fmax);
-                worst.set(worst.get().max(ratio));
+                // A zero polynomial (max|f| = 0) must come out exactly 0; the ratio is then 0/0.
+                if fmax > 0.0 {
+                    worst.set(worst.get().max(ratio));
+                }
                 prop_assert!(
-                    ratio <= c_reproduction(nb.len(), m),
+                    err <= c_reproduction(nb.len(), m) * EPS * kappa * fmax,
                     "{kind} d={d} k={k} {alpha}: got {got}, exact {exact}, error {err:e} = {ratio:.1} ε κ max|f| (κ = {kappa:e}, h = {:e}, {:?})",
                     nb.scale,
                     spec.region

@@ -24,9 +24,10 @@ use proptest::prelude::*;
 /// result is within the §3 bound, and within twice the bound of the unrefined one.
 fn refined_reproduction(d: usize, k: u32, backend: Backend) {
     let m = unknowns(d, k);
-    // Numerically singular draws (κ₁ > 1e13) are rejected, not passed: at most 8 per 16 checked
-    // (a third of the draws; MEASURED).
-    let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 16, 8));
+    // Numerically singular draws (κ₁ > 1e13) are rejected, not passed: at most 4 per 16 checked,
+    // so at least 80 % of the draws are checked (tests/reproduction.rs draws the same
+    // neighbourhoods and rejected 1 of 865 on 2026-12-23).
+    let mut runner = proptest::test_runner::TestRunner::new(replay::proptest_config(file!(), 16, 4));
     let strategy = (
         neighbourhood(d, m + 2..4 * m + 12, -6.0..6.0),
         polynomial(d, k),

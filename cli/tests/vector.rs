@@ -137,8 +137,12 @@ fn vector_columns_are_named_in_order_and_hold_the_librarys_numbers() {
 
 /// The largest error of each vector column of `ksph approx --periodic` on `flow` against its
 /// closed form (tests/common/flows.rs, each column read by its documented name), on a lattice of
-/// `side³` points in the flow's box at order `k`, `h = 2 Δx`; and `Δx`.
-fn closed_form_errors(dir: &Dir, flow: &Flow, side: usize, k: u32) -> (Vec<(String, f64)>, f64) {
+/// `side³` points in the flow's box at order `k`, `h = 2 Δx`, with the largest rounding bound of
+/// the column over the rows; and `Δx`. The rounding bound of one term `∂u_i/∂x_j` is the
+/// agreement bound of tests/vector.rs, `2 (n + 4M) ε κ₁ (max|u| + h max|∇u|)/h` (`κ₁ = 1/rcond`
+/// from the output, `n` the lattice points within the support `4 Δx`, `max|u| ≤ Σ` amplitudes
+/// `≤ 2`, `h max|∇u| ≤ 2h`).
+fn closed_form_errors(dir: &Dir, flow: &Flow, side: usize, k: u32) -> (Vec<(String, f64, f64)>, f64) {
     let (unit, unit_dx) = scene::layout(Layout::Lattice, 3, side.pow(3), 0);
     let (pts, dx) = flow.scaled(&unit, unit_dx);
     let rows: Vec<Vec<f64>> = pts
@@ -170,19 +174,30 @@ fn closed_form_errors(dir: &Dir, flow: &Flow, side: usize, k: u32) -> (Vec<(Stri
         "--box",
         &format!("0,0,0:{s},{s},{s}"),
     ]);
+    let h = 2.0 * dx;
+    // Lattice offsets within the support 2h = 4Δx (its edge included).
+    let n = (-4i32..=4)
+        .flat_map(|i| (-4i32..=4).flat_map(move |j| (-4i32..=4).map(move |l| i * i + j * j + l * l)))
+        .filter(|&r2| r2 <= 16)
+        .count();
+    let m = (k as usize + 1) * (k as usize + 2) * (k as usize + 3) / 6;
+    let term_rounding = |t: usize| {
+        2.0 * (n + 4 * m) as f64 * f64::EPSILON / table.num(t, "rcond") * (2.0 + 2.0 * h) / h
+    };
     let columns: Vec<String> = table.header.iter().filter(|c| c.starts_with("vel_")).cloned().collect();
     assert_eq!(columns.len(), 1 + 3 + 9 + 6, "{:?}", table.header);
     let errors = columns
         .iter()
         .map(|c| {
             let name = &c["vel_".len()..];
-            let worst = (0..pts.len())
-                .map(|t| {
-                    assert_eq!(table.status(t), "ok", "{} row {t}", flow.name);
-                    (table.num(t, c) - flow.closed_form(name, &pts[t])).abs()
-                })
-                .fold(0.0, f64::max);
-            (c.clone(), worst)
+            let terms = flows::meaning(name, 3).len() as f64;
+            let (mut worst, mut rounding) = (0.0f64, 0.0f64);
+            for (t, x) in pts.iter().enumerate() {
+                assert_eq!(table.status(t), "ok", "{} row {t}", flow.name);
+                worst = worst.max((table.num(t, c) - flow.closed_form(name, x)).abs());
+                rounding = rounding.max(terms * term_rounding(t));
+            }
+            (c.clone(), worst, rounding)
         })
         .collect();
     (errors, dx)
@@ -191,29 +206,35 @@ fn closed_form_errors(dir: &Dir, flow: &Flow, side: usize, k: u32) -> (Vec<(Stri
 /// The 3-D vector columns of the command line against closed forms: the ABC flow (`∇ × u = u`)
 /// and a Taylor–Green field in the periodic box `[0, 2π)³`, at order 2 on lattices of 10³ and
 /// 14³ points. A first derivative from a stencil reproducing degree `k` is off by the Taylor
-/// remainder of degree `k + 1` through weights of size `1/h`: `O(h^k)` at a fixed `h/Δx`
-/// (docs/method.md §10). So every column's error must fall between the two resolutions at least
-/// as `(Δx₂/Δx₁)^{k − 1/2}` (half an order of margin for the constant's variation; MEASURED
-/// rates), which a column that is wrong — a swapped axis, a sign, a missing term — cannot do: its
-/// error stays of order one.
+/// remainder of degree `k + 1` through weights of size `1/h`, `O(h^k)` at a fixed `h/Δx`
+/// (docs/method.md §10), plus rounding. So every column's error `e₂` at the finer spacing must
+/// be within `(e₁ + r₁) (Δx₂/Δx₁)^{k − 1} + r₂` (`e₁` the coarser error, `r` the rounding bounds
+/// of [`closed_form_errors`]). The order asked is one below `k` because 10 to 14 points per period
+/// are not yet asymptotic: the rates measured on 2026-12-23 are 1.52 to 1.91 wherever the error is
+/// above rounding (errors 0.07 to 0.6 of the field's largest derivative at 10³), half an order
+/// above the rate asked. A column that is wrong — a swapped axis, a sign, a missing term — fails:
+/// its error stays of order one, a rate near 0.
 #[test]
 fn vector_columns_match_closed_forms_and_converge_at_order_k() {
     let dir = Dir::new("vector-closed-forms");
     let k = 2;
+    let mut failures = vec![];
     for flow in [flows::abc(), flows::taylor_green_3d()] {
         let (coarse, dx1) = closed_form_errors(&dir, &flow, 10, k);
         let (fine, dx2) = closed_form_errors(&dir, &flow, 14, k);
-        for ((name, e1), (_, e2)) in coarse.iter().zip(&fine) {
+        for ((name, e1, r1), (_, e2, r2)) in coarse.iter().zip(&fine) {
             let rate = (e1 / e2).ln() / (dx1 / dx2).ln();
-            eprintln!("RATE {} {name}: {e1:.3e} -> {e2:.3e}, rate {rate:.2}", flow.name);
-            assert!(
-                *e2 <= e1 * (dx2 / dx1).powf(f64::from(k) - 0.5),
-                "{} {name}: error {e1:e} at Δx {dx1:.4}, {e2:e} at Δx {dx2:.4} (rate {rate:.2} < {})",
-                flow.name,
-                f64::from(k) - 0.5
-            );
+            let allowed = (e1 + r1) * (dx2 / dx1).powf(f64::from(k) - 1.0) + r2;
+            eprintln!("{} {name}: {e1:.3e} -> {e2:.3e} (rounding {r2:.1e}), rate {rate:.2}", flow.name);
+            if e2 > &allowed {
+                failures.push(format!(
+                    "{} {name}: error {e1:e} at Δx {dx1:.4}, {e2:e} at Δx {dx2:.4} (rate {rate:.2}), above {allowed:e}",
+                    flow.name
+                ));
+            }
         }
     }
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 #[test]

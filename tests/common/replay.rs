@@ -1,8 +1,8 @@
 //! Fresh random cases that can be replayed (ARCHITECTURE.md, "Tests").
 //!
 //! - Property tests run through [`proptest_config`]: proptest draws a fresh seed each run and, on a
-//!   failure, writes the failing case's seed to `proptest-regressions/<file>.txt` beside the test
-//!   binary's `main.rs` (`tests/` or `cli/tests/`), which every later run replays first. The
+//!   failure, writes the failing case's seed to `proptest-regressions/<file>.txt` in the crate's
+//!   folder (the root for `tests/`, `cli/` for `cli/tests/`), which every later run replays first. The
 //!   `proptest!` macro sets the source file itself; a hand-built `TestRunner` has none unless it is
 //!   given one, and then persists nothing (`tests/folders.rs` checks that every runner is built
 //!   here).
