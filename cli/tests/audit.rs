@@ -289,11 +289,24 @@ fn the_documented_lattice_keeps_its_observed_constant() {
     let p = dir.write("lattice.csv", csv_text(&["x", "y", "vol"], &rows));
     let v = audit_json(
         &[
-            "--particles", &p, "--order", "2", "--kernel", "wendland-c4", "--h", "0.05", "--degree", "3",
+            "--particles",
+            &p,
+            "--order",
+            "2",
+            "--kernel",
+            "wendland-c4",
+            "--h",
+            "0.05",
+            "--degree",
+            "3",
         ],
         0,
     );
-    assert_eq!((v["passed"].as_bool(), v["statuses"]["ok"].as_u64()), (Some(true), Some(1600)), "{v}");
+    assert_eq!(
+        (v["passed"].as_bool(), v["statuses"]["ok"].as_u64()),
+        (Some(true), Some(1600)),
+        "{v}"
+    );
     let c = v["max_observed_constant"].as_f64().unwrap();
     eprintln!("40 × 40 lattice: largest observed C = {c:.2}");
     assert!(c > 1.0 && c <= 8.0, "largest observed C = {c} (documented: below 8)");

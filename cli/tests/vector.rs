@@ -181,9 +181,8 @@ fn closed_form_errors(dir: &Dir, flow: &Flow, side: usize, k: u32) -> (Vec<(Stri
         .filter(|&r2| r2 <= 16)
         .count();
     let m = (k as usize + 1) * (k as usize + 2) * (k as usize + 3) / 6;
-    let term_rounding = |t: usize| {
-        2.0 * (n + 4 * m) as f64 * f64::EPSILON / table.num(t, "rcond") * (2.0 + 2.0 * h) / h
-    };
+    let term_rounding =
+        |t: usize| 2.0 * (n + 4 * m) as f64 * f64::EPSILON / table.num(t, "rcond") * (2.0 + 2.0 * h) / h;
     let columns: Vec<String> = table.header.iter().filter(|c| c.starts_with("vel_")).cloned().collect();
     assert_eq!(columns.len(), 1 + 3 + 9 + 6, "{:?}", table.header);
     let errors = columns
@@ -225,7 +224,10 @@ fn vector_columns_match_closed_forms_and_converge_at_order_k() {
         for ((name, e1, r1), (_, e2, r2)) in coarse.iter().zip(&fine) {
             let rate = (e1 / e2).ln() / (dx1 / dx2).ln();
             let allowed = (e1 + r1) * (dx2 / dx1).powf(f64::from(k) - 1.0) + r2;
-            eprintln!("{} {name}: {e1:.3e} -> {e2:.3e} (rounding {r2:.1e}), rate {rate:.2}", flow.name);
+            eprintln!(
+                "{} {name}: {e1:.3e} -> {e2:.3e} (rounding {r2:.1e}), rate {rate:.2}",
+                flow.name
+            );
             if e2 > &allowed {
                 failures.push(format!(
                     "{} {name}: error {e1:e} at Δx {dx1:.4}, {e2:e} at Δx {dx2:.4} (rate {rate:.2}), above {allowed:e}",
