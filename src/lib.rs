@@ -33,6 +33,7 @@
 //! | solve | `solve/` | per-target system: generated and reference paths, refinement |
 //! | evaluation | `eval/` | approximator, fused pipeline, stencils, requests |
 //! | audit | `audit/` | reproduction audit, test scenes, proptest strategies |
+//! | conventions | `conventions.rs` | the SPH codes' smoothing-length conventions, volumes `m/ρ` ([`conventions`]) |
 //! | distributed | `distributed/` | feature `mpi`: evaluation over MPI ranks, bit for bit one process's (docs/distributed.md) |
 //!
 //! The public paths of earlier releases (`ksph::approximator`, `ksph::system`, …) are
@@ -47,6 +48,7 @@
 //! instruction the running processor lacks.
 
 pub mod audit;
+pub mod conventions;
 #[cfg(feature = "mpi")]
 pub mod distributed;
 pub mod error;

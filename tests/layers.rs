@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 /// The layers, lowest first: the foundation files, then one folder each.
-const ORDER: [&str; 11] = [
+const ORDER: [&str; 12] = [
     "error",
     "status",
     "multi_index",
@@ -16,6 +16,7 @@ const ORDER: [&str; 11] = [
     "fast_gauss",
     "eval",
     "audit",
+    "conventions",
     "distributed",
 ];
 

@@ -17,20 +17,22 @@ Quick start::
     r.value, r.gradient, r.hessian, r.laplacian, r["xy"], r.ok, r.status, r.rcond
 
 Main names: ``Approximator`` (``.evaluate``, ``.stencils``, ``.audit``), ``Evaluation`` (the
-result), ``Stencils`` (``.apply``, ``.to_scipy`` → ``scipy.sparse.csr_matrix``), ``stencils()``,
-``audit()``, ``KERNELS``, ``STATUS_NAMES``. Failed targets have NaN in every float array and
+result; ``.vector(name)`` → ``VectorResult``: divergence, curl, gradient tensor, strain rate),
+``Stencils`` (``.apply``, ``.to_scipy`` → ``scipy.sparse.csr_matrix``), ``stencils()``,
+``audit()``, ``h_factor()`` (the SPH codes' smoothing-length conventions, ``CONVENTIONS``),
+``KERNELS``, ``STATUS_NAMES``. Failed targets have NaN in every float array and
 ``ok == False``. The method is described in the repository's docs/method.md; the Python package in
 docs/python.md.
 """
 
 from . import _ksph
-from ._approximator import KERNELS, Approximator, Stencils, audit, kernel_smoothness, stencils
-from ._evaluation import STATUS_NAMES, Evaluation
+from ._approximator import CONVENTIONS, KERNELS, Approximator, Stencils, audit, h_factor, kernel_smoothness, stencils
+from ._evaluation import STATUS_NAMES, Evaluation, VectorResult
 
 __version__: str = _ksph.VERSION
 
 # help() and reprs name the public module, not the private one each is defined in.
-for _obj in (Approximator, Stencils, Evaluation, stencils, audit, kernel_smoothness):
+for _obj in (Approximator, Stencils, Evaluation, VectorResult, stencils, audit, kernel_smoothness, h_factor):
     _obj.__module__ = __name__
 del _obj
 
@@ -43,10 +45,13 @@ __all__ = [
     "Approximator",
     "Evaluation",
     "Stencils",
+    "VectorResult",
     "stencils",
     "audit",
     "kernel_smoothness",
+    "h_factor",
     "KERNELS",
+    "CONVENTIONS",
     "STATUS_NAMES",
     "DEFAULT_RCOND_MIN",
     "MAX_ORDER",

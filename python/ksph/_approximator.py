@@ -8,9 +8,12 @@ from typing import Any
 import numpy as np
 
 from . import _inputs, _ksph
-from ._evaluation import STATUS_NAMES, Evaluation
+from ._evaluation import STATUS_NAMES, Evaluation, _Units
 
 KERNELS: tuple[str, ...] = tuple(_ksph.KERNELS)
+#: The codes whose smoothing-length conventions ``convention=`` names (``ksph.conventions``).
+CONVENTIONS: tuple[str, ...] = tuple(_ksph.CONVENTIONS)
+_AXES = "xyz"
 _SMOOTHNESS = dict(zip(_ksph.KERNELS, _ksph.KERNEL_SMOOTHNESS))
 
 
@@ -21,12 +24,91 @@ def _kernel(name: Any) -> str:
     return name.strip().lower().replace("_", "-")
 
 
+def _refine(refine: Any) -> str:
+    """``refine=``: False/None, True (or ``"system"``: the residual of the assembled system in
+    twice the working precision), ``"data"`` (against the data), ``"fma"``."""
+    if refine is None or refine is False or (isinstance(refine, np.bool_) and not refine):
+        return "none"
+    if refine is True or (isinstance(refine, np.bool_) and refine):
+        return "system"
+    if isinstance(refine, str):
+        mode = {"compensated": "system"}.get(refine.strip().lower(), refine.strip().lower())
+        if mode in ("none", "system", "data", "fma"):
+            return mode
+        raise ValueError(f"refine: {refine!r} is none of False, True (or 'system'), 'data', 'fma'")
+    raise TypeError(f"refine: expected True, False or 'system', 'data', 'fma'; got {refine!r}")
+
+
+def _support(support: Any) -> tuple[float, float] | None:
+    """``support=``: ``"fixed"`` (None), ``"adaptive"`` (the library's growth and limit) or a dict
+    with ``growth`` and ``max_factor``."""
+    if support is None or support == "fixed":
+        return None
+    growth, max_factor = _ksph.ADAPTIVE_SUPPORT
+    if support == "adaptive":
+        return (growth, max_factor)
+    if isinstance(support, dict):
+        unknown = set(support) - {"growth", "max_factor"}
+        if unknown:
+            raise ValueError(f"support: unknown keys {sorted(unknown)}; give growth and/or max_factor")
+        return (
+            _inputs.real("support", support.get("growth", growth)),
+            _inputs.real("support", support.get("max_factor", max_factor)),
+        )
+    raise ValueError(f"support: {support!r} is neither 'fixed' nor 'adaptive' (nor a dict of growth, max_factor)")
+
+
+def _box(box: Any, periodic: Any, dim: int, length: Any) -> tuple[Any, Any, Any]:
+    """``box=(lo, hi)`` (each a number or ``d`` numbers, in the positions' units) and
+    ``periodic=`` (True: every axis; axis names ``"x"``, ``("x", "z")``; or ``d`` booleans) as the
+    native module's corners and periodic axes."""
+    from . import _units
+
+    if box is None:
+        if periodic is not None and periodic is not False:
+            raise ValueError("periodic: the periodic axes need the box: give box=(lo, hi) too")
+        return None, None, None
+    try:
+        lo, hi = box
+    except (TypeError, ValueError):
+        raise ValueError(f"box: expected (lo, hi), the lower and upper corners; got {box!r}") from None
+    corners = []
+    for which, c in (("lower", lo), ("upper", hi)):
+        c = np.asarray(_units.in_units("box", c, length), dtype=np.float64)
+        if c.ndim == 0:
+            c = np.full(dim, float(c))
+        if c.shape != (dim,):
+            raise ValueError(f"box: the {which} corner has shape {c.shape}, but the particles are {dim}-D")
+        corners.append([float(v) for v in c])
+    if periodic is None or periodic is True:
+        axes = [True] * dim
+    elif periodic is False:
+        raise ValueError("periodic: False with box=: leave the box out for an open domain, or name the periodic axes")
+    elif isinstance(periodic, str) or all(isinstance(a, str) for a in periodic):
+        names = [a.strip() for a in (periodic.replace(",", " ").split() if isinstance(periodic, str) else periodic)]
+        for a in names:
+            if a not in _AXES[:dim]:
+                raise ValueError(f"periodic: unknown axis {a!r} for {dim}-D particles (axes {', '.join(_AXES[:dim])})")
+        axes = [a in names for a in _AXES[:dim]]
+    else:
+        axes = [bool(a) for a in periodic]
+    return corners[0], corners[1], axes
+
+
 class Approximator:
     """Fields and all their derivatives up to order ``k`` on scattered particles (corrected SPH).
 
     ``Approximator(positions, volumes=None, *, kernel="gaussian", order=2, h=None,
     neighbors=None, smoothing_lengths=None, method="corrected", rcond_min=None, refine=False,
-    fallback=None, amplification=False, lambda_max=None, threads=None)``
+    fallback=None, amplification=False, lambda_max=None, threads=None, masses=None,
+    densities=None, convention=None, box=None, periodic=None, support="fixed", fast_gauss=None,
+    data=None)``
+
+    Every array argument may be any array-like (anything ``np.asarray`` reads: lists, pandas
+    columns, h5py datasets) or, with ``data=``, the name of one of its columns (``positions``: a
+    list of names, one per axis). unyt arrays keep their units: lengths (``h``,
+    ``smoothing_lengths``, ``targets``, ``box``) are converted to the positions' units, and the
+    results carry the field's units over the length to the derivative's order.
 
     Parameters
     ----------
@@ -54,8 +136,11 @@ class Approximator:
     rcond_min : float, optional
         Targets whose ``1/κ₁(Â)`` is below this are ``ill_conditioned`` (default
         ``ksph.DEFAULT_RCOND_MIN``, 1e-12).
-    refine : bool
-        One step of iterative refinement per solve, the residual in twice the working precision.
+    refine : bool or str
+        ``True`` (or ``"system"``): one step of iterative refinement per solve, the residual of
+        the assembled system in twice the working precision; ``"data"``: refinement against the
+        data (the residual of the fit at the neighbours, projected like the data, repeated while
+        it shrinks); ``"fma"``: one step with the residual in float64.
     fallback : None or "lower-order"
         Retry ``ill_conditioned`` and ``too_few_neighbors`` targets at orders ``k-1, …, 0``.
     amplification : bool
@@ -68,6 +153,29 @@ class Approximator:
     threads : int, optional
         Run on a pool of this many threads (default: every core, or ``RAYON_NUM_THREADS``). The
         pool of each size is started once per process and shared.
+    masses, densities : array_like, shape (n,), optional
+        Instead of ``volumes``: the volumes are ``masses / densities`` (``ksph::conventions``,
+        as the command line reads snapshots); every mass and density must be finite and > 0.
+    convention : str, optional
+        How ``smoothing_lengths`` were stored: ``"swift"`` (twice the kernel's standard
+        deviation), ``"gadget"`` (the support radius), ``"pysph"`` or ``"ksph"`` (ksph's ``h``);
+        converted to ksph's ``h`` for the kernel (``ksph.h_factor``, docs/formats.md).
+    box : (lo, hi), optional
+        A periodic box, its lower and upper corners (a number or ``d`` numbers each): searches
+        wrap around it and offsets are nearest images. Particles must lie in it; targets may lie
+        anywhere. The support must be at most half the box along every periodic axis.
+    periodic : True, axis names or d booleans, optional
+        The periodic axes of ``box`` (default every axis; ``"x"`` for a channel along x).
+    support : "fixed", "adaptive" or dict
+        ``"adaptive"``: a target that is ``too_few_neighbors``, ``ill_conditioned`` or
+        ``unstable_stencil`` is solved again with ``h`` grown by 1.25 per step up to twice its
+        own, and keeps the first that is ok (``Evaluation.h_used``); a dict ``{"growth": g,
+        "max_factor": f}`` sets the steps. With ``h`` or ``neighbors``.
+    fast_gauss : float, optional
+        Form the moments with the fast Gauss transform at this tolerance in (0, 1) (kernel
+        ``gaussian-uncut``, one ``h``, order ≤ 4; docs/fast-gauss.md).
+    data : DataFrame, dict or h5py group, optional
+        Where names given for arrays are looked up (also for ``evaluate``'s fields and vectors).
 
     Every argument is checked here: a wrong shape, dtype, NaN or inf, a volume ≤ 0, an unknown
     kernel or an order above its smoothness raises ``ValueError`` or ``TypeError`` naming the
@@ -101,35 +209,82 @@ class Approximator:
         smoothing_lengths: Any = None,
         method: str = "corrected",
         rcond_min: float | None = None,
-        refine: bool = False,
+        refine: bool | str = False,
         fallback: str | None = None,
         amplification: bool = False,
         lambda_max: float | None = None,
         threads: int | None = None,
+        masses: Any = None,
+        densities: Any = None,
+        convention: str | None = None,
+        box: Any = None,
+        periodic: Any = None,
+        support: Any = "fixed",
+        fast_gauss: float | None = None,
+        data: Any = None,
     ):
-        pos = _inputs.positions(positions)
-        n = pos.shape[0]
+        from . import _units
+
+        raw_positions, length = _inputs.position_columns(positions, data)
+        pos = _inputs.positions(raw_positions)
+        n, dim = pos.shape
+        self._length = length
+        volumes = _inputs.lookup("volumes", volumes, data)
         vol = None if volumes is None else _inputs.per_particle("volumes", volumes, n)
-        hs = None if smoothing_lengths is None else _inputs.per_particle("smoothing_lengths", smoothing_lengths, n)
+        # The units of ΔΩ: plain SPH's sums carry them (ΔΩ / L^d), the corrected method's do not.
+        self._volume_units = _units.units_of(volumes)
+        masses = _inputs.lookup("masses", masses, data)
+        densities = _inputs.lookup("densities", densities, data)
+        if (masses is None) != (densities is None):
+            given, missing = ("masses", "densities") if densities is None else ("densities", "masses")
+            raise ValueError(f"{given}, {missing}: the volumes are masses / densities: give both (or volumes=)")
+        if masses is not None and vol is not None:
+            raise ValueError("volumes, masses, densities: give volumes= or masses= and densities=, not both")
+        m = rho = None
+        if masses is not None:
+            if np.ndim(masses) == 0:
+                masses = np.full(n, _inputs.real("masses", float(np.asarray(masses))))
+            m = _inputs.per_particle("masses", masses, n)
+            rho = _inputs.per_particle("densities", densities, n)
+            mu, ru = _units.units_of(masses), _units.units_of(densities)
+            if mu is not None or ru is not None:
+                self._volume_units = (mu if mu is not None else 1) / (ru if ru is not None else 1)
+        smoothing_lengths = _inputs.lookup("smoothing_lengths", smoothing_lengths, data)
+        hs = None
+        if smoothing_lengths is not None:
+            smoothing_lengths = _units.in_units("smoothing_lengths", smoothing_lengths, length)
+            hs = _inputs.per_particle("smoothing_lengths", smoothing_lengths, n)
         given = [name for name, v in (("h", h), ("neighbors", neighbors), ("smoothing_lengths", hs)) if v is not None]
         if len(given) != 1:
             raise ValueError(
                 "h, neighbors, smoothing_lengths: give exactly one of them "
                 f"({'none was given' if not given else ', '.join(given) + ' were given'})"
             )
+        if convention is not None:
+            if not isinstance(convention, str):
+                raise TypeError(f"convention: expected a code's name ({', '.join(CONVENTIONS)}), got {convention!r}")
+            if hs is None:
+                raise ValueError("convention: it says how smoothing_lengths= were stored, and none were given")
+        if h is not None:
+            h = _units.in_units("h", h, length)
+            if isinstance(h, np.ndarray) and h.ndim == 0:
+                h = float(h)
         h_value = None if h is None else _inputs.real("h", h)
         n_value = None if neighbors is None else _inputs.integer("neighbors", neighbors, 1)
         order = _inputs.integer("order", order, 0)
         if method not in ("corrected", "plain"):
             raise ValueError(f"method: {method!r} is neither 'corrected' nor 'plain'")
-        if not isinstance(refine, (bool, np.bool_)):
-            raise TypeError(f"refine: expected True or False, got {refine!r}")
+        refine_mode = _refine(refine)
         if fallback not in (None, "none", "lower-order", "lower_order"):
             raise ValueError(f"fallback: {fallback!r} is neither None nor 'lower-order'")
         lower = fallback in ("lower-order", "lower_order")
         plain = method == "plain"
-        if plain and (refine or lower):
-            raise ValueError("method='plain' has no system to refine or to solve at a lower order: drop refine/fallback")
+        adaptive = _support(support)
+        if plain and (refine_mode != "none" or lower or adaptive is not None):
+            raise ValueError(
+                "method='plain' has no system to refine, to solve at a lower order or to grow: drop "
+                "refine/fallback/support"
+            )
         rmin = None if rcond_min is None else _inputs.real("rcond_min", rcond_min)
         if not isinstance(amplification, (bool, np.bool_)):
             raise TypeError(f"amplification: expected True or False, got {amplification!r}")
@@ -137,12 +292,16 @@ class Approximator:
         if plain and (amplification or lmax is not None):
             raise ValueError("method='plain' has no corrected stencil to judge: drop amplification/lambda_max")
         nthreads = None if threads is None else _inputs.integer("threads", threads, 1)
+        lo, hi, axes = _box(box, periodic, dim, length)
+        tol = None if fast_gauss is None else _inputs.real("fast_gauss", fast_gauss)
         self._native = _ksph.Approximator(
-            pos, vol, hs, _kernel(kernel), order, h_value, n_value, plain, rmin, bool(refine), lower, nthreads,
-            bool(amplification), lmax,
+            pos, vol, hs, _kernel(kernel), order, h_value, n_value, plain, rmin, refine_mode, lower, nthreads,
+            bool(amplification), lmax, m, rho, convention, lo, hi, axes, adaptive, tol,
         )
         self._method = method
         self._fallback = "lower-order" if lower else None
+        self._adaptive = adaptive is not None
+        self._data = data
 
     @property
     def dim(self) -> int:
@@ -178,20 +337,31 @@ class Approximator:
         """Whether the (dimension, order) pair runs on generated code (else the slower reference path)."""
         return self._native.uses_generated_code(_inputs.derivs(derivs))
 
-    def evaluate(self, fields: Any, targets: Any = None, derivs: Any = None) -> Evaluation:
+    def evaluate(
+        self, fields: Any = None, targets: Any = None, derivs: Any = None, *, vectors: Any = None, data: Any = None
+    ) -> Evaluation:
         """Every kept derivative of ``fields`` at ``targets``.
 
         Parameters
         ----------
-        fields : array_like (n,) or (n, m), or dict of str to (n,) arrays
-            Values at the particles: one field, ``m`` fields (columns), or named fields.
+        fields : array_like (n,) or (n, m), dict of str to (n,) arrays, or column names
+            Values at the particles: one field, ``m`` fields (columns), named fields, or the
+            names of columns of ``data`` (``"rho"``, ``["u", "v"]``: named fields).
         targets : array_like (t, d), optional
             Where to evaluate (default: at the particles).
         derivs : str or list of str, optional
             Only these derivatives: ``value`` (or ``f``), ``gradient``, ``hessian``,
             ``laplacian``, or letters such as ``x``, ``xy``, ``xxz``; e.g. ``"gradient,laplacian"``
             or ``["x", "laplacian"]``. Only the rows of each system they need are solved (at the
-            approximator's order, which must be at least the highest one asked for).
+            approximator's order, which must be at least the highest one asked for). For the
+            ``vectors``: ``divergence``, ``curl`` (or ``vorticity``), ``gradient-tensor``,
+            ``strain-rate``.
+        vectors : dict, optional
+            Vector fields, by name: an ``(n, d)`` array (one column per axis) or the names of
+            their components (fields of a dict of fields, or columns of ``data``), in axis order.
+            ``result.vector(name)`` (or ``result[name]``) has their operators.
+        data : DataFrame, dict, h5py group, optional
+            Where column names are looked up (default: the approximator's ``data``).
 
         Returns
         -------
@@ -199,11 +369,20 @@ class Approximator:
             ``.value``, ``.gradient``, ``.hessian``, ``.laplacian``, ``["xy"]``; ``.status``,
             ``.ok``, ``.rcond``, ``.order_used``. Failed targets have NaN and ``ok == False``.
         """
-        fs = _inputs.Fields(fields, self.n_particles)
-        tg = _inputs.targets(targets, self.dim)
+        from . import _units
+
+        if fields is None and vectors is None:
+            raise ValueError("fields: give the fields (or vectors=) to evaluate")
+        data = self._data if data is None else data
+        fs = _inputs.Fields(fields, self.n_particles, data, vectors)
+        tg = _inputs.targets(_units.in_units("targets", targets, self._length), self.dim)
         d = _inputs.derivs(derivs)
-        raw = self._native.evaluate(fs.arrays, fs.messages, tg, d)
-        return Evaluation(raw, self.dim, fs.names, fs.single, d)
+        raw = self._native.evaluate(fs.arrays, fs.messages, tg, d, [(name, c) for name, c, _ in fs.vectors])
+        plain_factor = None
+        if self._method == "plain" and self._volume_units is not None:
+            plain_factor = self._volume_units / (self._length**self.dim if self._length is not None else 1)
+        units = _Units(fs.units[: fs.user], self._length, plain_factor, [u for _, _, u in fs.vectors])
+        return Evaluation(raw, self.dim, fs.names, fs.single, d, units=units, user=fs.user, adaptive=self._adaptive)
 
     def stencils(self, targets: Any = None, derivs: Any = None) -> Stencils:
         """Stencil weights at ``targets`` (default: the particles): factor each target's system
@@ -353,6 +532,16 @@ def audit(
     """``Approximator(positions, volumes, **options).audit(targets, degree, constant)``: the
     reproduction audit as a dict (see ``Approximator.audit``)."""
     return Approximator(positions, volumes, **options).audit(targets, degree, constant)
+
+
+def h_factor(convention: str, kernel: str, dim: int) -> float:
+    """The factor that turns a smoothing length stored in a code's ``convention`` (``"swift"``:
+    twice the kernel's standard deviation; ``"gadget"``: the support radius; ``"pysph"``, ``"ksph"``:
+    ksph's ``h``) into ksph's ``h`` for ``kernel`` in ``dim`` dimensions: what
+    ``Approximator(..., smoothing_lengths=h, convention=...)`` multiplies by (docs/formats.md)."""
+    if not isinstance(convention, str):
+        raise TypeError(f"convention: expected a code's name ({', '.join(CONVENTIONS)}), got {convention!r}")
+    return _ksph.h_factor(convention, _kernel(kernel), _inputs.integer("dim", dim, 1))
 
 
 def kernel_smoothness(kernel: str) -> int | None:

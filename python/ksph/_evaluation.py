@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _ksph
+from . import _ksph, _units
 
 #: The status names, indexed by the codes in `Evaluation.status` (0 is "ok").
 STATUS_NAMES: tuple[str, ...] = tuple(_ksph.STATUS_NAMES)
@@ -36,6 +36,25 @@ def canonical(name: str) -> str:
             "among x, y, z such as x, xy, xxz (also f_x, f_xy)"
         )
     return "".join(a * letters.count(a) for a in _AXES)
+
+
+class _Units:
+    """The units of an evaluation's inputs (None where they have none): per field, the
+    positions' length, plain SPH's factor ``ΔΩ / L^d``, and per vector field."""
+
+    __slots__ = ("fields", "length", "factor", "vectors")
+
+    def __init__(self, fields: list[Any], length: Any = None, factor: Any = None, vectors: list[Any] | None = None):
+        self.fields, self.length, self.factor, self.vectors = fields, length, factor, vectors or []
+
+    def field(self, j: int | None) -> Any:
+        """Field ``j``'s units; for all fields (``None``) their one unit (None if they differ)."""
+        if j is not None:
+            return self.fields[j] if j < len(self.fields) else None
+        first = self.fields[0] if self.fields else None
+        if any((u is None) != (first is None) or (u is not None and u != first) for u in self.fields):
+            return None
+        return first
 
 
 def _unit(axes: list[int]) -> str:
@@ -79,7 +98,9 @@ class Evaluation:
     ``KeyError`` naming what was kept.
     """
 
-    __slots__ = ("_raw", "_values", "_dim", "_names", "_single", "_field", "_index", "_derivs")
+    __slots__ = (
+        "_raw", "_values", "_dim", "_names", "_single", "_field", "_index", "_derivs", "_units", "_user", "_adaptive",
+    )
 
     def __init__(
         self,
@@ -89,9 +110,17 @@ class Evaluation:
         single: bool,
         derivs: str | None = None,
         field: int | None = None,
+        *,
+        units: _Units | None = None,
+        user: int | None = None,
+        adaptive: bool = False,
     ):
         self._raw = raw
-        self._values: np.ndarray = raw["values"]
+        # The caller's fields; the components of vectors given as arrays come after them.
+        self._user = raw["values"].shape[1] if user is None else user
+        self._values: np.ndarray = raw["values"][:, : self._user]
+        self._units = units if units is not None else _Units([None] * self._user)
+        self._adaptive = adaptive
         self._dim = dim
         self._names = names
         self._single = single
@@ -148,7 +177,16 @@ class Evaluation:
     def scale(self) -> np.ndarray:
         """The scaling length ``H`` of each target's system (its ``h`` for fixed or adaptive
         smoothing, the mean ``h_j`` of its neighbours for per-particle smoothing lengths)."""
-        return self._raw["scale"]
+        return _units.attach(self._raw["scale"], self._units.length, None, 0)
+
+    @property
+    def h_used(self) -> np.ndarray:
+        """With ``support="adaptive"``: the smoothing length each target's numbers, status, rcond
+        and amplification come from (its own ``h``, or the grown one that made it ok), as
+        ``ksph approx --support adaptive`` writes it in ``h_used``."""
+        if not self._adaptive:
+            raise AttributeError("h_used: only with Approximator(..., support='adaptive') (see .scale otherwise)")
+        return self.scale
 
     def status_counts(self) -> dict[str, int]:
         """How many targets ended with each status."""
@@ -184,20 +222,26 @@ class Evaluation:
             if not -self._values.shape[1] <= j < self._values.shape[1]:
                 raise IndexError(f"field {key} is out of range: there are {self._values.shape[1]} fields")
             j %= self._values.shape[1]
-        return Evaluation(self._raw, self._dim, self._names, False, self._derivs, field=j)
+        return Evaluation(
+            self._raw, self._dim, self._names, False, self._derivs, field=j, units=self._units, user=self._user,
+            adaptive=self._adaptive,
+        )
 
     def _missing(self, what: str) -> KeyError:
         kept = ", ".join(self._raw["derivatives"]) or "nothing"
         how = f"derivs={self._derivs!r}" if self._derivs is not None else "the order"
         return KeyError(f"{what} was not computed: {how} keeps {kept}")
 
-    def _at(self, index: Any) -> np.ndarray:
+    def _at(self, index: Any, degree: int) -> np.ndarray:
+        """The values of derivative(s) ``index`` of order ``degree``, with their units if any."""
         v = self._values[:, :, index]
         if self._field is not None:
-            return v[:, self._field]
-        if self._single:
-            return v[:, 0]
-        return v
+            v, unit = v[:, self._field], self._units.field(self._field)
+        elif self._single:
+            v, unit = v[:, 0], self._units.field(0)
+        else:
+            unit = self._units.field(None)
+        return _units.attach(v, unit, self._units.length, degree, self._units.factor)
 
     def _position(self, letters: str) -> int:
         i = self._index.get(letters or "value")
@@ -211,19 +255,19 @@ class Evaluation:
     @property
     def value(self) -> np.ndarray:
         """The field's value at every target."""
-        return self._at(self._position("value"))
+        return self._at(self._position("value"), 0)
 
     @property
     def gradient(self) -> np.ndarray:
         """``(∂f/∂x, ∂f/∂y, ∂f/∂z)[:d]`` along the last axis."""
-        return self._at(np.array([self._position(a) for a in _AXES[: self._dim]]))
+        return self._at(np.array([self._position(a) for a in _AXES[: self._dim]]), 1)
 
     @property
     def hessian(self) -> np.ndarray:
         """The symmetric matrix of second derivatives, ``d × d`` in the last two axes."""
         d = self._dim
         idx = np.array([[self._position(_unit([a, b])) for b in range(d)] for a in range(d)])
-        return self._at(idx)
+        return self._at(idx, 2)
 
     @property
     def laplacian(self) -> np.ndarray:
@@ -232,20 +276,23 @@ class Evaluation:
         target ``non_finite``; computed from all derivatives (``derivs=None``) the sum is formed
         here and may overflow to ``inf`` for fields near the float64 limit."""
         parts = self._pure_seconds()
-        total = self._at(parts[0])
+        total = self._at(parts[0], 2)
         for i in parts[1:]:
-            total = total + self._at(i)
+            total = total + self._at(i, 2)
         return total
 
     def __getitem__(self, key: str) -> Any:
         """``result["xy"]``, ``result["f_x"]``, ``result["laplacian"]``, …; for a dict of
         fields, ``result["rho"]`` is that field's result."""
+        if self._field is None and key in self.vectors:
+            return self.vector(key)
         if self._names is not None and self._field is None:
             if key in self._names:
                 return self.field(key)
+            example = f", e.g. result[{self._names[0]!r}][{key!r}]" if self._names else ""
             raise KeyError(
                 f"{key!r}: a result of named fields is indexed by field name first "
-                f"(the fields are {self._names}), e.g. result[{self._names[0]!r}][{key!r}]"
+                f"(the fields are {self._names}, the vectors {self.vectors}){example}"
             )
         name = canonical(key)
         if name == "gradient":
@@ -257,7 +304,26 @@ class Evaluation:
         letters = "" if name == "value" else name
         if len(letters) > 0 and any(_AXES.index(c) >= self._dim for c in letters):
             raise KeyError(f"{key!r} names an axis that {self._dim}-D particles do not have")
-        return self._at(self._position(letters))
+        return self._at(self._position(letters), len(letters))
+
+    # -- vector fields ---------------------------------------------------------------------
+
+    @property
+    def vectors(self) -> tuple[str, ...]:
+        """The names of the vector fields (``evaluate(..., vectors=...)``)."""
+        return tuple(self._raw.get("vector_names", ()))
+
+    def vector(self, name: str) -> VectorResult:
+        """The operators of the vector field ``name`` that ``derivs`` asked for."""
+        names = self.vectors
+        if name not in names:
+            raise KeyError(f"no vector named {name!r}; the vectors are {names}")
+        v = names.index(name)
+        unit = self._units.vectors[v] if v < len(self._units.vectors) else None
+        return VectorResult(
+            name, self._raw["vector_values"][:, v, :], tuple(self._raw["vector_columns"]), self._dim, unit,
+            self._units.length, self._derivs,
+        )
 
     def __repr__(self) -> str:
         counts = ", ".join(f"{n} {s}" for s, n in self.status_counts().items() if n or s == "ok")
@@ -270,3 +336,81 @@ class Evaluation:
             f"<ksph.Evaluation: {len(self)} targets, {fields}, derivatives "
             f"{', '.join(self.derivatives)}; {counts}>"
         )
+
+
+class VectorResult:
+    """The operators of one vector field ``u`` at every target, as ``derivs`` asked for them
+    (docs/method.md §11), each the library's sum of first derivatives of the components (the same
+    bits as ``ksph approx --vector``), NaN at targets that are not ok:
+
+    =================== ============================= =====================================
+    attribute           shape                         what
+    =================== ============================= =====================================
+    ``divergence``      ``(t,)``                      ``Σ_i ∂u_i/∂x_i``
+    ``curl``            ``(t,)`` in 2-D, ``(t, 3)``   ``∂u_y/∂x − ∂u_x/∂y``; ``∇ × u`` in 3-D
+    ``gradient_tensor`` ``(t, d, d)``                 ``G[:, i, j] = ∂u_i/∂x_j``
+    ``strain_rate``     ``(t, d, d)``                 ``(G_ij + G_ji)/2``, symmetric
+    =================== ============================= =====================================
+    """
+
+    __slots__ = ("name", "_values", "_index", "_dim", "_unit", "_length", "_derivs")
+
+    def __init__(self, name: str, values: np.ndarray, columns: tuple[str, ...], dim: int, unit: Any, length: Any,
+                 derivs: str | None):
+        self.name = name
+        self._values = values
+        self._index = {c: i for i, c in enumerate(columns)}
+        self._dim, self._unit, self._length, self._derivs = dim, unit, length, derivs
+
+    def _column(self, key: str, operator: str) -> np.ndarray:
+        i = self._index.get(key)
+        if i is None:
+            kept = ", ".join(self._index) or "no vector operator"
+            raise KeyError(f"{operator} of {self.name} was not computed: derivs={self._derivs!r} keeps {kept}")
+        return self._values[:, i]
+
+    def _shaped(self, arr: np.ndarray) -> Any:
+        return _units.attach(arr, self._unit, self._length, 1)
+
+    @property
+    def divergence(self) -> Any:
+        return self._shaped(self._column("divergence", "divergence"))
+
+    @property
+    def curl(self) -> Any:
+        if self._dim == 2:
+            return self._shaped(self._column("curl", "curl"))
+        return self._shaped(np.stack([self._column(f"curl_{a}", "curl") for a in _AXES], axis=-1))
+
+    @property
+    def gradient_tensor(self) -> Any:
+        d = self._dim
+        cols = [[self._column(f"grad_{_AXES[i]}{_AXES[j]}", "gradient-tensor") for j in range(d)] for i in range(d)]
+        return self._shaped(np.stack([np.stack(row, axis=-1) for row in cols], axis=-2))
+
+    @property
+    def strain_rate(self) -> Any:
+        d = self._dim
+        key = lambda i, j: f"strain_{_AXES[min(i, j)]}{_AXES[max(i, j)]}"  # noqa: E731
+        cols = [[self._column(key(i, j), "strain-rate") for j in range(d)] for i in range(d)]
+        return self._shaped(np.stack([np.stack(row, axis=-1) for row in cols], axis=-2))
+
+    def __getitem__(self, key: str) -> Any:
+        """One column by the name ``ksph approx`` gives it after the vector's name:
+        ``"divergence"``, ``"curl"`` (2-D), ``"curl_x"``, ``"grad_xy"`` (``∂u_x/∂y``),
+        ``"strain_xy"``; or an operator (``"gradient-tensor"``, ``"strain-rate"``)."""
+        operators = {
+            "divergence": "divergence", "curl": "curl", "vorticity": "curl", "gradient-tensor": "gradient_tensor",
+            "gradient_tensor": "gradient_tensor", "strain-rate": "strain_rate", "strain_rate": "strain_rate",
+        }
+        if key in operators:
+            return getattr(self, operators[key])
+        return self._shaped(self._column(key, key))
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The columns computed (``divergence``, ``curl``, ``grad_xy``, …)."""
+        return tuple(self._index)
+
+    def __repr__(self) -> str:
+        return f"<ksph.VectorResult {self.name!r}: {', '.join(self._index)} at {len(self._values)} targets>"

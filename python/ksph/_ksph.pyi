@@ -12,6 +12,10 @@ STATUS_NAMES: list[str]
 DEFAULT_RCOND_MIN: float
 MAX_ORDER: int
 VERSION: str
+ADAPTIVE_SUPPORT: tuple[float, float]
+CONVENTIONS: list[str]
+
+def h_factor(convention: str, kernel: str, dim: int) -> float: ...
 
 _F64 = npt.NDArray[np.float64]
 
@@ -27,11 +31,19 @@ class Approximator:
         neighbors: int | None,
         plain: bool,
         rcond_min: float | None,
-        refine: bool,
+        refine: str,
         lower_order: bool,
         threads: int | None,
         amplification: bool = False,
         lambda_max: float | None = None,
+        masses: _F64 | None = None,
+        densities: _F64 | None = None,
+        convention: str | None = None,
+        box_lo: list[float] | None = None,
+        box_hi: list[float] | None = None,
+        periodic: list[bool] | None = None,
+        support: tuple[float, float] | None = None,
+        fast_gauss: float | None = None,
     ) -> None: ...
     @property
     def dim(self) -> int: ...
@@ -48,7 +60,12 @@ class Approximator:
     def derivatives(self, derivs: str | None = None) -> list[str]: ...
     def uses_generated_code(self, derivs: str | None = None) -> bool: ...
     def evaluate(
-        self, fields: list[_F64], names: list[str], targets: _F64 | None = None, derivs: str | None = None
+        self,
+        fields: list[_F64],
+        names: list[str],
+        targets: _F64 | None = None,
+        derivs: str | None = None,
+        vectors: list[tuple[str, list[int]]] = ...,
     ) -> dict[str, Any]: ...
     def stencils(self, targets: _F64 | None = None, derivs: str | None = None) -> Stencils: ...
     def audit(

@@ -4,12 +4,13 @@
 //! the prefix of the message (`positions: …`, `rcond_min: …`). A field's error names the field
 //! by its Python name (`fields['rho']`) instead of the library's number.
 
+use ksph::conventions::{ConventionError, Input};
 use ksph::{Error, Param};
 use pyo3::PyErr;
 use pyo3::exceptions::PyValueError;
 
 /// The one table from the library's parameters to the arguments of `ksph.Approximator` and its
-/// methods. Parameters the package does not take (the backend, the box, …) are named `ksph`.
+/// methods. Every parameter has its argument (`tests` below).
 const ARGUMENTS: &[(Param, &str)] = &[
     (Param::Kernel, "kernel"),
     (Param::Order, "order"),
@@ -27,6 +28,19 @@ const ARGUMENTS: &[(Param, &str)] = &[
     (Param::SmoothingLengths, "smoothing_lengths"),
     (Param::Fields, "fields"),
     (Param::Targets, "targets"),
+    (Param::Backend, "fast_gauss"),
+    (Param::Vectors, "vectors"),
+    (Param::Support, "support"),
+    (Param::PeriodicBox, "box"),
+];
+
+/// The Python argument of each input of the codes' conventions (`ksph::conventions`).
+const CONVENTION_ARGUMENTS: &[(Input, &str)] = &[
+    (Input::Masses, "masses"),
+    (Input::Densities, "densities"),
+    (Input::MassesAndDensities, "masses, densities"),
+    (Input::SmoothingLengths, "smoothing_lengths"),
+    (Input::Convention, "convention"),
 ];
 
 /// The Python argument `param` is, `ksph` for those the package does not take.
@@ -45,6 +59,19 @@ pub fn value_error(argument: &str, e: impl std::fmt::Display) -> PyErr {
 /// Any error of the library, prefixed by the argument it is about.
 pub fn error(e: &Error) -> PyErr {
     value_error(argument(e.parameter()), e)
+}
+
+/// An error of the codes' conventions, prefixed by its argument and the first bad row
+/// (`masses, row 3: the mass -1 is not a finite number > 0`).
+pub fn convention_error(e: &ConventionError) -> PyErr {
+    let argument = CONVENTION_ARGUMENTS
+        .iter()
+        .find(|(i, _)| *i == e.input())
+        .map_or("ksph", |&(_, name)| name);
+    match e.row() {
+        Some(row) => value_error(&format!("{argument}, row {row}"), e),
+        None => value_error(argument, e),
+    }
 }
 
 /// An error of an evaluation, where the fields are named `field_names` (`fields['rho']`,
@@ -90,6 +117,9 @@ mod tests {
         for (i, (p, _)) in ARGUMENTS.iter().enumerate() {
             assert!(Param::ALL.contains(p));
             assert!(ARGUMENTS[i + 1..].iter().all(|(q, _)| q != p), "{p:?} twice");
+        }
+        for p in Param::ALL {
+            assert!(ARGUMENTS.iter().any(|(q, _)| *q == p), "{p:?} has no argument");
         }
     }
 }

@@ -5,7 +5,7 @@
 //! neighbour count and scaling length. The values are the evaluation's own storage and the
 //! per-target arrays are filled with the GIL released; both are handed to NumPy without a copy.
 
-use ksph::{Evaluation, Status};
+use ksph::{Evaluation, Status, Vector, VectorColumn};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -32,6 +32,13 @@ pub struct Columns {
     copy_seconds: f64,
     /// The threads of the pool the call ran on (for the tests of `threads=`).
     threads: usize,
+    /// The vector fields' names and the vector columns' names (`divergence`, `curl`, `curl_x`,
+    /// `grad_xy`, `strain_xy`: `VectorColumn::name` without the vector's name).
+    vector_names: Vec<String>,
+    vector_columns: Vec<String>,
+    /// `vector_values[(t · vectors + v) · columns + c]`: the library's
+    /// `VectorColumn::value`, NaN where it has none.
+    vector_values: Vec<f64>,
 }
 
 /// The number of a status in `STATUS_NAMES` (`Status::ALL` order).
@@ -48,6 +55,18 @@ impl Columns {
     /// Takes `eval`'s numbers (its own storage, NaN where it has none: no copy of the values)
     /// and copies out the per-target arrays.
     pub fn new(eval: Evaluation, seconds: f64) -> Columns {
+        Columns::with_vectors(eval, seconds, &[], &[], 0)
+    }
+
+    /// [`Columns::new`] with the `columns` of each of `vectors` (`VectorColumn::value`, as
+    /// `ksph approx --vector` writes them) in `dim` dimensions.
+    pub fn with_vectors(
+        eval: Evaluation,
+        seconds: f64,
+        vectors: &[Vector],
+        columns: &[VectorColumn],
+        dim: usize,
+    ) -> Columns {
         let (targets, fields) = (eval.len(), eval.n_fields());
         let start = Instant::now();
         let mut status = Vec::with_capacity(targets);
@@ -65,6 +84,18 @@ impl Columns {
             scale.push(eval.scale(t));
         }
         let derivatives = derivative_names(eval.derivatives());
+        let mut vector_values = Vec::with_capacity(targets * vectors.len() * columns.len());
+        for t in 0..targets {
+            for v in vectors {
+                for c in columns {
+                    vector_values.push(c.value(&eval, dim, t, v).unwrap_or(f64::NAN));
+                }
+            }
+        }
+        let vector_columns = columns
+            .iter()
+            .map(|c| c.name("", dim).trim_start_matches('_').to_string())
+            .collect();
         Columns {
             targets,
             fields,
@@ -79,6 +110,9 @@ impl Columns {
             seconds,
             copy_seconds: 0.0,
             threads: rayon::current_num_threads(),
+            vector_names: vectors.iter().map(|v| v.name().to_string()).collect(),
+            vector_columns,
+            vector_values,
         }
         .copied_in(start)
     }
@@ -103,6 +137,13 @@ impl Columns {
         d.set_item("seconds", self.seconds)?;
         d.set_item("copy_seconds", self.copy_seconds)?;
         d.set_item("threads", self.threads)?;
+        let vshape = [self.targets, self.vector_names.len(), self.vector_columns.len()];
+        d.set_item(
+            "vector_values",
+            PyArray1::from_vec(py, self.vector_values).reshape(vshape)?,
+        )?;
+        d.set_item("vector_names", self.vector_names)?;
+        d.set_item("vector_columns", self.vector_columns)?;
         Ok(d)
     }
 }

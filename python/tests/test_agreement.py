@@ -15,9 +15,12 @@ import ksph
 from conftest import halton, read_cli_csv, run_cli, same_bits, write_csv
 
 
-def fields_of(x: np.ndarray) -> dict[str, np.ndarray]:
+def fields_of(x: np.ndarray, three: bool = False) -> dict[str, np.ndarray]:
     s = x.sum(axis=1)
-    return {"f": np.sin(3 * s) + x[:, 0] ** 2, "g": np.exp(-(x**2).sum(axis=1)) * np.cos(5 * x[:, -1])}
+    out = {"f": np.sin(3 * s) + x[:, 0] ** 2, "g": np.exp(-(x**2).sum(axis=1)) * np.cos(5 * x[:, -1])}
+    if three:
+        out["w"] = np.cos(4 * x[:, 0] - 2 * x[:, 1]) * x[:, -1]
+    return out
 
 
 def targets_of(dim: int, x: np.ndarray) -> np.ndarray:
@@ -41,7 +44,21 @@ CASES = [
     ("lambda_max k=2", 2, 1200, dict(kernel="wendland-c4", order=2, h="1.6dx", lambda_max=50.0), ["--kernel", "wendland-c4", "--order", "2", "--h", "1.6dx", "--lambda-max", "50"], None),
     ("1-D k=4", 1, 300, dict(kernel="wendland-c6", order=4, h="2.5dx"), ["--kernel", "wendland-c6", "--order", "4", "--h", "2.5dx"], None),
     ("3-D k=2", 3, 729, dict(kernel="gaussian", order=2, h="1.3dx"), ["--kernel", "gaussian", "--order", "2", "--h", "1.3dx"], None),
+    # Issue 23: every option of the library's Config and Request.
+    ("periodic box", 2, 1200, dict(kernel="wendland-c4", order=2, h="1.6dx", box=([0, 0], [1, 1])), ["--kernel", "wendland-c4", "--order", "2", "--h", "1.6dx", "--periodic", "--box", "0,0:1,1"], None),
+    ("periodic along x", 2, 1200, dict(kernel="wendland-c4", order=2, h="1.6dx", box=([0, 0], [1, 1]), periodic=("x",)), ["--kernel", "wendland-c4", "--order", "2", "--h", "1.6dx", "--periodic", "x", "--box", "0,0:1,1"], None),
+    ("periodic 3-D box, neighbors", 3, 729, dict(kernel="gaussian", order=2, neighbors=30, box=([0, 0, 0], [1, 1, 1])), ["--kernel", "gaussian", "--order", "2", "--neighbors", "30", "--periodic", "--box", "0,0,0:1,1,1"], None),
+    ("support adaptive", 2, 1200, dict(kernel="wendland-c2", order=2, h="1.0dx", support="adaptive"), ["--kernel", "wendland-c2", "--order", "2", "--h", "1.0dx", "--support", "adaptive"], None),
+    ("support adaptive, neighbors", 2, 1200, dict(kernel="wendland-c4", order=3, neighbors=10, support="adaptive"), ["--kernel", "wendland-c4", "--order", "3", "--neighbors", "10", "--support", "adaptive"], None),
+    ("refine data k=3", 2, 1200, dict(kernel="gaussian", order=3, h="1.3dx", refine="data"), ["--kernel", "gaussian", "--order", "3", "--h", "1.3dx", "--refine", "data"], None),
+    ("fast gauss 1e-10", 2, 1200, dict(kernel="gaussian-uncut", order=2, h="1.3dx", fast_gauss=1e-10), ["--kernel", "gaussian-uncut", "--order", "2", "--h", "1.3dx", "--fast-gauss", "1e-10"], None),
+    ("fast gauss 3-D 1e-6", 3, 729, dict(kernel="gaussian-uncut", order=2, h="1.3dx", fast_gauss=1e-6), ["--kernel", "gaussian-uncut", "--order", "2", "--h", "1.3dx", "--fast-gauss", "1e-06"], None),
+    ("2-D vector operators", 2, 1200, dict(kernel="wendland-c4", order=2, h="1.6dx"), ["--kernel", "wendland-c4", "--order", "2", "--h", "1.6dx", "--vector", "vel=f,g", "--derivs", "gradient,divergence,curl,gradient-tensor,strain-rate"], "gradient,divergence,curl,gradient-tensor,strain-rate"),
+    ("3-D vector operators in a box", 3, 729, dict(kernel="gaussian", order=2, h="1.3dx", box=([0, 0, 0], [1, 1, 1])), ["--kernel", "gaussian", "--order", "2", "--h", "1.3dx", "--periodic", "--box", "0,0,0:1,1,1", "--vector", "vel=f,g,w", "--derivs", "value,divergence,curl,gradient-tensor,strain-rate"], "value,divergence,curl,gradient-tensor,strain-rate"),
 ]
+
+# The vector fields of the cases that have them (Python's vectors=, the CLI's --vector).
+VECTORS = {"2-D vector operators": {"vel": ("f", "g")}, "3-D vector operators in a box": {"vel": ("f", "g", "w")}}
 
 
 def scene(dim: int, n: int):
@@ -57,7 +74,8 @@ def scene(dim: int, n: int):
 def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
     name, dim, n, options, flags, derivs = case
     x, dx, vol, hs = scene(dim, n)
-    fields = fields_of(x)
+    vectors = VECTORS.get(name)
+    fields = fields_of(x, three=vectors is not None and dim == 3)
     targets = targets_of(dim, x)
     axes = "xyz"[:dim]
     columns = {a: x[:, i] for i, a in enumerate(axes)} | {"vol": vol} | fields
@@ -74,7 +92,7 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
              "--out", str(tmp_path / "O.csv"), *flags])
     cli = read_cli_csv(tmp_path / "O.csv")
 
-    r = ksph.Approximator(x, vol, **options).evaluate(fields, targets=targets, derivs=derivs)
+    r = ksph.Approximator(x, vol, **options).evaluate(fields, targets=targets, derivs=derivs, vectors=vectors)
     assert len(r) == len(targets)
     assert list(cli["status"]) == list(r.status_names), name
     assert same_bits(cli["rcond"], r.rcond)
@@ -93,21 +111,40 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
         assert (r.amplification[unstable] > options["lambda_max"]).all()
         assert (r.amplification[r.ok] <= options["lambda_max"]).all()
         assert np.isnan(r["f"]["value"][unstable]).all()
+    # With the adaptive support, the h each target's numbers come from; some grew.
+    if options.get("support") == "adaptive":
+        assert same_bits(cli["h_used"], r.h_used)
+        if "h" in options:
+            assert (r.h_used > options["h"]).any() and (r.h_used == options["h"]).any()
+    else:
+        assert "h_used" not in cli
     compared = 0
     for col in cli:
-        if col in axes or col in ("vol", "rcond", "lambda", "status", "order_used"):
+        if col in axes or col in ("vol", "rcond", "lambda", "status", "order_used", "h_used"):
             continue
         field, _, d = col.partition("_")
         got = r[field][d or "value"]
         assert same_bits(cli[col], got), f"{name}: column {col}"
         compared += 1
-    if derivs is None:
-        assert compared == 2 * len(r.derivatives), "every derivative of both fields was compared"
+    n_fields = len(fields)
+    if vectors is not None:
+        # Every per-field column and every vector column: d(d+1)/2 strain rates, d² gradients,
+        # the curl (1 in 2-D, 3 in 3-D) and the divergence.
+        per_field = sum({"value": 1, "gradient": dim}[q] for q in derivs.split(",") if q in ("value", "gradient"))
+        vector_columns = 1 + (1 if dim == 2 else 3) + dim * dim + dim * (dim + 1) // 2
+        assert compared == n_fields * per_field + vector_columns, compared
+        v = r.vector("vel")
+        assert v.curl.shape == ((len(r),) if dim == 2 else (len(r), 3))
+        assert v.gradient_tensor.shape == v.strain_rate.shape == (len(r), dim, dim)
+        assert same_bits(v.strain_rate, np.swapaxes(v.strain_rate, 1, 2))
+        assert same_bits(v.gradient_tensor[:, 0, 1], cli["vel_grad_xy"])
+    elif derivs is None:
+        assert compared == n_fields * len(r.derivatives), "every derivative of both fields was compared"
     else:
         assert compared == 2 * len(derivs.split(",")) + (2 if "gradient" in derivs else 0) * (dim - 1)
     # Some targets failed (outside the square, with a fixed h) and some are ok: both kinds were
-    # compared. Adaptive smoothing always finds its neighbours.
-    assert r.ok.any() and ((~r.ok).any() or "neighbors" in options)
+    # compared. Adaptive smoothing always finds its neighbours, a periodic box has no outside.
+    assert r.ok.any() and ((~r.ok).any() or "neighbors" in options or "box" in options)
     assert np.isnan(r["f"][r.derivatives[0]][~r.ok]).all()
 
 

@@ -75,3 +75,31 @@ def test_derivative_map_figure_and_failed_targets(tmp_path):
     path = tmp_path / "map.png"
     derivative_map.figure(m, str(path))
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_taylor_green_vorticity_equals_the_command_line_and_the_documented_figure(tmp_path):
+    """The real-data example (issue 23): PySPH's Taylor–Green file read with h5py, the curl in the
+    periodic unit square. Its vorticity and divergence are bit for bit `ksph approx --vector
+    vel=u,v` on the same file (which reads m/ρ and PySPH's h through the same library code), the
+    figure docs/python.md states is the one it measures, and it draws its map."""
+    import re
+
+    import taylor_green
+    from conftest import REPO, read_cli_csv, run_cli, same_bits
+
+    m = taylor_green.compute(30)
+    assert m["ok"] == m["n"] == 900, "a periodic box gives every target a whole neighbourhood"
+    out = tmp_path / "tg.csv"
+    run_cli(["approx", "--particles", str(taylor_green.path_of(30)), "--fields", "u,v", "--vector", "vel=u,v",
+             "--derivs", "divergence,curl", "--periodic", "--box", "0,0:1,1", "--order", "2",
+             "--kernel", "quintic-spline", "--out", str(out)])
+    cli = read_cli_csv(out)
+    vel = m["result"].vector("vel")
+    assert same_bits(cli["vel_curl"], vel.curl) and same_bits(cli["vel_divergence"], vel.divergence)
+    doc = (REPO / "docs" / "python.md").read_text()
+    stated = re.search(r"vorticity error RMS ([0-9.e+-]+), max ([0-9.e+-]+)", doc)
+    assert stated, "docs/python.md states the Taylor–Green figure"
+    assert stated.groups() == (f"{m['omega_rms']:.2e}", f"{m['omega_max']:.2e}")
+    path = tmp_path / "tg.png"
+    taylor_green.figure(m, str(path))
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000

@@ -176,7 +176,8 @@ def test_configuration():
     with raises(ValueError, "plain", "amplification"):
         ksph.Approximator(X, h=0.1, method="plain", amplification=True)
     a = approx()
-    with raises(ValueError, r"^derivs: ", "curl"):
+    # A vector operator without a vector field: the library's refusal, by the argument to give.
+    with raises(ValueError, r"^vectors: ", "curl", "no vector field"):
         a.evaluate(F, derivs="curl")
     with raises(ValueError, r"^derivs: ", "order 2", "order 3", "xxy"):
         a.evaluate(F, derivs="xxy")
@@ -206,3 +207,44 @@ def test_a_derivative_that_was_not_computed_raises_key_error_naming_what_was():
     with raises(KeyError, "axis"):
         r["z"]
     assert r["f_x"].shape == (400,)
+
+
+def test_the_options_of_issue_23_name_their_argument():
+    """Periodic boxes, vectors, the adaptive support, refinement and the fast Gauss transform:
+    each refusal (mostly the library's) starts with the argument to change."""
+    with raises(ValueError, r"^box: ", "particle 17", "outside the periodic box"):
+        ksph.Approximator(bad_at(X, 17, 1.5, 0), h=0.1, box=((0, 0), (1, 1)))
+    with raises(ValueError, r"^box: ", "not above", "along y"):
+        ksph.Approximator(X, h=0.1, box=((0, 1), (1, 1)))
+    with raises(ValueError, r"^box: ", "2-D"):
+        ksph.Approximator(X, h=0.1, box=((0, 0, 0), (1, 1, 1)))
+    with raises(ValueError, r"^h: ", "more than half the periodic box"):
+        ksph.Approximator(X, h=0.3, kernel="wendland-c4", box=((0, 0), (1, 1)))
+    with raises(ValueError, r"^periodic: ", "axis 'z'"):
+        ksph.Approximator(X, h=0.1, box=(0, 1), periodic="z")
+    with raises(ValueError, r"^periodic: ", "box"):
+        ksph.Approximator(X, h=0.1, periodic="x")
+    with raises(ValueError, r"^support: ", "growth"):
+        ksph.Approximator(X, h=0.1, support={"growth": 0.9})
+    with raises(ValueError, r"^support: "):
+        ksph.Approximator(X, h=0.1, support="wider")
+    with raises(ValueError, r"^refine: ", "'qr'"):
+        ksph.Approximator(X, h=0.1, refine="qr")
+    with raises(ValueError, r"^fast_gauss: ", r"\(0, 1\)"):
+        ksph.Approximator(X, h=0.1, kernel="gaussian-uncut", fast_gauss=2.0)
+    with raises(ValueError, r"^kernel: ", "gaussian-uncut"):
+        ksph.Approximator(X, h=0.1, kernel="gaussian", fast_gauss=1e-8)
+    with raises(ValueError, r"^support: ", "fast Gauss"):
+        ksph.Approximator(X, h=0.1, kernel="gaussian-uncut", fast_gauss=1e-8, support="adaptive")
+    with raises(ValueError, r"^box: ", "fast Gauss"):
+        ksph.Approximator(X, h=0.1, kernel="gaussian-uncut", fast_gauss=1e-8, box=(0, 1))
+    a = approx()
+    with raises(ValueError, r"^vectors: ", "vector v", "3 components", "2-D"):
+        a.evaluate(vectors={"v": np.column_stack([F, F, F])}, derivs="curl")
+    with raises(ValueError, r"^vectors\['v'\]: ", "shape"):
+        a.evaluate(vectors={"v": F}, derivs="curl")
+    with raises(ValueError, r"^vectors\['v'\]\[:, 1\]: ", "particle 4"):
+        a.evaluate(vectors={"v": np.column_stack([F, bad_at(F, 4, np.nan)])}, derivs="curl")
+    r = a.evaluate(vectors={"v": np.column_stack([F, F])}, derivs="divergence")
+    with raises(KeyError, "curl of v was not computed", "divergence"):
+        r.vector("v").curl

@@ -19,6 +19,8 @@ def test_the_stubs_match_the_native_module():
             classes[node.name] = {n.name for n in node.body if isinstance(n, (ast.FunctionDef, ast.AnnAssign)) and hasattr(n, "name")}
         elif isinstance(node, ast.AnnAssign):
             top.add(node.target.id)
+        elif isinstance(node, ast.FunctionDef):
+            top.add(node.name)
     public = {n for n in dir(_ksph) if not n.startswith("_")}
     assert public == top | set(classes)
     for name, members in classes.items():

@@ -1,9 +1,11 @@
-//! The checks and conversions the readers share: volumes from masses and densities, finite
-//! values and positive smoothing lengths (each naming the first bad row), the dimension of files
+//! The checks and conversions the readers share: volumes from masses and densities and positive
+//! smoothing lengths (the library's `ksph::conventions`, here with the file and dataset), finite
+//! values (each naming the first bad row), the dimension of files
 //! that do not state it, and multi-column datasets split into components.
 
 use super::model::{Attrs, Field, Masses, Snapshot, VectorField};
 use crate::failure::Failure;
+use ksph::conventions::{self, ConventionError, Input};
 use std::path::Path;
 
 /// `"a", "b", "c"`.
@@ -53,8 +55,9 @@ pub fn first_non_finite(values: &[f64]) -> Option<(usize, f64)> {
     values.iter().position(|v| !v.is_finite()).map(|i| (i, values[i]))
 }
 
-/// Volumes `m/ρ`, checked entry by entry: `what_m` and `what_rho` name the datasets (`dataset
-/// /PartType0/Masses`) in the message about the first bad row.
+/// Volumes `m/ρ` (`ksph::conventions::volumes`, which checks them entry by entry): `what_m` and
+/// `what_rho` name the datasets (`dataset /PartType0/Masses`) in the message about the first bad
+/// row.
 pub fn volumes_from(
     file: &Path,
     first_row: usize,
@@ -64,55 +67,31 @@ pub fn volumes_from(
     what_rho: &str,
 ) -> Result<Vec<f64>, Failure> {
     let file = file.display();
-    let mass = |i: usize| match masses {
-        Masses::PerParticle(m) => m[i],
-        Masses::One(m) => m,
-    };
-    if let Masses::PerParticle(m) = masses
-        && m.len() != densities.len()
-    {
-        return Err(Failure(format!(
-            "{file}: {what_m} has {} rows but {what_rho} has {}",
-            m.len(),
-            densities.len()
-        )));
-    }
-    let mut volumes = Vec::with_capacity(densities.len());
-    for (i, &rho) in densities.iter().enumerate() {
-        let m = mass(i);
-        let row = first_row + i;
-        if !m.is_finite() || m <= 0.0 {
-            return Err(Failure(format!(
-                "{file}, {what_m}, row {row}: the mass {m} is not a finite number > 0"
-            )));
+    conventions::volumes(masses, densities).map_err(|e| {
+        let what = match e.input() {
+            Input::Masses => what_m.to_string(),
+            Input::Densities => what_rho.to_string(),
+            _ => format!("{what_m} / {what_rho}"),
+        };
+        match e {
+            ConventionError::Length { expected, found } => Failure(format!(
+                "{file}: {what_m} has {expected} rows but {what_rho} has {found}"
+            )),
+            e => Failure(format!("{file}, {what}, row {}: {e}", first_row + e.row().unwrap_or(0))),
         }
-        if !rho.is_finite() || rho <= 0.0 {
-            return Err(Failure(format!(
-                "{file}, {what_rho}, row {row}: the density {rho} is not a finite number > 0"
-            )));
-        }
-        let v = m / rho;
-        if !v.is_finite() || v <= 0.0 {
-            return Err(Failure(format!(
-                "{file}, {what_m} / {what_rho}, row {row}: the volume m/ρ = {m:e}/{rho:e} is not representable (it is {v:e})"
-            )));
-        }
-        volumes.push(v);
-    }
-    Ok(volumes)
+    })
 }
 
-/// Checks stored smoothing lengths (finite, > 0), naming the first bad row.
+/// Checks stored smoothing lengths (finite, > 0; `ksph::conventions::check_smoothing_lengths`),
+/// naming the first bad row.
 pub fn check_smoothing_lengths(file: &Path, first_row: usize, values: &[f64], what: &str) -> Result<(), Failure> {
-    match values.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-        Some(row) => Err(Failure(format!(
-            "{}, {what}, row {}: the smoothing length {} is not a finite number > 0",
+    conventions::check_smoothing_lengths(values).map_err(|e| {
+        Failure(format!(
+            "{}, {what}, row {}: {e}",
             file.display(),
-            first_row + row,
-            values[row]
-        ))),
-        None => Ok(()),
-    }
+            first_row + e.row().unwrap_or(0)
+        ))
+    })
 }
 
 /// Checks that a field or coordinate array has only finite values, naming the first bad row

@@ -1,8 +1,10 @@
 //! The format-neutral particle data every reader produces ([`Snapshot`] and its parts), the
-//! formats and smoothing-length conventions, and which rows a process reads ([`Part`]). Below the
-//! readers and the dispatch in `mod.rs`, which both build on it.
+//! formats, and which rows a process reads ([`Part`]); the smoothing-length conventions and the
+//! volumes `m/ρ` are the library's (`ksph::conventions`). Below the readers and the dispatch in
+//! `mod.rs`, which both build on it.
 
 use crate::failure::Failure;
+use ksph::conventions::ConventionError;
 use ksph::{Error, KernelKind, ParticleSet};
 use std::path::{Path, PathBuf};
 
@@ -32,50 +34,8 @@ impl Format {
     }
 }
 
-/// How a file's smoothing lengths relate to ksph's `h` (docs/method.md §7: `K(z; h) = σ_d h^{-d}
-/// w(|z|/h)`, support `R h`), docs/formats.md for the sources.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum HConvention {
-    /// The value is ksph's `h` (CSV `h` column, `.npz` `h`, PySPH `h`).
-    Ksph,
-    /// The value is twice the kernel's standard deviation σ, `σ² = (1/d) ∫ |u|² W du` (SWIFT,
-    /// after Dehnen & Aly 2012): ksph's `h` with the same σ is `value / (2 √μ₂)`, `μ₂` the
-    /// kernel's second moment in units of `h²`.
-    TwiceSigma,
-    /// The value is the kernel's support radius (GADGET): ksph's `h` with the same support is
-    /// `value / R`.
-    Support,
-}
-
-impl HConvention {
-    /// The factor that turns a stored value into ksph's `h` for `kernel` in `dim` dimensions.
-    pub fn factor(self, kernel: KernelKind, dim: usize) -> Result<f64, Error> {
-        Ok(match self {
-            HConvention::Ksph => 1.0,
-            HConvention::TwiceSigma => 1.0 / (2.0 * ksph::audit::second_moment(kernel, dim)?.sqrt()),
-            HConvention::Support => 1.0 / kernel.support_radius(),
-        })
-    }
-
-    /// The text of the output's `h_convention` attribute.
-    pub fn describe(self, kernel: KernelKind, dim: usize) -> String {
-        let factor = self.factor(kernel, dim).unwrap_or(f64::NAN);
-        match self {
-            HConvention::Ksph => "the file's h is ksph's h".into(),
-            HConvention::TwiceSigma => format!(
-                "the file's smoothing length is twice the kernel's standard deviation (SWIFT); \
-                 ksph h = {factor:.9} × it, which gives {} the same sigma",
-                kernel.name()
-            ),
-            HConvention::Support => format!(
-                "the file's smoothing length is the kernel's support radius (GADGET); ksph h = \
-                 it / {} (the support radius of {} in units of h)",
-                kernel.support_radius(),
-                kernel.name()
-            ),
-        }
-    }
-}
+// The codes' conventions are the library's (`ksph::conventions`), shared with the Python package.
+pub use ksph::conventions::{HConvention, Masses};
 
 /// An attribute carried from the input to the output (numbers, integers or text).
 #[derive(Clone, Debug, PartialEq)]
@@ -249,17 +209,17 @@ impl Snapshot {
             set = set.with_volumes(v).map_err(fail)?;
         }
         if let Some(h) = self.smoothing.as_mut().filter(|_| use_h) {
-            let factor = h.convention.factor(kernel, self.dim).map_err(fail)?;
-            let values: Vec<f64> = std::mem::take(&mut h.values).into_iter().map(|v| v * factor).collect();
             // The checks at reading made every stored value finite and > 0; a product that
-            // under- or overflowed is named here.
-            if let Some((row, &v)) = values.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
-                return Err(Failure(format!(
-                    "{file}, {}, row {}: the smoothing length converted to ksph's h ({v:e}) is not a finite number > 0",
-                    h.source,
-                    self.first_row + row
-                )));
-            }
+            // under- or overflowed is named here, at its row.
+            let stored = std::mem::take(&mut h.values);
+            let values = h
+                .convention
+                .to_ksph(&stored, kernel, self.dim)
+                .map_err(|e| match (e.row(), e) {
+                    (_, ConventionError::Library(e)) => fail(e),
+                    (Some(row), e) => Failure(format!("{file}, {}, row {}: {e}", h.source, self.first_row + row)),
+                    (None, e) => Failure(format!("{file}, {}: {e}", h.source)),
+                })?;
             set = set.with_smoothing_lengths(values).map_err(fail)?;
         }
         Ok(set)
@@ -281,66 +241,5 @@ impl Part {
     /// The rows of this part among `n`.
     pub fn rows(self, n: usize) -> std::ops::Range<usize> {
         self.index * n / self.count..(self.index + 1) * n / self.count
-    }
-}
-
-/// Particle masses: one per particle, or one for all (GADGET's `MassTable`).
-#[derive(Clone, Copy)]
-pub enum Masses<'a> {
-    PerParticle(&'a [f64]),
-    One(f64),
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// SWIFT's `kernel_gamma = H/h` (support radius over its smoothing length, src/kernel_hydro.h,
-    /// from Dehnen & Aly 2012, Table 1): with `h = 2σ` it is `R/(2√μ₂)` for ksph's kernel of the
-    /// same shape, an independent check of the second moment and of the convention. The exact
-    /// values, `R/(2√μ₂)` with `μ₂ = ∫q^{d+1}w / (d ∫q^{d−1}w)` integrated piecewise by SymPy
-    /// (12 digits; e.g. √3, √(10/3), √6 in closed form), must be matched to rounding (the
-    /// quadrature is exact for the polynomial pieces); SWIFT's printed constants agree with them
-    /// to 1.6e-6 (its 2-D quintic 2.158131 against 2.1581298, Wendland C4 2.171239 against
-    /// 2.1712406), which bounds how closely SWIFT's own files can be matched.
-    #[test]
-    fn twice_sigma_matches_swift_kernel_gamma() {
-        let table = [
-            (KernelKind::CubicSpline, 1, 1.732051, 1.73205080757),
-            (KernelKind::CubicSpline, 2, 1.778002, 1.77800177800),
-            (KernelKind::CubicSpline, 3, 1.825742, 1.82574185835),
-            (KernelKind::QuinticSpline, 1, 2.121321, 2.12132034356),
-            (KernelKind::QuinticSpline, 2, 2.158131, 2.15812982914),
-            (KernelKind::QuinticSpline, 3, 2.195775, 2.19577516413),
-            (KernelKind::WendlandC2, 2, 1.897367, 1.89736659610),
-            (KernelKind::WendlandC2, 3, 1.936492, 1.93649167310),
-            (KernelKind::WendlandC4, 2, 2.171239, 2.17124059337),
-            (KernelKind::WendlandC4, 3, 2.207940, 2.20794021658),
-            (KernelKind::WendlandC6, 2, 2.415230, 2.41522945770),
-            (KernelKind::WendlandC6, 3, 2.449490, 2.44948974278),
-        ];
-        for (kernel, dim, swift, exact) in table {
-            // ksph h = factor × SWIFT h, support R h = H, so H/h_SWIFT = R · factor.
-            let ours = kernel.support_radius() * HConvention::TwiceSigma.factor(kernel, dim).unwrap();
-            // The exact values are printed to 12 digits (half a unit: 5e-12).
-            assert!(
-                (ours - exact).abs() <= 5e-12 + 1e-13 * exact,
-                "{kernel:?} d={dim}: {ours} vs {exact}"
-            );
-            assert!(
-                (ours - swift).abs() <= 2e-6,
-                "{kernel:?} d={dim}: {ours} vs SWIFT's {swift}"
-            );
-        }
-    }
-
-    #[test]
-    fn support_and_ksph_conventions() {
-        assert_eq!(HConvention::Ksph.factor(KernelKind::Gaussian, 2).unwrap(), 1.0);
-        assert_eq!(HConvention::Support.factor(KernelKind::WendlandC4, 3).unwrap(), 0.5);
-        assert_eq!(
-            HConvention::Support.factor(KernelKind::QuinticSpline, 3).unwrap(),
-            1.0 / 3.0
-        );
     }
 }
