@@ -143,8 +143,9 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
     else:
         assert compared == 2 * len(derivs.split(",")) + (2 if "gradient" in derivs else 0) * (dim - 1)
     # Some targets failed (outside the square, with a fixed h) and some are ok: both kinds were
-    # compared. Adaptive smoothing always finds its neighbours, a periodic box has no outside.
-    assert r.ok.any() and ((~r.ok).any() or "neighbors" in options or "box" in options)
+    # compared. Adaptive smoothing always finds its neighbours, a periodic box has no outside, the
+    # uncut Gaussian of the fast Gauss transform sees every particle.
+    assert r.ok.any() and ((~r.ok).any() or {"neighbors", "box", "fast_gauss"} & set(options))
     assert np.isnan(r["f"][r.derivatives[0]][~r.ok]).all()
 
 

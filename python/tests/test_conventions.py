@@ -111,7 +111,7 @@ def test_bad_masses_densities_and_smoothing_lengths_name_the_argument_and_row(va
 def test_convention_errors():
     with pytest.raises(ValueError, match=r"^masses, densities, row 3: the volume m/ρ"):
         ksph.Approximator(X, masses=np.where(np.arange(N) == 3, 1e-300, M), densities=np.where(np.arange(N) == 3, 1e300, RHO), h=0.1)
-    with pytest.raises(ValueError, match=r"^convention: unknown convention 'sph'"):
+    with pytest.raises(ValueError, match=r'^convention: unknown convention "sph"; the known ones are swift, gadget, pysph and ksph'):
         ksph.Approximator(X, smoothing_lengths=np.full(N, 0.1), convention="sph")
     with pytest.raises(ValueError, match=r"^convention: .*none were given"):
         ksph.Approximator(X, h=0.1, convention="swift")

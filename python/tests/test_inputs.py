@@ -213,7 +213,7 @@ def test_the_options_of_issue_23_name_their_argument():
     """Periodic boxes, vectors, the adaptive support, refinement and the fast Gauss transform:
     each refusal (mostly the library's) starts with the argument to change."""
     with raises(ValueError, r"^box: ", "particle 17", "outside the periodic box"):
-        ksph.Approximator(bad_at(X, 17, 1.5, 0), h=0.1, box=((0, 0), (1, 1)))
+        ksph.Approximator(bad_at(X, 17, 1.5, 0), h=0.1, kernel="wendland-c4", box=((0, 0), (1, 1)))
     with raises(ValueError, r"^box: ", "not above", "along y"):
         ksph.Approximator(X, h=0.1, box=((0, 1), (1, 1)))
     with raises(ValueError, r"^box: ", "2-D"):
@@ -237,7 +237,7 @@ def test_the_options_of_issue_23_name_their_argument():
     with raises(ValueError, r"^support: ", "fast Gauss"):
         ksph.Approximator(X, h=0.1, kernel="gaussian-uncut", fast_gauss=1e-8, support="adaptive")
     with raises(ValueError, r"^box: ", "fast Gauss"):
-        ksph.Approximator(X, h=0.1, kernel="gaussian-uncut", fast_gauss=1e-8, box=(0, 1))
+        ksph.Approximator(X, h=0.05, kernel="gaussian-uncut", fast_gauss=1e-8, box=(0, 1))
     a = approx()
     with raises(ValueError, r"^vectors: ", "vector v", "3 components", "2-D"):
         a.evaluate(vectors={"v": np.column_stack([F, F, F])}, derivs="curl")
