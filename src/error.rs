@@ -67,6 +67,8 @@ pub enum Error {
     BadSupportGrowth { growth: f64, max_factor: f64 },
     #[error("the amplification threshold (lambda_max) must be positive, got {value}")]
     BadLambdaThreshold { value: f64 },
+    #[error("the fit-ratio threshold (fit_ratio_max) must be positive, got {value}")]
+    BadFitRatioThreshold { value: f64 },
     #[error("the periodic box is invalid: {what}")]
     BadBox { what: String },
     #[error("particle {index} has {axis} = {value}, outside the periodic box [{lo}, {hi}] along {axis}")]
@@ -142,6 +144,8 @@ pub enum Param {
     LambdaMax,
     /// `Config::amplification` (on without a `lambda_max`).
     Amplification,
+    /// `Config::fit_ratio_max`.
+    FitRatioMax,
     /// The derivatives and columns asked for: `Config::derivatives`, `columns`,
     /// `vector_columns`, a `Request`'s names.
     Derivatives,
@@ -169,7 +173,7 @@ pub enum Param {
 
 impl Param {
     /// Every parameter, for the tables that name them (each front end has one).
-    pub const ALL: [Param; 20] = [
+    pub const ALL: [Param; 21] = [
         Param::Kernel,
         Param::Order,
         Param::SmoothingLength,
@@ -179,6 +183,7 @@ impl Param {
         Param::RcondMin,
         Param::LambdaMax,
         Param::Amplification,
+        Param::FitRatioMax,
         Param::Derivatives,
         Param::Vectors,
         Param::Refine,
@@ -224,6 +229,7 @@ impl Error {
             Error::BadThreshold { .. } => P::RcondMin,
             Error::BadSupportGrowth { .. } => P::Support,
             Error::BadLambdaThreshold { .. } => P::LambdaMax,
+            Error::BadFitRatioThreshold { .. } => P::FitRatioMax,
             Error::BadBox { .. } | Error::OutsideBox { .. } => P::PeriodicBox,
             Error::SupportExceedsBox { item, .. } => match item {
                 None => P::SmoothingLength,

@@ -1,7 +1,8 @@
 //! Times the whole `Approximator::evaluate` (index, search, assembly, solve) on Franke's function
 //! at Halton points:
-//! `cargo run --release -p ksph-studies --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--lambda] [--periodic]`.
-//! `--lambda` computes the amplification indicator, to measure its cost; `--periodic` puts the particles in the periodic unit box (docs/method.md §11), to time the
+//! `cargo run --release -p ksph-studies --example pipeline -- DIM N ORDER H_OVER_DX [KERNEL] [--reps R] [--points P.csv] [--plain] [--lambda|--no-lambda] [--periodic]`.
+//! `--lambda` / `--no-lambda` ask for the amplification indicator or turn it off (default: the
+//! library's, on for the corrected method), to measure its cost; `--periodic` puts the particles in the periodic unit box (docs/method.md §11), to time the
 //! wrapped search; Franke's function is not periodic, so its errors near the faces are then large.
 //!
 //! Each repetition prints a human-readable line on stderr and one machine-readable line on
@@ -47,7 +48,7 @@ fn main() {
     let mut reps = 3usize;
     let mut points_path: Option<String> = None;
     let mut method = Method::Corrected;
-    let mut lambda = false;
+    let mut lambda: Option<bool> = None;
     let mut periodic = false;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -56,7 +57,8 @@ fn main() {
             "--points" => points_path = Some(args.next().expect("--points P.csv")),
             // Plain SPH (the uncorrected sums) on the same scene, for comparison.
             "--plain" => method = Method::PlainSph,
-            "--lambda" => lambda = true,
+            "--lambda" => lambda = Some(true),
+            "--no-lambda" => lambda = Some(false),
             "--periodic" => periodic = true,
             _ => positional.push(arg),
         }
@@ -86,13 +88,11 @@ fn main() {
             particles = particles.with_periodic_box(unit).unwrap();
         }
         let t1 = std::time::Instant::now();
-        let approx = Approximator::new(
-            &particles,
-            Config::new(kind, k, Smoothing::Fixed(hdx * dx))
-                .method(method)
-                .amplification(lambda),
-        )
-        .unwrap();
+        let mut config = Config::new(kind, k, Smoothing::Fixed(hdx * dx)).method(method);
+        if let Some(on) = lambda {
+            config = config.amplification(on);
+        }
+        let approx = Approximator::new(&particles, config).unwrap();
         let eval = approx.evaluate(&coords, &[&f]).unwrap();
         let t2 = std::time::Instant::now();
         let (set_s, eval_s, total_s) = (

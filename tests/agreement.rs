@@ -87,6 +87,7 @@ fn generated_and_reference_paths_agree() {
                 let gen_spec = spec(&kernel, k, Backend::Auto, Method::Corrected);
                 prop_assert!(gen_spec.uses_generated_code());
                 let o1 = system::solve(&nb, &gen_spec, &[f], &mut ws, &mut fast);
+                let est_fast = scaled(ws.error_estimate(), &alphas, nb.scale);
                 let o2 = system::solve(
                     &nb,
                     &spec(&kernel, k, Backend::Reference, Method::Corrected),
@@ -94,6 +95,7 @@ fn generated_and_reference_paths_agree() {
                     &mut ws,
                     &mut slow,
                 );
+                let est_slow = scaled(ws.error_estimate(), &alphas, nb.scale);
                 prop_assert!(o1.status.is_ok() && o2.status.is_ok(), "{o1:?} {o2:?}");
                 // Both estimate 1/κ₁ from an inverse computed in floating point: they agree to
                 // within the inverse's own relative accuracy, ~κε, and to first order within
@@ -122,6 +124,46 @@ fn generated_and_reference_paths_agree() {
                         b[i],
                         moved[i]
                     );
+                }
+                // The error estimate below the top degree, |ĉ − ĉ'| with ĉ' the order-(k−1)
+                // solution on the leading block: each path's ĉ' within the bound above for the
+                // leading block (its own κ₁ and argument term), so the two estimates within the
+                // sum of the two bounds.
+                if k >= 1 {
+                    let m1 = unknowns(d, k - 1);
+                    let low_kernel = Kernel::new(kind, d, k - 1).unwrap();
+                    let mut low = vec![0.0; m1];
+                    let lo = system::solve(
+                        &nb,
+                        &spec(&low_kernel, k - 1, Backend::Reference, Method::Corrected),
+                        &[f],
+                        &mut ws,
+                        &mut low,
+                    );
+                    let a11 = a_hat.view((0, 0), (m1, m1)).into_owned();
+                    let kappa1 = 1.0 / reference::reciprocal_condition(&a11);
+                    if lo.status.is_ok() && kappa1 < 1e13 {
+                        let low = scaled(&low, &alphas[..m1], nb.scale);
+                        let lmax = low.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+                        let low_rounding = 2.0 * c_reproduction(nb.len(), m1) * EPS * kappa1 * (fmax + lmax);
+                        let low_moved = ArgumentRounding::new(&nb, &low_kernel, k - 1).solution(&a11, f, &low);
+                        for i in 0..m1 {
+                            let tol = rounding + moved[i] + low_rounding + low_moved[i];
+                            let err = (est_fast[i] - est_slow[i]).abs();
+                            prop_assert!(
+                                err <= tol,
+                                "{kind} d={d} k={k} {} estimate: generated {:e} vs reference {:e} (tolerance {tol:e})",
+                                alphas[i],
+                                est_fast[i],
+                                est_slow[i]
+                            );
+                        }
+                    }
+                    prop_assert_eq!(o1.fit_ratio.is_some(), o2.fit_ratio.is_some());
+                }
+                // Both have the top-degree estimate (Λ̂ is on by default) or neither.
+                for i in 0..m {
+                    prop_assert_eq!(est_fast[i].is_finite(), est_slow[i].is_finite(), "{}", alphas[i]);
                 }
                 // Plain SPH: the same sums, no solve; the summation order differs, and the
                 // argument's rounding moves the sums by up to `η Σ_j E_{rj} |f_j|`.

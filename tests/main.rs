@@ -3,6 +3,7 @@
 
 mod agreement;
 mod common;
+mod estimate;
 mod extremes;
 mod fast_gauss;
 mod folders;

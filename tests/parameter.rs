@@ -49,6 +49,8 @@ fn bad_configs() -> Vec<(Param, Config)> {
         (Param::RcondMin, wendland(2).rcond_min(-1e-3)),
         (Param::LambdaMax, wendland(2).lambda_max(0.0)),
         (Param::LambdaMax, wendland(2).lambda_max(f64::NAN)),
+        (Param::FitRatioMax, wendland(2).fit_ratio_max(0.0)),
+        (Param::FitRatioMax, wendland(2).fit_ratio_max(f64::NAN)),
         (
             Param::Support,
             wendland(2).support(Support::Adaptive {
@@ -96,6 +98,7 @@ fn bad_configs() -> Vec<(Param, Config)> {
         (Param::Method, fast_gauss().method(Method::PlainSph)),
         (Param::Amplification, fast_gauss().amplification(true)),
         (Param::LambdaMax, fast_gauss().lambda_max(100.0)),
+        (Param::FitRatioMax, fast_gauss().fit_ratio_max(2.0)),
         (Param::Refine, fast_gauss().refine(true)),
         (Param::Fallback, fast_gauss().fallback(Fallback::LowerOrder)),
         (Param::Support, fast_gauss().support(Support::adaptive())),

@@ -100,12 +100,9 @@ fn near_face_targets_with_large_errors_are_not_ok() {
                     if before.is_ok() && err > 1000.0 * wls {
                         premise += 1;
                     }
-                    // The default threshold, through the Approximator as users call it.
-                    let judged = Approximator::new(
-                        &particles,
-                        Config::new(kind, k, Smoothing::Fixed(h)).amplification(true),
-                    )
-                    .unwrap();
+                    // The default configuration (Λ̂ on by default), through the Approximator as
+                    // users call it.
+                    let judged = Approximator::new(&particles, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
                     let eval = judged.evaluate(&x[..3], &[&f]).unwrap();
                     let what = format!("{kind} δ={delta} ×{multiplier} at {x:?}: error {err:e}, least squares {wls:e}");
                     if eval.status(0).is_ok() {

@@ -162,17 +162,28 @@ fn lambda_column_is_the_librarys_on_every_path() {
         let mut args = vec!["--particles", s.path.as_str()];
         args.extend_from_slice(&flags);
         let what = format!("{flags:?}");
-        let (off, _) = approx_run(&args, 0);
-        assert_table_is(&off, &s.evaluate(config.clone()), &["f", "g"], &what);
+        // Λ̂ is on by default for the corrected method (issue 22): `--no-lambda` is the run
+        // without it, which plain SPH is by default.
+        let plain = config.method == Method::PlainSph;
+        let mut off_args = args.clone();
+        if !plain {
+            off_args.push("--no-lambda");
+        }
+        let (off, _) = approx_run(&off_args, 0);
+        assert_table_is(&off, &s.evaluate(config.clone().amplification(false)), &["f", "g"], &what);
         assert!(
             (0..off.rows.len()).all(|r| off.cell(r, "lambda").is_empty() && off.status(r) != "unstable_stencil"),
-            "{what}: Λ̂ without --lambda"
+            "{what}: Λ̂ with --no-lambda"
         );
-        if config.method == Method::PlainSph {
+        if plain {
             continue;
         }
+        // The default run is the `--lambda` run.
+        let (default, _) = approx_run(&args, 0);
+        assert_table_is(&default, &s.evaluate(config.clone()), &["f", "g"], &format!("{what} (default)"));
         args.push("--lambda");
         let (t, _) = approx_run(&args, 0);
+        assert_eq!(t.rows, default.rows, "{what}: --lambda is the default");
         let config = config.amplification(true);
         let eval = s.evaluate(config.clone());
         let what = format!("{what} --lambda");
@@ -205,6 +216,78 @@ fn lambda_column_is_the_librarys_on_every_path() {
                 t.num(r, "lambda")
             );
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The error estimate (issue 22)
+
+/// Every written column has its `_err` column, after all the value columns and in their order,
+/// holding `Evaluation::error_estimate` (a sum's: its parts' summed) text for text, and
+/// `fit_ratio` follows `lambda` with `Evaluation::fit_ratio`; `--no-lambda` empties the top-order
+/// estimates only. Through the pipeline (`--h`) and the per-target path (`--neighbors`), a
+/// `--derivs` subset with the Laplacian.
+#[test]
+fn error_estimate_columns_are_the_librarys() {
+    let dir = Dir::new("estimate");
+    let s = Scene::new(&dir);
+    let h = 1.5 * s.dx;
+    let hs = fmt(h);
+    let c4 = KernelKind::WendlandC4;
+    let request: Request = "value,gradient,laplacian".parse().unwrap();
+    let cases: Vec<(Vec<&str>, Config)> = vec![
+        (vec!["--order", "2", "--kernel", "wendland-c4", "--h", &hs], Config::new(c4, 2, Smoothing::Fixed(h))),
+        (
+            vec!["--order", "2", "--kernel", "wendland-c4", "--h", &hs, "--no-lambda"],
+            Config::new(c4, 2, Smoothing::Fixed(h)).amplification(false),
+        ),
+        (
+            vec!["--order", "3", "--kernel", "gaussian", "--neighbors", "20"],
+            Config::new(KernelKind::Gaussian, 3, Smoothing::Adaptive { neighbours: 20 }),
+        ),
+        (
+            vec!["--order", "2", "--kernel", "wendland-c4", "--h", &hs, "--derivs", "value,gradient,laplacian"],
+            request.config(c4, Some(2), Smoothing::Fixed(h), 2).unwrap(),
+        ),
+    ];
+    for (flags, config) in cases {
+        let mut args = vec!["approx", "--particles", s.path.as_str()];
+        args.extend_from_slice(&flags);
+        let what = format!("{flags:?}");
+        let run = ksph(&args);
+        assert_eq!(run.code, Some(0), "{what}: {}", run.stderr);
+        let t = Table::parse_all(&run.stdout);
+        let eval = s.evaluate(config.clone());
+        let rcond = t.col("rcond");
+        let values: Vec<String> = t.header[2..rcond].iter().filter(|n| !n.ends_with("_err")).cloned().collect();
+        let errs: Vec<String> = t.header[2..rcond].iter().filter(|n| n.ends_with("_err")).cloned().collect();
+        let want: Vec<String> = values.iter().map(|n| format!("{n}_err")).collect();
+        assert_eq!(errs, want, "{what}: one _err per column, in order");
+        assert_eq!(t.header[2 + values.len()], want[0], "{what}: after the values");
+        assert_eq!(t.col("fit_ratio"), t.col("lambda") + 1, "{what}");
+        let columns = config.columns.clone().unwrap_or_else(|| {
+            eval.derivatives().iter().map(|&a| ksph::Column::Derivative(a)).collect()
+        });
+        let (mut top, mut lower) = (0, 0);
+        for r in 0..eval.len() {
+            for (field, name) in ["f", "g"].iter().enumerate() {
+                for c in &columns {
+                    let est = c.error_estimate(&eval, 2, r, field);
+                    let column = format!("{}_err", c.name(name));
+                    assert_eq!(t.cell(r, &column), cell(est), "{what}: row {r} {column}");
+                    if est.is_some() {
+                        if c.parts(2).iter().all(|a| a.degree() == config.order) {
+                            top += 1;
+                        } else {
+                            lower += 1;
+                        }
+                    }
+                }
+            }
+            assert_eq!(t.cell(r, "fit_ratio"), cell(eval.fit_ratio(r)), "{what}: row {r} fit_ratio");
+        }
+        assert!(lower > eval.len(), "{what}: {lower} lower-order estimates");
+        assert_eq!(top > 0, config.amplification, "{what}: {top} top-order estimates");
     }
 }
 

@@ -26,7 +26,7 @@ class Approximator:
 
     ``Approximator(positions, volumes=None, *, kernel="gaussian", order=2, h=None,
     neighbors=None, smoothing_lengths=None, method="corrected", rcond_min=None, refine=False,
-    fallback=None, amplification=False, lambda_max=None, threads=None)``
+    fallback=None, amplification=None, lambda_max=None, threads=None)``
 
     Parameters
     ----------
@@ -58,10 +58,11 @@ class Approximator:
         One step of iterative refinement per solve, the residual in twice the working precision.
     fallback : None or "lower-order"
         Retry ``ill_conditioned`` and ``too_few_neighbors`` targets at orders ``k-1, …, 0``.
-    amplification : bool
+    amplification : bool, optional
         Compute the amplification indicator ``Λ̂ = max_α H^{|α|} Σ_j |φ_αj|`` of every target's
         stencil (``Evaluation.amplification``) and mark targets above ``lambda_max`` as
-        ``unstable_stencil``. Off by default: it costs about half an evaluation again.
+        ``unstable_stencil``. On by default for the corrected method (``None``: the library's
+        default); ``False`` turns it off (and the top-order ``error_estimate`` with it).
     lambda_max : float, optional
         The threshold for ``Λ̂`` (default ``10^(m+1)`` for a highest kept order ``m``); giving it
         turns ``amplification`` on.
@@ -103,7 +104,7 @@ class Approximator:
         rcond_min: float | None = None,
         refine: bool = False,
         fallback: str | None = None,
-        amplification: bool = False,
+        amplification: bool | None = None,
         lambda_max: float | None = None,
         threads: int | None = None,
     ):
@@ -131,15 +132,15 @@ class Approximator:
         if plain and (refine or lower):
             raise ValueError("method='plain' has no system to refine or to solve at a lower order: drop refine/fallback")
         rmin = None if rcond_min is None else _inputs.real("rcond_min", rcond_min)
-        if not isinstance(amplification, (bool, np.bool_)):
-            raise TypeError(f"amplification: expected True or False, got {amplification!r}")
+        if amplification is not None and not isinstance(amplification, (bool, np.bool_)):
+            raise TypeError(f"amplification: expected None, True or False, got {amplification!r}")
         lmax = None if lambda_max is None else _inputs.real("lambda_max", lambda_max)
         if plain and (amplification or lmax is not None):
             raise ValueError("method='plain' has no corrected stencil to judge: drop amplification/lambda_max")
         nthreads = None if threads is None else _inputs.integer("threads", threads, 1)
         self._native = _ksph.Approximator(
             pos, vol, hs, _kernel(kernel), order, h_value, n_value, plain, rmin, bool(refine), lower, nthreads,
-            bool(amplification), lmax,
+            None if amplification is None else bool(amplification), lmax,
         )
         self._method = method
         self._fallback = "lower-order" if lower else None

@@ -71,8 +71,8 @@ class Evaluation:
     and ``status_names``), ``ok``, ``rcond`` (the reciprocal condition number ``1/κ₁(Â)`` of
     the target's scaled system; 0 where none was formed; NaN at the ok targets of plain SPH,
     which solves no system), ``amplification`` (the indicator ``Λ̂`` of the target's stencil,
-    with ``Approximator(..., amplification=True)`` or ``lambda_max=``; NaN otherwise and where
-    no weights exist), ``order_used``,
+    on by default for the corrected method; NaN with ``amplification=False`` and where no
+    weights exist), ``fit_ratio``, ``order_used``,
     ``neighbors`` (particles the kernel saw) and ``scale`` (the scaling length ``H``).
 
     A derivative that was not computed (not kept by ``derivs``, or above the order) raises
@@ -128,11 +128,34 @@ class Evaluation:
     @property
     def amplification(self) -> np.ndarray:
         """The amplification indicator ``Λ̂ = max_α H^{|α|} Σ_j |φ_αj|`` per target
-        (docs/method.md §10): how much the stencil can amplify errors in the data. NaN unless the
-        approximator was made with ``amplification=True`` or ``lambda_max``, and where no weights
-        exist; a target above ``lambda_max`` is ``unstable_stencil`` (not ok, NaN derivatives)
+        (docs/method.md §10): how much the stencil can amplify errors in the data. On by default for the
+        corrected method; NaN with ``amplification=False``, for plain SPH unless asked, and where
+        no weights exist; a target above ``lambda_max`` is ``unstable_stencil`` (not ok, NaN derivatives)
         and keeps its ``Λ̂`` here."""
         return self._raw["amplification"]
+
+    @property
+    def fit_ratio(self) -> np.ndarray:
+        """The fit ratio per target (docs/method.md §12): the kernel-weighted RMS residual of the
+        order-k fit at the neighbours over that of the order-(k−1) fit, the largest over the
+        fields; below 1 where the higher order fits its own data better. NaN at order 0, for
+        plain SPH and where the system was not solved."""
+        return self._raw["fit_ratio"]
+
+    @property
+    def error_estimate(self) -> np.ndarray:
+        """The error estimate of every derivative, laid out like the values (``(t, fields,
+        derivatives)``, or ``(t, derivatives)`` for one field; ``derivatives`` order), in each
+        derivative's units (docs/method.md §12): below the top order k, ``|D^α f_k − D^α
+        f_{k−1}|`` on the same neighbours; at order k, ``Λ̂_α max_j |r_j| / H^{|α|}``. NaN where the
+        target is not ok, at order k without the amplification indicator, and below the top
+        order at order 0."""
+        e = self._raw["error_estimate"]
+        if self._field is not None:
+            return e[:, self._field]
+        if self._single:
+            return e[:, 0]
+        return e
 
     @property
     def order_used(self) -> np.ndarray:

@@ -30,7 +30,7 @@ class Approximator:
         refine: bool,
         lower_order: bool,
         threads: int | None,
-        amplification: bool = False,
+        amplification: bool | None = None,
         lambda_max: float | None = None,
     ) -> None: ...
     @property

@@ -75,7 +75,7 @@ impl NativeApproximator {
 #[pymethods]
 impl NativeApproximator {
     #[new]
-    #[pyo3(signature = (positions, volumes, smoothing_lengths, kernel, order, h, neighbors, plain, rcond_min, refine, lower_order, threads, amplification=false, lambda_max=None))]
+    #[pyo3(signature = (positions, volumes, smoothing_lengths, kernel, order, h, neighbors, plain, rcond_min, refine, lower_order, threads, amplification=None, lambda_max=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -91,7 +91,7 @@ impl NativeApproximator {
         refine: bool,
         lower_order: bool,
         threads: Option<usize>,
-        amplification: bool,
+        amplification: Option<bool>,
         lambda_max: Option<f64>,
     ) -> PyResult<NativeApproximator> {
         let dim = positions.shape()[1];
@@ -134,7 +134,10 @@ impl NativeApproximator {
         if lower_order {
             config = config.fallback(Fallback::LowerOrder);
         }
-        config = config.amplification(amplification);
+        // `None`: the library's default (on where the path can compute it).
+        if let Some(on) = amplification {
+            config = config.amplification(on);
+        }
         if let Some(x) = lambda_max {
             config = config.lambda_max(x);
         }

@@ -19,6 +19,7 @@ const ARGUMENTS: &[(Param, &str)] = &[
     (Param::RcondMin, "rcond_min"),
     (Param::LambdaMax, "lambda_max"),
     (Param::Amplification, "amplification"),
+    (Param::FitRatioMax, "fit_ratio_max"),
     (Param::Derivatives, "derivs"),
     (Param::Refine, "refine"),
     (Param::Fallback, "fallback"),

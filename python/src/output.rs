@@ -18,6 +18,10 @@ pub struct Columns {
     derivatives: Vec<String>,
     /// `values[(t · fields + f) · derivatives + i]`.
     values: Vec<f64>,
+    /// The error estimates, laid out like `values` (NaN where there is none).
+    error_estimate: Vec<f64>,
+    /// The fit ratio per target (NaN where there is none).
+    fit_ratio: Vec<f64>,
     status: Vec<u8>,
     rcond: Vec<f64>,
     /// The amplification indicator `Λ̂` (NaN where it was not computed or no weights exist).
@@ -53,6 +57,7 @@ impl Columns {
         let mut status = Vec::with_capacity(targets);
         let mut rcond = Vec::with_capacity(targets);
         let mut lambda = Vec::with_capacity(targets);
+        let mut fit_ratio = Vec::with_capacity(targets);
         let mut order_used = Vec::with_capacity(targets);
         let mut neighbours = Vec::with_capacity(targets);
         let mut scale = Vec::with_capacity(targets);
@@ -60,16 +65,20 @@ impl Columns {
             status.push(status_code(eval.status(t)));
             rcond.push(eval.rcond(t).unwrap_or(f64::NAN));
             lambda.push(eval.lambda(t).unwrap_or(f64::NAN));
+            fit_ratio.push(eval.fit_ratio(t).unwrap_or(f64::NAN));
             order_used.push(i64::from(eval.order_used(t)));
             neighbours.push(eval.neighbour_count(t) as i64);
             scale.push(eval.scale(t));
         }
         let derivatives = derivative_names(eval.derivatives());
+        let error_estimate = eval.error_estimates();
         Columns {
             targets,
             fields,
             derivatives,
             values: eval.into_values(),
+            error_estimate,
+            fit_ratio,
             status,
             rcond,
             lambda,
@@ -95,7 +104,9 @@ impl Columns {
         d.set_item("values", PyArray1::from_vec(py, self.values).reshape(shape)?)?;
         d.set_item("status", PyArray1::from_vec(py, self.status))?;
         d.set_item("rcond", PyArray1::from_vec(py, self.rcond))?;
+        d.set_item("error_estimate", PyArray1::from_vec(py, self.error_estimate).reshape(shape)?)?;
         d.set_item("amplification", PyArray1::from_vec(py, self.lambda))?;
+        d.set_item("fit_ratio", PyArray1::from_vec(py, self.fit_ratio))?;
         d.set_item("order_used", PyArray1::from_vec(py, self.order_used))?;
         d.set_item("neighbors", PyArray1::from_vec(py, self.neighbours))?;
         d.set_item("scale", PyArray1::from_vec(py, self.scale))?;

@@ -81,9 +81,10 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
     if "order_used" in cli:
         assert np.array_equal(cli["order_used"], r.order_used)
         assert (r.order_used < options["order"]).any(), "the fallback rescued some target"
-    # The amplification indicator: only with --lambda/--lambda-max (amplification=/lambda_max=);
-    # without, the column is there and empty, and the array all NaN.
-    judged = options.get("amplification") or "lambda_max" in options
+    # The amplification indicator: on by default for the corrected method (issue 22), for plain
+    # SPH only when asked; where it is off the column is there and empty, and the array all NaN.
+    default = options.get("method", "corrected") == "corrected"
+    judged = options.get("amplification", default) or "lambda_max" in options
     assert same_bits(cli["lambda"], r.amplification), name
     assert np.isfinite(r.amplification).any() == bool(judged), name
     if "lambda_max" in options:

@@ -264,13 +264,17 @@ pub(super) fn send_back<C: Communicator>(
     let me = comm.rank() as usize;
     let (offsets, n) = (&targets.offsets, targets.handed_in);
     let width = n_fields * eval.derivatives.len();
-    const HEAD: usize = 7;
-    let mut outbox = Outbox::new(ranks, HEAD + width);
+    const HEAD: usize = 8;
+    // Per target: the head, its values, its error estimates.
+    let mut outbox = Outbox::new(ranks, HEAD + 2 * width);
     for (t, &g) in targets.returns.iter().enumerate() {
         let r = offsets.partition_point(|&o| o <= g) - 1;
         let o = &eval.outcomes[t];
         let status = Status::ALL.iter().position(|&s| s == o.status).expect("a status") as u64;
-        let flags = status | (o.rcond.is_some() as u64) << 8 | (o.lambda.is_some() as u64) << 9;
+        let flags = status
+            | (o.rcond.is_some() as u64) << 8
+            | (o.lambda.is_some() as u64) << 9
+            | (o.fit_ratio.is_some() as u64) << 10;
         let out = &mut outbox.to[r];
         out.extend([
             g - offsets[r],
@@ -280,20 +284,16 @@ pub(super) fn send_back<C: Communicator>(
             eval.scales[t].to_bits(),
             eval.neighbours[t] as u64,
             eval.order_used(t) as u64,
+            o.fit_ratio.unwrap_or(0.0).to_bits(),
         ]);
         out.extend(eval.values[t * width..(t + 1) * width].iter().map(|v| v.to_bits()));
+        out.extend(eval.estimates[t * width..(t + 1) * width].iter().map(|v| v.to_bits()));
     }
     let words = outbox.exchange(comm, stats)?;
-    let stride = HEAD + width;
+    let stride = HEAD + 2 * width;
     let mut values = vec![0.0; n * width];
-    let mut outcomes = vec![
-        Outcome {
-            status: Status::Ok,
-            rcond: None,
-            lambda: None,
-        };
-        n
-    ];
+    let mut estimates = vec![f64::NAN; n * width];
+    let mut outcomes = vec![Outcome::blank(); n];
     let mut scales = vec![0.0; n];
     let mut neighbours = vec![0u32; n];
     let mut order_used = vec![eval.order; n];
@@ -304,11 +304,15 @@ pub(super) fn send_back<C: Communicator>(
             status: Status::ALL[(r[1] & 0xff) as usize],
             rcond: (r[1] >> 8 & 1 == 1).then(|| f64::from_bits(r[2])),
             lambda: (r[1] >> 9 & 1 == 1).then(|| f64::from_bits(r[3])),
+            fit_ratio: (r[1] >> 10 & 1 == 1).then(|| f64::from_bits(r[7])),
         };
         scales[i] = f64::from_bits(r[4]);
         neighbours[i] = r[5] as u32;
         order_used[i] = r[6] as u32;
         for (v, &w) in values[i * width..(i + 1) * width].iter_mut().zip(&r[HEAD..]) {
+            *v = f64::from_bits(w);
+        }
+        for (v, &w) in estimates[i * width..(i + 1) * width].iter_mut().zip(&r[HEAD + width..]) {
             *v = f64::from_bits(w);
         }
         seen += 1;
@@ -317,7 +321,7 @@ pub(super) fn send_back<C: Communicator>(
     Ok(Evaluation::new(
         eval.derivatives.clone(),
         n_fields,
-        values,
+        (values, estimates),
         outcomes,
         scales,
         neighbours,

@@ -101,5 +101,13 @@ pub(super) fn empty_evaluation(dim: usize, config: &Config) -> Evaluation {
         Some(d) => d.clone(),
         None => crate::multi_index::up_to(dim, config.order),
     };
-    Evaluation::new(kept, 0, Vec::new(), Vec::new(), Vec::new(), Vec::new(), config.order)
+    Evaluation::new(
+        kept,
+        0,
+        (Vec::new(), Vec::new()),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        config.order,
+    )
 }

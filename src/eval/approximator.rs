@@ -118,7 +118,17 @@ impl<'p> Approximator<'p> {
         spec.rows = rows;
         spec.refine = config.refine;
         spec.lambda_max = config.lambda_max_for(&spec);
-        spec.amplification = config.amplification;
+        // On by default where the path can compute it and it judges a correction: the fast Gauss
+        // transform forms no weights (`Config::check` refused an explicit request), and plain SPH
+        // (whose weights are the kernel's rows) computes it only when asked.
+        let asked = config.amplification_asked || config.lambda_max.is_some();
+        spec.amplification = config.amplification
+            && match (config.backend, config.method) {
+                (Backend::FastGauss { .. }, _) => false,
+                (_, Method::PlainSph) => asked,
+                _ => true,
+            };
+        spec.fit_ratio_max = config.fit_ratio_max_or_default();
         let path = Path::of(&config, dim);
         // The pipeline runs generated code only; `Path::of` reads that off the configuration.
         debug_assert!(!matches!(path, Path::Pipeline { .. }) || spec.uses_generated_code());

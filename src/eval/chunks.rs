@@ -14,7 +14,7 @@ const CHUNK: usize = 256;
 type ChunkItem<'a> = (
     usize,
     (
-        ((&'a mut [Outcome], Option<&'a mut [f64]>), &'a mut [f64]),
+        ((&'a mut [Outcome], Option<(&'a mut [f64], &'a mut [f64])>), &'a mut [f64]),
         &'a mut [u32],
     ),
 );
@@ -29,12 +29,9 @@ pub(crate) fn per_target(
     let n = targets.len();
     let width = fields.len() * problem.spec.rows.len();
     let mut values = vec![0.0; n * width];
+    let mut estimates = vec![f64::NAN; n * width];
     let mut outcomes = vec![
-        Outcome {
-            status: crate::Status::Ok,
-            rcond: None,
-            lambda: None,
-        };
+        Outcome::blank();
         n
     ];
     let mut scales = vec![0.0; n];
@@ -43,13 +40,14 @@ pub(crate) fn per_target(
     let run_chunk = |(c, (((outs, vals), scs), cnts)): ChunkItem<'_>,
                      state: &mut (Workspace, Neighbourhood, GatherScratch)| {
         let (ws, nb, scratch) = state;
-        let mut empty: [f64; 0] = [];
-        let vals = vals.map_or(&mut empty[..], |v| v);
+        let (mut empty, mut none): ([f64; 0], [f64; 0]) = ([], []);
+        let (vals, ests) = vals.unwrap_or((&mut empty[..], &mut none[..]));
         for (i, outcome) in outs.iter_mut().enumerate() {
             let x = &targets[c * CHUNK + i];
             problem.gather(x, nb, scratch);
             let out = &mut vals[i * width..(i + 1) * width];
             *outcome = system::solve_checked(nb, problem.spec, fields, ws, out);
+            ests[i * width..(i + 1) * width].copy_from_slice(&ws.est);
             scs[i] = nb.scale;
             cnts[i] = nb.len() as u32;
         }
@@ -57,10 +55,14 @@ pub(crate) fn per_target(
         progress(total);
     };
     let init = || (Workspace::default(), Neighbourhood::default(), GatherScratch::default());
-    let val_chunks: Vec<Option<&mut [f64]>> = if width == 0 {
+    let val_chunks: Vec<Option<(&mut [f64], &mut [f64])>> = if width == 0 {
         (0..n.div_ceil(CHUNK)).map(|_| None).collect()
     } else {
-        values.chunks_mut(CHUNK * width).map(Some).collect()
+        values
+            .chunks_mut(CHUNK * width)
+            .zip(estimates.chunks_mut(CHUNK * width))
+            .map(Some)
+            .collect()
     };
     outcomes
         .par_chunks_mut(CHUNK)
@@ -72,7 +74,7 @@ pub(crate) fn per_target(
     Evaluation::new(
         problem.spec.kept(),
         fields.len(),
-        values,
+        (values, estimates),
         outcomes,
         scales,
         counts,

@@ -32,11 +32,22 @@ pub struct Config {
     /// judging it. Must be positive (the value row alone has `Λ̂ ≥ 1`: its weights sum to 1).
     pub lambda_max: Option<f64>,
     /// Compute the amplification indicator `Λ̂` at every target and judge it against
-    /// `lambda_max` (off by default: it costs about half an evaluation again, docs/performance.md,
-    /// "The amplification indicator"). Off, no target is judged by `Λ̂` and
-    /// [`Evaluation::lambda`](crate::Evaluation::lambda) is `None`.
-    /// [`Config::lambda_max`](Config::lambda_max()) turns it on.
+    /// `lambda_max` (on by default, where the path can compute it: the fast Gauss transform forms
+    /// no per-neighbour weights and leaves it off unless asked, which it refuses; its cost is in
+    /// docs/performance.md, "The amplification indicator"). Off
+    /// ([`Config::amplification`](Config::amplification())`(false)`), no target is judged by `Λ̂`,
+    /// [`Evaluation::lambda`](crate::Evaluation::lambda) is `None` and so is the error estimate
+    /// of the top-degree derivatives.
     pub amplification: bool,
+    /// Whether `amplification` was asked for ([`Config::amplification`](Config::amplification())
+    /// or [`Config::lambda_max`](Config::lambda_max())) rather than left at its default: a path
+    /// that cannot compute `Λ̂` refuses only a request.
+    pub(crate) amplification_asked: bool,
+    /// Targets whose fit ratio ([`Evaluation::fit_ratio`](crate::Evaluation::fit_ratio),
+    /// docs/method.md §12) is above this are [`crate::Status::UnstableStencil`]. `None` (the
+    /// default): [`system::DEFAULT_FIT_RATIO_MAX`]. Must be positive; `f64::INFINITY` judges
+    /// nothing.
+    pub fit_ratio_max: Option<f64>,
     /// The derivatives to keep (`None`: all up to `order`).
     pub derivatives: Option<Vec<MultiIndex>>,
     /// The columns the caller reads ([`crate::Request::columns`], [`Column::value`]; `None`: one
@@ -145,7 +156,9 @@ impl Config {
             backend: Backend::Auto,
             rcond_min: DEFAULT_RCOND_MIN,
             lambda_max: None,
-            amplification: false,
+            amplification: true,
+            amplification_asked: false,
+            fit_ratio_max: None,
             derivatives: None,
             columns: None,
             vectors: Vec::new(),
@@ -159,7 +172,19 @@ impl Config {
     /// See [`Config::amplification`](struct.Config.html#structfield.amplification).
     pub fn amplification(mut self, on: bool) -> Config {
         self.amplification = on;
+        self.amplification_asked = on;
         self
+    }
+
+    /// See [`Config::fit_ratio_max`](struct.Config.html#structfield.fit_ratio_max).
+    pub fn fit_ratio_max(mut self, fit_ratio_max: f64) -> Config {
+        self.fit_ratio_max = Some(fit_ratio_max);
+        self
+    }
+
+    /// The threshold on the fit ratio: the configured one or the default.
+    pub(crate) fn fit_ratio_max_or_default(&self) -> f64 {
+        self.fit_ratio_max.unwrap_or(system::DEFAULT_FIT_RATIO_MAX)
     }
 
     /// See [`Support`].
@@ -188,6 +213,7 @@ impl Config {
     pub fn lambda_max(mut self, lambda_max: f64) -> Config {
         self.lambda_max = Some(lambda_max);
         self.amplification = true;
+        self.amplification_asked = true;
         self
     }
 
@@ -224,7 +250,7 @@ impl Config {
 
     /// Every refusal that needs neither particles nor their dimension: the order (at most
     /// [`MAX_ORDER`], at most the kernel's smoothness), a fixed `h` finite and > 0, `rcond_min` in
-    /// [0, 1), `lambda_max` > 0, an adaptive support's growth and limit, vector columns without
+    /// [0, 1), `lambda_max` > 0, `fit_ratio_max` > 0, an adaptive support's growth and limit, vector columns without
     /// vectors, and what the fast-Gauss backend admits (tolerance, kernel, order, and none of the
     /// options it cannot serve). [`Approximator::new`](crate::Approximator::new) runs it first;
     /// [`Error::parameter`] names the culprit.
@@ -262,6 +288,11 @@ impl Config {
         {
             return Err(Error::BadLambdaThreshold { value });
         }
+        if let Some(value) = self.fit_ratio_max
+            && (value.is_nan() || value <= 0.0)
+        {
+            return Err(Error::BadFitRatioThreshold { value });
+        }
         if let Some(column) = self.vector_columns.first()
             && self.vectors.is_empty()
         {
@@ -298,13 +329,16 @@ impl Config {
         if self.method != Method::Corrected {
             return conflict(Param::Method, "plain SPH (it serves the corrected method)");
         }
-        if self.amplification {
+        if self.amplification && (self.amplification_asked || self.lambda_max.is_some()) {
             let with = if self.lambda_max.is_some() {
                 Param::LambdaMax
             } else {
                 Param::Amplification
             };
             return conflict(with, "the amplification indicator (it forms no per-neighbour weights)");
+        }
+        if self.fit_ratio_max.is_some() {
+            return conflict(Param::FitRatioMax, "the fit ratio (it forms no residuals at the neighbours)");
         }
         if self.refine != Refinement::None {
             return conflict(Param::Refine, "iterative refinement");

@@ -13,6 +13,8 @@ pub struct Evaluation {
     pub(crate) n_fields: usize,
     /// `values[(t * n_fields + f) * derivatives.len() + i]`; zero where the target failed.
     pub(crate) values: Vec<f64>,
+    /// The error estimate (docs/method.md §12), laid out like `values`; NaN where there is none.
+    pub(crate) estimates: Vec<f64>,
     pub(crate) outcomes: Vec<Outcome>,
     /// The scaling length `H` of each target (its smoothing length for fixed or adaptive `h`).
     pub(crate) scales: Vec<f64>,
@@ -25,23 +27,26 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
-    /// The one constructor: `values` is `(target, field, derivative)`-major, every target at
-    /// `order` (the lower-order fallback records its own orders afterwards).
+    /// The one constructor: `values` and the error estimates are `(target, field,
+    /// derivative)`-major (the estimates NaN where there is none), every target at `order` (the
+    /// lower-order fallback records its own orders afterwards).
     pub(crate) fn new(
         derivatives: Vec<MultiIndex>,
         n_fields: usize,
-        values: Vec<f64>,
+        (values, estimates): (Vec<f64>, Vec<f64>),
         outcomes: Vec<Outcome>,
         scales: Vec<f64>,
         neighbours: Vec<u32>,
         order: u32,
     ) -> Evaluation {
         debug_assert_eq!(values.len(), outcomes.len() * n_fields * derivatives.len());
+        debug_assert_eq!(estimates.len(), values.len());
         debug_assert!(scales.len() == outcomes.len() && neighbours.len() == outcomes.len());
         Evaluation {
             derivatives,
             n_fields,
             values,
+            estimates,
             outcomes,
             scales,
             neighbours,
@@ -96,6 +101,54 @@ impl Evaluation {
     /// [`crate::Config::amplification`](crate::Config#structfield.amplification) is on.
     pub fn lambda(&self, target: usize) -> Option<f64> {
         self.outcomes[target].lambda
+    }
+
+    /// The fit ratio of the target (docs/method.md §12, [`Outcome::fit_ratio`]): the
+    /// kernel-weighted RMS residual of the order-`k` fit at the neighbours over that of the
+    /// order-`(k−1)` fit on the same neighbours (each floored at the rounding level
+    /// `(n + 4M) ε κ₁ max_j|f_j|`), the largest over the fields. Below 1 where the higher order
+    /// fits its own data better; above [`crate::Config::fit_ratio_max`] the target is
+    /// [`Status::UnstableStencil`]. `None` at order 0, for plain SPH, on the fast Gauss path,
+    /// without fields and where the system was not solved.
+    pub fn fit_ratio(&self, target: usize) -> Option<f64> {
+        self.outcomes[target].fit_ratio
+    }
+
+    /// The error estimate of kept derivative `i` of `field` at `target`, in the derivative's
+    /// units (docs/method.md §12): for `|α| < k`, `|D^α f_k − D^α f_{k−1}|`, the difference of the
+    /// order-`k` result and the order-`(k−1)` one on the same neighbours, kernel and `h` (an
+    /// estimate of the lower order's error, so pessimistic for order `k` where the data are
+    /// smooth); for `|α| = k` (no lower-order twin), `Λ̂_α max_j |r_j| / H^{|α|}`, the row's
+    /// amplification times the largest residual of the order-`k` fit at the neighbours. `None`
+    /// where [`Evaluation::get`] is `None`, for plain SPH, for `|α| = k` where `Λ̂` is not computed
+    /// (it is off, or the fast Gauss path) and where the order-`(k−1)` block is singular.
+    /// docs/stability.md ("The error estimate") measures how often the true error is within 10×.
+    pub fn error_estimate(&self, target: usize, field: usize, i: usize) -> Option<f64> {
+        self.get(target, field, i)?;
+        let w = self.derivatives.len();
+        let e = self.estimates[(target * self.n_fields + field) * w + i];
+        e.is_finite().then_some(e)
+    }
+
+    /// [`Evaluation::error_estimate`] of `D^α f` of `field` at `target`, or `None` where `α` was
+    /// not kept or there is no estimate.
+    pub fn derivative_error_estimate(&self, target: usize, field: usize, alpha: MultiIndex) -> Option<f64> {
+        let i = self.derivatives.iter().position(|&a| a == alpha)?;
+        self.error_estimate(target, field, i)
+    }
+
+    /// Every error estimate as one array laid out like [`Evaluation::into_values`], NaN wherever
+    /// [`Evaluation::error_estimate`] is `None`.
+    pub fn error_estimates(&self) -> Vec<f64> {
+        let w = self.derivatives.len();
+        let mut all = self.estimates.clone();
+        for (k, e) in all.iter_mut().enumerate() {
+            let (target, i) = (k / (w * self.n_fields).max(1), k % w.max(1));
+            if self.get(target, 0, i).is_none() || !e.is_finite() {
+                *e = f64::NAN;
+            }
+        }
+        all
     }
 
     /// The scaling length `H` of the target's system.

@@ -13,7 +13,7 @@ use crate::status::Status;
 use rayon::prelude::*;
 
 /// One solved target: its index, outcome, sources seen and row of values.
-type Solved = (usize, Outcome, u32, Vec<f64>);
+type Solved = (usize, Outcome, u32, (Vec<f64>, Vec<f64>));
 
 /// Targets evaluated together (sorted by cell, so that they share clusters).
 const CHUNK: usize = 128;
@@ -75,13 +75,15 @@ pub(crate) fn evaluate(
                     .iter()
                     .enumerate()
                     .map(|(i, &t)| {
-                        let mut out = vec![0.0; width];
+                        let (mut out, mut est) = (vec![0.0; width], vec![f64::NAN; width]);
                         let mm = &moments[i * width_m..(i + 1) * width_m];
-                        let outcome = solve_one(&assembly, spec, mm.split_at(n_s), seen[i], h, &scales, &mut out);
+                        let outcome =
+                            solve_one(&assembly, spec, mm.split_at(n_s), seen[i], h, &scales, (&mut out, &mut est));
                         if !outcome.status.is_ok() {
                             out.fill(0.0);
+                            est.fill(f64::NAN);
                         }
-                        (t, outcome, seen[i].min(u32::MAX as usize) as u32, out)
+                        (t, outcome, seen[i].min(u32::MAX as usize) as u32, (out, est))
                     })
                     .collect();
                 let total = done.fetch_add(chunk.len(), std::sync::atomic::Ordering::Relaxed) + chunk.len();
@@ -90,15 +92,17 @@ pub(crate) fn evaluate(
             },
         )
         .collect();
-    for (t, outcome, count, row) in solved.into_iter().flatten() {
+    let mut estimates = vec![f64::NAN; values.len()];
+    for (t, outcome, count, (row, est)) in solved.into_iter().flatten() {
         outcomes[t] = outcome;
         counts[t] = count;
         values[t * width..(t + 1) * width].copy_from_slice(&row);
+        estimates[t * width..(t + 1) * width].copy_from_slice(&est);
     }
     Ok(Evaluation::new(
         spec.kept(),
         fields.len(),
-        values,
+        (values, estimates),
         outcomes,
         vec![h; n],
         counts,

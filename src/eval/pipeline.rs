@@ -12,6 +12,7 @@ use crate::kernel::Kernel;
 use crate::search::cells::SortedParticles;
 use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::fast::{Extra, as_rows, finish, gaussian_ratios, per_level};
+use crate::solve::post::{Recorder, Seen};
 use crate::solve::generated::{self, Pair, Source};
 use crate::solve::system::{FieldScale, Outcome, SystemSpec};
 use crate::status::Status;
@@ -317,12 +318,19 @@ struct Scratch {
     /// Kernel-derivative rows and residuals of [`finish`] (amplification indicator, refinement).
     w: Vec<f64>,
     r: Vec<f64>,
+    /// The neighbours as the assembly saw them, for the pass after the solve.
+    seen: Seen,
+    w_seen: Vec<f64>,
+    low: Vec<f64>,
+    /// One target's error estimate before it is written out.
+    est: Vec<f64>,
 }
 
 /// The output arrays, shared by the workers, each of which writes the entries of its own
 /// groups' targets only (through [`Output::write`]).
 struct Output<'a> {
     values: *mut f64,
+    estimates: *mut f64,
     outcomes: *mut Outcome,
     neighbours: *mut u32,
     width: usize,
@@ -335,11 +343,17 @@ struct Output<'a> {
 unsafe impl Sync for Output<'_> {}
 
 impl<'a> Output<'a> {
-    fn new(values: &'a mut [f64], outcomes: &'a mut [Outcome], neighbours: &'a mut [u32], width: usize) -> Output<'a> {
+    fn new(
+        (values, estimates): (&'a mut [f64], &'a mut [f64]),
+        outcomes: &'a mut [Outcome],
+        neighbours: &'a mut [u32],
+        width: usize,
+    ) -> Output<'a> {
         let len = outcomes.len();
-        assert!(neighbours.len() == len && values.len() == len * width);
+        assert!(neighbours.len() == len && values.len() == len * width && estimates.len() == values.len());
         Output {
             values: values.as_mut_ptr(),
+            estimates: estimates.as_mut_ptr(),
             outcomes: outcomes.as_mut_ptr(),
             neighbours: neighbours.as_mut_ptr(),
             width,
@@ -353,11 +367,16 @@ impl<'a> Output<'a> {
     /// # Safety
     /// No two calls, from any threads, may pass the same `t`: every target belongs to exactly
     /// one group (`grouped` is a permutation of the targets), and each group is run once.
-    unsafe fn write(&self, t: usize, values: &[f64], outcome: Outcome, neighbours: u32) {
-        assert!(t < self.len && values.len() == self.width, "target {t} of {}", self.len);
+    unsafe fn write(&self, t: usize, (values, estimates): (&[f64], &[f64]), outcome: Outcome, neighbours: u32) {
+        assert!(
+            t < self.len && values.len() == self.width && estimates.len() == self.width,
+            "target {t} of {}",
+            self.len
+        );
         // SAFETY: in bounds (checked above), and entry `t` is written by this call alone.
         unsafe {
             std::ptr::copy_nonoverlapping(values.as_ptr(), self.values.add(t * self.width), self.width);
+            std::ptr::copy_nonoverlapping(estimates.as_ptr(), self.estimates.add(t * self.width), self.width);
             self.outcomes.add(t).write(outcome);
             self.neighbours.add(t).write(neighbours);
         }
@@ -408,29 +427,49 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
             Around::screened(cand, *x, inv_h, &spec.kernel, limit)
         };
         scratch.row.resize(width, 0.0);
+        scratch.est.resize(width, 0.0);
         let values = &mut scratch.row[..];
         let mut a = [[0.0; M]; M];
         let b: &mut [[f64; M]] = as_rows(&mut scratch.b);
+        // The assembly's lanes are recorded as it reads them: the pass after the solve then
+        // runs over the real neighbours without evaluating the kernel again.
+        let recorder = Recorder::new::<D, G>(&around, &mut scratch.seen, nf);
         if proportional {
-            P::assemble_proportional::<I, Around<'_>>(&around, &gaussian_ratios::<G>(), &mut a, b, &mut scratch.t);
+            P::assemble_proportional::<I, _>(&recorder, &gaussian_ratios::<G>(), &mut a, b, &mut scratch.t);
         } else {
-            P::assemble_general::<I, Around<'_>>(&around, &mut a, b, &mut scratch.t);
+            P::assemble_general::<I, _>(&recorder, &mut a, b, &mut scratch.t);
         }
+        let seen = recorder.finish();
         let inside = around.count.get();
         let outcome = if inside < M {
+            scratch.est.fill(f64::NAN);
             Outcome::failed(Status::TooFewNeighbours, 0.0)
         } else {
             let extra = Extra {
                 w: &mut scratch.w,
+                w_seen: &mut scratch.w_seen,
                 r: &mut scratch.r,
+                low: &mut scratch.low,
+                est: &mut scratch.est,
             };
-            finish::<D, G, M, P, I, Around<'_>>(&around, &a, b, &cand.scales, spec, ctx.h, values, extra)
+            let n_seen = inside;
+            finish::<D, G, M, P, I, Around<'_>, Seen>(
+                (&around, &*seen, n_seen),
+                &a,
+                b,
+                &cand.scales,
+                spec,
+                ctx.h,
+                values,
+                extra,
+            )
         };
         if !outcome.status.is_ok() {
             values.fill(0.0);
+            scratch.est.fill(f64::NAN);
         }
         // SAFETY: `t` is one of this group's members, and no other group has it.
-        unsafe { out.write(t as usize, values, outcome, inside as u32) };
+        unsafe { out.write(t as usize, (values, &scratch.est), outcome, inside as u32) };
     }
 }
 
@@ -502,15 +541,12 @@ pub(crate) fn evaluate(
     // Each group writes its targets' entries in place: the output is the only copy.
     let mut values = vec![0.0; n * width];
     let mut outcomes = vec![
-        Outcome {
-            status: Status::Ok,
-            rcond: None,
-            lambda: None,
-        };
+        Outcome::blank();
         n
     ];
+    let mut estimates = vec![f64::NAN; n * width];
     let mut neighbours = vec![0u32; n];
-    let out = Output::new(&mut values, &mut outcomes, &mut neighbours, width);
+    let out = Output::new((&mut values, &mut estimates), &mut outcomes, &mut neighbours, width);
     let done = std::sync::atomic::AtomicUsize::new(0);
     groups.par_chunks(64).for_each_init(Scratch::default, |scratch, chunk| {
         for &(a, b) in chunk {
@@ -530,7 +566,7 @@ pub(crate) fn evaluate(
     Some(Evaluation::new(
         spec.kept(),
         fields.len(),
-        values,
+        (values, estimates),
         outcomes,
         vec![h; n],
         neighbours,

@@ -219,6 +219,14 @@ impl Column {
         let first = eval.derivative(target, field, parts.next()?)?;
         parts.try_fold(first, |s, a| Some(s + eval.derivative(target, field, a)?))
     }
+
+    /// The error estimate of [`Column::value`] (docs/method.md §12): the sum of its parts'
+    /// [`Evaluation::error_estimate`]s, or `None` where a part has none.
+    pub fn error_estimate(self, eval: &Evaluation, dim: usize, target: usize, field: usize) -> Option<f64> {
+        self.parts(dim)
+            .into_iter()
+            .try_fold(0.0, |s, a| Some(s + eval.derivative_error_estimate(target, field, a)?))
+    }
 }
 
 /// A vector field: `dim` of the fields passed to one evaluation, its components along x, y, z
@@ -399,6 +407,18 @@ impl VectorColumn {
     /// has no such target: it is `non_finite` instead).
     pub fn value(self, eval: &Evaluation, dim: usize, target: usize, vector: &Vector) -> Option<f64> {
         self.sum(eval, dim, target, vector).filter(|v| v.is_finite())
+    }
+
+    /// The error estimate of [`VectorColumn::value`] (docs/method.md §12): `Σ |coefficient|` times
+    /// each term's [`Evaluation::error_estimate`], or `None` where a term has none.
+    pub fn error_estimate(self, eval: &Evaluation, dim: usize, target: usize, vector: &Vector) -> Option<f64> {
+        self.terms(dim).into_iter().try_fold(0.0, |s, (c, alpha, coefficient)| {
+            let field = *vector.components.get(c)?;
+            if field >= eval.n_fields() || target >= eval.len() {
+                return None;
+            }
+            Some(s + coefficient.abs() * eval.derivative_error_estimate(target, field, alpha)?)
+        })
     }
 }
 

@@ -33,7 +33,7 @@ pub(crate) fn grow_support(problem: Problem<'_>, eval: &mut Evaluation, targets:
     let width = fields.len() * problem.spec.rows.len();
     let support = problem.spec.kernel.support_radius();
     let init = || (Workspace::default(), Neighbourhood::default(), GatherScratch::default());
-    let cured: Vec<(usize, Outcome, Vec<f64>, f64, u32)> = failed
+    let cured: Vec<(usize, Outcome, (Vec<f64>, Vec<f64>), f64, u32)> = failed
         .par_iter()
         .map_init(init, |(ws, nb, scratch), &t| {
             // The target's own h: the fixed one, or the adaptive one its neighbours gave.
@@ -56,16 +56,17 @@ pub(crate) fn grow_support(problem: Problem<'_>, eval: &mut Evaluation, targets:
                 neighbourhood::gather(problem.particles, support, smoothing, &targets[t], nb, scratch);
                 let outcome = system::solve_checked(nb, problem.spec, fields, ws, &mut out);
                 if outcome.status.is_ok() {
-                    return Some((t, outcome, out, nb.scale, nb.len() as u32));
+                    return Some((t, outcome, (out, ws.est.clone()), nb.scale, nb.len() as u32));
                 }
             }
             None
         })
         .flatten()
         .collect();
-    for (t, outcome, row, scale, count) in cured {
+    for (t, outcome, (row, est), scale, count) in cured {
         eval.outcomes[t] = outcome;
         eval.values[t * width..(t + 1) * width].copy_from_slice(&row);
+        eval.estimates[t * width..(t + 1) * width].copy_from_slice(&est);
         eval.scales[t] = scale;
         eval.neighbours[t] = count;
     }
@@ -103,6 +104,7 @@ pub(crate) fn lower_order(problem: Problem<'_>, eval: &mut Evaluation, targets: 
             spec.rcond_min = problem.spec.rcond_min;
             spec.lambda_max = problem.config.lambda_max_for(&spec);
             spec.amplification = problem.spec.amplification;
+            spec.fit_ratio_max = problem.spec.fit_ratio_max;
             spec.refine = problem.spec.refine;
             spec.rows = rows;
             Some((k, spec, positions))
@@ -117,7 +119,7 @@ pub(crate) fn lower_order(problem: Problem<'_>, eval: &mut Evaluation, targets: 
             Vec::new(),
         )
     };
-    let rescued: Vec<(usize, u32, Outcome, Vec<f64>)> = failed
+    let rescued: Vec<(usize, u32, Outcome, (Vec<f64>, Vec<f64>))> = failed
         .par_iter()
         .map_init(init, |(ws, nb, scratch, out), &t| {
             problem.gather(&targets[t], nb, scratch);
@@ -128,12 +130,14 @@ pub(crate) fn lower_order(problem: Problem<'_>, eval: &mut Evaluation, targets: 
                 if outcome.status.is_ok() {
                     // Derivatives above order k stay 0 and are never shown (`Evaluation::get`).
                     let mut row = vec![0.0; nf * width];
+                    let mut est = vec![f64::NAN; nf * width];
                     for f in 0..nf {
                         for (i, &p) in positions.iter().enumerate() {
                             row[f * width + p] = out[f * spec.rows.len() + i];
+                            est[f * width + p] = ws.est[f * spec.rows.len() + i];
                         }
                     }
-                    return Some((t, *k, outcome, row));
+                    return Some((t, *k, outcome, (row, est)));
                 }
             }
             None
@@ -146,9 +150,10 @@ pub(crate) fn lower_order(problem: Problem<'_>, eval: &mut Evaluation, targets: 
     let order_used = eval
         .order_used
         .get_or_insert_with(|| vec![problem.config.order; targets.len()]);
-    for (t, k, outcome, row) in rescued {
+    for (t, k, outcome, (row, est)) in rescued {
         order_used[t] = k;
         eval.outcomes[t] = outcome;
         eval.values[t * nf * width..(t + 1) * nf * width].copy_from_slice(&row);
+        eval.estimates[t * nf * width..(t + 1) * nf * width].copy_from_slice(&est);
     }
 }

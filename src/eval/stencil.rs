@@ -186,7 +186,12 @@ impl Stencils {
         Ok(Evaluation::new(
             self.derivatives.clone(),
             nf,
-            values,
+            // Weights applied to data carry no error estimate (the fit at the data needs the
+            // solve): NaN, `Evaluation::error_estimate` is `None`.
+            {
+                let none = vec![f64::NAN; values.len()];
+                (values, none)
+            },
             outcomes,
             self.scales.clone(),
             self.offsets.windows(2).map(|w| (w[1] - w[0]) as u32).collect(),

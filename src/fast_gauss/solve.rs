@@ -82,7 +82,7 @@ pub(crate) fn solve_one(
     seen: usize,
     h: f64,
     scales: &[FieldScale],
-    out: &mut [f64],
+    (out, est): (&mut [f64], &mut [f64]),
 ) -> Outcome {
     let m = assembly.m;
     let a = DMatrix::from_fn(m, m, |r, c| {
@@ -95,6 +95,11 @@ pub(crate) fn solve_one(
         Ok(rcond) => rcond,
         Err(outcome) => return outcome,
     };
+    // The order-(k−1) system, the leading block (docs/method.md §12): the error estimate of the
+    // derivatives below the top degree. The transform forms no weights, so the top degree has
+    // none (no Λ̂) and there is no fit at the data.
+    let m1 = assembly.degrees.iter().filter(|&&d| d < spec.order).count();
+    let lower = (m1 > 0).then(|| a.view((0, 0), (m1, m1)).into_owned().lu());
     let lu = a.lu();
     let nrows = spec.rows.len();
     for (f, scale) in scales.iter().enumerate() {
@@ -105,8 +110,14 @@ pub(crate) fn solve_one(
         let Some(c) = lu.solve(&b) else {
             return Outcome::failed(Status::IllConditioned, 0.0);
         };
+        let low = lower.as_ref().and_then(|l| l.solve(&b.rows(0, m1).into_owned()));
         for (i, &r) in spec.rows.iter().enumerate() {
             out[f * nrows + i] = rescale(c[r], scale.up, h, assembly.degrees[r]);
+            if let Some(low) = &low
+                && assembly.degrees[r] < spec.order
+            {
+                est[f * nrows + i] = rescale((c[r] - low[r]).abs(), scale.up, h, assembly.degrees[r]);
+            }
         }
     }
     finite_or_fail(out, Some(rcond))

@@ -49,6 +49,7 @@ pub(crate) fn finite_or_fail(out: &[f64], rcond: Option<f64>) -> Outcome {
             status: Status::Ok,
             rcond,
             lambda: None,
+            fit_ratio: None,
         }
     } else {
         Outcome::failed(Status::NonFinite, rcond.unwrap_or(0.0))

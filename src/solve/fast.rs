@@ -11,6 +11,7 @@ use crate::simd::{self, Isa, LANES, Lanes, WithIsa};
 use crate::solve::batch::Batch;
 use crate::solve::conditioning::{DATA_STEPS, FieldScale, finite_or_fail, rescale, unscale, worst};
 use crate::solve::generated::{self, Pair, Source};
+use crate::solve::post;
 use crate::solve::refine::{self, Refinement};
 use crate::solve::spec::{Method, Outcome, SystemSpec};
 use crate::solve::workspace::Workspace;
@@ -267,6 +268,8 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
     } = job;
     let (inside, uniform_h) = fill_batch::<I::V>(nb, &spec.kernel, spec.order, &mut ws.batch);
     gather_fields::<I::V>(&mut ws.batch, fields, &mut ws.scales);
+    ws.est.clear();
+    ws.est.resize(out.len(), f64::NAN);
     let batch = &ws.batch;
     let h = nb.scale;
     let degrees = degrees(&P::MULTI_INDICES);
@@ -310,38 +313,27 @@ fn solve_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>
     }
     let extra = Extra {
         w: &mut ws.w,
+        w_seen: &mut ws.w_seen,
         r: &mut ws.r,
+        low: &mut ws.low,
+        est: &mut ws.est,
     };
-    finish::<D, G, M, P, I, Batch>(batch, &a, b, &ws.scales, spec, h, out, extra)
+    finish::<D, G, M, P, I, Batch, Batch>((batch, batch, batch.len()), &a, b, &ws.scales, spec, h, out, extra)
 }
 
-/// Buffers of [`finish`] for the kernel-derivative rows `W` (the amplification indicator and
-/// refinement against the data) and the residuals at the neighbours.
+/// Buffers of [`finish`]: the kernel-derivative rows `W` of the source (refinement against the
+/// data) and of the seen neighbours (the amplification indicator), the residuals at the
+/// neighbours, the order-`(k−1)` solutions, and where the error estimate goes (laid out like the
+/// values; empty: not wanted).
 pub(crate) struct Extra<'a> {
     pub w: &'a mut Vec<f64>,
+    pub w_seen: &'a mut Vec<f64>,
     pub r: &'a mut Vec<f64>,
+    pub low: &'a mut Vec<f64>,
+    pub est: &'a mut [f64],
 }
 
-/// `Λ̂ = max_α Σ_j |Σ_r (Â⁻¹)_{αr} W_{rj}|` over the kept rows `α` (docs/method.md §10): the
-/// scaled amplification of the stencil, lane by lane over the neighbours (`W` row-major with
-/// stride `stride`; padding lanes hold zeros and add nothing). A NaN anywhere is kept.
-#[inline(always)]
-fn amplification<I: Isa, const M: usize>(inverse: &[[f64; M]; M], w: &[f64], stride: usize, rows: &[usize]) -> f64 {
-    let mut acc = [I::V::ZERO; M];
-    for c in (0..stride).step_by(LANES) {
-        let wc: [I::V; M] = std::array::from_fn(|r| I::V::load(&w[r * stride + c..]));
-        for (k, &alpha) in rows.iter().enumerate() {
-            let mut phi = I::V::ZERO;
-            for (coef, wr) in inverse[alpha].iter().zip(&wc) {
-                phi = I::fma(I::V::splat(*coef), *wr, phi);
-            }
-            acc[k] = acc[k] + phi.abs();
-        }
-    }
-    worst(acc[..rows.len()].iter().map(|v| v.sum()))
-}
-
-/// [`amplification`] for plain SPH, whose weights are the rows themselves: `max_α Σ_j |W_{αj}|`.
+/// The amplification indicator for plain SPH, whose weights are the rows themselves: `max_α Σ_j |W_{αj}|`.
 #[inline(always)]
 fn amplification_plain<I: Isa>(w: &[f64], stride: usize, rows: &[usize]) -> f64 {
     worst(rows.iter().map(|&r| {
@@ -429,12 +421,22 @@ fn correct_against_data<const D: usize, const G: usize, const M: usize, P: Pair<
 
 /// Factors `Â`, checks its condition and (where asked) its amplification, solves for every
 /// right-hand side in `b` and writes the kept derivatives, unscaled (docs/method.md §4), into
-/// `out` (`rows` per field). `src` is where the system came from: the amplification indicator
-/// and refinement against the data read the neighbours again.
+/// `out` (`rows` per field), then the error estimate (§12) into `extra.est` and the fit ratio into
+/// the outcome. `src` is where the system came from (refinement against the data reads it
+/// again); `seen` holds its `n_seen` real neighbours as the assembly saw them, for the pass after
+/// the solve (the amplification indicator and the fit at the data).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I: Isa, S: Source<D, G>>(
-    src: &S,
+pub(crate) fn finish<
+    const D: usize,
+    const G: usize,
+    const M: usize,
+    P: Pair<D, G, M>,
+    I: Isa,
+    S: Source<D, G>,
+    R: Source<D, G>,
+>(
+    (src, seen, n_seen): (&S, &R, usize),
     a: &[[f64; M]; M],
     b: &mut [[f64; M]],
     scales: &[FieldScale],
@@ -445,18 +447,21 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
 ) -> Outcome {
     let degrees = degrees(&P::MULTI_INDICES);
     let nrows = spec.rows.len();
+    extra.est.fill(f64::NAN);
     let fac = match factor::<D, G, M, P, I>(a, spec.rcond_min) {
         Ok(f) => f,
         Err(o) => return o,
     };
-    let need_w = spec.amplification || spec.refine == Refinement::Data;
-    if need_w {
+    if spec.refine == Refinement::Data {
         extra.w.resize(M * src.padded(), 0.0);
         P::weights::<I, S>(src, extra.w);
     }
-    let lambda = spec
-        .amplification
-        .then(|| amplification::<I, M>(&fac.inverse, extra.w, src.padded(), &spec.rows));
+    let lambda_rows = spec.amplification.then(|| {
+        extra.w_seen.resize(M * seen.padded(), 0.0);
+        P::weights::<I, R>(seen, extra.w_seen);
+        post::amplification_rows::<I, M>(&fac.inverse, extra.w_seen, seen.padded(), &spec.rows)
+    });
+    let lambda = lambda_rows.map(|l| worst(l[..nrows].iter().copied()));
     if let Some(l) = lambda
         && (l.is_nan() || l > spec.lambda_max)
     {
@@ -464,8 +469,13 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
             status: Status::UnstableStencil,
             rcond: Some(fac.rcond),
             lambda,
+            fit_ratio: None,
         };
     }
+    // The order-(k−1) right-hand sides: the leading part of each b̂, before the solve overwrites it.
+    extra.low.resize(b.len() * M, 0.0);
+    let low: &mut [[f64; M]] = as_rows(extra.low);
+    low.copy_from_slice(b);
     for (f, (rhs, scale)) in b.iter_mut().zip(scales).enumerate() {
         match spec.refine {
             Refinement::None => P::lu_solve(&fac.lu, &fac.piv, rhs),
@@ -488,7 +498,44 @@ pub(crate) fn finish<const D: usize, const G: usize, const M: usize, P: Pair<D, 
             out[f * nrows + i] = rescale(rhs[r], scale.up, h, degrees[r]);
         }
     }
-    finite_or_fail(out, Some(fac.rcond)).with_lambda(lambda)
+    let m1 = degrees.iter().filter(|&&d| d < spec.order).count();
+    let lower = m1 > 0 && post::lower_solve(a, m1, low);
+    // The rounding level of a fit, relative to max |f_j| (docs/method.md §12).
+    let floor = (n_seen + 4 * M) as f64 * f64::EPSILON / fac.rcond;
+    let mut fit_ratio = None;
+    for (f, scale) in scales.iter().enumerate() {
+        let used = if lower { m1 } else { 0 };
+        let fit = post::fit::<I, D, G, M, R>(seen, f, &P::MULTI_INDICES, &b[f], &low[f], used);
+        if lower {
+            let q = fit.ratio(floor * fit.max_f);
+            fit_ratio = Some(worst([fit_ratio.unwrap_or(0.0), q].into_iter()));
+        }
+        if extra.est.is_empty() {
+            continue;
+        }
+        for (i, &r) in spec.rows.iter().enumerate() {
+            let e = if degrees[r] < spec.order {
+                if lower { (b[f][r] - low[f][r]).abs() } else { f64::NAN }
+            } else {
+                lambda_rows.map_or(f64::NAN, |l| l[i] * fit.max_high)
+            };
+            extra.est[f * nrows + i] = rescale(e, scale.up, h, degrees[r]);
+        }
+    }
+    let outcome = Outcome {
+        fit_ratio,
+        ..finite_or_fail(out, Some(fac.rcond)).with_lambda(lambda)
+    };
+    if outcome.status.is_ok()
+        && let Some(q) = fit_ratio
+        && (q.is_nan() || q > spec.fit_ratio_max)
+    {
+        return Outcome {
+            status: Status::UnstableStencil,
+            ..outcome
+        };
+    }
+    outcome
 }
 
 /// Views a flat buffer of `n · M` values as `n` rows of `M`.
@@ -573,6 +620,7 @@ fn stencil_target<const D: usize, const G: usize, const M: usize, P: Pair<D, G, 
             status: Status::UnstableStencil,
             rcond: Some(fac.rcond),
             lambda,
+            fit_ratio: None,
         };
     }
     finite_or_fail(weights, Some(fac.rcond)).with_lambda(lambda)

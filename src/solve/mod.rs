@@ -9,7 +9,7 @@
 //! Imports the foundation, the SIMD layer and neighbour search, never evaluation or audit.
 //!
 //! Inside, the files import one way: `system.rs` (validation, choice of path, the public
-//! re-exports) → `fast.rs` (→ `batch.rs`, `generated/`) and `reference.rs` → the shared
+//! re-exports) → `fast.rs` (→ `post.rs`, the pass after the solve, → `batch.rs`, `generated/`) and `reference.rs` → the shared
 //! `spec.rs` (what to compute, the outcome), `conditioning.rs` (scaling, the finite check,
 //! refinement steps), `workspace.rs`, `refine.rs`, `lu.rs`. The reference path, the oracle,
 //! imports nothing of the generated path it checks.
@@ -18,6 +18,7 @@ pub(crate) mod batch;
 pub(crate) mod conditioning;
 pub(crate) mod fast;
 pub(crate) mod generated;
+pub(crate) mod post;
 pub mod lu;
 pub mod reference;
 pub mod refine;

@@ -86,21 +86,38 @@ fn amplification(phi: &DMatrix<f64>, rows: &[usize]) -> f64 {
     worst(rows.iter().map(|&r| phi.row(r).iter().map(|v| v.abs()).sum()))
 }
 
-/// The kept-row amplification of the scaled system, and whether it passes the threshold; `None`
-/// when the spec does not ask for it.
-fn amplification_check(spec: &SystemSpec, a: &DMatrix<f64>, w: &DMatrix<f64>) -> Result<Option<f64>, Option<f64>> {
-    if !spec.amplification {
-        return Ok(None);
+/// `Λ̂_α` of each kept row of the scaled system (`rows` order), or NaN where `Â` has no inverse.
+fn amplification_rows(a: &DMatrix<f64>, w: &DMatrix<f64>, rows: &[usize]) -> Vec<f64> {
+    match a.clone().lu().try_inverse() {
+        Some(inv) => {
+            let phi = inv * w;
+            rows.iter().map(|&r| phi.row(r).iter().map(|v| v.abs()).sum()).collect()
+        }
+        None => vec![f64::NAN; rows.len()],
     }
-    let lambda = match a.clone().lu().try_inverse() {
-        Some(inv) => amplification(&(inv * w), &spec.rows),
-        None => f64::NAN,
-    };
-    if lambda <= spec.lambda_max {
-        Ok(Some(lambda))
-    } else {
-        Err(Some(lambda))
+}
+
+/// The fit at the data of one field (docs/method.md §12), as on the generated path
+/// (`post::fit`): over the neighbours with some nonzero kernel-derivative row, the
+/// `|W_{0j}|`-weighted sums of squared residuals of the order-`k` solution `c` and of the
+/// order-`(k−1)` one `low`, the total weight, `max_j |r_j|` and `max_j |f_j|`.
+fn fit(w: &DMatrix<f64>, v: &DMatrix<f64>, fv: &DVector<f64>, c: &DVector<f64>, low: Option<&DVector<f64>>) -> [f64; 6] {
+    let (mut high, mut lo, mut weight, mut max_high, mut max_f, mut n) = (0.0, 0.0, 0.0, 0.0f64, 0.0f64, 0.0);
+    for j in 0..w.ncols() {
+        if w.column(j).iter().all(|&x| x == 0.0) {
+            continue;
+        }
+        let g = w[(0, j)].abs();
+        let rh = fv[j] - (0..c.len()).map(|i| v[(j, i)] * c[i]).sum::<f64>();
+        let rl = low.map_or(0.0, |l| fv[j] - (0..l.len()).map(|i| v[(j, i)] * l[i]).sum::<f64>());
+        high += g * rh * rh;
+        lo += g * rl * rl;
+        weight += g;
+        max_high = max_high.max(rh.abs());
+        max_f = max_f.max(fv[j].abs());
+        n += 1.0;
     }
+    [high, lo, weight, max_high, max_f, n]
 }
 
 /// `y^α/α!` of every neighbour and unknown: the `n × M` matrix `V` of docs/method.md §3.
@@ -128,7 +145,10 @@ pub(crate) fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Resul
     Ok(rcond)
 }
 
-pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], out: &mut [f64]) -> Outcome {
+/// One target's derivatives (and, unless `est` is empty, the error estimate laid out like
+/// them, NaN where there is none; docs/method.md §12).
+pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], out: &mut [f64], est: &mut [f64]) -> Outcome {
+    est.fill(f64::NAN);
     let (a, w, inside) = assemble(nb, &spec.kernel, spec.order);
     let deg = degrees(nb.dim, spec.order);
     let nrows = spec.rows.len();
@@ -151,26 +171,32 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
         Ok(r) => r,
         Err(o) => return o,
     };
-    let lambda = match amplification_check(spec, &a, &w) {
-        Ok(l) => l,
-        Err(lambda) => {
-            return Outcome {
-                status: Status::UnstableStencil,
-                rcond: Some(rcond),
-                lambda,
-            };
-        }
-    };
+    let lambda_rows = spec.amplification.then(|| amplification_rows(&a, &w, &spec.rows));
+    let lambda = lambda_rows.as_ref().map(|l| worst(l.iter().copied()));
+    if let Some(l) = lambda
+        && (l.is_nan() || l > spec.lambda_max)
+    {
+        return Outcome {
+            status: Status::UnstableStencil,
+            rcond: Some(rcond),
+            lambda,
+            fit_ratio: None,
+        };
+    }
     let m = a.nrows();
     let lu = a.clone().lu();
-    let v = (spec.refine == Refinement::Data).then(|| vandermonde(nb, spec.order));
+    let v = vandermonde(nb, spec.order);
+    // The order-(k−1) system: the leading block of Â (the multi-indices are sorted by degree).
+    let m1 = deg.iter().filter(|&&d| d < spec.order).count();
+    let lower = (m1 > 0).then(|| a.view((0, 0), (m1, m1)).into_owned().lu());
+    let mut fit_ratio: Option<f64> = None;
     for (f, field) in fields.iter().enumerate() {
         let (fv, scale) = field_vector(nb, field);
         let b = &w * &fv;
         let Some(mut c) = lu.solve(&b) else {
             return Outcome::failed(Status::IllConditioned, 0.0);
         };
-        if let Some(v) = &v {
+        if spec.refine == Refinement::Data {
             // Refinement against the data (as on the generated path, `fast::correct_against_data`):
             // r_j = f_j − Σ_α ĉ_α y_j^α/α! in twice the working precision, projected like the
             // data, solved with the same factors, while the correction shrinks.
@@ -205,8 +231,40 @@ pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ou
         for (i, &r) in spec.rows.iter().enumerate() {
             out[f * nrows + i] = rescale(c[r], scale.up, nb.scale, deg[r]);
         }
+        let low = lower.as_ref().and_then(|l| l.solve(&b.rows(0, m1).into_owned()));
+        let [high, lo, weight, max_high, max_f, seen] = fit(&w, &v, &fv, &c, low.as_ref());
+        if low.is_some() {
+            let rms = |s: f64| if weight > 0.0 { (s / weight).sqrt() } else { 0.0 };
+            let fl = (seen + 4.0 * m as f64) * f64::EPSILON / rcond * max_f;
+            let q = rms(high).max(fl) / rms(lo).max(fl);
+            fit_ratio = Some(worst([fit_ratio.unwrap_or(0.0), q].into_iter()));
+        }
+        if est.is_empty() {
+            continue;
+        }
+        for (i, &r) in spec.rows.iter().enumerate() {
+            let e = if deg[r] < spec.order {
+                low.as_ref().map_or(f64::NAN, |l| (c[r] - l[r]).abs())
+            } else {
+                lambda_rows.as_ref().map_or(f64::NAN, |l| l[i] * max_high)
+            };
+            est[f * nrows + i] = rescale(e, scale.up, nb.scale, deg[r]);
+        }
     }
-    finite_or_fail(out, Some(rcond)).with_lambda(lambda)
+    let outcome = Outcome {
+        fit_ratio,
+        ..finite_or_fail(out, Some(rcond)).with_lambda(lambda)
+    };
+    if outcome.status.is_ok()
+        && let Some(q) = fit_ratio
+        && (q.is_nan() || q > spec.fit_ratio_max)
+    {
+        return Outcome {
+            status: Status::UnstableStencil,
+            ..outcome
+        };
+    }
+    outcome
 }
 
 pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]) -> Outcome {
@@ -242,6 +300,7 @@ pub(crate) fn stencil(nb: &Neighbourhood, spec: &SystemSpec, weights: &mut [f64]
             status: Status::UnstableStencil,
             rcond: Some(rcond),
             lambda,
+            fit_ratio: None,
         };
     }
     for (i, &r) in spec.rows.iter().enumerate() {

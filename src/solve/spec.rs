@@ -47,6 +47,10 @@ pub fn default_lambda_max(highest_order: u32) -> f64 {
     10f64.powi(highest_order as i32 + 1)
 }
 
+/// Default threshold on the fit ratio ([`Outcome::fit_ratio`]): `f64::INFINITY`, no target is
+/// judged by it (docs/stability.md, "The error estimate").
+pub const DEFAULT_FIT_RATIO_MAX: f64 = f64::INFINITY;
+
 /// What to compute at each target.
 #[derive(Clone, Debug)]
 pub struct SystemSpec {
@@ -63,12 +67,15 @@ pub struct SystemSpec {
     /// ignores it.
     pub refine: Refinement,
     /// Compute the amplification indicator `Λ̂` of every solved target ([`Outcome::lambda`]) and
-    /// judge it against `lambda_max` (off by default: it costs about half an evaluation again,
-    /// docs/performance.md).
+    /// judge it against `lambda_max` (on by default; docs/performance.md, "The amplification
+    /// indicator", for its cost).
     pub amplification: bool,
     /// Targets with `Λ̂ > lambda_max` are [`Status::UnstableStencil`] (`f64::INFINITY`: never;
     /// only checked where `amplification` is on).
     pub lambda_max: f64,
+    /// Targets whose fit ratio ([`Outcome::fit_ratio`]) is above this are
+    /// [`Status::UnstableStencil`] (`f64::INFINITY`, the default: never).
+    pub fit_ratio_max: f64,
 }
 
 impl SystemSpec {
@@ -83,8 +90,9 @@ impl SystemSpec {
             rcond_min: DEFAULT_RCOND_MIN,
             rows: (0..m).collect(),
             refine: Refinement::None,
-            amplification: false,
+            amplification: true,
             lambda_max: default_lambda_max(order),
+            fit_ratio_max: DEFAULT_FIT_RATIO_MAX,
         }
     }
 
@@ -114,6 +122,14 @@ pub struct Outcome {
     /// [`SystemSpec::amplification`] is on and the weights exist (the system was solved, or plain
     /// SPH); `None` otherwise.
     pub lambda: Option<f64>,
+    /// The fit at the data (docs/method.md §12): the kernel-weighted RMS of the order-`k`
+    /// residuals `r_j = f_j − Σ_α ĉ_α y_j^α/α!` at the neighbours over that of the order-`(k−1)`
+    /// fit on the same neighbours, each floored at the rounding level
+    /// `(n + 4M) ε κ₁(Â) max_j |f_j|`, the largest over the fields. Below 1 where the higher order
+    /// fits its own data better (smooth data, a stable stencil). `None` at order 0, for plain SPH,
+    /// the fast Gauss transform (no per-neighbour pass), without fields, or where the system was
+    /// not solved.
+    pub fit_ratio: Option<f64>,
 }
 
 impl Outcome {
@@ -122,6 +138,17 @@ impl Outcome {
             status,
             rcond: Some(rcond),
             lambda: None,
+            fit_ratio: None,
+        }
+    }
+
+    /// An ok outcome with nothing measured yet (the value arrays are filled before the solves).
+    pub(crate) const fn blank() -> Outcome {
+        Outcome {
+            status: Status::Ok,
+            rcond: None,
+            lambda: None,
+            fit_ratio: None,
         }
     }
 

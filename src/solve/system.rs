@@ -10,7 +10,9 @@ use crate::solve::{fast, reference};
 use crate::status::Status;
 
 pub(crate) use crate::solve::conditioning::{FieldScale, finite_or_fail, rescale};
-pub use crate::solve::spec::{Backend, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, default_lambda_max};
+pub use crate::solve::spec::{
+    Backend, DEFAULT_FIT_RATIO_MAX, DEFAULT_RCOND_MIN, Method, Outcome, SystemSpec, default_lambda_max,
+};
 pub use crate::solve::workspace::Workspace;
 
 impl SystemSpec {
@@ -66,10 +68,13 @@ impl WithIsa for NeighboursValid<'_> {
 
 /// Derivatives of several fields at one target: `out[f * rows + i]` is kept derivative `i` of
 /// field `f`. `fields[f][j]` is the value at particle `j` (indexed like `nb.index`). On failure
-/// `out` is zeroed and the outcome says why.
+/// `out` is zeroed and the outcome says why. The error estimate of the solve is then
+/// [`Workspace::error_estimate`].
 pub fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], ws: &mut Workspace, out: &mut [f64]) -> Outcome {
     if !consistent(nb, spec, fields) || out.len() != fields.len() * spec.rows.len() {
         out.fill(0.0);
+        ws.est.clear();
+        ws.est.resize(out.len(), f64::NAN);
         return Outcome::failed(Status::BadInput, 0.0);
     }
     solve_checked(nb, spec, fields, ws, out)
@@ -87,10 +92,12 @@ pub(crate) fn solve_checked(
     let outcome = if spec.uses_generated_code() {
         fast::solve(nb, spec, fields, ws, out)
     } else {
-        reference::solve(nb, spec, fields, out)
+        ws.est.resize(out.len(), 0.0);
+        reference::solve(nb, spec, fields, out, &mut ws.est)
     };
     if !outcome.status.is_ok() {
         out.fill(0.0);
+        ws.est.fill(f64::NAN);
     }
     outcome
 }

@@ -16,4 +16,21 @@ pub struct Workspace {
     /// Lane accumulators of the right-hand-side moments.
     pub(crate) t: Vec<[f64; crate::simd::LANES]>,
     pub(crate) scales: Vec<FieldScale>,
+    /// Kernel-derivative rows of the neighbours the amplification indicator runs over.
+    pub(crate) w_seen: Vec<f64>,
+    /// The order-`(k−1)` solutions, `M` per field (docs/method.md §12).
+    pub(crate) low: Vec<f64>,
+    /// The error estimate of the last solve, laid out like its derivatives.
+    pub(crate) est: Vec<f64>,
+}
+
+impl Workspace {
+    /// The error estimate of the last [`solve`](crate::solve::system::solve) through this
+    /// workspace (docs/method.md §12), laid out like its `out`: `|ĉ_α − ĉ'_α|` in the data's units
+    /// for `|α| < k` (`ĉ'` the order-`(k−1)` solution on the same neighbours), `Λ̂_α max_j |r_j|`
+    /// for `|α| = k` (the order-`k` residuals at the neighbours); NaN where there is none
+    /// (the target failed, plain SPH, `Λ̂` off for `|α| = k`).
+    pub fn error_estimate(&self) -> &[f64] {
+        &self.est
+    }
 }

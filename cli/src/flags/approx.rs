@@ -33,16 +33,29 @@ written in shortest round-trip form; nan and inf are never written. (In .npz, .n
 output, whose arrays have no empty cells, a target that is not ok holds NaN, the arrays' no-data
 value, and its status says why.) A one-line summary of the statuses goes to stderr.
 
-With --lambda (or --lambda-max X; corrected method only), lambda is the amplification indicator
-Λ̂ = max_α H^|α| Σ_j |φ_αj| of the target's stencil over the written derivatives (docs/method.md
-§10): how much the weights can amplify errors in the data and the truncation error, about 1-10 for
-a healthy value stencil and growing like 10^m for m-th derivatives. A target whose Λ̂ is above the
-threshold (--lambda-max, default 10^(m+1) for a highest written order m) is unstable_stencil: its
-system was solved (rcond and lambda are given) but its numbers are not trusted. It costs about half
-an evaluation again, so it is off by default: without either flag the lambda column is empty and no
-target is unstable_stencil. The column is also empty where no weights were formed
-(too_few_neighbors, ill_conditioned). ksph audit always computes Λ̂; ksph tradeoff reports it
+lambda is the amplification indicator Λ̂ = max_α H^|α| Σ_j |φ_αj| of the target's stencil over
+the written derivatives (docs/method.md §10), computed by default for the corrected method
+(--no-lambda turns it off; --lambda asks for it, with --plain too): how much the weights can
+amplify errors in the data and the truncation error, about 1-10 for a healthy value stencil and
+growing like 10^m for m-th derivatives. A target whose Λ̂ is above the threshold (--lambda-max,
+default 10^(m+1) for a highest written order m) is unstable_stencil: its system was solved (rcond
+and lambda are given) but its numbers are not trusted. The column is empty where no weights were
+formed (too_few_neighbors, ill_conditioned), with --no-lambda, with --plain unless asked and with
+--fast-gauss (which forms no weights). ksph audit always computes Λ̂; ksph tradeoff reports it
 without judging it.
+
+Every written column F_α has an error estimate F_α_err (docs/method.md §12, docs/stability.md "The
+error estimate"), in F_α's units: for derivatives below the top order k, |F_α(order k) − F_α(order
+k−1)| on the same neighbours, kernel and h (one more small solve; an estimate of the lower order's
+error, pessimistic for order k where the data are smooth); for the derivatives of order k, which
+have no lower-order twin, Λ̂_α·max_j|r_j|/h^|α| (the row's amplification times the largest
+residual of the order-k fit at the neighbours). A sum (F_laplacian, a vector column) gets the sum
+of its parts' estimates (times |coefficient|). Empty where the target is not ok, at order k
+without Λ̂ (--no-lambda, --plain, --fast-gauss) and at order 0 below the top order (there is
+none). fit_ratio (after lambda) is the kernel-weighted RMS residual of the order-k fit at the
+neighbours over that of the order-(k−1) fit, the largest over the fields: below 1 where the higher
+order fits its own data better; above --fit-ratio-max (default: never) the target is
+unstable_stencil. Empty at order 0, with --plain and --fast-gauss.
 
 With --support adaptive, a target that is too_few_neighbors, ill_conditioned or (with --lambda)
 unstable_stencil is solved again with larger smoothing lengths (the steps are in --support's help)
@@ -127,10 +140,18 @@ pub struct ApproxArgs {
     #[arg(long, value_name = "X", allow_hyphen_values = true, help = super::rcond_min_help())]
     pub rcond_min: Option<f64>,
     /// Compute the amplification indicator Λ̂ (the lambda column) and judge every target by it,
-    /// with the default threshold 10^(m+1) unless --lambda-max says otherwise (corrected method
-    /// only). Costs about half an evaluation again (docs/performance.md); off by default.
-    #[arg(long, conflicts_with = "plain")]
+    /// with the default threshold 10^(m+1) unless --lambda-max says otherwise. On by default
+    /// for the corrected method (this flag is kept for old command lines); refused with
+    /// --fast-gauss, which forms no weights. Its cost: docs/performance.md.
+    #[arg(long)]
     pub lambda: bool,
+    /// Do not compute the amplification indicator Λ̂: no target is judged by it, the lambda
+    /// column and the top-order error estimates are empty.
+    #[arg(long, conflicts_with_all = ["lambda", "lambda_max"])]
+    pub no_lambda: bool,
+    /// Targets whose fit_ratio is above X are unstable_stencil (X > 0; default: inf, never).
+    #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "plain")]
+    pub fit_ratio_max: Option<f64>,
     // Values starting with '-' reach the "must be > 0" check; "inf" is a number to clap and Rust.
     #[arg(long, value_name = "X", allow_hyphen_values = true, conflicts_with = "plain", help = super::lambda_max_help("; computes Λ̂ as --lambda does"))]
     pub lambda_max: Option<f64>,
@@ -203,6 +224,7 @@ impl ApproxArgs {
             support: self.support.clone(),
             periodic,
             fast_gauss: self.fast_gauss,
+            fit_ratio_max: self.fit_ratio_max,
             ..Given::of(self.order_flag(), &self.kernel, self.rcond_min, self.lambda_max)
         }
     }

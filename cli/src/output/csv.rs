@@ -24,8 +24,12 @@ pub struct VectorOutput<'a> {
     pub columns: &'a [VectorColumn],
 }
 
-/// The output header: coordinates, each field's columns, each vector's columns, `rcond`,
-/// `lambda`, `h_used` and `order_used` when `extra` asks for them, `status`.
+/// The suffix of an output column's error-estimate column (`F_x` → `F_x_err`).
+pub const ERR: &str = "_err";
+
+/// The output header: coordinates, each field's columns, each vector's columns, the same again
+/// with [`ERR`] (the error estimates), `rcond`, `lambda`, `fit_ratio`, `h_used` and `order_used`
+/// when `extra` asks for them, `status`.
 pub fn header(
     dim: usize,
     field_names: &[String],
@@ -40,8 +44,14 @@ pub fn header(
     for v in vectors.vectors {
         names.extend(vectors.columns.iter().map(|c| c.name(v.name(), dim)));
     }
+    let values = names.len();
+    for i in dim..values {
+        let err = format!("{}{ERR}", names[i]);
+        names.push(err);
+    }
     names.push("rcond".into());
     names.push("lambda".into());
+    names.push("fit_ratio".into());
     if extra.h_used {
         names.push("h_used".into());
     }
@@ -183,9 +193,9 @@ impl RowFormat<'_> {
     /// About how many cells a row has (for the buffer's first size).
     fn cells_per_row(&self) -> usize {
         self.dim
-            + self.evaluation.n_fields() * self.positions.len()
-            + self.vectors.vectors.len() * self.vectors.columns.len()
-            + 5
+            + 2 * (self.evaluation.n_fields() * self.positions.len()
+                + self.vectors.vectors.len() * self.vectors.columns.len())
+            + 6
     }
 
     /// Target `t`'s row, at `x`: for each field its columns, each vector's columns, `rcond`,
@@ -210,8 +220,22 @@ impl RowFormat<'_> {
                 optional(out, buffer, c.value(evaluation, self.dim, t, v));
             }
         }
+        for field in 0..evaluation.n_fields() {
+            for parts in &self.positions {
+                let e = parts
+                    .iter()
+                    .try_fold(0.0, |s, &i| Some(s + evaluation.error_estimate(t, field, i)?));
+                optional(out, buffer, e);
+            }
+        }
+        for v in self.vectors.vectors {
+            for c in self.vectors.columns {
+                optional(out, buffer, c.error_estimate(evaluation, self.dim, t, v));
+            }
+        }
         optional(out, buffer, evaluation.rcond(t));
         optional(out, buffer, evaluation.lambda(t));
+        optional(out, buffer, evaluation.fit_ratio(t));
         if self.extra.h_used {
             number(out, buffer, evaluation.scale(t));
         }

@@ -96,7 +96,7 @@ pub fn write(path: &Path, r: &Results) -> hdf5::Result<()> {
             .map_err(|e| hdf5::Error::from(e.to_string().as_str()))
     }
 
-    for column in r.data() {
+    for column in r.data().chain(r.estimates()) {
         let d = group
             .new_dataset_builder()
             .with_data(view(&shape, &column.values)?)
@@ -132,6 +132,12 @@ pub fn write(path: &Path, r: &Results) -> hdf5::Result<()> {
             .with_data(view(&shape, &lambda)?)
             .create("lambda")?;
     }
+    if let Some(ratio) = r.fit_ratios() {
+        group
+            .new_dataset_builder()
+            .with_data(view(&shape, &ratio)?)
+            .create("fit_ratio")?;
+    }
     if r.extra.h_used {
         let h: Vec<f64> = (0..n).map(|t| r.evaluation.scale(t)).collect();
         group
@@ -154,6 +160,9 @@ pub fn write(path: &Path, r: &Results) -> hdf5::Result<()> {
 
 /// `the value`, `∂/∂x`, `∂²/∂x∂y`, `∂²/∂x²`, `the Laplacian`: what a column holds.
 fn column_description(column: &str, field: &str) -> String {
+    if let Some(of) = column.strip_suffix(super::csv::ERR) {
+        return format!("the error estimate (docs/method.md §12) of {}", column_description(of, field));
+    }
     const SUPERSCRIPT: [&str; 10] = ["⁰", "¹", "²", "³", "⁴", "⁵", "⁶", "⁷", "⁸", "⁹"];
     let power = |k: usize| {
         if k == 1 {

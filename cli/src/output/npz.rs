@@ -86,7 +86,7 @@ pub fn write_npz(file: &mut File, r: &Results) -> Result<(), String> {
             }
         }
     }
-    for column in r.data() {
+    for column in r.data().chain(r.estimates()) {
         npz.add_array(column.name.as_str(), &shaped(r, column.values)?)
             .map_err(e)?;
     }
@@ -98,6 +98,9 @@ pub fn write_npz(file: &mut File, r: &Results) -> Result<(), String> {
     if (0..n).any(|t| r.evaluation.lambda(t).is_some()) {
         let lambda: Vec<f64> = (0..n).map(|t| r.evaluation.lambda(t).unwrap_or(f64::NAN)).collect();
         npz.add_array("lambda", &shaped(r, lambda)?).map_err(e)?;
+    }
+    if let Some(ratio) = r.fit_ratios() {
+        npz.add_array("fit_ratio", &shaped(r, ratio)?).map_err(e)?;
     }
     if r.extra.h_used {
         let h: Vec<f64> = (0..n).map(|t| r.evaluation.scale(t)).collect();

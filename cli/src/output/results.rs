@@ -84,4 +84,38 @@ impl Results<'_> {
         });
         fields.chain(vectors)
     }
+
+    /// The error estimate of every output column, in [`Results::data`]'s order, named with
+    /// [`super::csv::ERR`] (`Density_x_err`) and in the column's units (NaN: no estimate).
+    pub fn estimates(&self) -> impl Iterator<Item = ColumnData> + '_ {
+        let fields = self.field_names.iter().enumerate().flat_map(move |(f, name)| {
+            self.columns.iter().map(move |&c| {
+                let mut column = column_data(self.evaluation, self.dim, f, name, c);
+                column.name += super::csv::ERR;
+                column.values = (0..self.evaluation.len())
+                    .map(|t| c.error_estimate(self.evaluation, self.dim, t, f).unwrap_or(f64::NAN))
+                    .collect();
+                column
+            })
+        });
+        let vectors = self.vectors.vectors.iter().flat_map(move |v| {
+            self.vectors.columns.iter().map(move |&c| ColumnData {
+                name: format!("{}{}", c.name(v.name(), self.dim), super::csv::ERR),
+                field: v.components()[0],
+                degree: 1,
+                values: (0..self.evaluation.len())
+                    .map(|t| c.error_estimate(self.evaluation, self.dim, t, v).unwrap_or(f64::NAN))
+                    .collect(),
+            })
+        });
+        fields.chain(vectors)
+    }
+
+    /// The fit ratio of every target (NaN: none), or `None` when no target has one.
+    pub fn fit_ratios(&self) -> Option<Vec<f64>> {
+        let n = self.evaluation.len();
+        (0..n)
+            .any(|t| self.evaluation.fit_ratio(t).is_some())
+            .then(|| (0..n).map(|t| self.evaluation.fit_ratio(t).unwrap_or(f64::NAN)).collect())
+    }
 }

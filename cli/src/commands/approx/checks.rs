@@ -162,6 +162,12 @@ fn configure(args: &ApproxArgs, flags: &Flags, smoothing: Smoothing) -> Config {
     if args.lambda {
         config = config.amplification(true);
     }
+    if args.no_lambda {
+        config = config.amplification(false);
+    }
+    if let Some(x) = args.fit_ratio_max {
+        config = config.fit_ratio_max(x);
+    }
     if let Some(x) = args.lambda_max {
         config = config.lambda_max(x);
     }
