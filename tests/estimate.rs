@@ -16,7 +16,10 @@ fn two_neighbours_at_order_one_meet_qr_accuracy() {
     for kind in [KernelKind::WendlandC4, KernelKind::CubicSpline, KernelKind::Gaussian] {
         for _ in 0..20 {
             let (a, b) = (0.2 + 0.2 * rng.uniform(), 0.6 + 0.2 * rng.uniform());
-            let set = ParticleSet::new(1, &[a, b]).unwrap().with_volumes(vec![0.5, 0.5]).unwrap();
+            let set = ParticleSet::new(1, &[a, b])
+                .unwrap()
+                .with_volumes(vec![0.5, 0.5])
+                .unwrap();
             let x = a + (b - a) * rng.uniform();
             // Both inside the support, the farther well inside it.
             let h = (b - a) / kind.support_radius() * 1.5;
@@ -59,7 +62,10 @@ fn the_estimate_is_the_difference_to_the_lower_order() {
         let targets: Vec<f64> = pts.iter().step_by(7).flat_map(|p| [p[0], p[1]]).collect();
         let high = Approximator::new(&set, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
         let low = Approximator::new(&set, Config::new(kind, k - 1, Smoothing::Fixed(h))).unwrap();
-        let (eh, el) = (high.evaluate(&targets, &[&f]).unwrap(), low.evaluate(&targets, &[&f]).unwrap());
+        let (eh, el) = (
+            high.evaluate(&targets, &[&f]).unwrap(),
+            low.evaluate(&targets, &[&f]).unwrap(),
+        );
         let m = ksph::multi_index::count(d, k);
         for t in 0..eh.len() {
             if !eh.status(t).is_ok() || !el.status(t).is_ok() {

@@ -170,7 +170,12 @@ fn lambda_column_is_the_librarys_on_every_path() {
             off_args.push("--no-lambda");
         }
         let (off, _) = approx_run(&off_args, 0);
-        assert_table_is(&off, &s.evaluate(config.clone().amplification(false)), &["f", "g"], &what);
+        assert_table_is(
+            &off,
+            &s.evaluate(config.clone().amplification(false)),
+            &["f", "g"],
+            &what,
+        );
         assert!(
             (0..off.rows.len()).all(|r| off.cell(r, "lambda").is_empty() && off.status(r) != "unstable_stencil"),
             "{what}: Λ̂ with --no-lambda"
@@ -180,7 +185,12 @@ fn lambda_column_is_the_librarys_on_every_path() {
         }
         // The default run is the `--lambda` run.
         let (default, _) = approx_run(&args, 0);
-        assert_table_is(&default, &s.evaluate(config.clone()), &["f", "g"], &format!("{what} (default)"));
+        assert_table_is(
+            &default,
+            &s.evaluate(config.clone()),
+            &["f", "g"],
+            &format!("{what} (default)"),
+        );
         args.push("--lambda");
         let (t, _) = approx_run(&args, 0);
         assert_eq!(t.rows, default.rows, "{what}: --lambda is the default");
@@ -236,7 +246,10 @@ fn error_estimate_columns_are_the_librarys() {
     let c4 = KernelKind::WendlandC4;
     let request: Request = "value,gradient,laplacian".parse().unwrap();
     let cases: Vec<(Vec<&str>, Config)> = vec![
-        (vec!["--order", "2", "--kernel", "wendland-c4", "--h", &hs], Config::new(c4, 2, Smoothing::Fixed(h))),
+        (
+            vec!["--order", "2", "--kernel", "wendland-c4", "--h", &hs],
+            Config::new(c4, 2, Smoothing::Fixed(h)),
+        ),
         (
             vec!["--order", "2", "--kernel", "wendland-c4", "--h", &hs, "--no-lambda"],
             Config::new(c4, 2, Smoothing::Fixed(h)).amplification(false),
@@ -246,7 +259,16 @@ fn error_estimate_columns_are_the_librarys() {
             Config::new(KernelKind::Gaussian, 3, Smoothing::Adaptive { neighbours: 20 }),
         ),
         (
-            vec!["--order", "2", "--kernel", "wendland-c4", "--h", &hs, "--derivs", "value,gradient,laplacian"],
+            vec![
+                "--order",
+                "2",
+                "--kernel",
+                "wendland-c4",
+                "--h",
+                &hs,
+                "--derivs",
+                "value,gradient,laplacian",
+            ],
             request.config(c4, Some(2), Smoothing::Fixed(h), 2).unwrap(),
         ),
     ];
@@ -259,14 +281,25 @@ fn error_estimate_columns_are_the_librarys() {
         let t = Table::parse_all(&run.stdout);
         let eval = s.evaluate(config.clone());
         let rcond = t.col("rcond");
-        let values: Vec<String> = t.header[2..rcond].iter().filter(|n| !n.ends_with("_err")).cloned().collect();
-        let errs: Vec<String> = t.header[2..rcond].iter().filter(|n| n.ends_with("_err")).cloned().collect();
+        let values: Vec<String> = t.header[2..rcond]
+            .iter()
+            .filter(|n| !n.ends_with("_err"))
+            .cloned()
+            .collect();
+        let errs: Vec<String> = t.header[2..rcond]
+            .iter()
+            .filter(|n| n.ends_with("_err"))
+            .cloned()
+            .collect();
         let want: Vec<String> = values.iter().map(|n| format!("{n}_err")).collect();
         assert_eq!(errs, want, "{what}: one _err per column, in order");
         assert_eq!(t.header[2 + values.len()], want[0], "{what}: after the values");
         assert_eq!(t.col("fit_ratio"), t.col("lambda") + 1, "{what}");
         let columns = config.columns.clone().unwrap_or_else(|| {
-            eval.derivatives().iter().map(|&a| ksph::Column::Derivative(a)).collect()
+            eval.derivatives()
+                .iter()
+                .map(|&a| ksph::Column::Derivative(a))
+                .collect()
         });
         let (mut top, mut lower) = (0, 0);
         for r in 0..eval.len() {
@@ -284,7 +317,11 @@ fn error_estimate_columns_are_the_librarys() {
                     }
                 }
             }
-            assert_eq!(t.cell(r, "fit_ratio"), cell(eval.fit_ratio(r)), "{what}: row {r} fit_ratio");
+            assert_eq!(
+                t.cell(r, "fit_ratio"),
+                cell(eval.fit_ratio(r)),
+                "{what}: row {r} fit_ratio"
+            );
         }
         assert!(lower > eval.len(), "{what}: {lower} lower-order estimates");
         assert_eq!(top > 0, config.amplification, "{what}: {top} top-order estimates");

@@ -104,7 +104,10 @@ impl Columns {
         d.set_item("values", PyArray1::from_vec(py, self.values).reshape(shape)?)?;
         d.set_item("status", PyArray1::from_vec(py, self.status))?;
         d.set_item("rcond", PyArray1::from_vec(py, self.rcond))?;
-        d.set_item("error_estimate", PyArray1::from_vec(py, self.error_estimate).reshape(shape)?)?;
+        d.set_item(
+            "error_estimate",
+            PyArray1::from_vec(py, self.error_estimate).reshape(shape)?,
+        )?;
         d.set_item("amplification", PyArray1::from_vec(py, self.lambda))?;
         d.set_item("fit_ratio", PyArray1::from_vec(py, self.fit_ratio))?;
         d.set_item("order_used", PyArray1::from_vec(py, self.order_used))?;

@@ -14,7 +14,10 @@ const CHUNK: usize = 256;
 type ChunkItem<'a> = (
     usize,
     (
-        ((&'a mut [Outcome], Option<(&'a mut [f64], &'a mut [f64])>), &'a mut [f64]),
+        (
+            (&'a mut [Outcome], Option<(&'a mut [f64], &'a mut [f64])>),
+            &'a mut [f64],
+        ),
         &'a mut [u32],
     ),
 );
@@ -30,10 +33,7 @@ pub(crate) fn per_target(
     let width = fields.len() * problem.spec.rows.len();
     let mut values = vec![0.0; n * width];
     let mut estimates = vec![f64::NAN; n * width];
-    let mut outcomes = vec![
-        Outcome::blank();
-        n
-    ];
+    let mut outcomes = vec![Outcome::blank(); n];
     let mut scales = vec![0.0; n];
     let mut counts = vec![0u32; n];
     let done = std::sync::atomic::AtomicUsize::new(0);

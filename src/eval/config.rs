@@ -338,7 +338,10 @@ impl Config {
             return conflict(with, "the amplification indicator (it forms no per-neighbour weights)");
         }
         if self.fit_ratio_max.is_some() {
-            return conflict(Param::FitRatioMax, "the fit ratio (it forms no residuals at the neighbours)");
+            return conflict(
+                Param::FitRatioMax,
+                "the fit ratio (it forms no residuals at the neighbours)",
+            );
         }
         if self.refine != Refinement::None {
             return conflict(Param::Refine, "iterative refinement");

@@ -77,8 +77,15 @@ pub(crate) fn evaluate(
                     .map(|(i, &t)| {
                         let (mut out, mut est) = (vec![0.0; width], vec![f64::NAN; width]);
                         let mm = &moments[i * width_m..(i + 1) * width_m];
-                        let outcome =
-                            solve_one(&assembly, spec, mm.split_at(n_s), seen[i], h, &scales, (&mut out, &mut est));
+                        let outcome = solve_one(
+                            &assembly,
+                            spec,
+                            mm.split_at(n_s),
+                            seen[i],
+                            h,
+                            &scales,
+                            (&mut out, &mut est),
+                        );
                         if !outcome.status.is_ok() {
                             out.fill(0.0);
                             est.fill(f64::NAN);

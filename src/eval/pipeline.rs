@@ -12,8 +12,8 @@ use crate::kernel::Kernel;
 use crate::search::cells::SortedParticles;
 use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::fast::{Extra, as_rows, finish, gaussian_ratios, per_level};
-use crate::solve::post::{Recorder, Seen};
 use crate::solve::generated::{self, Pair, Source};
+use crate::solve::post::{Recorder, Seen};
 use crate::solve::system::{FieldScale, Outcome, SystemSpec};
 use crate::status::Status;
 use rayon::prelude::*;
@@ -540,10 +540,7 @@ pub(crate) fn evaluate(
     let n = targets.len();
     // Each group writes its targets' entries in place: the output is the only copy.
     let mut values = vec![0.0; n * width];
-    let mut outcomes = vec![
-        Outcome::blank();
-        n
-    ];
+    let mut outcomes = vec![Outcome::blank(); n];
     let mut estimates = vec![f64::NAN; n * width];
     let mut neighbours = vec![0u32; n];
     let out = Output::new((&mut values, &mut estimates), &mut outcomes, &mut neighbours, width);

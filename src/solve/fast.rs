@@ -456,11 +456,21 @@ pub(crate) fn finish<
         extra.w.resize(M * src.padded(), 0.0);
         P::weights::<I, S>(src, extra.w);
     }
-    let lambda_rows = spec.amplification.then(|| {
+    // No closure here (`bool::then`): a closure is compiled without the instruction set of the
+    // function it sits in, so the vector intrinsics inside it became calls (callgrind: 4.5× the
+    // instructions of the whole evaluation in 3-D).
+    let lambda_rows = if spec.amplification {
         extra.w_seen.resize(M * seen.padded(), 0.0);
         P::weights::<I, R>(seen, extra.w_seen);
-        post::amplification_rows::<I, M>(&fac.inverse, extra.w_seen, seen.padded(), &spec.rows)
-    });
+        Some(post::amplification_rows::<I, M>(
+            &fac.inverse,
+            extra.w_seen,
+            seen.padded(),
+            &spec.rows,
+        ))
+    } else {
+        None
+    };
     let lambda = lambda_rows.map(|l| worst(l[..nrows].iter().copied()));
     if let Some(l) = lambda
         && (l.is_nan() || l > spec.lambda_max)

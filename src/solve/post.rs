@@ -201,7 +201,11 @@ pub(crate) fn amplification_rows<I: Isa, const M: usize>(
             acc[k] = acc[k] + phi.abs();
         }
     }
-    std::array::from_fn(|k| if k < rows.len() { acc[k].sum() } else { 0.0 })
+    let mut sums = [0.0; M];
+    for (s, a) in sums.iter_mut().zip(&acc).take(rows.len()) {
+        *s = a.sum();
+    }
+    sums
 }
 
 /// The fit at the data of one field (docs/method.md §12), in the scaled units of the solve.
@@ -223,7 +227,13 @@ impl Fit {
     /// The ratio of the weighted RMS residuals of the two orders, each floored at `floor` (the
     /// rounding level of a fit), or NaN if either is not finite.
     pub(crate) fn ratio(&self, floor: f64) -> f64 {
-        let rms = |s: f64| if self.weight > 0.0 { (s / self.weight).sqrt() } else { 0.0 };
+        let rms = |s: f64| {
+            if self.weight > 0.0 {
+                (s / self.weight).sqrt()
+            } else {
+                0.0
+            }
+        };
         rms(self.high).max(floor) / rms(self.low).max(floor)
     }
 }
@@ -241,10 +251,15 @@ pub(crate) fn fit<I: Isa, const D: usize, const G: usize, const M: usize, S: Sou
     m1: usize,
 ) -> Fit {
     // y^α/α! = (Π y_i^{α_i}) / α!: the factorials go into the coefficients.
-    let fact = indices.map(|e| e.iter().map(|&p| (1..=u32::from(p)).product::<u32>() as f64).product::<f64>());
+    let fact = indices.map(|e| {
+        e.iter()
+            .map(|&p| (1..=u32::from(p)).product::<u32>() as f64)
+            .product::<f64>()
+    });
     let ch: [f64; M] = std::array::from_fn(|a| c[a] / fact[a]);
     let cl: [f64; M] = std::array::from_fn(|a| if a < m1 { low[a] / fact[a] } else { 0.0 });
-    let (mut high, mut lo, mut weight, mut max_high, mut max_f) = (I::V::ZERO, I::V::ZERO, I::V::ZERO, I::V::ZERO, I::V::ZERO);
+    let (mut high, mut lo, mut weight, mut max_high, mut max_f) =
+        (I::V::ZERO, I::V::ZERO, I::V::ZERO, I::V::ZERO, I::V::ZERO);
     for at in (0..seen.padded()).step_by(LANES) {
         let (y, g) = seen.load::<I>(at);
         let f = seen.field::<I>(field, at);
@@ -271,12 +286,21 @@ pub(crate) fn fit<I: Isa, const D: usize, const G: usize, const M: usize, S: Sou
         max_high = max_high.max(real);
         max_f = max_f.max(I::V::ZERO.select_lt(w, f.abs(), I::V::ZERO));
     }
-    let most = |v: I::V| v.to_array().iter().fold(0.0f64, |m, &x| if x.is_nan() || m.is_nan() { f64::NAN } else { m.max(x) });
+    let (mh, mf) = (max_high.to_array(), max_f.to_array());
+    let (mut most_high, mut most_f) = (0.0f64, 0.0f64);
+    for l in 0..LANES {
+        most_high = if mh[l].is_nan() || most_high.is_nan() {
+            f64::NAN
+        } else {
+            most_high.max(mh[l])
+        };
+        most_f = most_f.max(mf[l]);
+    }
     Fit {
         high: high.sum(),
         low: lo.sum(),
         weight: weight.sum(),
-        max_high: most(max_high),
-        max_f: most(max_f),
+        max_high: most_high,
+        max_f: most_f,
     }
 }

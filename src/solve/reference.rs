@@ -101,7 +101,13 @@ fn amplification_rows(a: &DMatrix<f64>, w: &DMatrix<f64>, rows: &[usize]) -> Vec
 /// (`post::fit`): over the neighbours with some nonzero kernel-derivative row, the
 /// `|W_{0j}|`-weighted sums of squared residuals of the order-`k` solution `c` and of the
 /// order-`(k−1)` one `low`, the total weight, `max_j |r_j|` and `max_j |f_j|`.
-fn fit(w: &DMatrix<f64>, v: &DMatrix<f64>, fv: &DVector<f64>, c: &DVector<f64>, low: Option<&DVector<f64>>) -> [f64; 6] {
+fn fit(
+    w: &DMatrix<f64>,
+    v: &DMatrix<f64>,
+    fv: &DVector<f64>,
+    c: &DVector<f64>,
+    low: Option<&DVector<f64>>,
+) -> [f64; 6] {
     let (mut high, mut lo, mut weight, mut max_high, mut max_f, mut n) = (0.0, 0.0, 0.0, 0.0f64, 0.0f64, 0.0);
     for j in 0..w.ncols() {
         if w.column(j).iter().all(|&x| x == 0.0) {
@@ -147,7 +153,13 @@ pub(crate) fn check(spec: &SystemSpec, a: &DMatrix<f64>, inside: usize) -> Resul
 
 /// One target's derivatives (and, unless `est` is empty, the error estimate laid out like
 /// them, NaN where there is none; docs/method.md §12).
-pub(crate) fn solve(nb: &Neighbourhood, spec: &SystemSpec, fields: &[&[f64]], out: &mut [f64], est: &mut [f64]) -> Outcome {
+pub(crate) fn solve(
+    nb: &Neighbourhood,
+    spec: &SystemSpec,
+    fields: &[&[f64]],
+    out: &mut [f64],
+    est: &mut [f64],
+) -> Outcome {
     est.fill(f64::NAN);
     let (a, w, inside) = assemble(nb, &spec.kernel, spec.order);
     let deg = degrees(nb.dim, spec.order);

@@ -161,7 +161,10 @@ pub fn write(path: &Path, r: &Results) -> hdf5::Result<()> {
 /// `the value`, `∂/∂x`, `∂²/∂x∂y`, `∂²/∂x²`, `the Laplacian`: what a column holds.
 fn column_description(column: &str, field: &str) -> String {
     if let Some(of) = column.strip_suffix(super::csv::ERR) {
-        return format!("the error estimate (docs/method.md §12) of {}", column_description(of, field));
+        return format!(
+            "the error estimate (docs/method.md §12) of {}",
+            column_description(of, field)
+        );
     }
     const SUPERSCRIPT: [&str; 10] = ["⁰", "¹", "²", "³", "⁴", "⁵", "⁶", "⁷", "⁸", "⁹"];
     let power = |k: usize| {

@@ -114,8 +114,10 @@ impl Results<'_> {
     /// The fit ratio of every target (NaN: none), or `None` when no target has one.
     pub fn fit_ratios(&self) -> Option<Vec<f64>> {
         let n = self.evaluation.len();
-        (0..n)
-            .any(|t| self.evaluation.fit_ratio(t).is_some())
-            .then(|| (0..n).map(|t| self.evaluation.fit_ratio(t).unwrap_or(f64::NAN)).collect())
+        (0..n).any(|t| self.evaluation.fit_ratio(t).is_some()).then(|| {
+            (0..n)
+                .map(|t| self.evaluation.fit_ratio(t).unwrap_or(f64::NAN))
+                .collect()
+        })
     }
 }
