@@ -537,7 +537,7 @@ fn the_default_threshold_is_the_librarys() {
     }
 }
 
-/// Λ̂ is opt-in: on the scene above, without `--lambda` the lambda column is empty everywhere, no
+/// Λ̂ off (`--no-lambda`): on the scene above, the lambda column is empty everywhere, no
 /// target is unstable_stencil (nor does the summary name one), and the table is the library's
 /// default evaluation, bit for bit, which computes no Λ̂ (`Evaluation::lambda` is `None`). The
 /// targets `--lambda` flags are exactly those the library's `amplification(true)` flags, and
@@ -548,13 +548,14 @@ fn without_lambda_the_column_is_empty_and_nothing_is_unstable() {
     let dir = Dir::new("lambda-off");
     let s = Sparse::new(&dir);
     let n = s.f.len();
-    let (off, stderr) = s.approx(&[]);
+    // Λ̂ is on by default since issue 22: `--no-lambda` is the run without it.
+    let (off, stderr) = s.approx(&["--no-lambda"]);
     assert!(!stderr.contains("unstable_stencil"), "{stderr}");
     for r in 0..n {
-        assert_eq!(off.cell(r, "lambda"), "", "row {r}: Λ̂ without --lambda");
+        assert_eq!(off.cell(r, "lambda"), "", "row {r}: Λ̂ with --no-lambda");
         assert_ne!(off.status(r), "unstable_stencil", "row {r}");
     }
-    let library = s.evaluate(s.config());
+    let library = s.evaluate(s.config().amplification(false));
     assert!((0..n).all(|r| library.lambda(r).is_none()), "the library computed Λ̂");
     assert_table_is(&off, &library, &["f"], "no --lambda");
 
@@ -1169,8 +1170,8 @@ fn tradeoff_reports_lambda_and_judges_nothing() {
             run.stdout
         );
 
-        // Without Λ̂: the same stencils, so the same errors.
-        let plain = stencils(config);
+        // Without Λ̂ (on by default since issue 22): the same stencils, so the same errors.
+        let plain = stencils(config.amplification(false));
         for t in 0..n {
             assert_eq!(
                 plain.outcome(t).status,

@@ -35,13 +35,13 @@ value, and its status says why.) A one-line summary of the statuses goes to stde
 
 lambda is the amplification indicator Λ̂ = max_α H^|α| Σ_j |φ_αj| of the target's stencil over
 the written derivatives (docs/method.md §10), computed by default for the corrected method
-(--no-lambda turns it off; --lambda asks for it, with --plain too): how much the weights can
+(--no-lambda turns it off; --lambda is accepted and changes nothing): how much the weights can
 amplify errors in the data and the truncation error, about 1-10 for a healthy value stencil and
 growing like 10^m for m-th derivatives. A target whose Λ̂ is above the threshold (--lambda-max,
 default 10^(m+1) for a highest written order m) is unstable_stencil: its system was solved (rcond
 and lambda are given) but its numbers are not trusted. The column is empty where no weights were
-formed (too_few_neighbors, ill_conditioned), with --no-lambda, with --plain unless asked and with
---fast-gauss (which forms no weights). ksph audit always computes Λ̂; ksph tradeoff reports it
+formed (too_few_neighbors, ill_conditioned), with --no-lambda, with --plain and with --fast-gauss
+(which forms no weights). ksph audit always computes Λ̂; ksph tradeoff reports it
 without judging it.
 
 Every written column F_α has an error estimate F_α_err (docs/method.md §12, docs/stability.md, The
@@ -143,7 +143,7 @@ pub struct ApproxArgs {
     /// with the default threshold 10^(m+1) unless --lambda-max says otherwise. On by default
     /// for the corrected method (this flag is kept for old command lines); refused with
     /// --fast-gauss, which forms no weights. Its cost: docs/performance.md.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "plain")]
     pub lambda: bool,
     /// Do not compute the amplification indicator Λ̂: no target is judged by it, the lambda
     /// column and the top-order error estimates are empty.
