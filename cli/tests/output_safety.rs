@@ -144,7 +144,9 @@ fn check(kind: Kind, bytes: &[u8]) -> Result<(), String> {
     let ok = match kind {
         Kind::Csv => {
             let t = text();
-            t.starts_with("x,y,f,f_x,f_y,f_err,f_x_err,f_y_err,rcond,lambda,fit_ratio,status\n") && t.ends_with("ok\n") && t.lines().count() == 1601
+            t.starts_with("x,y,f,f_x,f_y,f_err,f_x_err,f_y_err,rcond,lambda,fit_ratio,status\n")
+                && t.ends_with("ok\n")
+                && t.lines().count() == 1601
         }
         Kind::Npz => {
             bytes.starts_with(b"PK\x03\x04") && bytes.len() > 22 && bytes[bytes.len() - 22..].starts_with(b"PK\x05\x06")

@@ -13,6 +13,9 @@ use crate::solve::system::{self, Outcome, SystemSpec, Workspace};
 use crate::status::Status;
 use rayon::prelude::*;
 
+/// A target's values and error estimates (laid out alike).
+type Numbers = (Vec<f64>, Vec<f64>);
+
 /// [`Support::Adaptive`]: re-solves the targets that failed for lack of neighbours, of
 /// conditioning or of stability with larger smoothing lengths, one gather and
 /// `system::solve` per target and factor (they are few; the targets that were ok are not
@@ -33,7 +36,7 @@ pub(crate) fn grow_support(problem: Problem<'_>, eval: &mut Evaluation, targets:
     let width = fields.len() * problem.spec.rows.len();
     let support = problem.spec.kernel.support_radius();
     let init = || (Workspace::default(), Neighbourhood::default(), GatherScratch::default());
-    let cured: Vec<(usize, Outcome, (Vec<f64>, Vec<f64>), f64, u32)> = failed
+    let cured: Vec<(usize, Outcome, Numbers, f64, u32)> = failed
         .par_iter()
         .map_init(init, |(ws, nb, scratch), &t| {
             // The target's own h: the fixed one, or the adaptive one its neighbours gave.
@@ -119,7 +122,7 @@ pub(crate) fn lower_order(problem: Problem<'_>, eval: &mut Evaluation, targets: 
             Vec::new(),
         )
     };
-    let rescued: Vec<(usize, u32, Outcome, (Vec<f64>, Vec<f64>))> = failed
+    let rescued: Vec<(usize, u32, Outcome, Numbers)> = failed
         .par_iter()
         .map_init(init, |(ws, nb, scratch, out), &t| {
             problem.gather(&targets[t], nb, scratch);

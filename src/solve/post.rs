@@ -126,6 +126,8 @@ impl<const D: usize, const G: usize, S: Source<D, G>> Source<D, G> for Recorder<
 /// `a`, docs/method.md §12) for every right-hand side in `low` (their leading `m1` entries; the
 /// rest is left as it is) by Gaussian elimination with partial pivoting. `false` where the block
 /// is singular or a pivot is not finite.
+// Indices, not iterators: the elimination reads rows `k` and `i` of one array at once.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 pub(crate) fn lower_solve<const M: usize>(a: &[[f64; M]; M], m1: usize, low: &mut [[f64; M]]) -> bool {
     let mut lu = *a;
