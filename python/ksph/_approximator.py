@@ -100,7 +100,7 @@ class Approximator:
 
     ``Approximator(positions, volumes=None, *, kernel="gaussian", order=2, h=None,
     neighbors=None, smoothing_lengths=None, method="corrected", rcond_min=None, refine=False,
-    fallback=None, amplification=False, lambda_max=None, threads=None, masses=None,
+    fallback=None, amplification=None, lambda_max=None, threads=None, masses=None,
     densities=None, convention=None, box=None, periodic=None, support="fixed", fast_gauss=None,
     data=None)``
 
@@ -143,10 +143,11 @@ class Approximator:
         it shrinks); ``"fma"``: one step with the residual in float64.
     fallback : None or "lower-order"
         Retry ``ill_conditioned`` and ``too_few_neighbors`` targets at orders ``k-1, …, 0``.
-    amplification : bool
+    amplification : bool, optional
         Compute the amplification indicator ``Λ̂ = max_α H^{|α|} Σ_j |φ_αj|`` of every target's
         stencil (``Evaluation.amplification``) and mark targets above ``lambda_max`` as
-        ``unstable_stencil``. Off by default: it costs about half an evaluation again.
+        ``unstable_stencil``. On by default for the corrected method (``None``: the library's
+        default); ``False`` turns it off (and the top-order ``error_estimate`` with it).
     lambda_max : float, optional
         The threshold for ``Λ̂`` (default ``10^(m+1)`` for a highest kept order ``m``); giving it
         turns ``amplification`` on.
@@ -211,7 +212,7 @@ class Approximator:
         rcond_min: float | None = None,
         refine: bool | str = False,
         fallback: str | None = None,
-        amplification: bool = False,
+        amplification: bool | None = None,
         lambda_max: float | None = None,
         threads: int | None = None,
         masses: Any = None,
@@ -286,8 +287,8 @@ class Approximator:
                 "refine/fallback/support"
             )
         rmin = None if rcond_min is None else _inputs.real("rcond_min", rcond_min)
-        if not isinstance(amplification, (bool, np.bool_)):
-            raise TypeError(f"amplification: expected True or False, got {amplification!r}")
+        if amplification is not None and not isinstance(amplification, (bool, np.bool_)):
+            raise TypeError(f"amplification: expected None, True or False, got {amplification!r}")
         lmax = None if lambda_max is None else _inputs.real("lambda_max", lambda_max)
         if plain and (amplification or lmax is not None):
             raise ValueError("method='plain' has no corrected stencil to judge: drop amplification/lambda_max")
@@ -296,7 +297,7 @@ class Approximator:
         tol = None if fast_gauss is None else _inputs.real("fast_gauss", fast_gauss)
         self._native = _ksph.Approximator(
             pos, vol, hs, _kernel(kernel), order, h_value, n_value, plain, rmin, refine_mode, lower, nthreads,
-            bool(amplification), lmax, m, rho, convention, lo, hi, axes, adaptive, tol,
+            None if amplification is None else bool(amplification), lmax, m, rho, convention, lo, hi, axes, adaptive, tol,
         )
         self._method = method
         self._fallback = "lower-order" if lower else None

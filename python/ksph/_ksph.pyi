@@ -34,7 +34,7 @@ class Approximator:
         refine: str,
         lower_order: bool,
         threads: int | None,
-        amplification: bool = False,
+        amplification: bool | None = None,
         lambda_max: float | None = None,
         masses: _F64 | None = None,
         densities: _F64 | None = None,

@@ -74,7 +74,7 @@ impl NativeApproximator {
 #[pymethods]
 impl NativeApproximator {
     #[new]
-    #[pyo3(signature = (positions, volumes, smoothing_lengths, kernel, order, h, neighbors, plain, rcond_min, refine, lower_order, threads, amplification=false, lambda_max=None, masses=None, densities=None, convention=None, box_lo=None, box_hi=None, periodic=None, support=None, fast_gauss=None))]
+    #[pyo3(signature = (positions, volumes, smoothing_lengths, kernel, order, h, neighbors, plain, rcond_min, refine, lower_order, threads, amplification=None, lambda_max=None, masses=None, densities=None, convention=None, box_lo=None, box_hi=None, periodic=None, support=None, fast_gauss=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -90,7 +90,7 @@ impl NativeApproximator {
         refine: &str,
         lower_order: bool,
         threads: Option<usize>,
-        amplification: bool,
+        amplification: Option<bool>,
         lambda_max: Option<f64>,
         masses: Option<PyReadonlyArray1<'_, f64>>,
         densities: Option<PyReadonlyArray1<'_, f64>>,
@@ -174,7 +174,10 @@ impl NativeApproximator {
         if lower_order {
             config = config.fallback(Fallback::LowerOrder);
         }
-        config = config.amplification(amplification);
+        // `None`: the library's default (on where the path can compute it).
+        if let Some(on) = amplification {
+            config = config.amplification(on);
+        }
         if let Some(x) = lambda_max {
             config = config.lambda_max(x);
         }
