@@ -3,6 +3,7 @@
 
 use crate::common::EPS;
 use ksph::scene::{Layout, SplitMix64, layout};
+use ksph::system::Backend;
 use ksph::{Approximator, Config, KernelKind, MultiIndex, ParticleSet, Smoothing};
 
 /// Compadre's `test_square_qr` case: a 1-D order-1 target with exactly two neighbours, at the
@@ -117,5 +118,44 @@ fn the_estimate_is_the_difference_to_the_lower_order() {
     assert!(e.lambda(0).is_none());
     for (i, alpha) in e.derivatives().iter().enumerate() {
         assert_eq!(e.error_estimate(0, 0, i).is_some(), alpha.degree() < k, "{alpha}");
+    }
+}
+
+/// A field that is zero everywhere (the third component of a 3-D Taylor–Green flow) leaves both
+/// fits nothing to miss and no rounding level either: its fit ratio is 0 (not 0/0, which once made
+/// every such target `unstable_stencil` at the defaults), and the target is ok on both paths.
+#[test]
+fn a_zero_field_is_fitted_exactly_and_ok() {
+    let (d, k) = (2usize, 2u32);
+    let (pts, _) = layout(Layout::Halton, d, 400, 0);
+    let coords: Vec<f64> = pts.iter().flat_map(|p| p[..d].to_vec()).collect();
+    let set = ParticleSet::new(d, &coords)
+        .unwrap()
+        .with_volumes(vec![1.0 / pts.len() as f64; pts.len()])
+        .unwrap();
+    let zero = vec![0.0; pts.len()];
+    let one: Vec<f64> = pts.iter().map(|p| 1.0 + p[0]).collect();
+    for reference in [false, true] {
+        let backend = if reference { Backend::Reference } else { Backend::Auto };
+        let config = Config::new(KernelKind::WendlandC4, k, Smoothing::Fixed(0.12)).backend(backend);
+        let approx = Approximator::new(&set, config).unwrap();
+        let eval = approx.evaluate_at_particles(&[&zero, &one]).unwrap();
+        let mut ok = 0;
+        for t in 0..pts.len() {
+            if eval.rcond(t).is_some_and(|r| r >= 1e-12) && eval.lambda(t).is_some_and(|l| l <= 1e3) {
+                assert!(
+                    eval.status(t).is_ok(),
+                    "target {t} (reference path {reference}): {:?}",
+                    eval.status(t)
+                );
+                ok += 1;
+            }
+        }
+        assert!(ok > pts.len() / 2, "only {ok} of {} targets solvable", pts.len());
+        let only_zero = approx.evaluate_at_particles(&[&zero]).unwrap();
+        let t = (0..pts.len())
+            .find(|&t| only_zero.status(t).is_ok())
+            .expect("an ok target");
+        assert_eq!(only_zero.fit_ratio(t), Some(0.0), "reference path {reference}");
     }
 }

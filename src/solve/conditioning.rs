@@ -98,3 +98,10 @@ pub(crate) fn worst(sums: impl Iterator<Item = f64>) -> f64 {
 /// four reach full accuracy for every `rcond` above the default threshold (`ε κ₁ ≤ 2e-4`, and
 /// `(2e-4)^4 ≈ 2e-15`).
 pub(crate) const DATA_STEPS: usize = 4;
+
+/// The fit ratio's quotient `high / low` (docs/method.md §12), except that a fit that leaves
+/// nothing (data that are all zero, so no rounding level either) is 0, not 0/0: the higher order
+/// fits its data exactly.
+pub(crate) fn fit_quotient(high: f64, low: f64) -> f64 {
+    if high == 0.0 { 0.0 } else { high / low }
+}

@@ -236,7 +236,7 @@ impl Fit {
                 0.0
             }
         };
-        rms(self.high).max(floor) / rms(self.low).max(floor)
+        crate::solve::conditioning::fit_quotient(rms(self.high).max(floor), rms(self.low).max(floor))
     }
 }
 

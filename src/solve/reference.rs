@@ -5,7 +5,7 @@
 use crate::kernel::{self, Kernel, derivatives};
 use crate::multi_index::{self, MultiIndex};
 use crate::search::neighbourhood::Neighbourhood;
-use crate::solve::conditioning::{DATA_STEPS, FieldScale, finite_or_fail, rescale, unscale, worst};
+use crate::solve::conditioning::{DATA_STEPS, FieldScale, finite_or_fail, fit_quotient, rescale, unscale, worst};
 use crate::solve::refine::{self, Refinement};
 use crate::solve::spec::{Method, Outcome, SystemSpec};
 use crate::status::Status;
@@ -248,7 +248,7 @@ pub(crate) fn solve(
         if low.is_some() {
             let rms = |s: f64| if weight > 0.0 { (s / weight).sqrt() } else { 0.0 };
             let fl = (seen + 4.0 * m as f64) * f64::EPSILON / rcond * max_f;
-            let q = rms(high).max(fl) / rms(lo).max(fl);
+            let q = fit_quotient(rms(high).max(fl), rms(lo).max(fl));
             fit_ratio = Some(worst([fit_ratio.unwrap_or(0.0), q].into_iter()));
         }
         if est.is_empty() {
