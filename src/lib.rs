@@ -64,7 +64,7 @@ pub use audit::scene;
 pub use audit::testing;
 #[cfg(feature = "sparse")]
 pub use eval::sparse;
-pub use eval::{approximator, evaluation, request, stencil};
+pub use eval::{advice, approximator, evaluation, request, stencil};
 pub use search::{neighbourhood, particles, periodic};
 pub use solve::{reference, refine, system};
 

@@ -30,27 +30,16 @@ use ksph::system::{self, Workspace};
 use ksph::{Approximator, Config, KernelKind, Neighbourhood, ParticleSet, Smoothing, Status, multi_index};
 use support::*;
 
-/// The candidate thresholds on `Λ̂`, in units of `10^k` (the default is 10: `10^{k+1}`).
-const THRESHOLDS: [f64; 6] = [1.0, 3.0, 10.0, 30.0, 100.0, f64::INFINITY];
-
-/// The advised `h/Δx` of docs/method.md §7 (3-D at k = 4 is not in that table: the 2-D value).
+/// The advised `h/Δx` (`ksph::advice`, docs/stability.md "Recommended h/Δx"); 3-D at k = 4 is
+/// not in that table: the 2-D value.
 fn advised(kind: KernelKind, d: usize, k: u32) -> f64 {
-    let wide = kind.support_radius() > 2.5;
-    match (k, wide) {
-        (1, _) => 1.0,
-        (2, true) => 1.0,
-        (2, false) => 1.3,
-        (3, true) => 1.2,
-        (3, false) if d == 1 => 1.6,
-        (3, false) => 2.0,
-        (_, true) if d == 1 => 1.8,
-        (_, true) => 1.5,
-        (_, false) => 2.5,
-    }
+    ksph::advice::advised_h_over_dx(kind, d, k)
+        .or_else(|| ksph::advice::advised_h_over_dx(kind, 2, k))
+        .unwrap()
 }
 
 /// One surveyed target.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 struct Seen {
     status: Status,
     rcond: f64,
@@ -59,6 +48,14 @@ struct Seen {
     unit: f64,
     err: f64,
     wls: f64,
+    /// The fit at the data: the weighted RMS residual of the order-k fit at the neighbours over
+    /// that of the order-(k − 1) fit on the same neighbours (NaN where order k − 1 failed).
+    fit: f64,
+    /// The error with `Refinement::Data`, NaN where that solve is not ok.
+    err_refined: f64,
+    /// Per kept derivative: (degree, scaled error, scaled estimate `|ĉ_k − ĉ_{k−1}|`); for the
+    /// top degree, which has no lower-order twin, the largest estimate of degree k − 1.
+    calibration: Vec<(u32, u32, f64, f64)>,
 }
 
 impl Seen {
@@ -67,8 +64,17 @@ impl Seen {
         self.status.is_ok() && self.lambda <= t * self.unit
     }
 
+    /// Ok under the threshold `t` on `Λ̂` and `tau` on the fit signal.
+    fn ok_with_fit(&self, t: f64, tau: f64) -> bool {
+        self.ok_under(t) && !(self.fit > tau)
+    }
+
     fn wrong(&self) -> bool {
         self.err > 10.0 * self.wls.max(1e-13)
+    }
+
+    fn wrong_refined(&self) -> bool {
+        self.err_refined > 10.0 * self.wls.max(1e-13)
     }
 }
 
@@ -166,6 +172,27 @@ fn window_h(s: &Scene, x: &[f64; 3], m: usize, multiplier: f64, support: f64) ->
     multiplier * dist[m - 1] / support
 }
 
+/// The RMS residual at the neighbours of the scaled Taylor coefficients `c` (the order of
+/// `alphas`), weighted by the kernel times the volume, `|W_0j| ΔΩ_j` (the weights of
+/// `Evaluation::fit_ratio`).
+fn residual(nb: &Neighbourhood, kernel: &ksph::kernel::Kernel, alphas: &[ksph::MultiIndex], c: &[f64], values: &[f64]) -> f64 {
+    let d = nb.dim;
+    let (mut num, mut den) = (0.0, 0.0);
+    for j in 0..nb.len() {
+        let y = nb.offset[j].map(|v| v / nb.scale);
+        let p: f64 = alphas
+            .iter()
+            .zip(c)
+            .map(|(a, c)| c * a.monomial(&y) / a.factorial())
+            .sum();
+        let hj = nb.h.get(j).copied().unwrap_or(nb.scale);
+        let w = (kernel.value(&nb.offset[j].map(|v| v / hj)) / hj.powi(d as i32) * nb.volume[j]).abs();
+        num += w * (values[j] - p).powi(2);
+        den += w;
+    }
+    (num / den.max(1e-300)).sqrt()
+}
+
 /// ksph (no amplification threshold) and the least-squares fit at one target.
 fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourhood, ws: &mut Workspace) -> Seen {
     let d = s.particles.dim();
@@ -187,28 +214,62 @@ fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourh
         .iter()
         .map(|&a| TestFunction::Franke.derivative(a, x, d) * nb.scale.powi(a.degree() as i32))
         .collect();
-    let scaled_err = |c: &[f64], unscaled: bool| {
-        alphas
-            .iter()
-            .enumerate()
-            .map(|(i, a)| {
-                let v = if unscaled {
-                    c[i] * nb.scale.powi(a.degree() as i32)
-                } else {
-                    c[i]
-                };
-                (v - exact[i]).abs() / fmax
-            })
+    let scale = |c: &[f64]| -> Vec<f64> {
+        c.iter()
+            .zip(&alphas)
+            .map(|(v, a)| v * nb.scale.powi(a.degree() as i32))
+            .collect()
+    };
+    let scaled_err = |c: &[f64]| {
+        c.iter()
+            .zip(&exact)
+            .map(|(v, e)| (v - e).abs() / fmax)
             .fold(0.0, f64::max)
     };
-    let err = if o.status.is_ok() {
-        scaled_err(&out, true)
+    let values: Vec<f64> = nb.index.iter().map(|&j| s.f[j as usize]).collect();
+    let (mut err, mut fit, mut calibration) = (f64::NAN, f64::NAN, Vec::new());
+    if o.status.is_ok() {
+        let c = scale(&out);
+        err = scaled_err(&c);
+        // The order-(k − 1) solve on the same neighbours: the error estimate and the fit signal.
+        if k >= 1 {
+            let mut low = spec.clone();
+            low.order = k - 1;
+            low.rows = (0..multi_index::count(d, k - 1)).collect();
+            low.amplification = false;
+            let mut out_low = vec![0.0; low.rows.len()];
+            let ol = system::solve(nb, &low, &[&s.f], ws, &mut out_low);
+            if ol.status.is_ok() {
+                let cl = scale(&out_low);
+                fit = residual(nb, &spec.kernel, &alphas, &c, &values)
+                    / residual(nb, &spec.kernel, &alphas[..cl.len()], &cl, &values).max(1e-300);
+                let est: Vec<f64> = (0..cl.len()).map(|i| (c[i] - cl[i]).abs() / fmax).collect();
+                let top_est = est
+                    .iter()
+                    .zip(&alphas)
+                    .filter(|(_, a)| a.degree() + 1 == k)
+                    .map(|(e, _)| *e)
+                    .fold(0.0, f64::max);
+                for (i, a) in alphas.iter().enumerate() {
+                    let e = (c[i] - exact[i]).abs() / fmax;
+                    let estimate = if i < est.len() { est[i] } else { top_est };
+                    calibration.push((a.degree(), k, e, estimate));
+                }
+            }
+        }
+    }
+    // Refinement against the data.
+    let mut refined = spec.clone();
+    refined.refine = ksph::Refinement::Data;
+    let mut out_ref = vec![0.0; alphas.len()];
+    let or = system::solve(nb, &refined, &[&s.f], ws, &mut out_ref);
+    let err_refined = if or.status.is_ok() {
+        scaled_err(&scale(&out_ref))
     } else {
         f64::NAN
     };
-    let values: Vec<f64> = nb.index.iter().map(|&j| s.f[j as usize]).collect();
     let support = approx.spec().kernel.support_radius();
-    let wls = least_squares::fit(nb, k, support, &values).map_or(f64::NAN, |c| scaled_err(&c, false));
+    let wls = least_squares::fit(nb, k, support, &values).map_or(f64::NAN, |c| scaled_err(&c));
     Seen {
         status: o.status,
         rcond: o.rcond.unwrap_or(f64::NAN),
@@ -216,6 +277,9 @@ fn judge(approx: &Approximator<'_>, s: &Scene, x: &[f64; 3], nb: &mut Neighbourh
         unit: 10f64.powi(k as i32),
         err,
         wls,
+        fit,
+        err_refined,
+        calibration,
     }
 }
 
@@ -231,8 +295,20 @@ fn main() {
     if part == "all" || part == "ordinary" {
         ordinary(quick);
     }
+    let mut cal = Vec::new();
     if part == "all" || part == "near" {
-        near_boundary(quick);
+        cal.extend(near_boundary(quick));
+    }
+    if part == "all" || part == "calibration" {
+        cal.extend(convergence(quick));
+    }
+    if part == "taylor-green" {
+        taylor_green();
+    }
+    let figure: String = arg("--figure", String::new());
+    if !figure.is_empty() && !cal.is_empty() {
+        draw_calibration(&figure, &cal);
+        println!("Figure written to {figure}.\n");
     }
 }
 
@@ -284,23 +360,79 @@ fn ordinary(quick: bool) {
     println!("\nLargest Λ̂ of an ordinary target: {}.\n", cell(overall));
 }
 
-fn near_boundary(quick: bool) {
-    println!("## Targets near the boundary: wrongly ok per threshold\n");
-    println!(
-        "Per case group: targets, not ok by rcond or neighbours, then for each threshold on Λ̂ the \
-         targets that are ok but wrong (error > 10× least squares) and the targets flagged by Λ̂ alone \
-         that were right.\n"
-    );
-    print!("| d | k | layout | smoothing | h/Δx | targets | rcond/too few |");
-    for t in THRESHOLDS {
-        print!(" wrong ok @{}·10^k | flagged right @{}·10^k |", cell(t), cell(t));
+/// The fit-signal thresholds surveyed (order-k residual over order-(k − 1) residual).
+const FIT_TAUS: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
+
+/// The candidate status rules, by name; each judges a target (and, with the cure, its retries).
+#[derive(Clone, Copy)]
+enum Rule {
+    /// rcond and neighbours only (the default before issue 22).
+    Rcond,
+    /// `Λ̂ ≤ t · 10^k`.
+    Lambda(f64),
+    /// `Λ̂ ≤ 10^{k+1}` and the fit signal `≤ τ`.
+    LambdaFit(f64),
+    /// `Λ̂ ≤ 10^{k+1}`, the numbers from `Refinement::Data`.
+    LambdaRefine,
+    /// `Λ̂ ≤ 10^{k+1}`, then adaptive support (h × 1.25, 1.5625, 1.95) where it flags.
+    LambdaAdaptive,
+    /// `Λ̂ ≤ 10^{k+1}` and the fit `≤ τ`, adaptive support where either flags.
+    LambdaFitAdaptive(f64),
+}
+
+impl Rule {
+    fn name(self) -> String {
+        match self {
+            Rule::Rcond => "rcond only (default before issue 22)".into(),
+            Rule::Lambda(t) => format!("Λ̂ ≤ {}·10^k", cell(t)),
+            Rule::LambdaFit(tau) => format!("Λ̂ ≤ 10^(k+1), fit ≤ {}", cell(tau)),
+            Rule::LambdaRefine => "Λ̂ ≤ 10^(k+1), refine data".into(),
+            Rule::LambdaAdaptive => "Λ̂ ≤ 10^(k+1), adaptive support".into(),
+            Rule::LambdaFitAdaptive(tau) => format!("Λ̂ ≤ 10^(k+1), fit ≤ {}, adaptive support", cell(tau)),
+        }
     }
-    println!();
-    println!("|---|---|---|---|---|---|---|{}", "---|---|".repeat(THRESHOLDS.len()));
-    let mut totals = vec![(0usize, 0usize); THRESHOLDS.len()];
-    let mut total_targets = 0usize;
-    // Flagged by the defaults, recovered by the cure, recovered and right.
-    let mut cure = (0usize, 0usize, 0usize);
+
+    fn all() -> Vec<Rule> {
+        let mut v = vec![Rule::Rcond];
+        v.extend([1.0, 3.0, 10.0, 30.0, 100.0].map(Rule::Lambda));
+        v.extend(FIT_TAUS.map(Rule::LambdaFit));
+        v.push(Rule::LambdaRefine);
+        v.push(Rule::LambdaAdaptive);
+        v.extend(FIT_TAUS.map(Rule::LambdaFitAdaptive));
+        v
+    }
+
+    /// The first judgement: (ok, wrong when ok).
+    fn first(self, v: &Seen) -> (bool, bool) {
+        match self {
+            Rule::Rcond => (v.status.is_ok(), v.wrong()),
+            Rule::Lambda(t) => (v.ok_under(t), v.wrong()),
+            Rule::LambdaFit(tau) | Rule::LambdaFitAdaptive(tau) => (v.ok_with_fit(10.0, tau), v.wrong()),
+            Rule::LambdaRefine => (v.ok_under(10.0) && !v.err_refined.is_nan(), v.wrong_refined()),
+            Rule::LambdaAdaptive => (v.ok_under(10.0), v.wrong()),
+        }
+    }
+
+    fn adaptive(self) -> bool {
+        matches!(self, Rule::LambdaAdaptive | Rule::LambdaFitAdaptive(_))
+    }
+}
+
+/// Per rule: wrongly ok, flagged though right (at the first h), not ok in the end.
+#[derive(Clone, Copy, Default)]
+struct Count {
+    wrong: usize,
+    flagged_right: usize,
+    not_ok: usize,
+}
+
+fn near_boundary(quick: bool) -> Vec<(u32, u32, f64, f64)> {
+    println!("## Targets near the boundary: wrongly ok per candidate rule\n");
+    let rules = Rule::all();
+    // [own rules, Compadre's windows]
+    let mut totals = vec![[Count::default(); 2]; rules.len()];
+    let mut targets_in = [0usize; 2];
+    let mut calibration: Vec<(u32, u32, f64, f64)> = Vec::new();
     let mut examples: Vec<(f64, String)> = Vec::new();
     for d in [2usize, 3] {
         for k in 1..=4u32 {
@@ -323,115 +455,423 @@ fn near_boundary(quick: bool) {
                     (1.0, Choice::Window(1.5)),
                     (1.0, Choice::Window(2.0)),
                 ];
+                let mut group = vec![[Count::default(); 2]; rules.len()];
                 for (factor, choice) in choices {
-                    {
-                        let mut seen = Vec::new();
-                        for kind in kernels_for(k) {
-                            let hdx = advised(kind, d, k) * factor;
-                            let m = multi_index::count(d, k);
-                            let smoothing = match choice {
-                                Choice::Neighbours => {
-                                    let r = kind.support_radius() * hdx;
-                                    let ball = if d == 2 {
-                                        std::f64::consts::PI * r * r
-                                    } else {
-                                        4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
-                                    };
-                                    Smoothing::Adaptive {
-                                        neighbours: (ball.round() as usize).max(m),
-                                    }
-                                }
-                                _ => Smoothing::Fixed(hdx * s.dx),
-                            };
-                            let approx = Approximator::new(&s.particles, Config::new(kind, k, smoothing)).unwrap();
-                            let (mut nb, mut ws) = (Neighbourhood::default(), Workspace::default());
-                            for (x, place, delta) in &targets {
-                                let windowed;
-                                let approx = if let Choice::Window(mult) = choice {
-                                    let h = window_h(&s, x, m, mult, kind.support_radius());
-                                    windowed =
-                                        Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h)))
-                                            .unwrap();
-                                    &windowed
+                    let which = usize::from(matches!(choice, Choice::Window(_)));
+                    for kind in kernels_for(k) {
+                        let hdx = advised(kind, d, k) * factor;
+                        let m = multi_index::count(d, k);
+                        let smoothing = match choice {
+                            Choice::Neighbours => {
+                                let r = kind.support_radius() * hdx;
+                                let ball = if d == 2 {
+                                    std::f64::consts::PI * r * r
                                 } else {
-                                    &approx
+                                    4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
                                 };
-                                let v = judge(approx, &s, x, &mut nb, &mut ws);
-                                // The cure (Support::adaptive(): h × 1.25, 1.5625, 1.95) where the
-                                // default flags the target.
-                                if !v.ok_under(10.0) {
-                                    cure.0 += 1;
-                                    let h0 = nb.scale;
-                                    for f in [1.25, 1.5625, 1.953125] {
-                                        let wider = Approximator::new(
-                                            &s.particles,
-                                            Config::new(kind, k, Smoothing::Fixed(h0 * f)),
-                                        )
-                                        .unwrap();
-                                        let c = judge(&wider, &s, x, &mut nb, &mut ws);
-                                        if c.ok_under(10.0) {
-                                            cure.1 += 1;
-                                            cure.2 += usize::from(!c.wrong());
-                                            break;
-                                        }
-                                    }
+                                Smoothing::Adaptive {
+                                    neighbours: (ball.round() as usize).max(m),
                                 }
-                                if v.ok_under(10.0) && v.wrong() {
-                                    examples.push((
-                                        v.err / v.wls.max(1e-13),
-                                        format!(
-                                            "d={d} k={k} {} {kind} {} h/Δx={hdx:.2} {place} δ={delta}: err {} vs least squares {}, Λ̂ {}, rcond {}",
-                                            layout.name(),
-                                            choice.name(),
-                                            cell(v.err),
-                                            cell(v.wls),
-                                            cell(v.lambda),
-                                            cell(v.rcond)
-                                        ),
-                                    ));
+                            }
+                            _ => Smoothing::Fixed(hdx * s.dx),
+                        };
+                        let approx = Approximator::new(&s.particles, Config::new(kind, k, smoothing)).unwrap();
+                        let (mut nb, mut ws) = (Neighbourhood::default(), Workspace::default());
+                        for (x, place, delta) in &targets {
+                            let windowed;
+                            let approx = if let Choice::Window(mult) = choice {
+                                let h = window_h(&s, x, m, mult, kind.support_radius());
+                                windowed =
+                                    Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
+                                &windowed
+                            } else {
+                                &approx
+                            };
+                            let v = judge(approx, &s, x, &mut nb, &mut ws);
+                            let h0 = nb.scale;
+                            targets_in[which] += 1;
+                            if v.status.is_ok() {
+                                calibration.extend(v.calibration.iter().copied());
+                            }
+                            // The retries of the cure, computed once for every rule that uses them.
+                            let mut retries: Option<Vec<Seen>> = None;
+                            for (r, rule) in rules.iter().enumerate() {
+                                let c = &mut group[r][which];
+                                let (ok, wrong) = rule.first(&v);
+                                if ok {
+                                    c.wrong += usize::from(wrong);
+                                    continue;
                                 }
-                                seen.push(v);
+                                c.flagged_right += usize::from(v.status.is_ok() && !v.wrong());
+                                if !rule.adaptive() {
+                                    c.not_ok += 1;
+                                    continue;
+                                }
+                                let tries = retries.get_or_insert_with(|| {
+                                    [1.25, 1.5625, 1.953125]
+                                        .iter()
+                                        .map(|f| {
+                                            let wider = Approximator::new(
+                                                &s.particles,
+                                                Config::new(kind, k, Smoothing::Fixed(h0 * f)),
+                                            )
+                                            .unwrap();
+                                            judge(&wider, &s, x, &mut nb, &mut ws)
+                                        })
+                                        .collect()
+                                });
+                                match tries.iter().find(|t| rule.first(t).0) {
+                                    Some(t) => c.wrong += usize::from(t.wrong()),
+                                    None => c.not_ok += 1,
+                                }
+                            }
+                            if v.ok_under(10.0) && v.wrong() {
+                                examples.push((
+                                    v.err / v.wls.max(1e-13),
+                                    format!(
+                                        "d={d} k={k} {} {kind} {} h/Δx={hdx:.2} {place} δ={delta}: err {} vs least squares {}, Λ̂ {}, fit {}, rcond {}",
+                                        layout.name(),
+                                        choice.name(),
+                                        cell(v.err),
+                                        cell(v.wls),
+                                        cell(v.lambda),
+                                        cell(v.fit),
+                                        cell(v.rcond)
+                                    ),
+                                ));
                             }
                         }
-                        let failed = seen.iter().filter(|v| !v.status.is_ok()).count();
-                        print!(
-                            "| {d} | {k} | {} | {} | {factor}× | {} | {failed} |",
-                            layout.name(),
-                            choice.name(),
-                            seen.len()
-                        );
-                        total_targets += seen.len();
-                        for (i, &t) in THRESHOLDS.iter().enumerate() {
-                            let wrong = seen.iter().filter(|v| v.ok_under(t) && v.wrong()).count();
-                            let flagged_right = seen
-                                .iter()
-                                .filter(|v| v.status.is_ok() && !v.ok_under(t) && !v.wrong())
-                                .count();
-                            totals[i].0 += wrong;
-                            totals[i].1 += flagged_right;
-                            print!(" {wrong} | {flagged_right} |");
+                    }
+                }
+                for (r, g) in group.iter().enumerate() {
+                    for w in 0..2 {
+                        totals[r][w].wrong += g[w].wrong;
+                        totals[r][w].flagged_right += g[w].flagged_right;
+                        totals[r][w].not_ok += g[w].not_ok;
+                    }
+                }
+                eprintln!(
+                    "d={d} k={k} {}: wrongly ok (own / windows) rcond {} / {}, Λ̂ {} / {}",
+                    layout.name(),
+                    group[0][0].wrong,
+                    group[0][1].wrong,
+                    group[3][0].wrong,
+                    group[3][1].wrong
+                );
+            }
+        }
+    }
+    println!(
+        "{} targets with ksph's own neighbour rules (fixed h and neighbour counts, advised h/Δx and 25 % \
+         above), {} with Compadre's windows (×1.5, ×2). Wrongly ok: ok and error > 10× the least-squares \
+         fit on the same neighbours; flagged right: flagged at the first h though within 10×; not ok: \
+         no numbers in the end.\n",
+        targets_in[0], targets_in[1]
+    );
+    println!("| rule | own: wrongly ok | flagged right | not ok | windows: wrongly ok | flagged right | not ok |");
+    println!("|---|---|---|---|---|---|---|");
+    for (r, rule) in rules.iter().enumerate() {
+        let [a, b] = totals[r];
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            rule.name(),
+            a.wrong,
+            a.flagged_right,
+            a.not_ok,
+            b.wrong,
+            b.flagged_right,
+            b.not_ok
+        );
+    }
+    examples.sort_by(|a, b| b.0.total_cmp(&a.0));
+    println!("\nWorst wrongly-ok targets under Λ̂ ≤ 10^(k+1) (error ÷ least-squares error):\n");
+    for (r, e) in examples.iter().take(15) {
+        println!("- {}×: {e}", cell(*r));
+    }
+    println!();
+    print_calibration("the near-boundary targets (every ok target, every rule's first h)", &mut calibration);
+    calibration
+}
+
+/// The error estimate on convergence series: Franke's function on jittered and Halton points of
+/// growing resolution, every particle a target (interior, edges, corners), fixed `h` at the
+/// advised `h/Δx`, the Gaussian and Wendland C4.
+fn convergence(quick: bool) -> Vec<(u32, u32, f64, f64)> {
+    println!("## The error estimate on convergence series\n");
+    println!(
+        "Franke's function, targets at every particle, fixed h at the advised h/Δx; per row the median \
+         largest scaled error of the ok targets, the median largest estimate (degrees below k) and the \
+         share of derivatives whose error lies within 10× of the estimate.\n"
+    );
+    println!("| d | k | kernel | layout | N | ok | median err | median est | within 10× |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let mut all = Vec::new();
+    for d in [2usize, 3] {
+        for k in 1..=(if d == 2 { 4u32 } else { 3 }) {
+            for kind in [KernelKind::Gaussian, KernelKind::WendlandC4] {
+                for layout in [Layout::Jittered, Layout::Halton] {
+                    let sides: &[usize] = match (d, quick) {
+                        (2, true) => &[10, 20, 40],
+                        (2, false) => &[10, 20, 40, 80],
+                        (_, true) => &[6, 10, 16],
+                        (_, false) => &[6, 10, 16, 24],
+                    };
+                    for &side in sides {
+                        let s = scene(layout, d, side, 3);
+                        let h = advised(kind, d, k) * s.dx;
+                        let approx = Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
+                        let (mut nb, mut ws) = (Neighbourhood::default(), Workspace::default());
+                        let n = s.particles.len();
+                        let stride = n.div_ceil(1500).max(1);
+                        let (mut errs, mut ests, mut cal) = (Vec::new(), Vec::new(), Vec::new());
+                        for j in (0..n).step_by(stride) {
+                            let x = s.particles.position(j);
+                            let v = judge(&approx, &s, &x, &mut nb, &mut ws);
+                            if !v.ok_under(10.0) || v.calibration.is_empty() {
+                                continue;
+                            }
+                            errs.push(v.err);
+                            ests.push(
+                                v.calibration
+                                    .iter()
+                                    .filter(|c| c.0 < k)
+                                    .map(|c| c.3)
+                                    .fold(0.0, f64::max),
+                            );
+                            cal.extend(v.calibration.iter().copied());
                         }
-                        println!();
+                        let lower: Vec<&(u32, u32, f64, f64)> =
+                            cal.iter().filter(|c| c.0 < k && c.2 > 1e-13 && c.3 > 1e-13).collect();
+                        let within = lower.iter().filter(|c| (0.1..=10.0).contains(&(c.2 / c.3))).count();
+                        println!(
+                            "| {d} | {k} | {kind} | {} | {} | {} | {} | {} | {:.1} % |",
+                            layout.name(),
+                            n,
+                            errs.len(),
+                            cell(quantile(&mut errs, 0.5)),
+                            cell(quantile(&mut ests, 0.5)),
+                            100.0 * within as f64 / lower.len().max(1) as f64
+                        );
+                        all.extend(cal);
                     }
                 }
             }
         }
     }
-    println!("\n{total_targets} targets in all.\n");
-    println!("| threshold (× 10^k) | wrongly ok | flagged though right |");
-    println!("|---|---|---|");
-    for (i, &t) in THRESHOLDS.iter().enumerate() {
-        println!("| {} | {} | {} |", cell(t), totals[i].0, totals[i].1);
+    println!();
+    print_calibration("the convergence series", &mut all);
+    all
+}
+
+/// The distribution of true error ÷ estimate per derivative degree (lower degrees, and the top
+/// degree with its stand-in estimate), as cumulative shares over log10 of the ratio.
+fn draw_calibration(path: &str, cal: &[(u32, u32, f64, f64)]) {
+    use plotters::prelude::*;
+    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    let root = SVGBackend::new(path, (760, 460)).into_drawing_area();
+    root.fill(&WHITE).unwrap();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "true error ÷ error estimate |c_k − c_(k−1)|, cumulative share (survey and convergence series)",
+            ("sans-serif", 14),
+        )
+        .margin(14)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-4.0f64..4.0, 0.0f64..1.0)
+        .unwrap();
+    chart
+        .configure_mesh()
+        .x_desc("log10(true error / estimate)")
+        .y_desc("share of derivatives at or below")
+        .draw()
+        .unwrap();
+    for x in [-1.0, 1.0] {
+        chart
+            .draw_series(LineSeries::new(vec![(x, 0.0), (x, 1.0)], BLACK.mix(0.4).stroke_width(1)))
+            .unwrap();
     }
+    let groups: Vec<(String, Box<dyn Fn(&(u32, u32, f64, f64)) -> bool>)> = vec![
+        ("value (degree 0)".into(), Box::new(|c| c.0 == 0 && c.1 > 0)),
+        ("degree 1 (below k)".into(), Box::new(|c| c.0 == 1 && c.1 > 1)),
+        ("degree 2 (below k)".into(), Box::new(|c| c.0 == 2 && c.1 > 2)),
+        ("degree 3 (below k)".into(), Box::new(|c| c.0 == 3 && c.1 > 3)),
+        ("top degree k (stand-in: largest degree k−1 estimate)".into(), Box::new(|c| c.0 == c.1)),
+    ];
+    for (i, (label, keep)) in groups.iter().enumerate() {
+        let mut r: Vec<f64> = cal
+            .iter()
+            .filter(|c| keep(c) && c.2 > 1e-13 && c.3 > 1e-13)
+            .map(|c| (c.2 / c.3).log10().clamp(-4.0, 4.0))
+            .collect();
+        if r.is_empty() {
+            continue;
+        }
+        r.sort_by(f64::total_cmp);
+        let n = r.len() as f64;
+        let step = (r.len() / 400).max(1);
+        let pts: Vec<(f64, f64)> = r
+            .iter()
+            .enumerate()
+            .step_by(step)
+            .map(|(j, &x)| (x, (j + 1) as f64 / n))
+            .chain(std::iter::once((r[r.len() - 1], 1.0)))
+            .collect();
+        let colour = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
+            .unwrap()
+            .label(format!("{label}, {}", r.len()))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 11))
+        .draw()
+        .unwrap();
+    root.present().unwrap();
+}
+
+/// How often the true error lies within 10× of the estimate, per derivative degree.
+fn print_calibration(what: &str, cal: &mut [(u32, u32, f64, f64)]) {
+    println!("### Calibration of the error estimate on {what}\n");
     println!(
-        "\nThe cure (adaptive support, h × 1.25 per step up to 2×): of the {} targets the defaults flag, it \
-         recovers {} ({} of them within 10× the least-squares error at the h used).\n",
-        cure.0, cure.1, cure.2
+        "Per derivative degree |α|: the derivatives with both numbers above the rounding floor 1e-13; \
+         true error ÷ estimate: share within [0.1, 10], share above 10 (underestimated more than \
+         10×), share below 0.1, median ratio. The top degree k has no lower-order twin: its estimate \
+         here is the largest degree-(k − 1) estimate of the same target.\n"
     );
-    examples.sort_by(|a, b| b.0.total_cmp(&a.0));
-    println!("\nWorst wrongly-ok targets under the default threshold (error ÷ least-squares error):\n");
-    for (r, e) in examples.iter().take(25) {
-        println!("- {}×: {e}", cell(*r));
+    println!("| degree | top degree? | derivatives | within 10× | under by > 10× | over by > 10× | median err/est |");
+    println!("|---|---|---|---|---|---|---|");
+    for top in [false, true] {
+        for deg in 0..=4u32 {
+            let mut ratios: Vec<f64> = cal
+                .iter()
+                .filter(|(g, k, e, s)| *g == deg && *e > 1e-13 && *s > 1e-13 && (top == (g == k)))
+                .map(|(_, _, e, s)| e / s)
+                .collect();
+            if ratios.is_empty() {
+                continue;
+            }
+            let n = ratios.len() as f64;
+            let within = ratios.iter().filter(|r| (0.1..=10.0).contains(*r)).count() as f64 / n;
+            let under = ratios.iter().filter(|r| **r > 10.0).count() as f64 / n;
+            let over = ratios.iter().filter(|r| **r < 0.1).count() as f64 / n;
+            println!(
+                "| {deg} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {} |",
+                if top { "yes" } else { "no" },
+                ratios.len(),
+                100.0 * within,
+                100.0 * under,
+                100.0 * over,
+                cell(quantile(&mut ratios, 0.5))
+            );
+        }
     }
     println!();
+}
+
+/// PySPH's Taylor–Green snapshot on a 128² grid (`--part taylor-green --particles CSV --t T`, the
+/// CSV `x,y,u,v,vol,h` of the file's arrays, `vol = m/ρ`): order 3, Wendland C4, the file's own
+/// h, the kept derivatives those of `--derivs value,curl` (value and gradient: Λ̂'s threshold
+/// 10²); per target Λ̂, the fit signal, the error estimate of u and its true error.
+fn taylor_green() {
+    use std::f64::consts::PI;
+    let path: String = arg("--particles", String::new());
+    let t: f64 = arg("--t", f64::NAN);
+    let text = std::fs::read_to_string(&path).expect("--particles CSV");
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let coords: Vec<f64> = rows.iter().flat_map(|r| [r[0], r[1]]).collect();
+    let u: Vec<f64> = rows.iter().map(|r| r[2]).collect();
+    let particles = ParticleSet::new(2, &coords)
+        .unwrap()
+        .with_volumes(rows.iter().map(|r| r[4]).collect())
+        .unwrap()
+        .with_smoothing_lengths(rows.iter().map(|r| r[5]).collect())
+        .unwrap()
+        .with_periodic_box(ksph::PeriodicBox::new(&[0.0, 0.0], &[1.0, 1.0]).unwrap())
+        .unwrap();
+    let amp = (-8.0 * PI * PI / 100.0 * t).exp();
+    let kind = KernelKind::WendlandC4;
+    let smoothing: String = arg("--h", "file".to_string());
+    let smoothing = match smoothing.as_str() {
+        "file" => Smoothing::PerParticle,
+        h => Smoothing::Fixed(h.parse().unwrap()),
+    };
+    let approx = Approximator::new(&particles, Config::new(kind, 3, smoothing)).unwrap();
+    let (mut nb, mut ws) = (Neighbourhood::default(), Workspace::default());
+    let alphas = multi_index::up_to(2, 3);
+    // (Λ̂ of value and gradient, fit ratio, estimate of u / max|u|, error of u / max|u|)
+    let mut seen = Vec::new();
+    for i in 0..128 {
+        for j in 0..128 {
+            let x = [(j as f64 + 0.5) / 128.0, (i as f64 + 0.5) / 128.0, 0.0];
+            approx.neighbourhood(&x, &mut nb);
+            let mut spec = approx.spec().clone();
+            spec.amplification = true;
+            spec.lambda_max = f64::INFINITY;
+            spec.rows = vec![0, 1, 2];
+            let mut out = vec![0.0; 3];
+            let o = system::solve(&nb, &spec, &[&u], &mut ws, &mut out);
+            if !o.status.is_ok() {
+                continue;
+            }
+            let mut full = approx.spec().clone();
+            full.amplification = false;
+            let mut c3 = vec![0.0; alphas.len()];
+            system::solve(&nb, &full, &[&u], &mut ws, &mut c3);
+            let mut low = full.clone();
+            low.order = 2;
+            low.rows = (0..6).collect();
+            let mut c2 = vec![0.0; 6];
+            if !system::solve(&nb, &low, &[&u], &mut ws, &mut c2).status.is_ok() {
+                continue;
+            }
+            let sc = |c: &[f64]| -> Vec<f64> {
+                c.iter()
+                    .zip(&alphas)
+                    .map(|(v, a)| v * nb.scale.powi(a.degree() as i32))
+                    .collect()
+            };
+            let values: Vec<f64> = nb.index.iter().map(|&k| u[k as usize]).collect();
+            let fit = residual(&nb, &full.kernel, &alphas, &sc(&c3), &values)
+                / residual(&nb, &full.kernel, &alphas[..6], &sc(&c2), &values).max(1e-300);
+            let exact = -amp * (2.0 * PI * x[0]).cos() * (2.0 * PI * x[1]).sin();
+            seen.push((o.lambda.unwrap(), fit, (c3[0] - c2[0]).abs() / amp, (out[0] - exact).abs() / amp));
+        }
+    }
+    println!("## Taylor–Green nx30, 128² grid, order 3, Wendland C4, h {:?}\n", approx.config().smoothing);
+    println!("{} targets solved.\n", seen.len());
+    println!("| rule | ok | ok with u error > 10 % | largest u error at ok |");
+    println!("|---|---|---|---|");
+    let report = |name: String, keep: &dyn Fn(&(f64, f64, f64, f64)) -> bool| {
+        let ok: Vec<_> = seen.iter().filter(|v| keep(v)).collect();
+        let bad = ok.iter().filter(|v| v.3 > 0.1).count();
+        let worst = ok.iter().map(|v| v.3).fold(0.0, f64::max);
+        println!("| {name} | {} | {bad} | {:.1} % |", ok.len(), 100.0 * worst);
+    };
+    report("rcond only".into(), &|_| true);
+    report("Λ̂ ≤ 10^(m+1)".into(), &|v| v.0 <= 100.0);
+    for tau in [0.5, 0.7, 1.0, 2.0] {
+        report(format!("Λ̂, fit ≤ {tau}"), &|v| v.0 <= 100.0 && v.1 <= tau);
+    }
+    for e in [0.01, 0.02, 0.05] {
+        report(format!("Λ̂, estimate of u ≤ {e} max|u|"), &|v| v.0 <= 100.0 && v.2 <= e);
+    }
+    let mut fits: Vec<f64> = seen.iter().map(|v| v.1).collect();
+    let mut bad_fits: Vec<f64> = seen.iter().filter(|v| v.3 > 0.1).map(|v| v.1).collect();
+    println!(
+        "\nfit ratio: median {}, 99 % {}; at the targets with u error > 10 %: min {}, median {}\n",
+        cell(quantile(&mut fits, 0.5)),
+        cell(quantile(&mut fits, 0.99)),
+        cell(bad_fits.iter().copied().fold(f64::INFINITY, f64::min)),
+        cell(quantile(&mut bad_fits, 0.5))
+    );
 }

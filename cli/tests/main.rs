@@ -13,6 +13,7 @@
 //! helpers (`util`).
 
 mod accuracy_helpers;
+mod advice;
 mod approx;
 mod audit;
 // The library's shared test helpers: this crate uses only some of them.
@@ -36,6 +37,8 @@ mod readme;
 mod real_snapshot;
 #[cfg(feature = "hdf5")]
 mod snapshots;
+#[cfg(feature = "hdf5")]
+mod taylor_green_trust;
 mod tradeoff;
 mod trust;
 mod util;

@@ -24,13 +24,13 @@ docs/python.md.
 """
 
 from . import _ksph
-from ._approximator import KERNELS, Approximator, Stencils, audit, kernel_smoothness, stencils
+from ._approximator import KERNELS, Approximator, KsphAdviceWarning, Stencils, audit, kernel_smoothness, stencils
 from ._evaluation import STATUS_NAMES, Evaluation
 
 __version__: str = _ksph.VERSION
 
 # help() and reprs name the public module, not the private one each is defined in.
-for _obj in (Approximator, Stencils, Evaluation, stencils, audit, kernel_smoothness):
+for _obj in (Approximator, KsphAdviceWarning, Stencils, Evaluation, stencils, audit, kernel_smoothness):
     _obj.__module__ = __name__
 del _obj
 
@@ -43,6 +43,7 @@ __all__ = [
     "Approximator",
     "Evaluation",
     "Stencils",
+    "KsphAdviceWarning",
     "stencils",
     "audit",
     "kernel_smoothness",

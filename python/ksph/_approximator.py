@@ -3,6 +3,7 @@ and converted here (`_inputs`), the work is done by the native module with the G
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,12 @@ from ._evaluation import STATUS_NAMES, Evaluation
 
 KERNELS: tuple[str, ...] = tuple(_ksph.KERNELS)
 _SMOOTHNESS = dict(zip(_ksph.KERNELS, _ksph.KERNEL_SMOOTHNESS))
+
+
+class KsphAdviceWarning(UserWarning):
+    """The smoothing length is below the advised ``h/Δx`` for the kernel and order
+    (docs/stability.md, "Recommended h/Δx"): many targets may be flagged or inaccurate. The
+    message gives the ``h/Δx`` found, the advised value and the advised ``h``."""
 
 
 def _kernel(name: Any) -> str:
@@ -143,6 +150,9 @@ class Approximator:
         )
         self._method = method
         self._fallback = "lower-order" if lower else None
+        advice = self._native.advice
+        if advice is not None:
+            warnings.warn(advice, KsphAdviceWarning, stacklevel=2)
 
     @property
     def dim(self) -> int:

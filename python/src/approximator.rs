@@ -173,6 +173,13 @@ impl NativeApproximator {
         self.threads.count()
     }
 
+    /// The advice on `h/Δx` when this configuration is below it (`ksph::advice::check`,
+    /// docs/stability.md "Recommended h/Δx"), `None` at or above it.
+    #[getter]
+    fn advice(&self) -> Option<String> {
+        ksph::advice::check(&self.particles, &self.config).map(|a| a.to_string())
+    }
+
     /// Seconds the library spent on the particle set (the benchmark's overhead measurement).
     #[getter]
     fn set_seconds(&self) -> f64 {

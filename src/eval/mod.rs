@@ -9,10 +9,13 @@
 //!   the `Approximator`; `inputs.rs` checks their fields and targets;
 //! - [`config`] (`Config`, `Support`, `Fallback`, `Config::check`) above [`request`] (named
 //!   derivatives, columns, vectors) above [`evaluation`] (the result, one constructor);
+//! - [`advice`] (the advised `h/Δx` and a configuration's check against it) imports only
+//!   [`config`];
 //! - with the cargo feature `sparse`, stencils as CSR matrices (the module `sparse`).
 //!
 //! Imports every layer below it (foundation, SIMD, search, solve, fast_gauss), never the audit.
 
+pub mod advice;
 pub mod approximator;
 pub(crate) mod chunks;
 pub mod config;

@@ -268,6 +268,13 @@ pub fn drive<R: Runner>(args: &ApproxArgs, runner: &R) -> Result<ExitCode, Failu
             h.convention.describe(flags.kernel, dim)
         ));
     }
+    // The advice on h/Δx (docs/stability.md, "Recommended h/Δx"), once, before the work: on the
+    // particles this process holds (under mpirun rank 0's share, whose spacing is the run's).
+    if input.len() > 1
+        && let Some(advice) = ksph::advice::check(&particles, &config)
+    {
+        runner.note(&format!("ksph: warning: {advice}"));
+    }
     let generated = approximator
         .as_ref()
         .map_or_else(|| ksph::is_generated(dim, config.order), |a| a.uses_generated_code());
