@@ -73,6 +73,24 @@ impl Seen {
         self.err > 10.0 * self.wls.max(1e-13)
     }
 
+    /// The value's error estimate (NaN at order 0).
+    fn value_estimate(&self) -> f64 {
+        self.calibration
+            .iter()
+            .find(|c| c.0 == 0 && c.1 > 0)
+            .map_or(f64::NAN, |c| c.3)
+    }
+
+    /// The largest error estimate of the derivatives with a lower-order twin (scaled, over
+    /// max|f_j|); NaN where there is none.
+    fn estimate(&self) -> f64 {
+        self.calibration
+            .iter()
+            .filter(|c| c.0 < c.1)
+            .map(|c| c.3)
+            .fold(f64::NAN, f64::max)
+    }
+
     fn wrong_refined(&self) -> bool {
         self.err_refined > 10.0 * self.wls.max(1e-13)
     }
@@ -302,6 +320,9 @@ fn main() {
     if part == "all" || part == "calibration" {
         cal.extend(convergence(quick));
     }
+    if part == "all" || part == "two" {
+        two_neighbours();
+    }
     if part == "taylor-green" {
         taylor_green();
     }
@@ -363,6 +384,9 @@ fn ordinary(quick: bool) {
 /// The fit-signal thresholds surveyed (order-k residual over order-(k − 1) residual).
 const FIT_TAUS: [f64; 4] = [0.5, 1.0, 2.0, 4.0];
 
+/// The error-estimate thresholds surveyed (relative to max|f_j|, scaled derivatives).
+const EST_TAUS: [f64; 3] = [0.03, 0.05, 0.1];
+
 /// The candidate status rules, by name; each judges a target (and, with the cure, its retries).
 #[derive(Clone, Copy)]
 enum Rule {
@@ -372,6 +396,12 @@ enum Rule {
     Lambda(f64),
     /// `Λ̂ ≤ 10^{k+1}` and the fit signal `≤ τ`.
     LambdaFit(f64),
+    /// `Λ̂ ≤ 10^{k+1}` and the largest error estimate `≤ τ max|f_j|` (scaled derivatives).
+    LambdaEst(f64),
+    /// `Λ̂ ≤ 10^{k+1}` and the value's error estimate `≤ τ max|f_j|`.
+    LambdaEstValue(f64),
+    /// `Λ̂ ≤ 10^{k+1}`, estimate `≤ τ`, adaptive support where either flags.
+    LambdaEstAdaptive(f64),
     /// `Λ̂ ≤ 10^{k+1}`, the numbers from `Refinement::Data`.
     LambdaRefine,
     /// `Λ̂ ≤ 10^{k+1}`, then adaptive support (h × 1.25, 1.5625, 1.95) where it flags.
@@ -387,6 +417,9 @@ impl Rule {
             Rule::Lambda(t) => format!("Λ̂ ≤ {}·10^k", cell(t)),
             Rule::LambdaFit(tau) => format!("Λ̂ ≤ 10^(k+1), fit ≤ {}", cell(tau)),
             Rule::LambdaRefine => "Λ̂ ≤ 10^(k+1), refine data".into(),
+            Rule::LambdaEst(tau) => format!("Λ̂ ≤ 10^(k+1), estimate ≤ {} max|f|", cell(tau)),
+            Rule::LambdaEstValue(tau) => format!("Λ̂ ≤ 10^(k+1), value's estimate ≤ {} max|f|", cell(tau)),
+            Rule::LambdaEstAdaptive(tau) => format!("Λ̂ ≤ 10^(k+1), estimate ≤ {} max|f|, adaptive support", cell(tau)),
             Rule::LambdaAdaptive => "Λ̂ ≤ 10^(k+1), adaptive support".into(),
             Rule::LambdaFitAdaptive(tau) => format!("Λ̂ ≤ 10^(k+1), fit ≤ {}, adaptive support", cell(tau)),
         }
@@ -397,6 +430,9 @@ impl Rule {
         v.extend([1.0, 3.0, 10.0, 30.0, 100.0].map(Rule::Lambda));
         v.extend(FIT_TAUS.map(Rule::LambdaFit));
         v.push(Rule::LambdaRefine);
+        v.extend(EST_TAUS.map(Rule::LambdaEst));
+        v.extend(EST_TAUS.map(Rule::LambdaEstValue));
+        v.extend(EST_TAUS.map(Rule::LambdaEstAdaptive));
         v.push(Rule::LambdaAdaptive);
         v.extend(FIT_TAUS.map(Rule::LambdaFitAdaptive));
         v
@@ -410,11 +446,13 @@ impl Rule {
             Rule::LambdaFit(tau) | Rule::LambdaFitAdaptive(tau) => (v.ok_with_fit(10.0, tau), v.wrong()),
             Rule::LambdaRefine => (v.ok_under(10.0) && !v.err_refined.is_nan(), v.wrong_refined()),
             Rule::LambdaAdaptive => (v.ok_under(10.0), v.wrong()),
+            Rule::LambdaEst(tau) | Rule::LambdaEstAdaptive(tau) => (v.ok_under(10.0) && !(v.estimate() > tau), v.wrong()),
+            Rule::LambdaEstValue(tau) => (v.ok_under(10.0) && !(v.value_estimate() > tau), v.wrong()),
         }
     }
 
     fn adaptive(self) -> bool {
-        matches!(self, Rule::LambdaAdaptive | Rule::LambdaFitAdaptive(_))
+        matches!(self, Rule::LambdaAdaptive | Rule::LambdaFitAdaptive(_) | Rule::LambdaEstAdaptive(_))
     }
 }
 
@@ -844,7 +882,13 @@ fn taylor_green() {
             let fit = residual(&nb, &full.kernel, &alphas, &sc(&c3), &values)
                 / residual(&nb, &full.kernel, &alphas[..6], &sc(&c2), &values).max(1e-300);
             let exact = -amp * (2.0 * PI * x[0]).cos() * (2.0 * PI * x[1]).sin();
-            seen.push((o.lambda.unwrap(), fit, (c3[0] - c2[0]).abs() / amp, (out[0] - exact).abs() / amp));
+            // The estimate over the neighbourhood's max|u_j| (what a status rule can use).
+            let fmax = values.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+            let _ = amp;
+            // The kept rows (value and gradient), scaled by H^{|α|}.
+            let (s3, s2) = (sc(&c3), sc(&c2));
+            let est = (0..3).map(|i| (s3[i] - s2[i]).abs()).fold(0.0, f64::max) / fmax;
+            seen.push((o.lambda.unwrap(), fit, est, (out[0] - exact).abs() / amp));
         }
     }
     println!("## Taylor–Green nx30, 128² grid, order 3, Wendland C4, h {:?}\n", approx.config().smoothing);
@@ -862,8 +906,8 @@ fn taylor_green() {
     for tau in [0.5, 0.7, 1.0, 2.0] {
         report(format!("Λ̂, fit ≤ {tau}"), &|v| v.0 <= 100.0 && v.1 <= tau);
     }
-    for e in [0.01, 0.02, 0.05] {
-        report(format!("Λ̂, estimate of u ≤ {e} max|u|"), &|v| v.0 <= 100.0 && v.2 <= e);
+    for e in [0.01, 0.02, 0.03, 0.05, 0.1] {
+        report(format!("Λ̂, estimate (value, gradient · H) ≤ {e} max_j|u_j|"), &|v| v.0 <= 100.0 && v.2 <= e);
     }
     let mut fits: Vec<f64> = seen.iter().map(|v| v.1).collect();
     let mut bad_fits: Vec<f64> = seen.iter().filter(|v| v.3 > 0.1).map(|v| v.1).collect();
@@ -874,4 +918,43 @@ fn taylor_green() {
         cell(bad_fits.iter().copied().fold(f64::INFINITY, f64::min)),
         cell(quantile(&mut bad_fits, 0.5))
     );
+}
+
+/// A 1-D order-1 target with exactly two neighbours (Compadre's `test_square_qr`: errors must be
+/// below 1e-13): random pairs inside the support of a target, linear data of size one, the value
+/// and derivative errors (derivative times h) at the defaults and with `Refinement::Data`.
+fn two_neighbours() {
+    println!("## Exactly two neighbours, 1-D, order 1 (Compadre's test_square_qr)\n");
+    println!("| kernel | cases | ok | largest error, defaults | refine data |");
+    println!("|---|---|---|---|---|");
+    let mut rng = SplitMix64::new(17);
+    for kind in kernels_for(1) {
+        let (mut worst, mut worst_ref, mut ok, cases) = (0.0f64, 0.0f64, 0usize, 2000usize);
+        for _ in 0..cases {
+            let r = kind.support_radius().min(3.0);
+            let a = uniform(&mut rng, -r, r) * 0.999;
+            let b = uniform(&mut rng, -r, r) * 0.999;
+            if (a - b).abs() < 0.05 {
+                continue;
+            }
+            let (c0, c1) = (uniform(&mut rng, -1.0, 1.0), uniform(&mut rng, -1.0, 1.0));
+            let f = [c0 + c1 * a, c0 + c1 * b];
+            let particles = ParticleSet::new(1, &[a, b]).unwrap();
+            for (refine, w) in [(false, &mut worst), (true, &mut worst_ref)] {
+                let mut config = Config::new(kind, 1, Smoothing::Fixed(1.0));
+                if refine {
+                    config = config.refine(ksph::Refinement::Data);
+                }
+                let e = Approximator::new(&particles, config).unwrap().evaluate(&[0.0], &[&f]).unwrap();
+                if !e.status(0).is_ok() {
+                    continue;
+                }
+                ok += usize::from(!refine);
+                let v = e.row(0, 0).unwrap();
+                *w = w.max((v[0] - c0).abs().max((v[1] - c1).abs()));
+            }
+        }
+        println!("| {kind} | {cases} | {ok} | {} | {} |", cell(worst), cell(worst_ref));
+    }
+    println!();
 }

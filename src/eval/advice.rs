@@ -147,7 +147,7 @@ pub fn spacing(particles: &ParticleSet) -> Option<f64> {
         let (a, b) = pos
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[i]), b.max(p[i])));
-        if !(b > a) {
+        if b <= a {
             return None;
         }
         lo[i] = a;
