@@ -193,7 +193,13 @@ fn window_h(s: &Scene, x: &[f64; 3], m: usize, multiplier: f64, support: f64) ->
 /// The RMS residual at the neighbours of the scaled Taylor coefficients `c` (the order of
 /// `alphas`), weighted by the kernel times the volume, `|W_0j| ΔΩ_j` (the weights of
 /// `Evaluation::fit_ratio`).
-fn residual(nb: &Neighbourhood, kernel: &ksph::kernel::Kernel, alphas: &[ksph::MultiIndex], c: &[f64], values: &[f64]) -> f64 {
+fn residual(
+    nb: &Neighbourhood,
+    kernel: &ksph::kernel::Kernel,
+    alphas: &[ksph::MultiIndex],
+    c: &[f64],
+    values: &[f64],
+) -> f64 {
     let d = nb.dim;
     let (mut num, mut den) = (0.0, 0.0);
     for j in 0..nb.len() {
@@ -446,13 +452,18 @@ impl Rule {
             Rule::LambdaFit(tau) | Rule::LambdaFitAdaptive(tau) => (v.ok_with_fit(10.0, tau), v.wrong()),
             Rule::LambdaRefine => (v.ok_under(10.0) && !v.err_refined.is_nan(), v.wrong_refined()),
             Rule::LambdaAdaptive => (v.ok_under(10.0), v.wrong()),
-            Rule::LambdaEst(tau) | Rule::LambdaEstAdaptive(tau) => (v.ok_under(10.0) && !(v.estimate() > tau), v.wrong()),
+            Rule::LambdaEst(tau) | Rule::LambdaEstAdaptive(tau) => {
+                (v.ok_under(10.0) && !(v.estimate() > tau), v.wrong())
+            }
             Rule::LambdaEstValue(tau) => (v.ok_under(10.0) && !(v.value_estimate() > tau), v.wrong()),
         }
     }
 
     fn adaptive(self) -> bool {
-        matches!(self, Rule::LambdaAdaptive | Rule::LambdaFitAdaptive(_) | Rule::LambdaEstAdaptive(_))
+        matches!(
+            self,
+            Rule::LambdaAdaptive | Rule::LambdaFitAdaptive(_) | Rule::LambdaEstAdaptive(_)
+        )
     }
 }
 
@@ -627,7 +638,10 @@ fn near_boundary(quick: bool) -> Vec<(u32, u32, f64, f64)> {
         println!("- {}×: {e}", cell(*r));
     }
     println!();
-    print_calibration("the near-boundary targets (every ok target, every rule's first h)", &mut calibration);
+    print_calibration(
+        "the near-boundary targets (every ok target, every rule's first h)",
+        &mut calibration,
+    );
     calibration
 }
 
@@ -657,7 +671,8 @@ fn convergence(quick: bool) -> Vec<(u32, u32, f64, f64)> {
                     for &side in sides {
                         let s = scene(layout, d, side, 3);
                         let h = advised(kind, d, k) * s.dx;
-                        let approx = Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
+                        let approx =
+                            Approximator::new(&s.particles, Config::new(kind, k, Smoothing::Fixed(h))).unwrap();
                         let (mut nb, mut ws) = (Neighbourhood::default(), Workspace::default());
                         let n = s.particles.len();
                         let stride = n.div_ceil(1500).max(1);
@@ -726,7 +741,10 @@ fn draw_calibration(path: &str, cal: &[(u32, u32, f64, f64)]) {
         .unwrap();
     for x in [-1.0, 1.0] {
         chart
-            .draw_series(LineSeries::new(vec![(x, 0.0), (x, 1.0)], BLACK.mix(0.4).stroke_width(1)))
+            .draw_series(LineSeries::new(
+                vec![(x, 0.0), (x, 1.0)],
+                BLACK.mix(0.4).stroke_width(1),
+            ))
             .unwrap();
     }
     let groups: Vec<(String, Box<dyn Fn(&(u32, u32, f64, f64)) -> bool>)> = vec![
@@ -734,7 +752,10 @@ fn draw_calibration(path: &str, cal: &[(u32, u32, f64, f64)]) {
         ("degree 1 (below k)".into(), Box::new(|c| c.0 == 1 && c.1 > 1)),
         ("degree 2 (below k)".into(), Box::new(|c| c.0 == 2 && c.1 > 2)),
         ("degree 3 (below k)".into(), Box::new(|c| c.0 == 3 && c.1 > 3)),
-        ("top degree k (stand-in: largest degree k−1 estimate)".into(), Box::new(|c| c.0 == c.1)),
+        (
+            "top degree k (stand-in: largest degree k−1 estimate)".into(),
+            Box::new(|c| c.0 == c.1),
+        ),
     ];
     for (i, (label, keep)) in groups.iter().enumerate() {
         let mut r: Vec<f64> = cal
@@ -891,7 +912,10 @@ fn taylor_green() {
             seen.push((o.lambda.unwrap(), fit, est, (out[0] - exact).abs() / amp));
         }
     }
-    println!("## Taylor–Green nx30, 128² grid, order 3, Wendland C4, h {:?}\n", approx.config().smoothing);
+    println!(
+        "## Taylor–Green nx30, 128² grid, order 3, Wendland C4, h {:?}\n",
+        approx.config().smoothing
+    );
     println!("{} targets solved.\n", seen.len());
     println!("| rule | ok | ok with u error > 10 % | largest u error at ok |");
     println!("|---|---|---|---|");
@@ -907,7 +931,10 @@ fn taylor_green() {
         report(format!("Λ̂, fit ≤ {tau}"), &|v| v.0 <= 100.0 && v.1 <= tau);
     }
     for e in [0.01, 0.02, 0.03, 0.05, 0.1] {
-        report(format!("Λ̂, estimate (value, gradient · H) ≤ {e} max_j|u_j|"), &|v| v.0 <= 100.0 && v.2 <= e);
+        report(
+            format!("Λ̂, estimate (value, gradient · H) ≤ {e} max_j|u_j|"),
+            &|v| v.0 <= 100.0 && v.2 <= e,
+        );
     }
     let mut fits: Vec<f64> = seen.iter().map(|v| v.1).collect();
     let mut bad_fits: Vec<f64> = seen.iter().filter(|v| v.3 > 0.1).map(|v| v.1).collect();
@@ -945,7 +972,10 @@ fn two_neighbours() {
                 if refine {
                     config = config.refine(ksph::Refinement::Data);
                 }
-                let e = Approximator::new(&particles, config).unwrap().evaluate(&[0.0], &[&f]).unwrap();
+                let e = Approximator::new(&particles, config)
+                    .unwrap()
+                    .evaluate(&[0.0], &[&f])
+                    .unwrap();
                 if !e.status(0).is_ok() {
                     continue;
                 }

@@ -33,7 +33,17 @@ fn run(h: &str) -> Run {
     let path = dir.write("p.csv", text);
     let targets = dir.write("t.csv", "x,y\n0.5,0.5\n");
     ksph(&[
-        "approx", "--particles", &path, "--targets", &targets, "--order", "3", "--kernel", "wendland-c4", "--h", h,
+        "approx",
+        "--particles",
+        &path,
+        "--targets",
+        &targets,
+        "--order",
+        "3",
+        "--kernel",
+        "wendland-c4",
+        "--h",
+        h,
     ])
 }
 
@@ -49,7 +59,15 @@ fn below_the_advice_warns_once_with_the_advised_h() {
     assert!(w.contains("advised 2 for wendland-c4 at order 3 in 2-D"), "{w}");
     assert!(w.contains("docs/stability.md"), "{w}");
     // The advised h is 2 Δx, within the spacing estimate's 10 %.
-    let advised: f64 = w.split("advised h ≥ ").nth(1).unwrap().split(';').next().unwrap().parse().unwrap();
+    let advised: f64 = w
+        .split("advised h ≥ ")
+        .nth(1)
+        .unwrap()
+        .split(';')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!((1.8 * dx..=2.2 * dx).contains(&advised), "{w}");
     // Before the evaluation's summary line.
     let summary = r.stderr.find("targets:").unwrap_or(r.stderr.len());

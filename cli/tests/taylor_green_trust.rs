@@ -26,8 +26,24 @@ fn time() -> f64 {
 #[test]
 fn at_the_defaults_no_ok_target_has_a_u_error_above_ten_percent() {
     let args = [
-        "approx", "--particles", &file(), "--fields", "u,v", "--order", "3", "--kernel", "wendland-c4", "--grid",
-        "128x128", "--periodic", "--box", "0,0:1,1", "--vector", "vel=u,v", "--derivs", "value,curl",
+        "approx",
+        "--particles",
+        &file(),
+        "--fields",
+        "u,v",
+        "--order",
+        "3",
+        "--kernel",
+        "wendland-c4",
+        "--grid",
+        "128x128",
+        "--periodic",
+        "--box",
+        "0,0:1,1",
+        "--vector",
+        "vel=u,v",
+        "--derivs",
+        "value,curl",
     ];
     let run = ksph(&args);
     assert_eq!(run.code, Some(0), "{}", run.stderr);
@@ -49,5 +65,8 @@ fn at_the_defaults_no_ok_target_has_a_u_error_above_ten_percent() {
     eprintln!("Taylor–Green nx30 at the defaults: {ok} of 16384 ok, largest u error {worst:.3} of max|u|");
     // Vacuous if nothing is ok: at least half the grid must be.
     assert!(ok >= 128 * 128 / 2, "only {ok} ok targets");
-    assert_eq!(over, 0, "{over} ok targets with a u error above 10 % of max|u| (largest {worst:.3})");
+    assert_eq!(
+        over, 0,
+        "{over} ok targets with a u error above 10 % of max|u| (largest {worst:.3})"
+    );
 }

@@ -110,7 +110,10 @@ impl fmt::Display for Advice {
             self.h_over_dx, self.advised, self.kernel, self.order, self.dim
         )?;
         if let (Some(h), Some(dx), Some(advised_h)) = (self.h, self.dx, self.advised_h()) {
-            write!(f, " (h = {h:.4e}, particle spacing Δx ≈ {dx:.4e}): advised h ≥ {advised_h:.4e}")?;
+            write!(
+                f,
+                " (h = {h:.4e}, particle spacing Δx ≈ {dx:.4e}): advised h ≥ {advised_h:.4e}"
+            )?;
         } else {
             write!(f, ": advised at least {} neighbours", self.advised_neighbours())?;
         }
@@ -144,9 +147,9 @@ pub fn spacing(particles: &ParticleSet) -> Option<f64> {
     let mut lo = [0.0f64; 3];
     let mut len = [0.0f64; 3];
     for i in 0..d {
-        let (a, b) = pos
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[i]), b.max(p[i])));
+        let (a, b) = pos.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[i]), b.max(p[i]))
+        });
         if b <= a {
             return None;
         }
@@ -214,7 +217,12 @@ pub fn check(particles: &ParticleSet, config: &Config) -> Option<Advice> {
     let (h_over_dx, dx, h, source) = match config.smoothing {
         Smoothing::Adaptive { neighbours } => {
             let r = (neighbours as f64 / unit_ball(dim)).powf(1.0 / dim as f64);
-            (r / config.kernel.support_radius(), None, None, HSource::Neighbours(neighbours))
+            (
+                r / config.kernel.support_radius(),
+                None,
+                None,
+                HSource::Neighbours(neighbours),
+            )
         }
         Smoothing::Fixed(h) => {
             let dx = spacing(particles)?;
@@ -262,7 +270,10 @@ mod tests {
                     let (p, dx) = set(layout, d, side);
                     let est = spacing(&p).unwrap();
                     let r = est / dx;
-                    assert!((0.9..=1.1).contains(&r), "d={d} {layout:?} side={side}: Δx {est} vs {dx} ({r})");
+                    assert!(
+                        (0.9..=1.1).contains(&r),
+                        "d={d} {layout:?} side={side}: Δx {est} vs {dx} ({r})"
+                    );
                 }
             }
         }
@@ -277,7 +288,12 @@ mod tests {
         assert!(below.to_string().contains("advised h ≥"), "{below}");
         assert!(check(&p, &Config::new(KernelKind::WendlandC4, 3, Smoothing::Fixed(2.2 * dx))).is_none());
         // A neighbour count: ω_2 (2 · 2.0)² = 50.3 is the advice.
-        let n = |n| check(&p, &Config::new(KernelKind::WendlandC4, 3, Smoothing::Adaptive { neighbours: n }));
+        let n = |n| {
+            check(
+                &p,
+                &Config::new(KernelKind::WendlandC4, 3, Smoothing::Adaptive { neighbours: n }),
+            )
+        };
         assert!(n(30).is_some());
         assert_eq!(n(30).unwrap().advised_neighbours(), 51);
         assert!(n(51).is_none());

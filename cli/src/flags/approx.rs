@@ -44,8 +44,8 @@ formed (too_few_neighbors, ill_conditioned), with --no-lambda, with --plain unle
 --fast-gauss (which forms no weights). ksph audit always computes Λ̂; ksph tradeoff reports it
 without judging it.
 
-Every written column F_α has an error estimate F_α_err (docs/method.md §12, docs/stability.md "The
-error estimate"), in F_α's units: for derivatives below the top order k, |F_α(order k) − F_α(order
+Every written column F_α has an error estimate F_α_err (docs/method.md §12, docs/stability.md, The
+error estimate), in F_α's units: for derivatives below the top order k, |F_α(order k) − F_α(order
 k−1)| on the same neighbours, kernel and h (one more small solve; an estimate of the lower order's
 error, pessimistic for order k where the data are smooth); for the derivatives of order k, which
 have no lower-order twin, Λ̂_α·max_j|r_j|/h^|α| (the row's amplification times the largest
