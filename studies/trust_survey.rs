@@ -38,6 +38,11 @@ fn advised(kind: KernelKind, d: usize, k: u32) -> f64 {
         .unwrap()
 }
 
+/// `x ≤ tau`, or no signal at all (NaN: the signal does not judge the target).
+fn at_most(x: f64, tau: f64) -> bool {
+    x.is_nan() || x <= tau
+}
+
 /// One surveyed target.
 #[derive(Clone)]
 struct Seen {
@@ -66,7 +71,7 @@ impl Seen {
 
     /// Ok under the threshold `t` on `Λ̂` and `tau` on the fit signal.
     fn ok_with_fit(&self, t: f64, tau: f64) -> bool {
-        self.ok_under(t) && !(self.fit > tau)
+        self.ok_under(t) && at_most(self.fit, tau)
     }
 
     fn wrong(&self) -> bool {
@@ -453,9 +458,9 @@ impl Rule {
             Rule::LambdaRefine => (v.ok_under(10.0) && !v.err_refined.is_nan(), v.wrong_refined()),
             Rule::LambdaAdaptive => (v.ok_under(10.0), v.wrong()),
             Rule::LambdaEst(tau) | Rule::LambdaEstAdaptive(tau) => {
-                (v.ok_under(10.0) && !(v.estimate() > tau), v.wrong())
+                (v.ok_under(10.0) && at_most(v.estimate(), tau), v.wrong())
             }
-            Rule::LambdaEstValue(tau) => (v.ok_under(10.0) && !(v.value_estimate() > tau), v.wrong()),
+            Rule::LambdaEstValue(tau) => (v.ok_under(10.0) && at_most(v.value_estimate(), tau), v.wrong()),
         }
     }
 
