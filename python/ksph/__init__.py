@@ -26,13 +26,13 @@ docs/python.md.
 """
 
 from . import _ksph
-from ._approximator import CONVENTIONS, KERNELS, Approximator, Stencils, audit, h_factor, kernel_smoothness, stencils
+from ._approximator import CONVENTIONS, KERNELS, Approximator, KsphAdviceWarning, Stencils, audit, h_factor, kernel_smoothness, stencils
 from ._evaluation import STATUS_NAMES, Evaluation, VectorResult
 
 __version__: str = _ksph.VERSION
 
 # help() and reprs name the public module, not the private one each is defined in.
-for _obj in (Approximator, Stencils, Evaluation, VectorResult, stencils, audit, kernel_smoothness, h_factor):
+for _obj in (Approximator, KsphAdviceWarning, Stencils, Evaluation, VectorResult, stencils, audit, kernel_smoothness, h_factor):
     _obj.__module__ = __name__
 del _obj
 
@@ -46,6 +46,7 @@ __all__ = [
     "Evaluation",
     "Stencils",
     "VectorResult",
+    "KsphAdviceWarning",
     "stencils",
     "audit",
     "kernel_smoothness",

@@ -3,6 +3,7 @@ and converted here (`_inputs`), the work is done by the native module with the G
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -15,6 +16,12 @@ KERNELS: tuple[str, ...] = tuple(_ksph.KERNELS)
 CONVENTIONS: tuple[str, ...] = tuple(_ksph.CONVENTIONS)
 _AXES = "xyz"
 _SMOOTHNESS = dict(zip(_ksph.KERNELS, _ksph.KERNEL_SMOOTHNESS))
+
+
+class KsphAdviceWarning(UserWarning):
+    """The smoothing length is below the advised ``h/Δx`` for the kernel and order
+    (docs/stability.md, "Recommended h/Δx"): many targets may be flagged or inaccurate. The
+    message gives the ``h/Δx`` found, the advised value and the advised ``h``."""
 
 
 def _kernel(name: Any) -> str:
@@ -303,6 +310,9 @@ class Approximator:
         self._fallback = "lower-order" if lower else None
         self._adaptive = adaptive is not None
         self._data = data
+        advice = self._native.advice
+        if advice is not None:
+            warnings.warn(advice, KsphAdviceWarning, stacklevel=2)
 
     @property
     def dim(self) -> int:
