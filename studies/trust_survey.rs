@@ -214,7 +214,7 @@ fn residual(
 ) -> f64 {
     let d = nb.dim;
     let (mut num, mut den) = (0.0, 0.0);
-    for j in 0..nb.len() {
+    for (j, fj) in values.iter().enumerate().take(nb.len()) {
         let y = nb.offset[j].map(|v| v / nb.scale);
         let p: f64 = alphas
             .iter()
@@ -223,7 +223,7 @@ fn residual(
             .sum();
         let hj = nb.h.get(j).copied().unwrap_or(nb.scale);
         let w = (kernel.value(&nb.offset[j].map(|v| v / hj)) / hj.powi(d as i32) * nb.volume[j]).abs();
-        num += w * (values[j] - p).powi(2);
+        num += w * (fj - p).powi(2);
         den += w;
     }
     (num / den.max(1e-300)).sqrt()
@@ -762,7 +762,8 @@ fn draw_calibration(path: &str, cal: &[(u32, u32, f64, f64)]) {
             ))
             .unwrap();
     }
-    let groups: Vec<(String, Box<dyn Fn(&(u32, u32, f64, f64)) -> bool>)> = vec![
+    type Keep = Box<dyn Fn(&(u32, u32, f64, f64)) -> bool>;
+    let groups: Vec<(String, Keep)> = vec![
         ("value (degree 0)".into(), Box::new(|c| c.0 == 0 && c.1 > 0)),
         ("degree 1 (below k)".into(), Box::new(|c| c.0 == 1 && c.1 > 1)),
         ("degree 2 (below k)".into(), Box::new(|c| c.0 == 2 && c.1 > 2)),
@@ -934,7 +935,8 @@ fn taylor_green() {
     println!("{} targets solved.\n", seen.len());
     println!("| rule | ok | ok with u error > 10 % | largest u error at ok |");
     println!("|---|---|---|---|");
-    let report = |name: String, keep: &dyn Fn(&(f64, f64, f64, f64)) -> bool| {
+    type Pick<'a> = &'a dyn Fn(&(f64, f64, f64, f64)) -> bool;
+    let report = |name: String, keep: Pick<'_>| {
         let ok: Vec<_> = seen.iter().filter(|v| keep(v)).collect();
         let bad = ok.iter().filter(|v| v.3 > 0.1).count();
         let worst = ok.iter().map(|v| v.3).fold(0.0, f64::max);

@@ -885,7 +885,9 @@ fn a_flag_overrides_the_h_column_with_a_note() {
     let col = dir.write("col.csv", csv_text(&["x", "y", "h", "f"], &with_col));
     let without: Vec<Vec<f64>> = (0..pts.len()).map(|i| vec![pts[i][0], pts[i][1], f[i]]).collect();
     let plain = dir.write("plain.csv", csv_text(&["x", "y", "f"], &without));
-    for flag in [["--h", &fmt(1.7 * dx)], ["--neighbors", "20"]] {
+    // Both at or above the advised h/Δx (1 for the Gaussian at order 2: 29 neighbours), so that
+    // the note is the only line before the summary.
+    for flag in [["--h", &fmt(1.7 * dx)], ["--neighbors", "30"]] {
         let (a, stderr) = approx_ok(&[
             "--particles",
             &col,
