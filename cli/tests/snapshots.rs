@@ -719,7 +719,22 @@ fn npz_particles_equal_the_csv_and_npz_output_holds_the_columns() {
     let mut npz = ndarray_npy::NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
     let mut names = npz.names().unwrap();
     names.sort();
-    assert_eq!(names, ["attributes_json", "f_x", "f_y", "rcond", "status", "x", "y"]);
+    assert_eq!(
+        names,
+        [
+            "attributes_json",
+            "f_x",
+            "f_x_err",
+            "f_y",
+            "f_y_err",
+            "fit_ratio",
+            "lambda",
+            "rcond",
+            "status",
+            "x",
+            "y"
+        ]
+    );
     let fx: ndarray::Array1<f64> = npz.by_name("f_x").unwrap();
     let fy: ndarray::Array1<f64> = npz.by_name("f_y").unwrap();
     let status: ndarray::Array1<u8> = npz.by_name("status").unwrap();
