@@ -101,7 +101,8 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
         assert (r.order_used < options["order"]).any(), "the fallback rescued some target"
     # The amplification indicator: on by default for the corrected method (issue 22), for plain
     # SPH only when asked; where it is off the column is there and empty, and the array all NaN.
-    default = options.get("method", "corrected") == "corrected"
+    # The fast Gauss transform forms no weights: it leaves Λ̂ off.
+    default = options.get("method", "corrected") == "corrected" and "fast_gauss" not in options
     judged = options.get("amplification", default) or "lambda_max" in options
     assert same_bits(cli["lambda"], r.amplification), name
     assert np.isfinite(r.amplification).any() == bool(judged), name
@@ -119,14 +120,27 @@ def test_evaluate_equals_the_command_line_bit_for_bit(case, tmp_path):
             assert (r.h_used > options["h"]).any() and (r.h_used == options["h"]).any()
     else:
         assert "h_used" not in cli
+    # The fit at the data (issue 22): one ratio per target, the same bits.
+    assert same_bits(cli["fit_ratio"], r.fit_ratio), name
     compared = 0
+    estimates = 0
     for col in cli:
-        if col in axes or col in ("vol", "rcond", "lambda", "status", "order_used", "h_used"):
+        if col in axes or col in ("vol", "rcond", "lambda", "fit_ratio", "status", "order_used", "h_used"):
             continue
+        if col.endswith("_err"):
+            continue  # beside its value column, below
         field, _, d = col.partition("_")
         got = r[field][d or "value"]
         assert same_bits(cli[col], got), f"{name}: column {col}"
         compared += 1
+        # Every value column has its error estimate (issue 22), the same bits where Python has
+        # the array: a field's derivatives (not the Laplacian's sum or the vector operators).
+        assert f"{col}_err" in cli, f"{name}: no {col}_err"
+        if field in fields and (d or "value") in r.derivatives:
+            i = list(r.derivatives).index(d or "value")
+            assert same_bits(cli[f"{col}_err"], r[field].error_estimate[:, i]), f"{name}: column {col}_err"
+            estimates += 1
+    assert estimates > 0, f"{name}: no estimate compared"
     n_fields = len(fields)
     if vectors is not None:
         # Every per-field column and every vector column: d(d+1)/2 strain rates, d² gradients,
