@@ -1062,7 +1062,7 @@ fn layout_cases_are_what_they_say() {
 /// A guard on `ksph audit`'s largest observed C on the random layouts below. Thirteen runs of 28
 /// cases on 2026-12-23 gave maxima of 4.0 to 20.8, the large ones on 1-D order-4 Gaussian
 /// lattices up to 2e4 from the origin, where `n + 4M ≈ 30–45` is itself the tighter limit
-/// (above the documents' "below 8": /work/wt/coord/tests22-findings.md). So the guard is about three times the
+/// (above the "below 8" of the forward-error study, README and docs/stability.md). So the guard is about three times the
 /// measured maximum, 64: it binds where `n + 4M` exceeds 64 (2-D from order 2, 3-D), whose
 /// maxima were below 6, and fails a 30× loss of accuracy there.
 const AUDIT_C_OBSERVED: f64 = 64.0;
