@@ -90,6 +90,15 @@ pub mod isa {
     pub use crate::simd::{active, available};
 }
 
+/// Measurements of the engine's own work, for the studies (docs/performance.md): not a stable
+/// interface.
+#[doc(hidden)]
+pub mod diagnostics {
+    pub use crate::eval::pipeline::{LaneUse, lane_use};
+    /// Neighbours per vector of the generated loops (two registers of four on AVX2).
+    pub const LANES: usize = crate::simd::LANES;
+}
+
 /// Spatial indices over a particle set.
 pub mod neighbours {
     pub use crate::search::index::SpatialIndex;

@@ -1,8 +1,9 @@
 //! The fused pipeline for one fixed smoothing length, the common case: particles sorted into a
 //! cell list, targets grouped by cell, and for each group one contiguous buffer of candidate
-//! neighbours shared by all its targets. Each target's offsets and kernel values are computed
-//! lane by lane inside the generated accumulation loop, with candidates outside the support
-//! weighted by zero, so no per-target neighbour list is ever built (docs/method.md §3–§4). In a
+//! neighbours shared by all its targets. Each target first compacts the candidates strictly
+//! inside its support into one reused buffer (a vector pass with compress-stores), and its
+//! offsets and kernel values are then computed lane by lane inside the generated accumulation
+//! loop over those only (docs/method.md §3–§4). In a
 //! periodic box each candidate also carries the periods `σ` its offset loses (`cells.rs`), and
 //! the offset is `(x_j − x) − σ`, the nearest image (§11).
 
@@ -105,7 +106,8 @@ fn squared_limit(radius: f64) -> f64 {
 /// One target's neighbours: the candidates of its group strictly inside its support (and of
 /// positive weight), compacted in candidate order and padded with zero-weight lanes at the
 /// target itself. Compacting first (a few operations per candidate) spares the accumulation
-/// loop the candidates outside the support: about three in four in 3-D (used there only).
+/// loop and the passes after the solve the candidates outside the support: about half of them
+/// in 2-D, seven in ten in 3-D.
 #[derive(Default)]
 struct Inside {
     pos: [Vec<f64>; 3],
@@ -197,8 +199,8 @@ impl Inside {
     }
 }
 
-/// One target's view of its neighbours, offsets and radial values computed on the fly: either
-/// its compacted [`Inside`] set, or its group's [`Candidates`] screened lane by lane.
+/// One target's view of its neighbours, its compacted [`Inside`] set, with offsets and radial
+/// values computed on the fly.
 struct Around<'a> {
     pos: [&'a [f64]; 3],
     /// The periods `σ` each offset loses, in a periodic box.
@@ -209,10 +211,8 @@ struct Around<'a> {
     x: [f64; 3],
     inv_h: f64,
     kernel: &'a Kernel,
-    /// For unscreened candidates, the [`squared_limit`] of the support: lanes at or beyond it
-    /// get weight 0, and the others of positive weight are counted into `count`.
-    screen: Option<f64>,
-    count: std::cell::Cell<usize>,
+    /// The neighbours inside the support (the lanes past them are padding).
+    count: usize,
 }
 
 impl<'a> Around<'a> {
@@ -226,23 +226,7 @@ impl<'a> Around<'a> {
             x,
             inv_h,
             kernel,
-            screen: None,
-            count: std::cell::Cell::new(near.len),
-        }
-    }
-
-    fn screened(c: &'a Candidates, x: [f64; 3], inv_h: f64, kernel: &'a Kernel, limit: f64) -> Around<'a> {
-        Around {
-            pos: [&c.pos[0], &c.pos[1], &c.pos[2]],
-            shift: c.shift.as_ref().map(|s| [&s[0][..], &s[1][..], &s[2][..]]),
-            weight: &c.weight,
-            fields: &c.fields,
-            padded: c.padded,
-            x,
-            inv_h,
-            kernel,
-            screen: Some(limit),
-            count: std::cell::Cell::new(0),
+            count: near.len,
         }
     }
 }
@@ -255,7 +239,7 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
 
     #[inline(always)]
     fn load<I: Isa>(&self, c: usize) -> ([I::V; D], [I::V; G]) {
-        let (mut r2, mut d2) = (I::V::ZERO, I::V::ZERO);
+        let mut r2 = I::V::ZERO;
         let mut y = [I::V::ZERO; D];
         for (i, yi) in y.iter_mut().enumerate() {
             // x_j − x first, in full precision (its nearest image in a periodic box, §11), then
@@ -265,19 +249,12 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
                 d = d - I::V::load(&shift[i][c..]);
             }
             let v = d * self.inv_h;
-            d2 = d2 + d * d;
             r2 = r2 + v * v;
             *yi = v;
         }
         let mut f = [I::V::ZERO; G];
         self.kernel.radial_lanes(r2, &mut f);
-        let mut w = I::V::load(&self.weight[c..]);
-        if let Some(limit) = self.screen {
-            let limit = I::V::splat(limit);
-            let keep = d2.lt_mask(limit) & !w.lt_mask(I::V::splat(f64::MIN_POSITIVE));
-            self.count.set(self.count.get() + keep.count_ones() as usize);
-            w = d2.select_lt(limit, w, I::V::ZERO);
-        }
+        let w = I::V::load(&self.weight[c..]);
         for v in f.iter_mut() {
             *v = *v * w;
         }
@@ -417,15 +394,13 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
     for &t in members {
         let x = &ctx.targets[t as usize];
         let inv_h = 1.0 / ctx.h;
-        // Compacting pays where most candidates are out of reach and each neighbour costs many
-        // accumulators: in 3-D (about 3.7 candidates per neighbour); in 2-D (about 2) screening
-        // in the accumulation loop is as fast (measured, README "the whole pipeline").
-        let around = if D == 3 {
-            scratch.inside.gather::<D, I::V>(cand, x, limit);
-            Around::compacted(&scratch.inside, *x, inv_h, &spec.kernel)
-        } else {
-            Around::screened(cand, *x, inv_h, &spec.kernel, limit)
-        };
+        // Compacting first spares every pass after it the candidates out of reach: the assembly,
+        // the recording, Λ̂'s weight rows and the fit run over the neighbours only (about half
+        // the candidate lanes in 2-D, 3 in 10 in 3-D: `cargo run --release -p ksph-studies
+        // --example lanes`; −16 % instructions per 2-D target at k = 2 against screening in
+        // the accumulation, docs/performance.md "Where the cycles go").
+        scratch.inside.gather::<D, I::V>(cand, x, limit);
+        let around = Around::compacted(&scratch.inside, *x, inv_h, &spec.kernel);
         scratch.row.resize(width, 0.0);
         scratch.est.resize(width, 0.0);
         let values = &mut scratch.row[..];
@@ -440,7 +415,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
             P::assemble_general::<I, _>(&recorder, &mut a, b, &mut scratch.t);
         }
         let seen = recorder.finish();
-        let inside = around.count.get();
+        let inside = around.count;
         let outcome = if inside < M {
             scratch.est.fill(f64::NAN);
             Outcome::failed(Status::TooFewNeighbours, 0.0)
@@ -569,6 +544,52 @@ pub(crate) fn evaluate(
         neighbours,
         spec.order,
     ))
+}
+
+/// How many lanes of the fused pipeline do useful work on a scene (docs/performance.md, "Where
+/// the cycles go"): per target, the candidates of its group (the particles of the 3^d cells
+/// around its cell, padded to whole vectors of [`LANES`]), and of those the ones strictly inside
+/// the support, padded again (what the accumulation runs over after the 3-D compaction).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LaneUse {
+    /// Σ over targets of the group's candidates, and padded to whole vectors.
+    pub candidates: u64,
+    pub candidate_lanes: u64,
+    /// Σ over targets of the candidates inside the support, and padded to whole vectors.
+    pub inside: u64,
+    pub inside_lanes: u64,
+}
+
+/// [`LaneUse`] of the pipeline's own cell list for support radius `radius` at `targets`, or
+/// `None` where the pipeline would not run (the grid too sparse; the k-d tree path then).
+pub fn lane_use(particles: &crate::particles::ParticleSet, radius: f64, targets: &[[f64; 3]]) -> Option<LaneUse> {
+    let sorted = SortedParticles::build(particles, radius)?;
+    let limit = squared_limit(radius);
+    let dim = particles.dim();
+    let (mut runs, mut shifts) = (Vec::new(), Vec::new());
+    let mut use_ = LaneUse::default();
+    let pad = |n: u64| n.div_ceil(LANES as u64) * LANES as u64;
+    for x in targets {
+        sorted.runs(sorted.grid.cell_of(x), &mut runs, &mut shifts);
+        let (mut n, mut inside) = (0u64, 0u64);
+        for (&(lo, hi), sigma) in runs.iter().zip(&shifts) {
+            for j in sorted.start[lo] as usize..sorted.start[hi + 1] as usize {
+                n += 1;
+                let d2: f64 = (0..dim)
+                    .map(|i| {
+                        let d = sorted.pos[i][j] - x[i] - if sorted.grid.is_periodic() { sigma[i] } else { 0.0 };
+                        d * d
+                    })
+                    .sum();
+                inside += u64::from(d2 < limit && sorted.volume[j] > 0.0);
+            }
+        }
+        use_.candidates += n;
+        use_.candidate_lanes += pad(n);
+        use_.inside += inside;
+        use_.inside_lanes += pad(inside);
+    }
+    Some(use_)
 }
 
 #[cfg(test)]
