@@ -38,7 +38,7 @@ RULES = [
     ("kernel values", r"/src/kernel/", r"", None, None),
     ("screening (support test, lane count)", r"eval/pipeline\.rs", r"load$", None, "screen"),
     ("offsets x_j − x, scaled", r"eval/pipeline\.rs", r"load$", None, None),
-    ("compaction (3-D: candidates inside the support)", r"eval/pipeline\.rs", r"gather$", None, None),
+    ("support test and compaction (every candidate lane)", r"eval/pipeline\.rs", r"gather$", None, None),
     ("gather (candidate buffers of a group)", r"eval/pipeline\.rs|search/cells\.rs", r"fill$|runs$", None, None),
     ("recording the lanes for the pass after the solve", r"solve/post\.rs", r"Recorder|Seen|load$|field$|new$|finish$|start$", None, None),
     ("amplification Λ̂: weight rows at the neighbours", r"/(out|generated)[^ ]*\.rs$|solve/generated", r"weights$", r"Seen", None),
@@ -85,7 +85,7 @@ def base_name(func):
 # a line (code the optimiser moved or merged out of the inlined callee keeps only the caller's
 # location) belongs to the phase of the call.
 CALL_SITES = [
-    ("pipeline.rs", r"inside\.gather::<", "compaction (3-D: candidates inside the support)"),
+    ("pipeline.rs", r"inside\.gather::<", "support test and compaction (every candidate lane)"),
     ("pipeline.rs", r"cand\.fill\(|sorted\.runs\(", "gather (candidate buffers of a group)"),
     ("pipeline.rs", r"Recorder::new::<|recorder\.finish\(", "recording the lanes for the pass after the solve"),
     ("pipeline.rs", r"P::assemble_", "moment accumulation (generated)"),
@@ -105,9 +105,18 @@ def call_sites(repo):
     out = {}
     for name, pat, phase in CALL_SITES:
         path = {"pipeline.rs": "src/eval/pipeline.rs", "fast.rs": "src/solve/fast.rs"}[name]
-        for i, l in enumerate(open(os.path.join(repo, path)).read().splitlines(), 1):
-            if re.search(pat, l):
-                out[(name, i)] = phase
+        lines = open(os.path.join(repo, path)).read().splitlines()
+        for i, l in enumerate(lines, 1):
+            if not re.search(pat, l):
+                continue
+            # The whole call, to the line that closes its parentheses.
+            depth, j = 0, i
+            while j <= len(lines):
+                depth += lines[j - 1].count("(") - lines[j - 1].count(")")
+                out[(name, j)] = phase
+                if depth <= 0:
+                    break
+                j += 1
     return out
 
 
