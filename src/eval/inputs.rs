@@ -3,6 +3,7 @@
 
 use crate::error::Error;
 use crate::search::particles::{self, ParticleSet};
+use rayon::prelude::*;
 
 /// Every field has one finite value per particle: the first that does not names the field and the
 /// particle.
@@ -15,12 +16,17 @@ pub(crate) fn check_fields(fields: &[&[f64]], particles: usize) -> Result<(), Er
                 found: field.len(),
             });
         }
-        if let Some((index, &value)) = field.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        // The first (leftmost, on every worker).
+        if let Some(index) = field
+            .par_iter()
+            .with_min_len(1 << 12)
+            .position_first(|v| !v.is_finite())
+        {
             return Err(Error::NonFinite {
                 what: format!("the value of field {f}"),
                 item: "particle",
                 index,
-                value,
+                value: field[index],
             });
         }
     }
@@ -40,7 +46,10 @@ pub(crate) fn target_points(particles: &ParticleSet, targets: &[f64]) -> Result<
     let mut points = particles::points(dim, targets, "target")?;
     if let Some(b) = particles.periodic_box() {
         // A target stands for its images; the searches want the one in the box.
-        points.iter_mut().for_each(|x| b.wrap_point(x));
+        points
+            .par_iter_mut()
+            .with_min_len(1 << 12)
+            .for_each(|x| b.wrap_point(x));
     }
     Ok(points)
 }

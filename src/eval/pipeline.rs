@@ -9,7 +9,8 @@
 use crate::eval::evaluation::Evaluation;
 use crate::eval::problem::Problem;
 use crate::kernel::Kernel;
-use crate::search::cells::SortedParticles;
+use crate::search::cells::{Grid, SortedParticles};
+use crate::search::counting::{self, Buckets};
 use crate::simd::{Isa, LANES, Lanes};
 use crate::solve::fast::{Extra, as_rows, finish, gaussian_ratios, per_level};
 use crate::solve::generated::{self, Pair, Source};
@@ -475,8 +476,48 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
 
 per_level!(GroupJob, run_group, group_avx512, group_avx2, group_baseline, ());
 
+/// The targets grouped by cell.
+#[derive(Debug, PartialEq, Eq)]
+struct Groups {
+    /// Each target's cell (linear index).
+    cell_of: Vec<u32>,
+    /// The targets, cell by cell in increasing order, in the caller's order within a cell.
+    grouped: Vec<u32>,
+    /// Each non-empty cell's targets, `grouped[a..b]`, in increasing cell order.
+    ranges: Vec<(usize, usize)>,
+}
+
+impl Groups {
+    /// Groups `targets` (at most `u32::MAX`) by their cell of `grid`, with a stable counting
+    /// sort: the same groups, in the same order, on any number of workers.
+    fn of(grid: &Grid, targets: &[[f64; 3]]) -> Groups {
+        // u32 is plenty: `SortedParticles::build` keeps the grid under 8N + 1024 cells.
+        let cell_of: Vec<u32> = targets
+            .par_iter()
+            .map(|x| grid.linear(grid.cell_of(x)) as u32)
+            .collect();
+        let Buckets { start, order } = counting::sort(&cell_of, grid.cells());
+        let ranges = (0..grid.cells())
+            .into_par_iter()
+            .with_min_len(1 << 12)
+            .filter(|&c| start[c + 1] > start[c])
+            .map(|c| (start[c] as usize, start[c + 1] as usize))
+            .collect();
+        Groups {
+            cell_of,
+            grouped: order,
+            ranges,
+        }
+    }
+}
+
+/// `n` copies of `v`, written on every worker.
+fn filled<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
+    (0..n).into_par_iter().with_min_len(1 << 12).map(|_| v).collect()
+}
+
 /// Evaluates on the fused pipeline, or returns `None` when it does not apply (no generated code
-/// for the pair, or a grid that would be too sparse).
+/// for the pair, more than `u32::MAX` targets, or a grid that would be too sparse).
 pub(crate) fn evaluate(
     problem: Problem<'_>,
     h: f64,
@@ -486,35 +527,18 @@ pub(crate) fn evaluate(
 ) -> Option<Evaluation> {
     let Problem { particles, spec, .. } = problem;
     let dim = particles.dim();
-    if !spec.uses_generated_code() {
+    // The groups index their targets with u32 (the per-target path takes any number).
+    if !spec.uses_generated_code() || targets.len() > u32::MAX as usize {
         return None;
     }
     let sorted = SortedParticles::build(particles, spec.kernel.support_radius() * h)?;
     let sigma_over_hd = spec.kernel.normalisation() / h.powi(dim as i32);
-    // Group the targets by cell (counting sort).
     let grid = &sorted.grid;
-    // u32 is plenty: `SortedParticles::build` keeps the grid under 8N + 1024 cells.
-    let cell_of: Vec<u32> = targets
-        .par_iter()
-        .map(|x| grid.linear(grid.cell_of(x)) as u32)
-        .collect();
-    let mut start = vec![0usize; grid.cells() + 1];
-    for &c in &cell_of {
-        start[c as usize + 1] += 1;
-    }
-    for c in 0..grid.cells() {
-        start[c + 1] += start[c];
-    }
-    let mut next = start.clone();
-    let mut grouped = vec![0u32; targets.len()];
-    for (t, &c) in cell_of.iter().enumerate() {
-        grouped[next[c as usize]] = t as u32;
-        next[c as usize] += 1;
-    }
-    let groups: Vec<(usize, usize)> = (0..grid.cells())
-        .filter(|&c| start[c + 1] > start[c])
-        .map(|c| (start[c], start[c + 1]))
-        .collect();
+    let Groups {
+        cell_of,
+        grouped,
+        ranges: groups,
+    } = Groups::of(grid, targets);
     let sorted_fields: Vec<Vec<f64>> = fields
         .iter()
         .map(|f| sorted.order.par_iter().map(|&j| f[j as usize]).collect())
@@ -539,10 +563,11 @@ pub(crate) fn evaluate(
     let width = fields.len() * spec.rows.len();
     let n = targets.len();
     // Each group writes its targets' entries in place: the output is the only copy.
-    let mut values = vec![0.0; n * width];
-    let mut outcomes = vec![Outcome::blank(); n];
-    let mut estimates = vec![f64::NAN; n * width];
-    let mut neighbours = vec![0u32; n];
+    // Filled on every worker, first touch of their pages included.
+    let mut values = filled(n * width, 0.0);
+    let mut outcomes = filled(n, Outcome::blank());
+    let mut estimates = filled(n * width, f64::NAN);
+    let mut neighbours = filled(n, 0u32);
     let out = Output::new((&mut values, &mut estimates), &mut outcomes, &mut neighbours, width);
     let done = std::sync::atomic::AtomicUsize::new(0);
     groups.par_chunks(64).for_each_init(Scratch::default, |scratch, chunk| {
@@ -565,7 +590,7 @@ pub(crate) fn evaluate(
         fields.len(),
         (values, estimates),
         outcomes,
-        vec![h; n],
+        filled(n, h),
         neighbours,
         spec.order,
     ))
@@ -573,7 +598,89 @@ pub(crate) fn evaluate(
 
 #[cfg(test)]
 mod tests {
-    use super::squared_limit;
+    use super::{Groups, squared_limit};
+    use crate::search::cells::SortedParticles;
+    use crate::search::counting;
+    use crate::{Approximator, Config, KernelKind, ParticleSet, Smoothing};
+
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
+    }
+
+    /// `n` points of the unit square (a linear congruential sequence, fixed seed), flat.
+    fn points(n: usize, seed: u64) -> Vec<f64> {
+        let mut x = seed;
+        (0..2 * n)
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (x >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .collect()
+    }
+
+    /// The grouping of targets by cell is the same with one worker and with three (which take
+    /// the parallel counting sort), and it is the stable one: cells increasing, each group's
+    /// targets in one cell and in the caller's order.
+    #[test]
+    fn the_grouping_is_the_same_on_any_number_of_workers() {
+        let n = 60_000;
+        let particles = ParticleSet::new(2, &points(n, 3)).unwrap();
+        let sorted = SortedParticles::build(&particles, 4.0 / (n as f64).sqrt()).unwrap();
+        let grid = &sorted.grid;
+        // Targets crowd the lower left (four to a cell there), so cells hold several each.
+        let targets: Vec<[f64; 3]> = points(n, 5)
+            .chunks(2)
+            .map(|p| [p[0] * p[0], p[1] * p[1], 0.0])
+            .collect();
+        let one = pool(1).install(|| Groups::of(grid, &targets));
+        let (three, parts) = pool(3).install(|| (Groups::of(grid, &targets), counting::parts(n, grid.cells())));
+        assert!(parts > 1, "the parallel branch ({parts} parts)");
+        assert!(one == three, "one worker and three group alike");
+        let mut seen = vec![false; n];
+        let mut last_cell = None;
+        for &(a, b) in &one.ranges {
+            let members = &one.grouped[a..b];
+            let cell = one.cell_of[members[0] as usize];
+            assert!(last_cell < Some(cell), "cells increase");
+            last_cell = Some(cell);
+            assert!(members.windows(2).all(|w| w[0] < w[1]), "the caller's order in a cell");
+            for &t in members {
+                assert_eq!(one.cell_of[t as usize], cell);
+                assert_eq!(cell as usize, grid.linear(grid.cell_of(&targets[t as usize])));
+                seen[t as usize] = true;
+            }
+        }
+        assert!(seen.iter().all(|&s| s), "every target in a group");
+        assert!(one.ranges.iter().any(|&(a, b)| b - a >= 4), "crowded cells");
+    }
+
+    /// A whole evaluation on the fused pipeline, large enough for the parallel sorts of the
+    /// particles and of the targets, is bit for bit the same with one worker and with three.
+    #[test]
+    fn an_evaluation_is_bit_identical_on_any_number_of_workers() {
+        let n = 40_000;
+        let coords = points(n, 11);
+        let f: Vec<f64> = coords.chunks(2).map(|p| (3.0 * p[0]).sin() + p[1] * p[1]).collect();
+        let set = ParticleSet::new(2, &coords)
+            .unwrap()
+            .with_volumes(vec![1.0 / n as f64; n])
+            .unwrap();
+        let dx = 1.0 / (n as f64).sqrt();
+        let config = Config::new(KernelKind::WendlandC4, 2, Smoothing::Fixed(1.6 * dx));
+        let approx = Approximator::new(&set, config).unwrap();
+        assert!(matches!(approx.path(), crate::approximator::Path::Pipeline { .. }));
+        let run = |threads| pool(threads).install(|| approx.evaluate_at_particles(&[&f]).unwrap());
+        let (one, three) = (run(1), run(3));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        assert_eq!(bits(&one.values), bits(&three.values));
+        assert_eq!(bits(&one.estimates), bits(&three.estimates));
+        assert_eq!(one.outcomes, three.outcomes);
+        assert_eq!(one.neighbours, three.neighbours);
+        assert_eq!(bits(&one.scales), bits(&three.scales));
+        assert!((0..n).filter(|&t| one.status(t).is_ok()).count() > n * 9 / 10);
+    }
 
     /// `d² < squared_limit(r)` must agree with `√(d²) < r` for every `d²`, in particular the
     /// few doubles around `r²` where rounding decides.

@@ -12,6 +12,7 @@
 //! must lose, `x_j − x − σ`, the nearest image for every particle inside the support (the same
 //! exact subtraction as `PeriodicBox::nearest`).
 
+use crate::search::counting::{self, Buckets};
 use crate::search::particles::ParticleSet;
 use crate::search::periodic::PeriodicBox;
 use rayon::prelude::*;
@@ -271,6 +272,42 @@ impl Grid {
     }
 }
 
+/// The smallest and largest coordinate along each axis of the dimension (0 beyond it), on
+/// every worker. Minimum and maximum in the total order (`−0 < +0`), so that the grouping of
+/// the reduction cannot choose the sign of a zero; a zero's sign moves no particle's cell either
+/// (`x − (±0)` and `hi − (±0)` differ only in the sign of a zero result, which `floor` keeps and
+/// `Grid` reads as cell 0 either way).
+fn bounding_box(dim: usize, positions: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let pick = |a: f64, b: f64, keep_b: std::cmp::Ordering| if b.total_cmp(&a) == keep_b { b } else { a };
+    let (mut lo, mut hi) = positions
+        .par_iter()
+        .with_min_len(1 << 12)
+        .fold(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(mut lo, mut hi), p| {
+                for i in 0..3 {
+                    lo[i] = pick(lo[i], p[i], std::cmp::Ordering::Less);
+                    hi[i] = pick(hi[i], p[i], std::cmp::Ordering::Greater);
+                }
+                (lo, hi)
+            },
+        )
+        .reduce(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(mut lo, mut hi), (l, h)| {
+                for i in 0..3 {
+                    lo[i] = pick(lo[i], l[i], std::cmp::Ordering::Less);
+                    hi[i] = pick(hi[i], h[i], std::cmp::Ordering::Greater);
+                }
+                (lo, hi)
+            },
+        );
+    for i in dim..3 {
+        (lo[i], hi[i]) = (0.0, 0.0);
+    }
+    (lo, hi)
+}
+
 /// Particles sorted by cell.
 #[derive(Debug)]
 pub(crate) struct SortedParticles {
@@ -300,39 +337,17 @@ impl SortedParticles {
                 }
             }
             None => {
-                let mut lo = [0.0f64; 3];
-                let mut hi = [0.0f64; 3];
-                for i in 0..dim {
-                    lo[i] = particles.positions().iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
-                    hi[i] = particles
-                        .positions()
-                        .iter()
-                        .map(|p| p[i])
-                        .fold(f64::NEG_INFINITY, f64::max);
-                }
+                let (lo, hi) = bounding_box(dim, particles.positions());
                 Grid::layout(dim, radius, lo, hi, particles.len(), particles.periodic_box())?
             }
         };
-        // The maps over all particles run on every worker; the counting sort is serial.
+        // Every pass over the particles runs on every worker, the counting sort too.
         let cells: Vec<usize> = particles
             .positions()
             .par_iter()
             .map(|p| grid.linear(grid.cell_of(p)))
             .collect();
-        // Counting sort by cell.
-        let mut start = vec![0u32; grid.cells() + 1];
-        for &c in &cells {
-            start[c + 1] += 1;
-        }
-        for c in 0..grid.cells() {
-            start[c + 1] += start[c];
-        }
-        let mut next = start.clone();
-        let mut order = vec![0u32; cells.len()];
-        for (j, &c) in cells.iter().enumerate() {
-            order[next[c] as usize] = j as u32;
-            next[c] += 1;
-        }
+        let Buckets { start, order } = counting::sort(&cells, grid.cells());
         let p = particles.positions();
         let pos = std::array::from_fn(|i| {
             if i < dim {
@@ -354,7 +369,8 @@ impl SortedParticles {
     /// `max |f_j|` over the particles of every cell, for one field in sorted order.
     pub fn cell_max(&self, field: &[f64]) -> Vec<f64> {
         self.start
-            .windows(2)
+            .par_windows(2)
+            .with_min_len(1 << 12)
             .map(|w| {
                 field[w[0] as usize..w[1] as usize]
                     .iter()
@@ -407,6 +423,54 @@ mod tests {
             }
         }
         out
+    }
+
+    /// The cell list of a cloud large enough for the parallel counting sort is the same with
+    /// one worker and with three, bit for bit, and sorted stably: each cell's particles in index
+    /// order (several share a cell, so a part placed out of turn would show).
+    #[test]
+    fn the_sort_is_the_same_on_any_number_of_workers() {
+        let mut state = 19u64;
+        let n = 70_000;
+        let coords: Vec<f64> = (0..2 * n)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+                u * u
+            })
+            .collect();
+        let volumes: Vec<f64> = (0..n).map(|j| 1.0 + j as f64).collect();
+        let set = ParticleSet::new(2, &coords).unwrap().with_volumes(volumes).unwrap();
+        let radius = 4.0 / (n as f64).sqrt();
+        let build = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let s = SortedParticles::build(&set, radius).unwrap();
+                let parts = crate::search::counting::parts(n, s.grid.cells());
+                (s, parts)
+            })
+        };
+        let ((one, _), (three, parts)) = (build(1), build(3));
+        assert!(parts > 1, "the parallel branch ({parts} parts)");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        assert_eq!(one.grid.counts, three.grid.counts);
+        assert_eq!((&one.start, &one.order), (&three.start, &three.order));
+        for i in 0..2 {
+            assert_eq!(bits(&one.pos[i]), bits(&three.pos[i]));
+        }
+        assert_eq!(bits(&one.volume), bits(&three.volume));
+        let mut crowded = 0;
+        for c in 0..one.grid.cells() {
+            let members = &one.order[one.start[c] as usize..one.start[c + 1] as usize];
+            assert!(members.windows(2).all(|w| w[0] < w[1]), "cell {c} in index order");
+            for &j in members {
+                assert_eq!(one.grid.linear(one.grid.cell_of(&set.position(j as usize))), c);
+            }
+            crowded += usize::from(members.len() >= 8);
+        }
+        assert!(crowded > 100, "{crowded} crowded cells");
     }
 
     /// A window of the grid (`ksph::distributed`) holding the particles of its cells, in index

@@ -6,6 +6,7 @@
 //! Imports only the foundation (`error`, `multi_index`, `kernel`), never a layer above.
 
 pub(crate) mod cells;
+pub(crate) mod counting;
 pub mod index;
 pub mod neighbourhood;
 pub mod particles;

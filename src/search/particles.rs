@@ -6,6 +6,7 @@
 use crate::error::Error;
 use crate::search::index::SpatialIndex;
 use crate::search::periodic::PeriodicBox;
+use rayon::prelude::*;
 
 /// Particles `x_j` with volumes `ΔΩ_j > 0` and, optionally, their own smoothing lengths `h_j`.
 #[derive(Debug)]
@@ -47,25 +48,37 @@ pub(crate) fn points(dim: usize, coords: &[f64], item: &'static str) -> Result<V
             found: coords.len(),
         });
     }
-    coords
-        .chunks_exact(dim)
-        .enumerate()
-        .map(|(i, c)| {
+    // On every worker: the first bad coordinate (the leftmost, whatever the thread count), then
+    // the copy.
+    if let Some(at) = coords
+        .par_iter()
+        .with_min_len(MIN_LEN)
+        .position_first(|v| !v.is_finite())
+    {
+        return Err(Error::NonFinite {
+            what: format!("coordinate {}", ['x', 'y', 'z'][at % dim]),
+            item,
+            index: at / dim,
+            value: coords[at],
+        });
+    }
+    Ok(coords
+        .par_chunks_exact(dim)
+        .with_min_len(MIN_LEN)
+        .map(|c| {
             let mut p = [0.0; 3];
-            for (axis, (&v, slot)) in c.iter().zip(&mut p).enumerate() {
-                if !v.is_finite() {
-                    return Err(Error::NonFinite {
-                        what: format!("coordinate {}", ['x', 'y', 'z'][axis]),
-                        item,
-                        index: i,
-                        value: v,
-                    });
-                }
-                *slot = v;
-            }
-            Ok(p)
+            p[..dim].copy_from_slice(c);
+            p
         })
-        .collect()
+        .collect())
+}
+
+/// Items per task at least in the checks and copies here (each item is a few instructions).
+const MIN_LEN: usize = 1 << 12;
+
+/// The first index at which `v` fails `ok` (the leftmost, on every worker).
+fn first_bad(v: &[f64], ok: impl Fn(f64) -> bool + Sync) -> Option<usize> {
+    v.par_iter().with_min_len(MIN_LEN).position_first(|&x| !ok(x))
 }
 
 impl ParticleSet {
@@ -89,7 +102,11 @@ impl ParticleSet {
         }
         Ok(ParticleSet {
             dim,
-            volumes: vec![1.0; positions.len()],
+            volumes: (0..positions.len())
+                .into_par_iter()
+                .with_min_len(MIN_LEN)
+                .map(|_| 1.0)
+                .collect(),
             positions,
             smoothing_lengths: None,
             max_smoothing_length: 0.0,
@@ -102,7 +119,8 @@ impl ParticleSet {
     /// Sets the volumes `ΔΩ_j`; each must be finite and `> 0`.
     pub fn with_volumes(mut self, volumes: Vec<f64>) -> Result<ParticleSet, Error> {
         self.check_len("the volumes", volumes.len())?;
-        for (index, &value) in volumes.iter().enumerate() {
+        if let Some(index) = first_bad(&volumes, |v| v.is_finite() && v > 0.0) {
+            let value = volumes[index];
             if !value.is_finite() {
                 return Err(Error::NonFinite {
                     what: "volume".into(),
@@ -111,9 +129,7 @@ impl ParticleSet {
                     value,
                 });
             }
-            if value <= 0.0 {
-                return Err(Error::NonPositiveVolume { index, value });
-            }
+            return Err(Error::NonPositiveVolume { index, value });
         }
         self.volumes = volumes;
         Ok(self)
@@ -123,7 +139,8 @@ impl ParticleSet {
     /// must be finite and `> 0`.
     pub fn with_smoothing_lengths(mut self, h: Vec<f64>) -> Result<ParticleSet, Error> {
         self.check_len("the smoothing lengths", h.len())?;
-        for (index, &value) in h.iter().enumerate() {
+        if let Some(index) = first_bad(&h, |v| v.is_finite() && v > 0.0) {
+            let value = h[index];
             if !value.is_finite() {
                 return Err(Error::NonFinite {
                     what: "smoothing length".into(),
@@ -132,11 +149,10 @@ impl ParticleSet {
                     value,
                 });
             }
-            if value <= 0.0 {
-                return Err(Error::NonPositiveSmoothingLength { index, value });
-            }
+            return Err(Error::NonPositiveSmoothingLength { index, value });
         }
-        self.max_smoothing_length = h.iter().copied().fold(0.0, f64::max);
+        // The largest of positive finite numbers: the same in any grouping.
+        self.max_smoothing_length = h.par_iter().with_min_len(MIN_LEN).copied().reduce(|| 0.0, f64::max);
         self.smoothing_lengths = Some(h);
         Ok(self)
     }
@@ -237,5 +253,40 @@ impl ParticleSet {
     pub(crate) fn index(&self) -> &SpatialIndex {
         self.index
             .get_or_init(|| SpatialIndex::build(self.dim, &self.positions))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With several bad entries far apart, the error names the first, on three workers as on one.
+    #[test]
+    fn the_first_bad_entry_is_named_on_any_number_of_workers() {
+        let n = 100_000;
+        let mut coords: Vec<f64> = (0..2 * n).map(|i| i as f64 * 1e-6).collect();
+        coords[2 * 70_000] = f64::NAN;
+        coords[2 * 40_000 + 1] = f64::INFINITY;
+        coords[2 * 90_000 + 1] = f64::NAN;
+        let line: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut volumes = vec![1.0; n];
+        volumes[80_000] = f64::NAN;
+        volumes[50_000] = -1.0;
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                match ParticleSet::new(2, &coords) {
+                    Err(Error::NonFinite { what, index, .. }) => {
+                        assert_eq!((what.as_str(), index), ("coordinate y", 40_000));
+                    }
+                    other => panic!("{other:?}"),
+                }
+                let set = ParticleSet::new(1, &line).unwrap();
+                match set.with_volumes(volumes.clone()) {
+                    Err(Error::NonPositiveVolume { index, value }) => assert_eq!((index, value), (50_000, -1.0)),
+                    other => panic!("{other:?}"),
+                }
+            });
+        }
     }
 }

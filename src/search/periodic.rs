@@ -24,6 +24,7 @@
 //!   drops nothing. Above it, a particle would have to be counted twice.
 
 use crate::error::Error;
+use rayon::prelude::*;
 
 /// The axis names, for messages.
 const AXES: [char; 3] = ['x', 'y', 'z'];
@@ -168,10 +169,12 @@ impl PeriodicBox {
 
     /// Every position is in the box, else the first that is not, by particle and axis.
     pub(crate) fn check_positions(&self, positions: &[[f64; 3]]) -> Result<(), Error> {
+        // The first (leftmost, on every worker).
         match positions
-            .iter()
+            .par_iter()
+            .with_min_len(1 << 12)
             .enumerate()
-            .find_map(|(j, p)| self.outside(p).map(|o| (j, p, o)))
+            .find_map_first(|(j, p)| self.outside(p).map(|o| (j, p, o)))
         {
             None => Ok(()),
             Some((index, p, (axis, lo, hi))) => Err(Error::OutsideBox {
