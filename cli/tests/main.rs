@@ -5,7 +5,7 @@
 //! indicator, `--lambda-max`, `--support adaptive` and `--refine data` (issue 10) in every
 //! subcommand, `snapshots` (HDF5 layouts written here, `.npz`, bad snapshots) and `real_snapshot`
 //! (PySPH's output, `tests/data/`) with the `hdf5` feature, `grid` (grids, slices, arrays, maps),
-//! `inputs` (`--fields`, `--type`), `content` (input formats by content, not name), `periodic` for `--periodic --box`, `fast_gauss` for
+//! `inputs` (`--fields`, `--type`), `npz_io` (`.npz` stored or `--compress-npz`, array orders), `content` (input formats by content, not name), `periodic` for `--periodic --box`, `fast_gauss` for
 //! `--fast-gauss` in `approx` and `tradeoff` (issue 15), `mpi` for `mpirun -np P ksph
 //! approx` (feature `mpi`), `vector`
 //! for `--vector` and the vector operators, `output_safety` for where every output goes (files,
@@ -30,6 +30,7 @@ mod laplacian;
 #[cfg(feature = "mpi")]
 mod mpi;
 mod mpi_identity;
+mod npz_io;
 mod output_safety;
 mod periodic;
 mod readme;

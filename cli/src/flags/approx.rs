@@ -133,6 +133,12 @@ pub struct ApproxArgs {
     /// (/dev/null, /dev/stdout) is written through; `-` is stdout (CSV).
     #[arg(long, value_name = "O.csv")]
     pub out: Option<PathBuf>,
+    /// Deflate-compress the arrays of a .npz --out, as numpy.savez_compressed does: a smaller
+    /// file, but deflate writes tens of MB/s, slower than the evaluation itself on large runs.
+    /// Without it a .npz is stored uncompressed, as numpy.savez writes it. Only with a .npz
+    /// --out.
+    #[arg(long)]
+    pub compress_npz: bool,
     /// Plain (uncorrected) SPH sums instead of the corrected method.
     #[arg(long)]
     pub plain: bool,

@@ -69,11 +69,14 @@ impl OutputFormat {
 pub struct Destination {
     out: OutputFile,
     format: OutputFormat,
+    /// `--compress-npz`: deflate the `.npz` arrays (stored otherwise).
+    compress: bool,
 }
 
 impl Destination {
-    /// Opens `--out` (before the work), checking that its format can hold this run's results.
-    pub fn open(out: Option<&Path>, grid: bool) -> Result<Destination, Failure> {
+    /// Opens `--out` (before the work), checking that its format can hold this run's results;
+    /// `compress`: `--compress-npz` (checked with the flags to go with a `.npz`).
+    pub fn open(out: Option<&Path>, grid: bool, compress: bool) -> Result<Destination, Failure> {
         let path = match out {
             Some(p) if p != Path::new("-") => p,
             // `-` has no extension: CSV.
@@ -81,6 +84,7 @@ impl Destination {
                 return Ok(Destination {
                     out: OutputFile::stdout(Need::Stream)?,
                     format: OutputFormat::Csv,
+                    compress: false,
                 });
             }
         };
@@ -106,6 +110,7 @@ impl Destination {
         Ok(Destination {
             out: OutputFile::create("--out", path, need)?,
             format,
+            compress,
         })
     }
 
@@ -125,13 +130,17 @@ impl Destination {
 
     /// Writes everything and puts it in place.
     pub fn write(self, results: &Results) -> Result<(), Failure> {
-        let Destination { mut out, format } = self;
+        let Destination {
+            mut out,
+            format,
+            compress,
+        } = self;
         let written = match format {
             OutputFormat::Csv => write_csv(BufWriter::new(&mut out), results).map_err(|e| e.to_string()),
             OutputFormat::Npz => out
                 .file()
                 .map_err(|e| e.to_string())
-                .and_then(|f| npz::write_npz(f, results)),
+                .and_then(|f| npz::write_npz(f, results, compress)),
             OutputFormat::Npy => out
                 .file()
                 .map_err(|e| e.to_string())

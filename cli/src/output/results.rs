@@ -1,7 +1,7 @@
 //! What a writer of `approx`'s results gets ([`Results`], [`RunInfo`]) and the status codes the
 //! array formats share. Below the writers and the dispatch in `mod.rs`, which both build on it.
 
-use super::columns::{ColumnData, column_data};
+use super::columns::{ColumnData, column_data, column_estimates, degree};
 use super::csv::{Extra, VectorOutput};
 use crate::input::grid::Grid;
 use crate::input::snapshot::Snapshot;
@@ -89,13 +89,12 @@ impl Results<'_> {
     /// [`super::csv::ERR`] (`Density_x_err`) and in the column's units (NaN: no estimate).
     pub fn estimates(&self) -> impl Iterator<Item = ColumnData> + '_ {
         let fields = self.field_names.iter().enumerate().flat_map(move |(f, name)| {
-            self.columns.iter().map(move |&c| {
-                let mut column = column_data(self.evaluation, self.dim, f, name, c);
-                column.name += super::csv::ERR;
-                column.values = (0..self.evaluation.len())
-                    .map(|t| c.error_estimate(self.evaluation, self.dim, t, f).unwrap_or(f64::NAN))
-                    .collect();
-                column
+            // Only the estimates: the column's own values are not computed again.
+            self.columns.iter().map(move |&c| ColumnData {
+                name: format!("{}{}", c.name(name), super::csv::ERR),
+                field: f,
+                degree: degree(c),
+                values: column_estimates(self.evaluation, self.dim, f, c),
             })
         });
         let vectors = self.vectors.vectors.iter().flat_map(move |v| {

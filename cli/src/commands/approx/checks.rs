@@ -4,6 +4,7 @@
 use crate::failure::Failure;
 use crate::flags::ApproxArgs;
 use crate::flags::checks;
+use crate::output::OutputFormat;
 use ksph::fast_gauss::{self, Plan};
 use ksph::{
     Backend, Column, Config, Error, Fallback, KernelKind, Method, Param, Refinement, Request, Smoothing, Status,
@@ -74,6 +75,18 @@ pub fn check_flags(args: &ApproxArgs) -> Result<Flags, Failure> {
              (the per-particle h column is not grown)"
                 .into(),
         ));
+    }
+    if args.compress_npz {
+        let npz = args.out.as_deref().filter(|p| OutputFormat::of(p) == OutputFormat::Npz);
+        if npz.is_none() {
+            let out = match args.out.as_deref() {
+                Some(p) if p != std::path::Path::new("-") => format!("--out {}", p.display()),
+                _ => "standard output (CSV)".into(),
+            };
+            return Err(Failure(format!(
+                "--compress-npz compresses a .npz output, and the output is {out}; drop the flag or write .npz"
+            )));
+        }
     }
     Ok(flags)
 }

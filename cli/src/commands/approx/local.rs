@@ -44,7 +44,7 @@ impl Runner for Local {
     }
 
     fn open(&self, args: &ApproxArgs, grid: bool, quantities: &[String]) -> Result<Destination, Failure> {
-        let destination = Destination::open(args.out.as_deref(), grid)?;
+        let destination = Destination::open(args.out.as_deref(), grid, args.compress_npz)?;
         destination.check(quantities)?;
         Ok(destination)
     }

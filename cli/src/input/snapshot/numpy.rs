@@ -25,18 +25,42 @@ struct Array {
 /// fields).
 trait AsF64: Copy {
     fn as_f64(self) -> f64;
+
+    /// The values in standard (C) order, whatever order the file had.
+    fn values(a: ArrayD<Self>) -> Vec<f64> {
+        a.iter().map(|&v| v.as_f64()).collect()
+    }
 }
 
 macro_rules! as_f64 {
     ($($t:ty),*) => { $(impl AsF64 for $t { fn as_f64(self) -> f64 { self as f64 } })* };
 }
-as_f64!(f64, f32, i64, i32, i16, i8, u64, u32, u16, u8);
+as_f64!(f32, i64, i32, i16, i8, u64, u32, u16, u8);
+
+impl AsF64 for f64 {
+    fn as_f64(self) -> f64 {
+        self
+    }
+
+    /// A C-order `float64` array (what NumPy writes unless asked otherwise) is taken as read, not
+    /// copied.
+    fn values(a: ArrayD<f64>) -> Vec<f64> {
+        if a.is_standard_layout() {
+            // The elements are `len` consecutive values from the offset (none for an empty array).
+            let n = a.len();
+            let (mut values, offset) = a.into_raw_vec_and_offset();
+            values.drain(..offset.unwrap_or(0));
+            values.truncate(n);
+            return values;
+        }
+        a.iter().copied().collect()
+    }
+}
 
 fn convert<T: AsF64>(a: ArrayD<T>) -> Array {
     Array {
         shape: a.shape().to_vec(),
-        // Standard (C) order, whatever order the file had.
-        values: a.iter().map(|&v| v.as_f64()).collect(),
+        values: T::values(a),
     }
 }
 
