@@ -284,14 +284,14 @@ def perf(cmd):
     env = dict(os.environ, RAYON_NUM_THREADS="1")
     subprocess.run(["perf", "record", "-q", "-e", "cpu-clock", "-F", "10000", "-o", data, "--", *cmd],
                    env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    script = subprocess.run(["perf", "script", "-i", data, "--no-demangle", "-F", "sym,symoff,dso"],
+    script = subprocess.run(["perf", "script", "-i", data, "--no-demangle", "-F", "ip,sym,symoff,dso"],
                             capture_output=True, text=True, check=True).stdout
     os.unlink(data)
     binary = os.path.realpath(cmd[0])
     syms = symbols(binary)
     costs, outside = collections.Counter(), collections.Counter()
     for l in script.splitlines():
-        m = re.match(r"\s*(\S+)\+0x([0-9a-f]+)\s+\((.*)\)", l)
+        m = re.match(r"\s*[0-9a-f]+\s+(\S+)\+0x([0-9a-f]+)\s+\((.*)\)", l)
         if m and os.path.realpath(m.group(3)) == binary and m.group(1) in syms:
             costs[syms[m.group(1)] + int(m.group(2), 16)] += 1
         else:
