@@ -571,10 +571,10 @@ pub(crate) fn evaluate(
     ))
 }
 
-/// How many lanes of the fused pipeline do useful work on a scene (docs/performance.md, "Where
-/// the cycles go"): per target, the candidates of its group (the particles of the 3^d cells
-/// around its cell, padded to whole vectors of [`LANES`]), and of those the ones strictly inside
-/// the support, padded again (what the accumulation runs over after the 3-D compaction).
+/// How many lanes of the fused pipeline do useful work on a scene (docs/performance.md, "Speed,
+/// round three"): per target, the candidates of its group (the particles of the 3^d cells around
+/// its cell, padded to whole vectors of `LANES`), and of those the ones strictly inside the
+/// support, padded again (what the accumulation and every pass after it run over).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LaneUse {
     /// Σ over targets of the group's candidates, and padded to whole vectors.
