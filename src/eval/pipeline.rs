@@ -200,53 +200,31 @@ impl Inside {
     }
 }
 
-/// One target's view of its neighbours, its compacted [`Inside`] set, with offsets and radial
-/// values computed on the fly.
+/// One target's view of its compacted [`Inside`] neighbours, offsets and radial values
+/// computed on the fly.
 struct Around<'a> {
-    pos: [&'a [f64]; 3],
-    /// The periods `σ` each offset loses, in a periodic box.
-    shift: Option<[&'a [f64]; 3]>,
-    weight: &'a [f64],
-    fields: &'a [Vec<f64>],
-    padded: usize,
+    near: &'a Inside,
     x: [f64; 3],
     inv_h: f64,
     kernel: &'a Kernel,
-    /// The neighbours inside the support (the lanes past them are padding).
-    count: usize,
-}
-
-impl<'a> Around<'a> {
-    fn compacted(near: &'a Inside, x: [f64; 3], inv_h: f64, kernel: &'a Kernel) -> Around<'a> {
-        Around {
-            pos: [&near.pos[0], &near.pos[1], &near.pos[2]],
-            shift: near.shift.as_ref().map(|s| [&s[0][..], &s[1][..], &s[2][..]]),
-            weight: &near.weight,
-            fields: &near.fields,
-            padded: near.padded,
-            x,
-            inv_h,
-            kernel,
-            count: near.len,
-        }
-    }
 }
 
 impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
     #[inline(always)]
     fn padded(&self) -> usize {
-        self.padded
+        self.near.padded
     }
 
     #[inline(always)]
     fn load<I: Isa>(&self, c: usize) -> ([I::V; D], [I::V; G]) {
+        let near = self.near;
         let mut r2 = I::V::ZERO;
         let mut y = [I::V::ZERO; D];
         for (i, yi) in y.iter_mut().enumerate() {
             // x_j − x first, in full precision (its nearest image in a periodic box, §11), then
             // scaled (docs/method.md §4).
-            let mut d = I::V::load(&self.pos[i][c..]) - self.x[i];
-            if let Some(shift) = &self.shift {
+            let mut d = I::V::load(&near.pos[i][c..]) - self.x[i];
+            if let Some(shift) = &near.shift {
                 d = d - I::V::load(&shift[i][c..]);
             }
             let v = d * self.inv_h;
@@ -255,7 +233,7 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
         }
         let mut f = [I::V::ZERO; G];
         self.kernel.radial_lanes(r2, &mut f);
-        let w = I::V::load(&self.weight[c..]);
+        let w = I::V::load(&near.weight[c..]);
         for v in f.iter_mut() {
             *v = *v * w;
         }
@@ -264,7 +242,7 @@ impl<const D: usize, const G: usize> Source<D, G> for Around<'_> {
 
     #[inline(always)]
     fn field<I: Isa>(&self, f: usize, c: usize) -> I::V {
-        I::V::load(&self.fields[f][c..])
+        I::V::load(&self.near.fields[f][c..])
     }
 }
 
@@ -399,9 +377,14 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
         // the recording, Λ̂'s weight rows and the fit run over the neighbours only (about half
         // the candidate lanes in 2-D, 3 in 10 in 3-D: `cargo run --release -p ksph-studies
         // --example lanes`; −16 % instructions per 2-D target at k = 2 against screening in
-        // the accumulation, docs/performance.md "Where the cycles go").
+        // the accumulation, docs/performance.md "Speed, round three").
         scratch.inside.gather::<D, I::V>(cand, x, limit);
-        let around = Around::compacted(&scratch.inside, *x, inv_h, &spec.kernel);
+        let around = Around {
+            near: &scratch.inside,
+            x: *x,
+            inv_h,
+            kernel: &spec.kernel,
+        };
         scratch.row.resize(width, 0.0);
         scratch.est.resize(width, 0.0);
         let values = &mut scratch.row[..];
@@ -416,7 +399,7 @@ fn run_group<const D: usize, const G: usize, const M: usize, P: Pair<D, G, M>, I
             P::assemble_general::<I, _>(&recorder, &mut a, b, &mut scratch.t);
         }
         let seen = recorder.finish();
-        let inside = around.count;
+        let inside = around.near.len;
         let outcome = if inside < M {
             scratch.est.fill(f64::NAN);
             Outcome::failed(Status::TooFewNeighbours, 0.0)
