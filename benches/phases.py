@@ -36,7 +36,6 @@ SKIP = re.compile(r"/src/simd/|^/rustc/|/library/(core|alloc|std)/|/\.cargo/regi
 # line range key or None): the innermost frame outside SKIP decides, by the first rule it matches.
 RULES = [
     ("kernel values", r"/src/kernel/", r"", None, None),
-    ("screening (support test, lane count)", r"eval/pipeline\.rs", r"load$", None, "screen"),
     ("offsets x_j − x, scaled", r"eval/pipeline\.rs", r"load$", None, None),
     ("support test and compaction (every candidate lane)", r"eval/pipeline\.rs", r"gather$", None, None),
     ("gather (candidate buffers of a group)", r"eval/pipeline\.rs|search/cells\.rs", r"fill$|runs$", None, None),
@@ -153,13 +152,9 @@ def classify(stack, rules, ranges):
 
 
 def source_ranges(repo):
-    """Line ranges of the special cases: the screen block of `Around::load` and the inverse in
-    `factor` (found by text, so the rules follow the source)."""
+    """Line ranges of the special cases: the inverse in `factor` (found by text, so the rules
+    follow the source)."""
     out = {}
-    text = open(os.path.join(repo, "src/eval/pipeline.rs")).read().splitlines()
-    for i, l in enumerate(text, 1):
-        if "if let Some(limit) = self.screen" in l:
-            out["screen"] = (i, i + 6)
     text = open(os.path.join(repo, "src/solve/fast.rs")).read().splitlines()
     start = next((i for i, l in enumerate(text, 1) if "Column c of the inverse" in l), None)
     if start:
@@ -210,14 +205,13 @@ def symbols(binary):
     return table
 
 
-def callgrind(cmd, only=()):
+def callgrind(cmd):
     """Instructions per object address of the binary, the grand total, and the unit."""
     fd, out = tempfile.mkstemp(prefix="callgrind.", dir="/tmp")
     os.close(fd)
     env = dict(os.environ, RAYON_NUM_THREADS="1")
     subprocess.run(["valgrind", "--tool=callgrind", "--dump-instr=yes", "--compress-pos=no",
-                    "--compress-strings=no", f"--callgrind-out-file={out}",
-                    *(f"--toggle-collect={f}" for f in only), *cmd],
+                    "--compress-strings=no", f"--callgrind-out-file={out}", *cmd],
                    env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     binary = os.path.realpath(cmd[0])
     costs = collections.Counter()
@@ -305,14 +299,12 @@ def main():
     ap.add_argument("tool", choices=["callgrind", "perf"])
     ap.add_argument("--by-function", action="store_true")
     ap.add_argument("--lines", action="store_true", help="with --by-function: the deciding frame's source line too")
-    ap.add_argument("--only", action="append", default=[],
-                    help="callgrind: count only inside this function (repeatable; a callgrind --toggle-collect pattern)")
     ap.add_argument("cmd", nargs=argparse.REMAINDER)
     a = ap.parse_args()
     global LINES
     LINES = a.lines
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    costs, outside, unit = callgrind(a.cmd, a.only) if a.tool == "callgrind" else perf(a.cmd)
+    costs, outside, unit = callgrind(a.cmd) if a.tool == "callgrind" else perf(a.cmd)
     stacks = resolve(os.path.realpath(a.cmd[0]), costs.keys())
     rules = compile_rules()
     ranges = source_ranges(repo)
