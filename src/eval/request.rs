@@ -22,6 +22,7 @@
 use crate::error::Error;
 use crate::eval::evaluation::Evaluation;
 use crate::multi_index::{self, MultiIndex};
+use rayon::prelude::*;
 use std::str::FromStr;
 
 /// The valid names, for error messages and help texts.
@@ -215,17 +216,62 @@ impl Column {
     /// [`Config::columns`](crate::Config#structfield.columns) (as [`Request::config`] puts it)
     /// never gives a non-finite sum: the target is `non_finite` instead.
     pub fn value(self, eval: &Evaluation, dim: usize, target: usize, field: usize) -> Option<f64> {
-        let mut parts = self.parts(dim).into_iter();
-        let first = eval.derivative(target, field, parts.next()?)?;
-        parts.try_fold(first, |s, a| Some(s + eval.derivative(target, field, a)?))
+        let parts = self.part_indices(eval, dim)?;
+        let (&first, rest) = parts.split_first()?;
+        Self::sum_at(eval, target, field, first, rest)
     }
 
     /// The error estimate of [`Column::value`] (docs/method.md §12): the sum of its parts'
     /// [`Evaluation::error_estimate`]s, or `None` where a part has none.
     pub fn error_estimate(self, eval: &Evaluation, dim: usize, target: usize, field: usize) -> Option<f64> {
+        Self::estimate_at(eval, target, field, &self.part_indices(eval, dim)?)
+    }
+
+    /// [`Column::value`] at every target of `eval`, NaN where it is `None`: the parts are
+    /// looked up once for all targets, and the targets run on the rayon pool (each sum alone, so
+    /// the same bits on any number of threads).
+    pub fn values(self, eval: &Evaluation, dim: usize, field: usize) -> Vec<f64> {
+        let parts = self.part_indices(eval, dim).unwrap_or_default();
+        let Some((&first, rest)) = parts.split_first() else {
+            return vec![f64::NAN; eval.len()];
+        };
+        (0..eval.len())
+            .into_par_iter()
+            .map(|t| Self::sum_at(eval, t, field, first, rest).unwrap_or(f64::NAN))
+            .collect()
+    }
+
+    /// [`Column::error_estimate`] at every target of `eval`, NaN where it is `None` (as
+    /// [`Column::values`]).
+    pub fn error_estimates(self, eval: &Evaluation, dim: usize, field: usize) -> Vec<f64> {
+        let Some(parts) = self.part_indices(eval, dim) else {
+            return vec![f64::NAN; eval.len()];
+        };
+        (0..eval.len())
+            .into_par_iter()
+            .map(|t| Self::estimate_at(eval, t, field, &parts).unwrap_or(f64::NAN))
+            .collect()
+    }
+
+    /// The positions of the parts among the evaluation's derivatives, or `None` if one was not
+    /// kept.
+    fn part_indices(self, eval: &Evaluation, dim: usize) -> Option<Vec<usize>> {
+        let kept = eval.derivatives();
         self.parts(dim)
             .into_iter()
-            .try_fold(0.0, |s, a| Some(s + eval.derivative_error_estimate(target, field, a)?))
+            .map(|a| kept.iter().position(|&k| k == a))
+            .collect()
+    }
+
+    fn sum_at(eval: &Evaluation, target: usize, field: usize, first: usize, rest: &[usize]) -> Option<f64> {
+        let v = eval.get(target, field, first)?;
+        rest.iter().try_fold(v, |s, &i| Some(s + eval.get(target, field, i)?))
+    }
+
+    fn estimate_at(eval: &Evaluation, target: usize, field: usize, parts: &[usize]) -> Option<f64> {
+        parts
+            .iter()
+            .try_fold(0.0, |s, &i| Some(s + eval.error_estimate(target, field, i)?))
     }
 }
 

@@ -4,7 +4,6 @@
 
 use crate::input::snapshot::{AttrValue, Attrs};
 use ksph::{Column, Evaluation};
-use rayon::prelude::*;
 
 /// One output column: its name (`Density_x`), its derivative degree (0 for the value, 2 for the
 /// Laplacian), and one value per target (NaN: not ok, or a part above the order used).
@@ -23,57 +22,9 @@ pub fn degree(column: Column) -> u32 {
     }
 }
 
-/// The positions of a column's parts in the evaluation's derivatives, found once per column
-/// rather than per target (`None`: a part was not kept, so the column has no number anywhere).
-fn part_indices(evaluation: &Evaluation, dim: usize, column: Column) -> Option<Vec<usize>> {
-    let kept = evaluation.derivatives();
-    column
-        .parts(dim)
-        .into_iter()
-        .map(|a| kept.iter().position(|&k| k == a))
-        .collect()
-}
-
-/// [`Column::value`] at every target (NaN: none), summed in the same order, so bit for bit the
-/// same numbers.
-fn column_values(evaluation: &Evaluation, dim: usize, field: usize, column: Column) -> Vec<f64> {
-    let n = evaluation.len();
-    let Some(parts) = part_indices(evaluation, dim, column) else {
-        return vec![f64::NAN; n];
-    };
-    let (first, rest) = parts.split_first().expect("a column has at least one part");
-    // Targets in parallel (with more than one thread): each value is computed alone, the same
-    // whatever the split.
-    (0..n)
-        .into_par_iter()
-        .map(|t| {
-            let v = evaluation.get(t, field, *first)?;
-            rest.iter().try_fold(v, |s, &i| Some(s + evaluation.get(t, field, i)?))
-        })
-        .map(|v| v.unwrap_or(f64::NAN))
-        .collect()
-}
-
-/// [`Column::error_estimate`] at every target (NaN: none), summed in the same order.
-pub fn column_estimates(evaluation: &Evaluation, dim: usize, field: usize, column: Column) -> Vec<f64> {
-    let n = evaluation.len();
-    let Some(parts) = part_indices(evaluation, dim, column) else {
-        return vec![f64::NAN; n];
-    };
-    (0..n)
-        .into_par_iter()
-        .map(|t| {
-            parts
-                .iter()
-                .try_fold(0.0, |s, &i| Some(s + evaluation.error_estimate(t, field, i)?))
-                .unwrap_or(f64::NAN)
-        })
-        .collect()
-}
-
 pub fn column_data(evaluation: &Evaluation, dim: usize, field: usize, field_name: &str, column: Column) -> ColumnData {
     let degree = degree(column);
-    let values = column_values(evaluation, dim, field, column);
+    let values = column.values(evaluation, dim, field);
     ColumnData {
         name: column.name(field_name),
         field,

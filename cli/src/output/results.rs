@@ -1,7 +1,7 @@
 //! What a writer of `approx`'s results gets ([`Results`], [`RunInfo`]) and the status codes the
 //! array formats share. Below the writers and the dispatch in `mod.rs`, which both build on it.
 
-use super::columns::{ColumnData, column_data, column_estimates, degree};
+use super::columns::{ColumnData, column_data, degree};
 use super::csv::{Extra, VectorOutput};
 use crate::input::grid::Grid;
 use crate::input::snapshot::Snapshot;
@@ -94,7 +94,7 @@ impl Results<'_> {
                 name: format!("{}{}", c.name(name), super::csv::ERR),
                 field: f,
                 degree: degree(c),
-                values: column_estimates(self.evaluation, self.dim, f, c),
+                values: c.error_estimates(self.evaluation, self.dim, f),
             })
         });
         let vectors = self.vectors.vectors.iter().flat_map(move |v| {
